@@ -1,0 +1,1 @@
+"""AIP boxers: trainer package (character, motion data, environment, learning)."""
