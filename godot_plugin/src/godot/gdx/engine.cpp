@@ -1,0 +1,167 @@
+#include "engine.h"
+
+namespace gdx {
+
+namespace {
+
+// Every engine method the glue calls, resolved in init_engine().
+enum BindId {
+  kObjectNotification, kObjectEmitSignal, kNodeAddChild, kNodeSetName, kNodeQueueFree,
+  kNode3DSetTransform, kNode3DSetVisible, kMeshInstanceSetMesh, kGeometrySetMaterialOverride,
+  kCapsuleSetRadius, kCapsuleSetHeight, kSphereSetRadius, kSphereSetHeight, kBoxSetSize,
+  kPlaneSetSize, kMaterialSetAlbedo, kMaterialSetRoughness, kProjectSettingsGlobalizePath,
+  kEngineIsEditorHint, kBindCount
+};
+
+const api::ClassMethod* const kBindDescs[kBindCount] = {
+    &api::Object_notification, &api::Object_emit_signal, &api::Node_add_child, &api::Node_set_name,
+    &api::Node_queue_free, &api::Node3D_set_transform, &api::Node3D_set_visible,
+    &api::MeshInstance3D_set_mesh, &api::GeometryInstance3D_set_material_override,
+    &api::CapsuleMesh_set_radius, &api::CapsuleMesh_set_height, &api::SphereMesh_set_radius,
+    &api::SphereMesh_set_height, &api::BoxMesh_set_size, &api::PlaneMesh_set_size,
+    &api::BaseMaterial3D_set_albedo, &api::BaseMaterial3D_set_roughness,
+    &api::ProjectSettings_globalize_path, &api::Engine_is_editor_hint,
+};
+
+GDExtensionMethodBindPtr g_binds[kBindCount] = {};
+GDExtensionObjectPtr g_project_settings = nullptr;
+GDExtensionObjectPtr g_engine = nullptr;
+GDExtensionPtrUtilityFunction g_print = nullptr;
+
+void ptrcall(BindId p_id, GDExtensionObjectPtr p_object, std::initializer_list<const void*> p_args,
+             void* r_ret = nullptr) {
+  gi.object_method_bind_ptrcall(g_binds[p_id], p_object, p_args.begin(), r_ret);
+}
+
+}  // namespace
+
+void report_error(const std::string& p_message, const char* p_function, const char* p_file, int p_line) {
+  gi.print_error_with_message(p_message.c_str(), p_message.c_str(), p_function, p_file, p_line, 1);
+}
+
+void report_warning(const std::string& p_message, const char* p_function, const char* p_file, int p_line) {
+  gi.print_warning_with_message(p_message.c_str(), p_message.c_str(), p_function, p_file, p_line, 1);
+}
+
+void print_line(const std::string& p_message) {
+  if (!g_print) return;
+  Variant arg(p_message);
+  GDExtensionConstTypePtr args[1] = {arg.ptr()};
+  Variant ret;
+  g_print(ret.ptr(), args, 1);
+}
+
+bool init_engine(std::string* r_missing) {
+  for (int i = 0; i < kBindCount; ++i) {
+    StringName cls(kBindDescs[i]->class_name), method(kBindDescs[i]->method);
+    g_binds[i] = gi.classdb_get_method_bind(cls.ptr(), method.ptr(), kBindDescs[i]->hash);
+    if (!g_binds[i]) {
+      if (r_missing) *r_missing = std::string(kBindDescs[i]->class_name) + "." + kBindDescs[i]->method;
+      return false;
+    }
+  }
+  StringName print_name("print");
+  g_print = gi.variant_get_ptr_utility_function(print_name.ptr(), api::kUtilityHash_print);
+  StringName settings("ProjectSettings");
+  g_project_settings = gi.global_get_singleton(settings.ptr());
+  StringName engine("Engine");
+  g_engine = gi.global_get_singleton(engine.ptr());
+  if (!g_project_settings || !g_engine) {
+    if (r_missing) *r_missing = "ProjectSettings or Engine singleton";
+    return false;
+  }
+  return true;
+}
+
+GDExtensionObjectPtr construct_object(const char* p_class) {
+  StringName name(p_class);
+  return gi.classdb_construct_object2(name.ptr());
+}
+
+void object_notification(GDExtensionObjectPtr p_object, int64_t p_what) {
+  uint8_t reversed = 0;
+  ptrcall(kObjectNotification, p_object, {&p_what, &reversed});
+}
+
+void emit_signal(GDExtensionObjectPtr p_object, const StringName& p_signal, const Variant* p_args, int p_count) {
+  constexpr int kMaxArgs = 8;
+  if (p_count > kMaxArgs - 1) p_count = kMaxArgs - 1;
+  Variant name(p_signal);
+  GDExtensionConstVariantPtr args[kMaxArgs] = {name.ptr()};
+  for (int i = 0; i < p_count; ++i) args[i + 1] = p_args[i].ptr();
+  alignas(8) uint8_t ret[api::kSizeVariant];
+  GDExtensionCallError error{};
+  gi.object_method_bind_call(g_binds[kObjectEmitSignal], p_object, args, p_count + 1, ret, &error);
+  gi.variant_destroy(ret);
+  if (error.error != GDEXTENSION_CALL_OK) GDX_WARN_ONCE("emit_signal failed for " + p_signal.utf8());
+}
+
+void node_add_child(GDExtensionObjectPtr p_parent, GDExtensionObjectPtr p_child) {
+  uint8_t readable = 0;
+  int64_t internal = 0;
+  ptrcall(kNodeAddChild, p_parent, {&p_child, &readable, &internal});
+}
+
+void node_set_name(GDExtensionObjectPtr p_node, const std::string& p_name) {
+  StringName name(p_name);
+  ptrcall(kNodeSetName, p_node, {name.ptr()});
+}
+
+void node_queue_free(GDExtensionObjectPtr p_node) { ptrcall(kNodeQueueFree, p_node, {}); }
+
+void node3d_set_transform(GDExtensionObjectPtr p_node, const Transform3D& p_transform) {
+  ptrcall(kNode3DSetTransform, p_node, {&p_transform});
+}
+
+void node3d_set_visible(GDExtensionObjectPtr p_node, bool p_visible) {
+  uint8_t v = p_visible ? 1 : 0;
+  ptrcall(kNode3DSetVisible, p_node, {&v});
+}
+
+void mesh_instance_set_mesh(GDExtensionObjectPtr p_instance, GDExtensionObjectPtr p_mesh) {
+  ptrcall(kMeshInstanceSetMesh, p_instance, {&p_mesh});
+}
+
+void geometry_set_material_override(GDExtensionObjectPtr p_instance, GDExtensionObjectPtr p_material) {
+  ptrcall(kGeometrySetMaterialOverride, p_instance, {&p_material});
+}
+
+void capsule_mesh_set(GDExtensionObjectPtr p_mesh, double p_radius, double p_height) {
+  ptrcall(kCapsuleSetRadius, p_mesh, {&p_radius});
+  ptrcall(kCapsuleSetHeight, p_mesh, {&p_height});
+}
+
+void sphere_mesh_set(GDExtensionObjectPtr p_mesh, double p_radius, double p_height) {
+  ptrcall(kSphereSetRadius, p_mesh, {&p_radius});
+  ptrcall(kSphereSetHeight, p_mesh, {&p_height});
+}
+
+void box_mesh_set_size(GDExtensionObjectPtr p_mesh, const Vector3& p_size) { ptrcall(kBoxSetSize, p_mesh, {&p_size}); }
+
+void plane_mesh_set_size(GDExtensionObjectPtr p_mesh, const Vector2& p_size) { ptrcall(kPlaneSetSize, p_mesh, {&p_size}); }
+
+void material_set_albedo(GDExtensionObjectPtr p_material, const Color& p_color) {
+  ptrcall(kMaterialSetAlbedo, p_material, {&p_color});
+}
+
+void material_set_roughness(GDExtensionObjectPtr p_material, double p_roughness) {
+  ptrcall(kMaterialSetRoughness, p_material, {&p_roughness});
+}
+
+std::string globalize_path(const std::string& p_path) {
+  String in(p_path), out;
+  ptrcall(kProjectSettingsGlobalizePath, g_project_settings, {in.ptr()}, out.ptr());
+  return out.utf8();
+}
+
+}  // namespace gdx
+
+namespace gdx {
+
+bool is_editor_hint() {
+  uint8_t out = 0;
+  ptrcall(kEngineIsEditorHint, g_engine, {}, &out);
+  return out != 0;
+}
+
+}  // namespace gdx

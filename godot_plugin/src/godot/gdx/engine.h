@@ -1,0 +1,60 @@
+// Errors reported through Godot, and the engine methods the glue calls (through method binds
+// looked up once by name and hash and checked at start-up).
+#pragma once
+
+#include <string>
+
+#include "types.h"
+
+namespace gdx {
+
+// Errors and warnings go to Godot's output (and the editor's debugger) with file and line.
+void report_error(const std::string& p_message, const char* p_function, const char* p_file, int p_line);
+void report_warning(const std::string& p_message, const char* p_function, const char* p_file, int p_line);
+// Plain message line on Godot's output (stdout), for progress and diagnostics.
+void print_line(const std::string& p_message);
+
+#define GDX_ERROR(msg) ::gdx::report_error((msg), __func__, __FILE__, __LINE__)
+#define GDX_WARNING(msg) ::gdx::report_warning((msg), __func__, __FILE__, __LINE__)
+// Per-frame problems warn once per call site.
+#define GDX_WARN_ONCE(msg)          \
+  do {                              \
+    static bool gdx_warned_ = false; \
+    if (!gdx_warned_) {             \
+      gdx_warned_ = true;           \
+      GDX_WARNING(msg);             \
+    }                               \
+  } while (0)
+
+// Looks up every method bind below; false (and the first missing "Class.method") on failure.
+bool init_engine(std::string* r_missing);
+
+// Object construction and lifetime.
+GDExtensionObjectPtr construct_object(const char* p_class);
+void object_notification(GDExtensionObjectPtr p_object, int64_t p_what);
+// Emits a signal with up to a few Variant arguments.
+void emit_signal(GDExtensionObjectPtr p_object, const StringName& p_signal, const Variant* p_args, int p_count);
+
+// Node / Node3D.
+void node_add_child(GDExtensionObjectPtr p_parent, GDExtensionObjectPtr p_child);
+void node_set_name(GDExtensionObjectPtr p_node, const std::string& p_name);
+void node_queue_free(GDExtensionObjectPtr p_node);
+void node3d_set_transform(GDExtensionObjectPtr p_node, const Transform3D& p_transform);
+void node3d_set_visible(GDExtensionObjectPtr p_node, bool p_visible);
+
+// Meshes and materials (resources are handed to their owner, which keeps the reference).
+void mesh_instance_set_mesh(GDExtensionObjectPtr p_instance, GDExtensionObjectPtr p_mesh);
+void geometry_set_material_override(GDExtensionObjectPtr p_instance, GDExtensionObjectPtr p_material);
+void capsule_mesh_set(GDExtensionObjectPtr p_mesh, double p_radius, double p_height);
+void sphere_mesh_set(GDExtensionObjectPtr p_mesh, double p_radius, double p_height);
+void box_mesh_set_size(GDExtensionObjectPtr p_mesh, const Vector3& p_size);
+void plane_mesh_set_size(GDExtensionObjectPtr p_mesh, const Vector2& p_size);
+void material_set_albedo(GDExtensionObjectPtr p_material, const Color& p_color);
+void material_set_roughness(GDExtensionObjectPtr p_material, double p_roughness);
+
+// ProjectSettings.globalize_path: "res://x" -> absolute file system path.
+std::string globalize_path(const std::string& p_path);
+// Engine.is_editor_hint: true when running inside the editor (not the game).
+bool is_editor_hint();
+
+}  // namespace gdx

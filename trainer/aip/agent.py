@@ -1,0 +1,445 @@
+"""The AIP agent: MAPPO plus per-fighter interaction discriminators and a common motion prior.
+
+One training iteration is four named steps, each returning a metrics dict with stable keys
+(keyed by fighter, e.g. `reward/int/red`, `disc/int_red/acc_real`):
+
+    rollout              horizon_steps policy steps of every arena copy (both fighters)
+    disc_rewards         r = w_int * r_int(D_f) + w_style * r_style(D_common) + task terms
+    update_discriminators  agent transitions into the replay buffers, then minibatch steps of
+                         every discriminator (dataset vs replay) with gradient penalty
+    update_policies      GAE and MAPPO epochs (actors per fighter, centralised critic)
+
+followed by the update of the observation normalisers (after PPO, so that the policy that
+collected a rollout is the one the ratios are measured against).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import time
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+
+from aip import features as feat
+from aip.config import TrainConfig
+from aip.demo_data import DemoData, build_demo_data, load_sets
+from aip.discriminator import Discriminator, disc_loss, style_reward
+from aip.env import ArenaEnv, load_arena, observations
+from aip.features import RawState
+from aip.networks import Actor, CentralCritic, ValueNorm
+from aip.ppo import PPOHyper, gae, ppo_update
+from aip.replay import ReplayBuffer
+
+CHECKPOINT_FORMAT = "aip.checkpoint/1"
+POLICY_FORMAT = "aip.policy/1"
+
+
+def pick_device(name: str) -> torch.device:
+    if name == "auto":
+        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
+    if name == "cuda" and not torch.cuda.is_available():
+        raise RuntimeError("run.device is 'cuda' but CUDA is not available")
+    return torch.device(name)
+
+
+LOG_SQRT_2PI = 0.5 * float(np.log(2 * np.pi))
+
+
+def gaussian_logp(a: torch.Tensor, mean: torch.Tensor, log_std: torch.Tensor) -> torch.Tensor:
+    """Log-density of a diagonal Gaussian, summed over the last axis."""
+    z = (a - mean) * torch.exp(-log_std)
+    return (-0.5 * z * z - log_std - LOG_SQRT_2PI).sum(-1)
+
+
+@dataclass
+class Rollout:
+    obs: torch.Tensor  # (T, N, F, O)
+    actions: torch.Tensor  # (T, N, F, A)
+    logp: torch.Tensor  # (T, N, F)
+    values: torch.Tensor  # (T, N, F) denormalised
+    next_values: torch.Tensor  # (T, N, F) denormalised V(s_{t+1}) before reset
+    task: torch.Tensor  # (T, N, F)
+    terminated: torch.Tensor  # (T, N, F)
+    done: torch.Tensor  # (T, N)
+    valid: torch.Tensor  # (T, N) False where the simulation failed (not used as data)
+    disc_int: list[torch.Tensor]  # per fighter (T, N, disc_int_size)
+    disc_common: torch.Tensor  # (T, N, F, disc_common_size)
+
+
+class AIPAgent:
+    def __init__(self, cfg: TrainConfig, demo: DemoData | None = None):
+        self.cfg = cfg
+        self.device = pick_device(cfg.run.device)
+        torch.manual_seed(cfg.run.seed)
+        np.random.seed(cfg.run.seed)
+        self.gen = torch.Generator().manual_seed(cfg.run.seed + 1)
+
+        # --- arena, data, environment -------------------------------------------------------
+        self.model, arena_bytes = load_arena(cfg)
+        self.arena_sha256 = hashlib.sha256(arena_bytes).hexdigest()
+        from aip.env import ArenaLayout
+        from aip import names
+
+        self.fighters = tuple(names.FIGHTERS)
+        layout = ArenaLayout.from_model(self.model, names)
+        if demo is None:
+            single, pairs = load_sets(cfg.env.data_source, cfg.run.seed)
+            demo = build_demo_data(self.model, layout, single, pairs, cfg.sim.policy_hz)
+        self.demo = demo
+        self.env = ArenaEnv(cfg, self.model, demo.pool, names)
+        self.spec = self.env.spec
+        F, A, O = self.env.num_fighters, self.env.act_size, self.spec.obs_size
+
+        # --- networks -----------------------------------------------------------------------
+        dev, p, d = self.device, cfg.ppo, cfg.disc
+        self.actors = [Actor(O, A, p.actor_hidden, p.action_std).to(dev) for _ in range(F)]
+        self.critic = CentralCritic(O, p.critic_hidden, F).to(dev)
+        self.value_norm = ValueNorm(F, p.value_norm_beta).to(dev)
+        self.disc_int = [Discriminator(self.spec.disc_int_size, d.hidden).to(dev) for _ in range(F)]
+        self.disc_common = Discriminator(self.spec.disc_common_size, d.hidden).to(dev)
+        for f in range(F):
+            self.disc_int[f].set_input_stats(demo.interaction[f].to(dev))
+        self.disc_common.set_input_stats(demo.common.to(dev))
+
+        self.actor_opts = [torch.optim.Adam(a.parameters(), lr=p.actor_lr) for a in self.actors]
+        self.critic_opt = torch.optim.Adam(self.critic.parameters(), lr=p.critic_lr)
+        self.disc_opts = [torch.optim.Adam(m.parameters(), lr=d.lr) for m in self.disc_int + [self.disc_common]]
+
+        self.replay_int = [ReplayBuffer(d.replay_size, self.spec.disc_int_size) for _ in range(F)]
+        self.replay_common = ReplayBuffer(d.replay_size, self.spec.disc_common_size)
+        self.hp = PPOHyper(p.clip, p.epochs, p.minibatches, p.bound_coef, p.value_coef, p.max_grad_norm)
+
+        # --- state ---------------------------------------------------------------------------
+        self.iteration = 0
+        self.env_steps = 0
+        self.run_id = ""  # the run folder's name, set by train.py
+        self.raw = self.env.reset(cfg.run.seed).raw
+
+    @property
+    def disc_names(self) -> list[str]:
+        return [f"int_{f}" for f in self.fighters] + ["common"]
+
+    # =========================================================================================
+    # Step 1: rollout
+    # =========================================================================================
+
+    @torch.no_grad()
+    def act(self, obs: torch.Tensor, deterministic: bool = False) -> tuple[torch.Tensor, torch.Tensor]:
+        """Actions and log-probabilities (N, F, A), (N, F) for observations (N, F, O)."""
+        actions, logps = [], []
+        for f, actor in enumerate(self.actors):
+            mean = actor(obs[:, f])
+            std = torch.exp(actor.log_std)
+            if deterministic:
+                a = mean
+            else:
+                a = mean + std * torch.randn(mean.shape, generator=self.gen).to(mean.device)
+            logps.append(gaussian_logp(a, mean, actor.log_std))
+            actions.append(a)
+        return torch.stack(actions, 1), torch.stack(logps, 1)
+
+    @torch.no_grad()
+    def values_of(self, obs: torch.Tensor) -> torch.Tensor:
+        return self.value_norm.denormalize(self.critic(obs))
+
+    @torch.no_grad()
+    def rollout(self) -> tuple[Rollout, dict[str, float]]:
+        """Collect horizon_steps steps; the critic is evaluated afterwards in one batch."""
+        cfg, spec, dev = self.cfg, self.spec, self.device
+        T, N, F = cfg.ppo.horizon_steps, self.env.num_envs, self.env.num_fighters
+        buf: dict[str, list] = {k: [] for k in ("obs", "act", "logp", "task", "term", "done", "valid", "di", "dc")}
+        final_obs, final_at = [], []  # pre-reset observations of ended episodes, (t, env ids)
+        ep_len, ep_fell, ep_fell_f, ep_trunc = [], 0, torch.zeros(F), 0
+        t_sim = 0.0
+        t0 = time.perf_counter()
+        obs = observations(spec, self.raw).to(dev)
+        for t in range(T):
+            actions, logp = self.act(obs)
+            ts = time.perf_counter()
+            state = self.env.step(actions)
+            t_sim += time.perf_counter() - ts
+            next_obs = observations(spec, state.next_raw).to(dev)
+
+            buf["obs"].append(obs)
+            buf["act"].append(actions)
+            buf["logp"].append(logp)
+            buf["task"].append(state.task.to(dev))
+            buf["term"].append(state.terminated.to(dev))
+            buf["done"].append(state.done.to(dev))
+            buf["valid"].append(~state.sim_failed.to(dev))
+            buf["di"].append([feat.disc_int_input(spec, obs[:, f], next_obs[:, f]) for f in range(F)])
+            buf["dc"].append(feat.disc_common_input(spec, obs, next_obs))
+
+            self.raw = state.raw
+            finished = state.done.nonzero().flatten()
+            if len(finished):
+                final_obs.append(next_obs[finished.to(dev)])
+                final_at.append((t, finished))
+                ep_len += state.episode_steps[finished].tolist()
+                ep_fell += int(state.terminated[finished].any(-1).sum())
+                ep_fell_f += state.terminated[finished].float().sum(0)
+                ep_trunc += int(state.truncated[finished].sum())
+                obs = next_obs.clone()
+                reset_raw = RawState(*(x[finished] for x in state.raw))
+                obs[finished.to(dev)] = observations(spec, reset_raw).to(dev)
+            else:
+                obs = next_obs
+        elapsed = time.perf_counter() - t0
+
+        # critic in one batch: V(s_t), and V(s_{t+1}) = V(s_{t+1 of the next step}) unless the
+        # episode ended at t (then the value of the pre-reset state)
+        t1 = time.perf_counter()
+        obs_all = torch.stack(buf["obs"])
+        values_ext = self.values_of(torch.cat([obs_all, obs[None]]))  # (T + 1, N, F)
+        values = values_ext[:-1]
+        next_values = values_ext[1:].clone()
+        if final_obs:
+            v_final = self.values_of(torch.cat(final_obs))
+            k = 0
+            for t, ids in final_at:
+                next_values[t, ids.to(dev)] = v_final[k : k + len(ids)]
+                k += len(ids)
+        t_critic = time.perf_counter() - t1
+
+        roll = Rollout(
+            obs=obs_all,
+            actions=torch.stack(buf["act"]),
+            logp=torch.stack(buf["logp"]),
+            values=values,
+            next_values=next_values,
+            task=torch.stack(buf["task"]),
+            terminated=torch.stack(buf["term"]),
+            done=torch.stack(buf["done"]),
+            valid=torch.stack(buf["valid"]),
+            disc_int=[torch.stack([x[f] for x in buf["di"]]) for f in range(F)],
+            disc_common=torch.stack(buf["dc"]),
+        )
+        self.env_steps += T * N
+        n_ep = len(ep_len)
+        metrics = {
+            "perf/rollout_s": elapsed,
+            "perf/sim_s": t_sim,
+            "perf/critic_s": t_critic,
+            "perf/rollout_env_steps_per_s": T * N / elapsed,
+            "episode/count": float(n_ep),
+            "env/sim_failures": float(self.env.sim_failures),
+        }
+        if n_ep:
+            metrics["episode/length_s"] = float(np.mean(ep_len)) / cfg.sim.policy_hz
+            metrics["episode/fall_rate"] = ep_fell / n_ep
+            metrics["episode/truncated_rate"] = ep_trunc / n_ep
+            for f, name in enumerate(self.fighters):
+                metrics[f"episode/fall_rate/{name}"] = float(ep_fell_f[f]) / n_ep
+        return roll, metrics
+
+    # =========================================================================================
+    # Step 2: discriminator rewards
+    # =========================================================================================
+
+    @torch.no_grad()
+    def disc_rewards(self, roll: Rollout) -> tuple[torch.Tensor, dict[str, float]]:
+        """(T, N, F) total rewards of a rollout and the per-term means."""
+        d = self.cfg.disc
+        r_int = torch.stack(
+            [style_reward(self.disc_int[f](roll.disc_int[f]), d.reward_form, d.reward_max) for f in range(len(self.fighters))],
+            -1,
+        )
+        r_style = style_reward(self.disc_common(roll.disc_common), d.reward_form, d.reward_max)
+        total = d.w_int * r_int + d.w_style * r_style + roll.task
+        metrics = {}
+        for f, name in enumerate(self.fighters):
+            metrics[f"reward/int/{name}"] = r_int[..., f].mean().item()
+            metrics[f"reward/style/{name}"] = r_style[..., f].mean().item()
+            metrics[f"reward/task/{name}"] = roll.task[..., f].mean().item()
+            metrics[f"reward/total/{name}"] = total[..., f].mean().item()
+        return total, metrics
+
+    # =========================================================================================
+    # Step 3: discriminator updates (dataset vs replay of agent transitions)
+    # =========================================================================================
+
+    def update_discriminators(self, roll: Rollout) -> dict[str, float]:
+        d, dev = self.cfg.disc, self.device
+        valid = roll.valid.reshape(-1)
+        for f in range(len(self.fighters)):
+            self.replay_int[f].add(roll.disc_int[f].reshape(-1, self.spec.disc_int_size)[valid])
+        common = roll.disc_common.reshape(-1, len(self.fighters), self.spec.disc_common_size)[valid]
+        self.replay_common.add(common.reshape(-1, self.spec.disc_common_size))
+
+        discs = self.disc_int + [self.disc_common]
+        replays = self.replay_int + [self.replay_common]
+        sums: dict[str, float] = {}
+        for _ in range(d.updates_per_iter):
+            for k, (disc, opt, replay, name) in enumerate(zip(discs, self.disc_opts, replays, self.disc_names)):
+                if k < len(self.fighters):
+                    real = self.demo.sample_interaction(k, d.batch_size, self.gen)
+                else:
+                    real = self.demo.sample_common(d.batch_size, self.gen)
+                fake = replay.sample(d.batch_size, self.gen)
+                loss, m = disc_loss(
+                    disc, real.to(dev), fake.to(dev), d.reward_form, d.w_gp, d.w_logit_reg, d.w_weight_decay
+                )
+                opt.zero_grad(set_to_none=True)
+                loss.backward()
+                opt.step()
+                for key, v in m.items():
+                    sums[f"disc/{name}/{key}"] = sums.get(f"disc/{name}/{key}", 0.0) + v.item()
+        return {k: v / d.updates_per_iter for k, v in sums.items()}
+
+    # =========================================================================================
+    # Step 4: MAPPO update
+    # =========================================================================================
+
+    def update_policies(self, roll: Rollout, rewards: torch.Tensor) -> dict[str, float]:
+        p = self.cfg.ppo
+        adv, ret = gae(rewards, roll.values, roll.next_values, roll.terminated, roll.done[..., None], p.gamma, p.gae_lambda)
+        valid = roll.valid.reshape(-1)
+        flat = lambda x: x.reshape((-1,) + x.shape[2:])[valid]  # noqa: E731
+        batch = {
+            "obs": flat(roll.obs),
+            "actions": flat(roll.actions),
+            "logp": flat(roll.logp),
+            "advantages": flat(adv),
+            "returns": flat(ret),
+        }
+        if batch["obs"].shape[0] < p.minibatches:
+            return {}
+        return ppo_update(
+            self.actors, self.critic, self.actor_opts, self.critic_opt, self.value_norm, batch, self.hp, self.fighters, self.gen
+        )
+
+    def update_normalizers(self, roll: Rollout) -> None:
+        obs = roll.obs.reshape(-1, len(self.fighters), self.spec.obs_size)[roll.valid.reshape(-1)]
+        for f, actor in enumerate(self.actors):
+            actor.obs_norm.update(obs[:, f])
+        self.critic.obs_norm.update(obs.reshape(-1, self.spec.obs_size))
+
+    # =========================================================================================
+    # One iteration
+    # =========================================================================================
+
+    def train_iteration(self) -> dict[str, float]:
+        t0 = time.perf_counter()
+        roll, metrics = self.rollout()
+        rewards, m = self.disc_rewards(roll)
+        metrics.update(m)
+        t1 = time.perf_counter()
+        metrics.update(self.update_discriminators(roll))
+        t2 = time.perf_counter()
+        metrics.update(self.update_policies(roll, rewards))
+        self.update_normalizers(roll)
+        t3 = time.perf_counter()
+        self.iteration += 1
+        total = t3 - t0
+        metrics["perf/disc_update_s"] = t2 - t1
+        metrics["perf/ppo_update_s"] = t3 - t2
+        metrics["perf/iteration_s"] = total
+        metrics["perf/env_steps_per_s"] = roll.obs.shape[0] * roll.obs.shape[1] / total
+        return metrics
+
+    # =========================================================================================
+    # Checkpoints
+    # =========================================================================================
+
+    def state_dict(self) -> dict:
+        return {
+            "format": CHECKPOINT_FORMAT,
+            "run_id": self.run_id,
+            "iteration": self.iteration,
+            "env_steps": self.env_steps,
+            "config": self.cfg.to_dict(),
+            "config_hash": self.cfg.hash(),
+            "arena_sha256": self.arena_sha256,
+            "actors": [a.state_dict() for a in self.actors],
+            "critic": self.critic.state_dict(),
+            "value_norm": self.value_norm.state_dict(),
+            "disc_int": [m.state_dict() for m in self.disc_int],
+            "disc_common": self.disc_common.state_dict(),
+            "actor_opts": [o.state_dict() for o in self.actor_opts],
+            "critic_opt": self.critic_opt.state_dict(),
+            "disc_opts": [o.state_dict() for o in self.disc_opts],
+            "replay_int": [r.state_dict() for r in self.replay_int],
+            "replay_common": self.replay_common.state_dict(),
+            "env": self.env.state_dict(),
+            "rng": {
+                "gen": self.gen.get_state(),
+                "torch": torch.get_rng_state(),
+                "numpy": np.random.get_state(),
+            },
+            "policy": self.policy_payload(),
+        }
+
+    def load_state_dict(self, state: dict) -> None:
+        if state.get("format") != CHECKPOINT_FORMAT:
+            raise ValueError(f"not an AIP checkpoint: format {state.get('format')!r}, expected {CHECKPOINT_FORMAT!r}")
+        if state["arena_sha256"] != self.arena_sha256:
+            raise ValueError(
+                f"the checkpoint was trained on arena {state['arena_sha256'][:12]}, this arena is {self.arena_sha256[:12]}"
+            )
+        self.iteration = state["iteration"]
+        self.env_steps = state["env_steps"]
+        for a, s in zip(self.actors, state["actors"]):
+            a.load_state_dict(s)
+        self.critic.load_state_dict(state["critic"])
+        self.value_norm.load_state_dict(state["value_norm"])
+        for m, s in zip(self.disc_int, state["disc_int"]):
+            m.load_state_dict(s)
+        self.disc_common.load_state_dict(state["disc_common"])
+        for o, s in zip(self.actor_opts, state["actor_opts"]):
+            o.load_state_dict(s)
+        self.critic_opt.load_state_dict(state["critic_opt"])
+        for o, s in zip(self.disc_opts, state["disc_opts"]):
+            o.load_state_dict(s)
+        for r, s in zip(self.replay_int, state["replay_int"]):
+            r.load_state_dict(s)
+        self.replay_common.load_state_dict(state["replay_common"])
+        self.env.load_state_dict(state["env"])
+        self.raw = self.env.gather()
+        self.gen.set_state(state["rng"]["gen"])
+        torch.set_rng_state(state["rng"]["torch"])
+        np.random.set_state(state["rng"]["numpy"])
+
+    def policy_payload(self) -> dict:
+        """Everything the exporter needs, and nothing to train with (small)."""
+        L = self.env.layout
+        from aip import names
+
+        return {
+            "format": POLICY_FORMAT,
+            "run_id": self.run_id,
+            "fighters": list(self.fighters),
+            "iteration": self.iteration,
+            "env_steps": self.env_steps,
+            "actors": [{k: v.cpu() for k, v in a.state_dict().items()} for a in self.actors],
+            "actor_hidden": list(self.cfg.ppo.actor_hidden),
+            "obs_size": self.spec.obs_size,
+            "act_size": self.env.act_size,
+            "feature_spec": self.spec.to_dict(),
+            "feature_layout": self.spec.layout(),
+            "raw_layout": {
+                f.name: {
+                    "qpos_idx": f.qpos_idx.tolist(),
+                    "qvel_idx": f.qvel_idx.tolist(),
+                    "body_ids": f.body_ids.tolist(),
+                    "actuator_ids": f.actuator_ids.tolist(),
+                }
+                for f in L.fighters
+            },
+            "action_mapping": {
+                "function": "aip.features.action_to_ctrl",
+                "ctrl_low": {f.name: f.ctrl_low.tolist() for f in L.fighters},
+                "ctrl_high": {f.name: f.ctrl_high.tolist() for f in L.fighters},
+                "actuators": list(names.ACTUATORS),
+            },
+            "bodies": list(names.BODIES),
+            "joints": list(names.JOINTS),
+            "policy_hz": self.cfg.sim.policy_hz,
+            "sim_dt_s": self.cfg.sim.sim_dt_s,
+            "substeps": self.cfg.derived.substeps,
+            "reward_form": self.cfg.disc.reward_form,
+            "config": self.cfg.to_dict(),
+            "config_hash": self.cfg.hash(),
+            "arena_sha256": self.arena_sha256,
+        }

@@ -1,0 +1,376 @@
+"""Training configuration: one typed `TrainConfig`, loaded from TOML, overridable from the CLI.
+
+Every field carries a one-line doc (the string literal under it, read by `field_docs`) and its
+unit in its name (`sim_dt_s`, `policy_hz`, `episode_s`). Derived values (substeps, steps per
+episode, batch sizes) are computed once, in `Derived`.
+
+    cfg = load_config("trainer/configs/smoke.toml", overrides=["ppo.lr=1e-4"])
+    cfg.derived.substeps        # 4 for 120 Hz physics and a 30 Hz policy
+"""
+
+from __future__ import annotations
+
+import ast
+import dataclasses
+import hashlib
+import json
+import math
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, get_type_hints
+
+
+class ConfigError(ValueError):
+    """A configuration file or override that does not fit `TrainConfig`."""
+
+
+# ---------------------------------------------------------------------------------------------
+# Sections
+# ---------------------------------------------------------------------------------------------
+
+
+@dataclass
+class SimConfig:
+    sim_dt_s: float = 1.0 / 120.0
+    """physics time step; must equal the arena model's `opt.timestep`"""
+    policy_hz: float = 30.0
+    """policy (control) rate; 1 / (sim_dt_s * policy_hz) must be a whole number of substeps"""
+    num_threads: int = 2
+    """threads of the batched MuJoCo stepper (mujoco.batch.Batch)"""
+    arena_xml: str = ""
+    """arena MJCF path; empty: the character package's `aip.character.arena_xml()`"""
+
+
+@dataclass
+class EnvConfig:
+    num_envs: int = 64
+    """parallel arena copies (each holds both fighters)"""
+    episode_s: float = 15.0
+    """episode length before truncation"""
+    rsi_interaction_frac: float = 0.5
+    """fraction of resets drawn from one frame of the interaction set (both fighters)"""
+    rsi_distance_m: list[float] = field(default_factory=lambda: [1.0, 2.0])
+    """[min, max] root distance of fighters placed face to face from the single-actor set"""
+    rsi_root_height_offset_m: float = 0.0
+    """added to the root height of every reference-state reset (to avoid initial floor contact)"""
+    fall_contact_margin_m: float = 0.01
+    """a non-foot geom whose lowest point is below this height touches the floor: the bout ends"""
+    task_w_facing: float = 0.0
+    """weight of the optional task term: cosine of the angle between heading and opponent"""
+    task_w_distance: float = 0.0
+    """weight of the optional task term: exp(-(d - task_distance_m)^2 / 0.25) of root distance"""
+    task_distance_m: float = 1.2
+    """preferred root distance of the distance task term"""
+    data_source: str = "dataset"
+    """'dataset': aip.motion.dataset sets (built if the cache is empty); 'synthetic': made-up clips"""
+
+
+@dataclass
+class DiscConfig:
+    hidden: list[int] = field(default_factory=lambda: [1024, 512])
+    """hidden layer widths of every discriminator MLP (ReLU)"""
+    lr: float = 1e-5
+    """Adam learning rate of the discriminators"""
+    reward_form: str = "bce"
+    """'bce': r = -log(1 - sigmoid(logit)) clipped; 'lsgan': r = max(0, 1 - 0.25 (logit - 1)^2)"""
+    reward_max: float = 10.0
+    """clip of the BCE reward form (unused by lsgan)"""
+    w_gp: float = 5.0
+    """gradient penalty weight on dataset samples (AMP: 5 for BCE, 10 for LSGAN)"""
+    w_logit_reg: float = 0.01
+    """weight of the squared weights of the logit layer"""
+    w_weight_decay: float = 1e-4
+    """weight of the squared weights of all hidden layers"""
+    replay_size: int = 200_000
+    """agent transitions kept per discriminator for its 'fake' batches"""
+    batch_size: int = 512
+    """dataset samples (and as many agent samples) per discriminator minibatch"""
+    updates_per_iter: int = 16
+    """discriminator minibatch steps per training iteration"""
+    w_int: float = 0.5
+    """weight of the interaction discriminator's reward"""
+    w_style: float = 0.5
+    """weight of the common motion prior's reward"""
+
+
+@dataclass
+class PPOConfig:
+    actor_hidden: list[int] = field(default_factory=lambda: [1024, 512])
+    """hidden layer widths of each fighter's actor MLP (ReLU)"""
+    critic_hidden: list[int] = field(default_factory=lambda: [1024, 512])
+    """hidden layer widths of the centralised critic MLP (ReLU)"""
+    action_std: float = 0.055
+    """fixed standard deviation of the Gaussian policy, in normalised action units"""
+    actor_lr: float = 2e-5
+    """Adam learning rate of the actors"""
+    critic_lr: float = 1e-4
+    """Adam learning rate of the critic"""
+    horizon_steps: int = 32
+    """policy steps per env collected per iteration"""
+    epochs: int = 5
+    """passes over each rollout"""
+    minibatches: int = 4
+    """minibatches per epoch"""
+    gamma: float = 0.99
+    """discount per policy step"""
+    gae_lambda: float = 0.95
+    """GAE lambda"""
+    clip: float = 0.2
+    """PPO ratio clip"""
+    value_coef: float = 1.0
+    """weight of the critic loss (the critic has its own optimiser; kept for the log scale)"""
+    bound_coef: float = 10.0
+    """weight of the penalty on action means outside [-1, 1]"""
+    max_grad_norm: float = 1.0
+    """gradient norm clip of actors and critic"""
+    value_norm_beta: float = 0.995
+    """decay of the running return mean/variance of the value normaliser"""
+
+
+@dataclass
+class RunConfig:
+    name: str = "run"
+    """run name; the run folder is runs/<name>-<timestamp>/"""
+    runs_dir: str = "runs"
+    """parent folder of run folders"""
+    seed: int = 0
+    """seed of torch, numpy and the environment's resets"""
+    device: str = "cpu"
+    """'cpu', 'cuda' or 'auto' (CUDA when present); the simulator always runs on the CPU"""
+    torch_threads: int = 2
+    """torch intra-op threads"""
+    iterations: int = 1000
+    """training iterations (rollout + discriminator update + PPO update)"""
+    checkpoint_every_iters: int = 50
+    """iterations between atomic checkpoints (one is also written at the end)"""
+    snapshot_every_iters: int = 0
+    """iterations between kept policy snapshots policy_<iter>.pt; 0: none"""
+    log_every_iters: int = 1
+    """iterations between TensorBoard writes"""
+    progress_bar: bool = True
+    """show a tqdm progress bar"""
+
+
+SECTIONS: dict[str, type] = {
+    "sim": SimConfig,
+    "env": EnvConfig,
+    "disc": DiscConfig,
+    "ppo": PPOConfig,
+    "run": RunConfig,
+}
+
+
+# ---------------------------------------------------------------------------------------------
+# Derived values, computed once
+# ---------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Derived:
+    substeps: int
+    """physics steps per policy step"""
+    policy_dt_s: float
+    """policy step length"""
+    episode_steps: int
+    """policy steps per episode before truncation"""
+    batch_env_steps: int
+    """env steps per iteration (num_envs * horizon_steps); each holds both fighters"""
+    minibatch_env_steps: int
+    """env steps per PPO minibatch"""
+
+
+@dataclass
+class TrainConfig:
+    sim: SimConfig = field(default_factory=SimConfig)
+    env: EnvConfig = field(default_factory=EnvConfig)
+    disc: DiscConfig = field(default_factory=DiscConfig)
+    ppo: PPOConfig = field(default_factory=PPOConfig)
+    run: RunConfig = field(default_factory=RunConfig)
+
+    @property
+    def derived(self) -> Derived:
+        ratio = 1.0 / (self.sim.sim_dt_s * self.sim.policy_hz)
+        substeps = round(ratio)
+        batch = self.env.num_envs * self.ppo.horizon_steps
+        return Derived(
+            substeps=substeps,
+            policy_dt_s=substeps * self.sim.sim_dt_s,
+            episode_steps=max(1, round(self.env.episode_s * self.sim.policy_hz)),
+            batch_env_steps=batch,
+            minibatch_env_steps=batch // self.ppo.minibatches,
+        )
+
+    def to_dict(self) -> dict[str, dict[str, Any]]:
+        return dataclasses.asdict(self)
+
+    def hash(self) -> str:
+        """sha256 (first 16 hex digits) of the resolved config, as canonical JSON."""
+        text = json.dumps(self.to_dict(), sort_keys=True, separators=(",", ":"))
+        return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+# ---------------------------------------------------------------------------------------------
+# Validation
+# ---------------------------------------------------------------------------------------------
+
+
+def validate(cfg: TrainConfig) -> None:
+    """Raise ConfigError on values that cannot work together."""
+    ratio = 1.0 / (cfg.sim.sim_dt_s * cfg.sim.policy_hz)
+    if abs(ratio - round(ratio)) > 1e-6 or round(ratio) < 1:
+        raise ConfigError(
+            f"1 / (sim.sim_dt_s * sim.policy_hz) must be a whole number of substeps, got {ratio:.4f}"
+        )
+    if cfg.disc.reward_form not in ("bce", "lsgan"):
+        raise ConfigError(f"disc.reward_form must be 'bce' or 'lsgan', got {cfg.disc.reward_form!r}")
+    if cfg.env.data_source not in ("dataset", "synthetic"):
+        raise ConfigError(
+            f"env.data_source must be 'dataset' or 'synthetic', got {cfg.env.data_source!r}"
+        )
+    if cfg.run.device not in ("cpu", "cuda", "auto"):
+        raise ConfigError(f"run.device must be 'cpu', 'cuda' or 'auto', got {cfg.run.device!r}")
+    lo, hi = cfg.env.rsi_distance_m if len(cfg.env.rsi_distance_m) == 2 else (None, None)
+    if lo is None or not 0 < lo <= hi:
+        raise ConfigError(
+            f"env.rsi_distance_m must be [min, max] with 0 < min <= max, got {cfg.env.rsi_distance_m}"
+        )
+    if not 0.0 <= cfg.env.rsi_interaction_frac <= 1.0:
+        raise ConfigError(
+            f"env.rsi_interaction_frac must be in [0, 1], got {cfg.env.rsi_interaction_frac}"
+        )
+    batch = cfg.env.num_envs * cfg.ppo.horizon_steps
+    if cfg.ppo.minibatches < 1 or batch % cfg.ppo.minibatches:
+        raise ConfigError(
+            f"env.num_envs * ppo.horizon_steps ({batch}) must divide into ppo.minibatches "
+            f"({cfg.ppo.minibatches}) equal minibatches"
+        )
+    for name in ("num_envs", "horizon_steps", "epochs", "batch_size", "replay_size", "iterations"):
+        for section in (cfg.env, cfg.ppo, cfg.disc, cfg.run):
+            if hasattr(section, name) and getattr(section, name) < 1:
+                raise ConfigError(f"{name} must be >= 1, got {getattr(section, name)}")
+    if not math.isfinite(cfg.ppo.action_std) or cfg.ppo.action_std <= 0:
+        raise ConfigError(f"ppo.action_std must be > 0, got {cfg.ppo.action_std}")
+
+
+# ---------------------------------------------------------------------------------------------
+# Loading: TOML file, then --set overrides
+# ---------------------------------------------------------------------------------------------
+
+
+def field_docs(section_cls: type) -> dict[str, str]:
+    """The one-line doc strings under the fields of a section dataclass."""
+    import inspect
+
+    tree = ast.parse(inspect.getsource(section_cls))
+    docs: dict[str, str] = {}
+    body = tree.body[0].body  # type: ignore[attr-defined]
+    for node, nxt in zip(body, body[1:]):
+        if isinstance(node, ast.AnnAssign) and isinstance(nxt, ast.Expr):
+            if isinstance(nxt.value, ast.Constant) and isinstance(nxt.value.value, str):
+                docs[node.target.id] = nxt.value.value  # type: ignore[union-attr]
+    return docs
+
+
+def _valid_keys() -> list[str]:
+    return [f"{s}.{f.name}" for s, cls in SECTIONS.items() for f in dataclasses.fields(cls)]
+
+
+def _coerce(key: str, value: Any, hint: Any) -> Any:
+    """Check (and widen int to float) a value against the field's type hint."""
+    origin = getattr(hint, "__origin__", None)
+    if hint is float and isinstance(value, int) and not isinstance(value, bool):
+        return float(value)
+    if origin is list:
+        (item,) = hint.__args__
+        if not isinstance(value, list):
+            raise ConfigError(f"{key} must be a list of {item.__name__}, got {value!r}")
+        return [_coerce(f"{key}[]", v, item) for v in value]
+    if hint in (int, float, str, bool):
+        if isinstance(value, bool) != (hint is bool) or not isinstance(value, hint):
+            raise ConfigError(f"{key} must be {hint.__name__}, got {value!r}")
+        return value
+    raise ConfigError(f"{key}: unsupported type {hint}")
+
+
+def _apply(cfg: TrainConfig, key: str, value: Any, where: str) -> None:
+    section_name, _, name = key.partition(".")
+    section = getattr(cfg, section_name, None) if section_name in SECTIONS else None
+    if section is None or not name or name not in {f.name for f in dataclasses.fields(section)}:
+        raise ConfigError(
+            f"unknown config key {key!r} ({where}); valid keys: {', '.join(_valid_keys())}"
+        )
+    hint = get_type_hints(type(section))[name]
+    setattr(section, name, _coerce(key, value, hint))
+
+
+def parse_override(text: str) -> tuple[str, Any]:
+    """'ppo.lr=1e-4' -> ('ppo.lr', 1e-4); the value is read as TOML, else as a bare string."""
+    key, sep, raw = text.partition("=")
+    if not sep:
+        raise ConfigError(f"--set expects key=value, got {text!r}")
+    key, raw = key.strip(), raw.strip()
+    try:
+        value = tomllib.loads(f"v = {raw}")["v"]
+    except tomllib.TOMLDecodeError:
+        value = raw
+    return key, value
+
+
+def config_from_dict(data: dict[str, Any], where: str = "dict") -> TrainConfig:
+    cfg = TrainConfig()
+    for section_name, section in data.items():
+        if not isinstance(section, dict):
+            raise ConfigError(
+                f"top-level key {section_name!r} ({where}) must be a section; "
+                f"valid sections: {', '.join(SECTIONS)}"
+            )
+        for name, value in section.items():
+            _apply(cfg, f"{section_name}.{name}", value, where)
+    return cfg
+
+
+def load_config(path: str | Path | None, overrides: list[str] = ()) -> TrainConfig:
+    """Defaults, then the TOML file (if any), then `key=value` overrides; validated."""
+    data: dict[str, Any] = {}
+    if path is not None:
+        with open(path, "rb") as f:
+            data = tomllib.load(f)
+    cfg = config_from_dict(data, where=str(path))
+    for text in overrides:
+        key, value = parse_override(text)
+        _apply(cfg, key, value, where=f"--set {text}")
+    validate(cfg)
+    return cfg
+
+
+# ---------------------------------------------------------------------------------------------
+# Writing the resolved config (TOML, with the docs as comments)
+# ---------------------------------------------------------------------------------------------
+
+
+def _toml_value(value: Any) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, (int, float)):
+        return repr(value)
+    if isinstance(value, str):
+        return json.dumps(value)
+    if isinstance(value, list):
+        return "[" + ", ".join(_toml_value(v) for v in value) + "]"
+    raise TypeError(f"cannot write {value!r} as TOML")
+
+
+def to_toml(cfg: TrainConfig) -> str:
+    lines = [f"# resolved TrainConfig, hash {cfg.hash()}"]
+    for section_name, cls in SECTIONS.items():
+        docs = field_docs(cls)
+        lines.append(f"\n[{section_name}]")
+        for f in dataclasses.fields(cls):
+            lines.append(f"# {docs.get(f.name, '')}")
+            lines.append(f"{f.name} = {_toml_value(getattr(getattr(cfg, section_name), f.name))}")
+    return "\n".join(lines) + "\n"
+
+
+def write_config(cfg: TrainConfig, path: str | Path) -> None:
+    Path(path).write_text(to_toml(cfg))

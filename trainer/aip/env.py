@@ -1,0 +1,470 @@
+"""The two-boxer arena, stepped as a batch of parallel copies on the CPU (mujoco.batch).
+
+Environment contract (what a GPU backend, e.g. MuJoCo Warp, would implement the same way):
+
+    env = ArenaEnv(cfg, model, reset_pool)
+    state = env.reset(seed)          # every copy, reference-state initialised
+    state = env.step(actions)        # actions (N, F, A) torch, normalised to [-1, 1]
+
+    state.raw        RawState with a fighter axis: qpos (N, F, 35), qvel (N, F, 34),
+                     xpos (N, F, B, 3); the state the policy acts on next (after auto-reset)
+    state.next_raw   the state each copy reached by this step, before any reset (for the
+                     discriminators' transitions and for bootstrapping truncated episodes)
+    state.task       (N, F) optional task reward terms, already weighted
+    state.terminated (N, F) fighter f fell (or the copy's simulation failed): no bootstrap
+    state.done       (N,) the episode ended for any reason (either fell, time, failure);
+                     done copies were reset in this call
+    state.truncated  (N,) the episode ran out of time
+    state.episode_steps (N,) policy steps the episode had lasted when it ended (0 if not done)
+    state.sim_failed (N,) MuJoCo raised in the copy (counted and reset, never fatal)
+
+F = 2 fighters in `aip.names.FIGHTERS` order. Physics runs at 1 / sim_dt_s, the policy at
+policy_hz, `substeps` physics steps per env step (derived once in TrainConfig.derived). The
+episode ends when a geom of a body other than the feet touches the floor (its lowest point,
+computed from its shape and pose, is below `fall_contact_margin_m` above the floor plane z = 0),
+or when it has lasted `episode_s`. Both fighters are reset together (they share one world).
+
+`state_dict()` / `load_state_dict()` hold the full MuJoCo integration state of every copy, the
+episode counters and the reset RNG: a resumed run continues exactly.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from types import ModuleType
+
+import mujoco
+import mujoco.batch
+import numpy as np
+import torch
+
+from aip import features as feat
+from aip.config import TrainConfig
+from aip.features import FeatureSpec, RawState
+
+# forward stages computed after every step and reset: body poses (and velocities) at the new state
+STAGE = mujoco.mjtStage.mjSTAGE_VEL
+
+# ---------------------------------------------------------------------------------------------
+# Names -> ids, looked up once
+# ---------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class FighterIds:
+    """Where one fighter lives in the arena model's arrays."""
+
+    name: str
+    qpos_idx: np.ndarray  # (35,) root pos, root quat, hinges
+    qvel_idx: np.ndarray  # (34,)
+    body_ids: np.ndarray  # (B,) in names.BODIES order
+    actuator_ids: np.ndarray  # (A,) in names.ACTUATORS order
+    ctrl_low: np.ndarray  # (A,)
+    ctrl_high: np.ndarray  # (A,)
+    fall_geom_ids: np.ndarray  # geoms of the non-foot bodies
+    glove_geom_ids: np.ndarray  # geoms named in names.GLOVE_GEOMS (may be empty)
+
+
+@dataclass(frozen=True)
+class ArenaLayout:
+    fighters: tuple[FighterIds, ...]
+    spec: FeatureSpec
+    hand_rows: tuple[int, ...]  # rows of RawState.xpos holding the hands
+
+    @staticmethod
+    def from_model(model: mujoco.MjModel, names: ModuleType) -> "ArenaLayout":
+        def lookup(kind: str, name: str) -> int:
+            i = mujoco.mj_name2id(model, getattr(mujoco.mjtObj, f"mjOBJ_{kind.upper()}"), name)
+            if i < 0:
+                raise KeyError(f"the arena model has no {kind} named {name!r}")
+            return i
+
+        fighters = []
+        for f in names.FIGHTERS:
+            root = lookup("body", names.prefixed(f, names.BODIES[0]))
+            free = model.body_jntadr[root]
+            if model.body_jntnum[root] < 1 or model.jnt_type[free] != mujoco.mjtJoint.mjJNT_FREE:
+                raise ValueError(f"body {names.prefixed(f, names.BODIES[0])!r} must carry a free joint first")
+            hinges = [lookup("joint", names.prefixed(f, j)) for j in names.JOINTS]
+            qpos_idx = np.r_[model.jnt_qposadr[free] + np.arange(7), model.jnt_qposadr[hinges]]
+            qvel_idx = np.r_[model.jnt_dofadr[free] + np.arange(6), model.jnt_dofadr[hinges]]
+            body_ids = np.array([lookup("body", names.prefixed(f, b)) for b in names.BODIES])
+            act_ids = np.array([lookup("actuator", names.prefixed(f, a)) for a in names.ACTUATORS])
+            foot_ids = {lookup("body", names.prefixed(f, b)) for b in names.FOOT_BODIES}
+            non_foot = set(body_ids.tolist()) - foot_ids
+            fall_geoms = np.array([g for g in range(model.ngeom) if model.geom_bodyid[g] in non_foot])
+            gloves = [names.prefixed(f, g) for g in getattr(names, "GLOVE_GEOMS", ())]
+            glove_ids = np.array([lookup("geom", g) for g in gloves], dtype=int)
+            lo, hi = model.actuator_ctrlrange[act_ids].T
+            fighters.append(
+                FighterIds(f, qpos_idx, qvel_idx, body_ids, act_ids, lo.copy(), hi.copy(), fall_geoms, glove_ids)
+            )
+        spec = FeatureSpec(
+            num_joints=len(names.JOINTS),
+            num_bodies=len(names.BODIES),
+            key_body_ids=tuple(names.BODIES.index(b) for b in names.KEY_BODIES),
+        )
+        hand_rows = tuple(names.BODIES.index(b) for b in names.HAND_BODIES)
+        return ArenaLayout(tuple(fighters), spec, hand_rows)
+
+
+def load_arena(cfg: TrainConfig) -> tuple[mujoco.MjModel, bytes]:
+    """The arena model and the bytes of its MJCF file (hashed into checkpoints)."""
+    if cfg.sim.arena_xml:
+        path = cfg.sim.arena_xml
+    else:
+        from aip import character
+
+        path = str(character.ASSET_DIR / "arena.xml")
+    with open(path, "rb") as f:
+        xml = f.read()
+    model = mujoco.MjModel.from_xml_path(path)
+    if abs(model.opt.timestep - cfg.sim.sim_dt_s) > 1e-9:
+        raise ValueError(
+            f"sim.sim_dt_s is {cfg.sim.sim_dt_s} but the arena {path} has timestep {model.opt.timestep}"
+        )
+    return model, xml
+
+
+# ---------------------------------------------------------------------------------------------
+# Reference states to reset from
+# ---------------------------------------------------------------------------------------------
+
+
+@dataclass
+class ResetPool:
+    """Frames to initialise episodes from (reference state initialisation).
+
+    single_qpos (M, 35), single_qvel (M, 34), single_w (M,) sampling weights;
+    pair_qpos (P, F, 35), pair_qvel (P, F, 34), pair_w (P,): both fighters from one frame.
+    """
+
+    single_qpos: np.ndarray
+    single_qvel: np.ndarray
+    single_w: np.ndarray
+    pair_qpos: np.ndarray
+    pair_qvel: np.ndarray
+    pair_w: np.ndarray
+
+
+def yaw_quat(yaw: np.ndarray) -> np.ndarray:
+    """(n,) yaw angles -> (n, 4) wxyz quaternions about +z."""
+    return np.stack([np.cos(yaw / 2), np.zeros_like(yaw), np.zeros_like(yaw), np.sin(yaw / 2)], -1)
+
+
+def quat_mul_np(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    aw, ax, ay, az = np.moveaxis(a, -1, 0)
+    bw, bx, by, bz = np.moveaxis(b, -1, 0)
+    return np.stack(
+        [
+            aw * bw - ax * bx - ay * by - az * bz,
+            aw * bx + ax * bw + ay * bz - az * by,
+            aw * by - ax * bz + ay * bw + az * bx,
+            aw * bz + ax * by - ay * bx + az * bw,
+        ],
+        -1,
+    )
+
+
+def heading_np(quat: np.ndarray) -> np.ndarray:
+    c, s = feat.heading_cos_sin(torch.from_numpy(quat))
+    return np.arctan2(s.numpy(), c.numpy())
+
+
+def rotate_z(v: np.ndarray, yaw: np.ndarray) -> np.ndarray:
+    c, s = np.cos(yaw), np.sin(yaw)
+    return np.stack([c * v[..., 0] - s * v[..., 1], s * v[..., 0] + c * v[..., 1], v[..., 2]], -1)
+
+
+def place(qpos: np.ndarray, qvel: np.ndarray, yaw: np.ndarray, xy: np.ndarray, pivot_xy: np.ndarray):
+    """Turn a fighter state by yaw about pivot_xy, then move the pivot to xy. (n, 35), (n, 34)."""
+    qpos, qvel = qpos.copy(), qvel.copy()
+    rel = qpos[:, 0:3].copy()
+    rel[:, 0:2] -= pivot_xy
+    pos = rotate_z(rel, yaw)
+    pos[:, 0:2] += xy
+    qpos[:, 0:3] = pos
+    quat = quat_mul_np(yaw_quat(yaw), qpos[:, 3:7])
+    qpos[:, 3:7] = quat / np.linalg.norm(quat, axis=-1, keepdims=True)
+    qvel[:, 0:3] = rotate_z(qvel[:, 0:3], yaw)  # world linear velocity; angular is local
+    return qpos, qvel
+
+
+# ---------------------------------------------------------------------------------------------
+# The environment
+# ---------------------------------------------------------------------------------------------
+
+
+@dataclass
+class EnvState:
+    raw: RawState
+    next_raw: RawState
+    task: torch.Tensor
+    terminated: torch.Tensor
+    done: torch.Tensor
+    truncated: torch.Tensor
+    episode_steps: torch.Tensor
+    sim_failed: torch.Tensor
+
+
+class ArenaEnv:
+    def __init__(self, cfg: TrainConfig, model: mujoco.MjModel, pool: ResetPool, names: ModuleType | None = None):
+        if names is None:
+            from aip import names
+        self.cfg = cfg
+        self.model = model
+        self.pool = pool
+        self.layout = ArenaLayout.from_model(model, names)
+        self.spec = self.layout.spec
+        self.num_envs = cfg.env.num_envs
+        self.num_fighters = len(self.layout.fighters)
+        self.act_size = len(self.layout.fighters[0].actuator_ids)
+        d = cfg.derived
+        self.substeps = d.substeps
+        self.episode_steps_max = d.episode_steps
+
+        # persistent: one MjData per copy, so that the position and velocity stages computed at
+        # the end of a step (to read body poses at the new state) are reused by the next step
+        self.batch = mujoco.batch.Batch(model, self.num_envs, cfg.sim.num_threads, persistent=True)
+        self.qpos = self.batch.bind("qpos")
+        self.qvel = self.batch.bind("qvel")
+        self.ctrl = self.batch.bind("ctrl")
+        self.xpos = self.batch.bind("xpos")
+        self.geom_xpos = self.batch.bind("geom_xpos")
+        self.geom_xmat = self.batch.bind("geom_xmat")
+
+        # gathered index arrays, fighter axis first
+        L = self.layout.fighters
+        self._qpos_idx = np.stack([f.qpos_idx for f in L])  # (F, 35)
+        self._qvel_idx = np.stack([f.qvel_idx for f in L])
+        self._body_idx = np.stack([f.body_ids for f in L])  # (F, B)
+        self._act_idx = np.stack([f.actuator_ids for f in L])  # (F, A)
+        self.ctrl_low = torch.from_numpy(np.stack([f.ctrl_low for f in L])).float()  # (F, A)
+        self.ctrl_high = torch.from_numpy(np.stack([f.ctrl_high for f in L])).float()
+        self._fall_geoms = [f.fall_geom_ids for f in L]
+        self._geom_type = model.geom_type
+        self._geom_size = model.geom_size
+        self._geom_rbound = model.geom_rbound
+
+        self._single_cdf = _cdf(pool.single_w)
+        self._pair_cdf = _cdf(pool.pair_w)
+        self.rng = np.random.default_rng(cfg.run.seed)
+        self.steps = np.zeros(self.num_envs, dtype=np.int64)
+        self.sim_failures = 0
+
+    # --- raw state ------------------------------------------------------------------------
+
+    def gather(self) -> RawState:
+        """RawState (N, F, ...) of the batch as it is now, float32 torch."""
+        qpos = self.qpos[:, self._qpos_idx]
+        qvel = self.qvel[:, self._qvel_idx]
+        xpos = self.xpos[:, self._body_idx]
+        return RawState(
+            torch.from_numpy(qpos).float(), torch.from_numpy(qvel).float(), torch.from_numpy(xpos).float()
+        )
+
+    # --- falls ----------------------------------------------------------------------------
+
+    def lowest_point(self, geom_ids: np.ndarray) -> np.ndarray:
+        """(N, G) height of the lowest point of each geom, from its shape and pose."""
+        z = self.geom_xpos[:, geom_ids, 2]
+        R = self.geom_xmat[:, geom_ids]  # (N, G, 9) row-major: R[6:9] is the world-z row
+        size = self._geom_size[geom_ids]
+        gtype = self._geom_type[geom_ids]
+        rz = np.abs(R[..., 6:9])
+        G = mujoco.mjtGeom
+        ext = np.where(
+            gtype == G.mjGEOM_SPHERE,
+            size[:, 0],
+            np.where(
+                gtype == G.mjGEOM_CAPSULE,
+                size[:, 0] + size[:, 1] * rz[..., 2],
+                np.where(
+                    gtype == G.mjGEOM_BOX,
+                    (rz * size).sum(-1),
+                    np.where(
+                        gtype == G.mjGEOM_CYLINDER,
+                        size[:, 0] * np.sqrt(np.clip(1 - rz[..., 2] ** 2, 0, 1)) + size[:, 1] * rz[..., 2],
+                        np.where(
+                            gtype == G.mjGEOM_ELLIPSOID,
+                            np.sqrt(((rz * size) ** 2).sum(-1)),
+                            self._geom_rbound[geom_ids],
+                        ),
+                    ),
+                ),
+            ),
+        )
+        return z - ext
+
+    def fallen(self) -> np.ndarray:
+        """(N, F) bool: a non-foot geom of fighter f touches the floor."""
+        margin = self.cfg.env.fall_contact_margin_m
+        return np.stack([(self.lowest_point(g) < margin).any(-1) for g in self._fall_geoms], -1)
+
+    # --- resets ---------------------------------------------------------------------------
+
+    def _draw(self, cdf: np.ndarray, n: int) -> np.ndarray:
+        """n indices drawn with the probabilities whose cumulative sums are cdf."""
+        return np.minimum(np.searchsorted(cdf, self.rng.random(n) * cdf[-1], side="right"), len(cdf) - 1)
+
+    def _sample_reset(self, n: int) -> tuple[np.ndarray, np.ndarray]:
+        """(n, F, 35) qpos and (n, F, 34) qvel of fresh episodes."""
+        pool, rng, F = self.pool, self.rng, self.num_fighters
+        qpos = np.zeros((n, F, self._qpos_idx.shape[1]))
+        qvel = np.zeros((n, F, self._qvel_idx.shape[1]))
+        has_pairs = len(pool.pair_w) > 0
+        use_pair = rng.random(n) < (self.cfg.env.rsi_interaction_frac if has_pairs else 0.0)
+        yaw = rng.uniform(-np.pi, np.pi, n)
+
+        k = int(use_pair.sum())
+        if k:
+            frame = self._draw(self._pair_cdf, k)
+            pq, pv = pool.pair_qpos[frame], pool.pair_qvel[frame]
+            mid = pq[:, :, 0:2].mean(1)
+            for f in range(F):
+                qpos[use_pair, f], qvel[use_pair, f] = place(pq[:, f], pv[:, f], yaw[use_pair], np.zeros((k, 2)), mid)
+
+        k = n - k
+        if k:
+            lo, hi = self.cfg.env.rsi_distance_m
+            dist = rng.uniform(lo, hi, k)
+            base_yaw = yaw[~use_pair]
+            for f in range(F):
+                frame = self._draw(self._single_cdf, k)
+                sq, sv = pool.single_qpos[frame], pool.single_qvel[frame]
+                # fighter 0 at -d/2 facing +x, fighter 1 at +d/2 facing -x, then turned by base_yaw
+                facing = base_yaw + (0.0 if f == 0 else np.pi)
+                turn = facing - heading_np(sq[:, 3:7])
+                side = -0.5 if f == 0 else 0.5
+                xy = np.stack([np.cos(base_yaw), np.sin(base_yaw)], -1) * (side * dist)[:, None]
+                qpos[~use_pair, f], qvel[~use_pair, f] = place(sq, sv, turn, xy, sq[:, 0:2])
+        qpos[:, :, 2] += self.cfg.env.rsi_root_height_offset_m
+        return qpos, qvel
+
+    def _reset_ids(self, ids: np.ndarray) -> None:
+        if len(ids) == 0:
+            return
+        qpos, qvel = self._sample_reset(len(ids))
+        self.batch.reset(ids, stage=mujoco.mjtStage.mjSTAGE_NONE)
+        rows_q = self.qpos[ids]
+        rows_v = self.qvel[ids]
+        rows_c = self.ctrl[ids]
+        for f in range(self.num_fighters):
+            rows_q[:, self._qpos_idx[f]] = qpos[:, f]
+            rows_v[:, self._qvel_idx[f]] = qvel[:, f]
+            # PD targets start at the pose itself
+            hinge = qpos[:, f, feat.QPOS_JOINTS_START :]
+            lo, hi = self.layout.fighters[f].ctrl_low, self.layout.fighters[f].ctrl_high
+            rows_c[:, self._act_idx[f]] = np.clip(hinge, lo, hi)
+        self.qpos[ids] = rows_q
+        self.qvel[ids] = rows_v
+        self.ctrl[ids] = rows_c
+        self.batch.forward(ids, stage=STAGE)
+        self.steps[ids] = 0
+
+    def reset(self, seed: int | None = None) -> EnvState:
+        if seed is not None:
+            self.rng = np.random.default_rng(seed)
+        self._reset_ids(np.arange(self.num_envs))
+        raw = self.gather()
+        N, F = self.num_envs, self.num_fighters
+        zeros = torch.zeros(N, F)
+        no = torch.zeros(N, dtype=torch.bool)
+        return EnvState(raw, raw, zeros, zeros.bool(), no, no, torch.zeros(N, dtype=torch.long), no)
+
+    # --- task terms (default weight 0) ------------------------------------------------------
+
+    def task_reward(self, raw: RawState) -> torch.Tensor:
+        e = self.cfg.env
+        opp = swap_fighters(raw)
+        r = torch.zeros(raw.qpos.shape[:2])
+        if e.task_w_facing:
+            r = r + e.task_w_facing * feat.facing_cos(raw, opp)
+        if e.task_w_distance:
+            d = feat.root_distance(raw, opp)
+            r = r + e.task_w_distance * torch.exp(-((d - e.task_distance_m) ** 2) / 0.25)
+        return r
+
+    # --- step -----------------------------------------------------------------------------
+
+    def step(self, actions: torch.Tensor) -> EnvState:
+        """Apply normalised actions (N, F, A), step substeps physics steps, auto-reset."""
+        ctrl = feat.action_to_ctrl(actions.detach().cpu().float(), self.ctrl_low, self.ctrl_high).numpy()
+        rows = self.ctrl  # live view of the state rows
+        for f in range(self.num_fighters):
+            rows[:, self._act_idx[f]] = ctrl[:, f]
+
+        failed = np.zeros(self.num_envs, dtype=bool)
+        try:
+            self.batch.step(nstep=self.substeps, stage=STAGE)
+        except mujoco.batch.SimulationError as err:
+            failed[err.ids] = True
+        failed |= ~np.isfinite(self.qpos).all(-1)
+        self.sim_failures += int(failed.sum())
+
+        self.steps += 1
+        next_raw = self.gather()
+        fell = self.fallen() | failed[:, None]
+        truncated = (self.steps >= self.episode_steps_max) & ~fell.any(-1)
+        done = fell.any(-1) | truncated
+        task = self.task_reward(next_raw)
+        episode_steps = np.where(done, self.steps, 0)
+
+        ids = np.flatnonzero(done)
+        self._reset_ids(ids)
+        raw = self.gather() if len(ids) else next_raw
+        if failed.any():  # the failed copies' pre-reset state is not usable data
+            next_raw = RawState(*(torch.where(_rows(torch.from_numpy(failed), t), r, t) for t, r in zip(next_raw, raw)))
+        return EnvState(
+            raw=raw,
+            next_raw=next_raw,
+            task=task.float(),
+            terminated=torch.from_numpy(fell),
+            done=torch.from_numpy(done),
+            truncated=torch.from_numpy(truncated),
+            episode_steps=torch.from_numpy(episode_steps),
+            sim_failed=torch.from_numpy(failed),
+        )
+
+    # --- resume ---------------------------------------------------------------------------
+
+    def state_dict(self) -> dict:
+        return {
+            "sim_state": self.batch.state.copy(),
+            "steps": self.steps.copy(),
+            "rng": self.rng.bit_generator.state,
+            "sim_failures": self.sim_failures,
+        }
+
+    def load_state_dict(self, state: dict) -> None:
+        if state["sim_state"].shape != self.batch.state.shape:
+            raise ValueError(
+                f"saved simulator state has shape {state['sim_state'].shape}, "
+                f"this arena batch {self.batch.state.shape} (num_envs or model changed?)"
+            )
+        self.batch.state[:] = state["sim_state"]
+        self.batch.forward(stage=STAGE)
+        self.steps[:] = state["steps"]
+        self.rng.bit_generator.state = state["rng"]
+        self.sim_failures = state["sim_failures"]
+
+
+def _cdf(weights: np.ndarray) -> np.ndarray:
+    w = np.asarray(weights, dtype=np.float64)
+    if len(w) and (w < 0).any():
+        raise ValueError("reset frame weights must be >= 0")
+    return np.cumsum(w) if len(w) else np.zeros(1)
+
+
+def _rows(mask: torch.Tensor, like: torch.Tensor) -> torch.Tensor:
+    return mask.reshape(mask.shape + (1,) * (like.dim() - 1))
+
+
+def swap_fighters(raw: RawState) -> RawState:
+    """The same state seen from the other fighter: fighter axis (dim 1) reversed (F = 2)."""
+    return RawState(*(t.flip(1) for t in raw))
+
+
+def observations(spec: FeatureSpec, raw: RawState) -> torch.Tensor:
+    """(N, F, obs) observation of every fighter, each against its opponent."""
+    return feat.observation_both(spec, raw)

@@ -1,0 +1,303 @@
+"""Observation and discriminator features, in torch, from raw simulator state.
+
+This module is the single observation function of the project: training calls it on batches
+gathered from `mujoco.batch`, and the exporter puts the very same functions into the ONNX graph.
+Every function here is therefore pure torch on batched tensors (any leading batch shape): no
+numpy, no data-dependent Python control flow, no in-place writes.
+
+Raw state of one fighter (`RawState`), all world frame, z up, MuJoCo's quaternion order wxyz:
+
+    qpos  (..., 7 + J)      root position (3), root quaternion (4), J hinge angles (JOINTS order)
+    qvel  (..., 6 + J)      root linear velocity (world, 3), root angular velocity (root's local
+                            frame, 3, as MuJoCo's free joint), J hinge velocities
+    xpos  (..., B, 3)       world position of each of the fighter's B bodies (BODIES order)
+
+In C++ these are plain slices of `mjData.qpos`, `mjData.qvel` and `mjData.xpos` (after
+`mj_kinematics`), at the fighter's offsets in the arena model.
+
+Feature blocks (sizes for J = 28 hinges and K = 5 key bodies):
+
+    self block (84)      root height 1 | root rotation in heading frame, tangent-normal 6 |
+                         root linear velocity in heading frame 3 | root angular velocity in
+                         heading frame 3 | joint angles J | joint velocities J |
+                         key-body positions relative to the root, heading frame 3K
+    relative block (26)  opponent root position relative to own root, own heading frame 3 |
+                         opponent heading relative to own heading (cos, sin) 2 | opponent key
+                         bodies relative to own root, own heading frame 3K | opponent root
+                         linear and angular velocity, own heading frame 3 + 3
+
+    observation o_s      = self(s) | self(-s) | relative(s, -s)       (194)
+    D_common input       = self(s, t) | self(s, t+1)                  (168)
+    D_int input          = o_s(t) | self(s, t+1)                      (278)
+
+The heading frame is the yaw of the root's forward axis (`FORWARD_AXIS`, +x of the root body):
+features do not change when both fighters are turned together about the vertical axis or moved
+together on the floor (tested).
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+from typing import NamedTuple
+
+import torch
+
+# ---------------------------------------------------------------------------------------------
+# Raw state layout (one fighter)
+# ---------------------------------------------------------------------------------------------
+
+QPOS_ROOT_POS = slice(0, 3)
+QPOS_ROOT_QUAT = slice(3, 7)
+QPOS_JOINTS_START = 7
+QVEL_ROOT_LINVEL = slice(0, 3)
+QVEL_ROOT_ANGVEL = slice(3, 6)
+QVEL_JOINTS_START = 6
+FORWARD_AXIS = "+x"  # the boxer faces +x of its root body (aip.names)
+
+
+class RawState(NamedTuple):
+    """Raw simulator state of one fighter (see the module doc for the layout)."""
+
+    qpos: torch.Tensor
+    qvel: torch.Tensor
+    xpos: torch.Tensor
+
+
+@dataclass(frozen=True)
+class FeatureSpec:
+    """What the feature functions need to know about the character (plain ints, exportable)."""
+
+    num_joints: int
+    """hinge joints per fighter (J)"""
+    num_bodies: int
+    """bodies per fighter (B), the rows of RawState.xpos"""
+    key_body_ids: tuple[int, ...]
+    """rows of RawState.xpos used as key bodies (head, hands, feet)"""
+
+    @property
+    def qpos_size(self) -> int:
+        return QPOS_JOINTS_START + self.num_joints
+
+    @property
+    def qvel_size(self) -> int:
+        return QVEL_JOINTS_START + self.num_joints
+
+    @property
+    def self_size(self) -> int:
+        return 1 + 6 + 3 + 3 + 2 * self.num_joints + 3 * len(self.key_body_ids)
+
+    @property
+    def relative_size(self) -> int:
+        return 3 + 2 + 3 * len(self.key_body_ids) + 3 + 3
+
+    @property
+    def obs_size(self) -> int:
+        return 2 * self.self_size + self.relative_size
+
+    @property
+    def disc_common_size(self) -> int:
+        return 2 * self.self_size
+
+    @property
+    def disc_int_size(self) -> int:
+        return self.obs_size + self.self_size
+
+    def layout(self) -> dict[str, tuple[int, int]]:
+        """Named [start, stop) ranges of the observation vector, for docs and export metadata."""
+        j, k = self.num_joints, len(self.key_body_ids)
+        names = []
+        for who in ("self", "opp"):
+            names += [
+                (f"{who}/root_height", 1),
+                (f"{who}/root_rot_tn", 6),
+                (f"{who}/root_linvel_heading", 3),
+                (f"{who}/root_angvel_heading", 3),
+                (f"{who}/joint_pos", j),
+                (f"{who}/joint_vel", j),
+                (f"{who}/key_body_pos", 3 * k),
+            ]
+        names += [
+            ("rel/root_pos", 3),
+            ("rel/heading_cos_sin", 2),
+            ("rel/key_body_pos", 3 * k),
+            ("rel/root_linvel", 3),
+            ("rel/root_angvel", 3),
+        ]
+        out, start = {}, 0
+        for name, size in names:
+            out[name] = (start, start + size)
+            start += size
+        return out
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+# ---------------------------------------------------------------------------------------------
+# Rotation helpers (wxyz quaternions, explicit components so that they export to ONNX)
+# ---------------------------------------------------------------------------------------------
+
+
+def cross(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
+    ax, ay, az = a[..., 0], a[..., 1], a[..., 2]
+    bx, by, bz = b[..., 0], b[..., 1], b[..., 2]
+    return torch.stack([ay * bz - az * by, az * bx - ax * bz, ax * by - ay * bx], dim=-1)
+
+
+def quat_rotate(q: torch.Tensor, v: torch.Tensor) -> torch.Tensor:
+    """Rotate vectors v (..., 3) by unit quaternions q (..., 4) wxyz."""
+    w = q[..., 0:1]
+    u = q[..., 1:4]
+    t = 2.0 * cross(u, v)
+    return v + w * t + cross(u, t)
+
+
+def quat_axes_xz(q: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    """World directions (..., 3) of the local x and z axes of unit quaternions q (..., 4) wxyz."""
+    w, x, y, z = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
+    x_axis = torch.stack([1 - 2 * (y * y + z * z), 2 * (x * y + w * z), 2 * (x * z - w * y)], dim=-1)
+    z_axis = torch.stack([2 * (x * z + w * y), 2 * (y * z - w * x), 1 - 2 * (x * x + y * y)], dim=-1)
+    return x_axis, z_axis
+
+
+def heading_cos_sin(q: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    """Cosine and sine of the yaw of the forward axis (local +x) rotated by q, each (...,)."""
+    w, x, y, z = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
+    fx = 1 - 2 * (y * y + z * z)
+    fy = 2 * (x * y + w * z)
+    norm = torch.sqrt(fx * fx + fy * fy + 1e-12)
+    return fx / norm, fy / norm
+
+
+def to_heading_frame(v: torch.Tensor, c: torch.Tensor, s: torch.Tensor) -> torch.Tensor:
+    """Rotate world vectors v (..., 3) by minus the heading yaw given as cos c, sin s (...,).
+
+    c and s broadcast against v's leading dims (add trailing singleton dims for extra axes).
+    """
+    x, y, z = v[..., 0], v[..., 1], v[..., 2]
+    return torch.stack([c * x + s * y, -s * x + c * y, z], dim=-1)
+
+
+# ---------------------------------------------------------------------------------------------
+# Feature blocks
+# ---------------------------------------------------------------------------------------------
+
+
+def self_features(spec: FeatureSpec, me: RawState) -> torch.Tensor:
+    """The self block (..., spec.self_size) of one fighter."""
+    root_pos = me.qpos[..., QPOS_ROOT_POS]
+    root_quat = me.qpos[..., QPOS_ROOT_QUAT]
+    c, s = heading_cos_sin(root_quat)
+
+    tangent, normal = quat_axes_xz(root_quat)  # local forward (+x) and up (+z) axes in world
+    rot_tn = torch.cat([to_heading_frame(tangent, c, s), to_heading_frame(normal, c, s)], dim=-1)
+
+    linvel = to_heading_frame(me.qvel[..., QVEL_ROOT_LINVEL], c, s)
+    angvel_world = quat_rotate(root_quat, me.qvel[..., QVEL_ROOT_ANGVEL])
+    angvel = to_heading_frame(angvel_world, c, s)
+
+    key = me.xpos[..., list(spec.key_body_ids), :] - root_pos.unsqueeze(-2)
+    key = to_heading_frame(key, c.unsqueeze(-1), s.unsqueeze(-1))
+    key = key.flatten(-2)
+
+    return torch.cat(
+        [
+            root_pos[..., 2:3],
+            rot_tn,
+            linvel,
+            angvel,
+            me.qpos[..., QPOS_JOINTS_START:],
+            me.qvel[..., QVEL_JOINTS_START:],
+            key,
+        ],
+        dim=-1,
+    )
+
+
+def relative_features(spec: FeatureSpec, me: RawState, opp: RawState) -> torch.Tensor:
+    """The opponent seen from `me`: relative block (..., spec.relative_size)."""
+    my_pos = me.qpos[..., QPOS_ROOT_POS]
+    c, s = heading_cos_sin(me.qpos[..., QPOS_ROOT_QUAT])
+    opp_quat = opp.qpos[..., QPOS_ROOT_QUAT]
+    oc, os_ = heading_cos_sin(opp_quat)
+
+    rel_pos = to_heading_frame(opp.qpos[..., QPOS_ROOT_POS] - my_pos, c, s)
+    rel_heading = torch.stack([c * oc + s * os_, c * os_ - s * oc], dim=-1)
+    key = opp.xpos[..., list(spec.key_body_ids), :] - my_pos.unsqueeze(-2)
+    key = to_heading_frame(key, c.unsqueeze(-1), s.unsqueeze(-1)).flatten(-2)
+    linvel = to_heading_frame(opp.qvel[..., QVEL_ROOT_LINVEL], c, s)
+    angvel = to_heading_frame(quat_rotate(opp_quat, opp.qvel[..., QVEL_ROOT_ANGVEL]), c, s)
+    return torch.cat([rel_pos, rel_heading, key, linvel, angvel], dim=-1)
+
+
+def observation(spec: FeatureSpec, me: RawState, opp: RawState) -> torch.Tensor:
+    """Policy observation o_s (..., spec.obs_size): self | opponent's self | relative."""
+    return torch.cat(
+        [self_features(spec, me), self_features(spec, opp), relative_features(spec, me, opp)],
+        dim=-1,
+    )
+
+
+def observation_both(spec: FeatureSpec, raw: RawState) -> torch.Tensor:
+    """Observations of both fighters at once from a RawState with a fighter axis (..., 2, ...)
+    at dim -2 of qpos: (..., 2, obs_size). Equal to `observation` per fighter (tested), but
+    computes each fighter's self block once (the training loop's fast path)."""
+    self_f = self_features(spec, raw)  # (..., 2, S)
+    opp = RawState(raw.qpos.flip(-2), raw.qvel.flip(-2), raw.xpos.flip(-3))
+    rel = relative_features(spec, raw, opp)
+    return torch.cat([self_f, self_f.flip(-2), rel], dim=-1)
+
+
+def self_block(spec: FeatureSpec, obs: torch.Tensor) -> torch.Tensor:
+    """The fighter's own self block, the first part of an observation."""
+    return obs[..., : spec.self_size]
+
+
+def disc_common_input(spec: FeatureSpec, obs_t: torch.Tensor, obs_t1: torch.Tensor) -> torch.Tensor:
+    """Input of the common motion prior: self(t) | self(t+1)."""
+    return torch.cat([self_block(spec, obs_t), self_block(spec, obs_t1)], dim=-1)
+
+
+def disc_int_input(spec: FeatureSpec, obs_t: torch.Tensor, obs_t1: torch.Tensor) -> torch.Tensor:
+    """Input of an interaction discriminator: o_s(t) | self(t+1); the opponent's next state is
+    deliberately left out (the reward must not depend on what the other fighter did next)."""
+    return torch.cat([obs_t, self_block(spec, obs_t1)], dim=-1)
+
+
+# ---------------------------------------------------------------------------------------------
+# Quantities for task terms and evaluation
+# ---------------------------------------------------------------------------------------------
+
+
+def root_distance(me: RawState, opp: RawState) -> torch.Tensor:
+    """Horizontal distance between the two roots (...,)."""
+    d = opp.qpos[..., 0:2] - me.qpos[..., 0:2]
+    return torch.sqrt((d**2).sum(-1) + 1e-12)
+
+
+def facing_cos(me: RawState, opp: RawState) -> torch.Tensor:
+    """Cosine of the angle between my heading and the direction to the opponent (...,)."""
+    c, s = heading_cos_sin(me.qpos[..., QPOS_ROOT_QUAT])
+    d = opp.qpos[..., 0:2] - me.qpos[..., 0:2]
+    n = torch.sqrt((d**2).sum(-1) + 1e-12)
+    return (c * d[..., 0] + s * d[..., 1]) / n
+
+
+# ---------------------------------------------------------------------------------------------
+# Actions: normalised policy output -> position-actuator targets
+# ---------------------------------------------------------------------------------------------
+
+
+def action_to_ctrl(action: torch.Tensor, ctrl_low: torch.Tensor, ctrl_high: torch.Tensor) -> torch.Tensor:
+    """Map normalised actions (..., J) in [-1, 1] (clipped) to ctrl in [ctrl_low, ctrl_high].
+
+    The position actuators' ctrlrange equals the joint range, so -1/+1 are the joint limits and
+    0 is the middle of the range. The exporter puts this function at the end of the graph.
+    """
+    a = torch.clamp(action, -1.0, 1.0)
+    return ctrl_low + 0.5 * (a + 1.0) * (ctrl_high - ctrl_low)
+
+
+def ctrl_to_action(ctrl: torch.Tensor, ctrl_low: torch.Tensor, ctrl_high: torch.Tensor) -> torch.Tensor:
+    """Inverse of action_to_ctrl (without the clip)."""
+    return 2.0 * (ctrl - ctrl_low) / (ctrl_high - ctrl_low) - 1.0

@@ -1,0 +1,1 @@
+"""Motion data of the boxer: import (BVH, DeepMimic), retargeting, clips, datasets, reports."""

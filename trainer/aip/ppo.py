@@ -1,0 +1,143 @@
+"""MAPPO: one actor per fighter, a centralised critic, GAE, clipped surrogate, value normalisation.
+
+Rollout tensors are time-major and keyed by fighter on the third axis:
+    obs (T, N, F, O), actions (T, N, F, A), logp (T, N, F), values / next_values (T, N, F)
+    rewards (T, N, F), terminated (T, N, F), done (T, N)
+where `values` and `next_values` are denormalised critic outputs at s_t and at s_{t+1} (the
+state the step reached, before any reset), `terminated` is 1 where fighter f's episode ended
+in a failure state (no bootstrap) and `done` is 1 where the episode ended for any reason
+(the advantage recursion stops there).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import torch
+from torch import nn
+
+from aip.networks import Actor, CentralCritic, ValueNorm
+
+# ---------------------------------------------------------------------------------------------
+# Generalised advantage estimation
+# ---------------------------------------------------------------------------------------------
+
+
+def gae(
+    rewards: torch.Tensor,
+    values: torch.Tensor,
+    next_values: torch.Tensor,
+    terminated: torch.Tensor,
+    done: torch.Tensor,
+    gamma: float,
+    lam: float,
+) -> tuple[torch.Tensor, torch.Tensor]:
+    """Advantages and returns, (T, ...) each.
+
+    delta_t = r_t + gamma * (1 - terminated_t) * V(s_{t+1}) - V(s_t)
+    A_t     = delta_t + gamma * lam * (1 - done_t) * A_{t+1}
+    `done` broadcasts against rewards (e.g. (T, N, 1) against (T, N, F)).
+    """
+    T = rewards.shape[0]
+    not_term = 1.0 - terminated.to(rewards.dtype)
+    not_done = 1.0 - done.to(rewards.dtype)
+    adv = torch.zeros_like(rewards)
+    last = torch.zeros_like(rewards[0])
+    for t in reversed(range(T)):
+        delta = rewards[t] + gamma * not_term[t] * next_values[t] - values[t]
+        last = delta + gamma * lam * not_done[t] * last
+        adv[t] = last
+    return adv, adv + values
+
+
+# ---------------------------------------------------------------------------------------------
+# The update
+# ---------------------------------------------------------------------------------------------
+
+
+@dataclass
+class PPOHyper:
+    clip: float
+    epochs: int
+    minibatches: int
+    bound_coef: float
+    value_coef: float
+    max_grad_norm: float
+
+
+def action_bound_loss(mean: torch.Tensor, bound: float = 1.0) -> torch.Tensor:
+    """Penalty on action means outside [-bound, bound] (AMP), per sample (...,)."""
+    over = torch.clamp(mean - bound, min=0.0) ** 2
+    under = torch.clamp(mean + bound, max=0.0) ** 2
+    return (over + under).sum(-1)
+
+
+def ppo_update(
+    actors: list[Actor],
+    critic: CentralCritic,
+    actor_opts: list[torch.optim.Optimizer],
+    critic_opt: torch.optim.Optimizer,
+    value_norm: ValueNorm,
+    batch: dict[str, torch.Tensor],
+    hp: PPOHyper,
+    fighters: tuple[str, ...],
+    generator: torch.Generator,
+) -> dict[str, float]:
+    """Epochs of minibatch updates on a flattened rollout.
+
+    batch holds (B, F, ...) tensors: obs, actions, logp, advantages, returns (denormalised).
+    Returns metrics keyed `ppo/<fighter>/<name>` and `ppo/critic/<name>`, averaged over steps.
+    """
+    B = batch["obs"].shape[0]
+    mb = B // hp.minibatches
+    adv = batch["advantages"]
+    adv = (adv - adv.mean(0)) / (adv.std(0) + 1e-8)  # per fighter
+    value_norm.update(batch["returns"])
+    returns_n = value_norm.normalize(batch["returns"])
+
+    sums: dict[str, float] = {}
+    steps = 0
+    for _ in range(hp.epochs):
+        perm = torch.randperm(B, generator=generator).to(batch["obs"].device)
+        for k in range(hp.minibatches):
+            idx = perm[k * mb : (k + 1) * mb]
+            obs = batch["obs"][idx]
+            for f, (actor, opt) in enumerate(zip(actors, actor_opts)):
+                dist = actor.dist(obs[:, f])
+                logp = dist.log_prob(batch["actions"][idx, f]).sum(-1)
+                ratio = torch.exp(logp - batch["logp"][idx, f])
+                a = adv[idx, f]
+                surrogate = torch.min(ratio * a, torch.clamp(ratio, 1 - hp.clip, 1 + hp.clip) * a)
+                policy_loss = -surrogate.mean()
+                bound = action_bound_loss(dist.mean).mean()
+                loss = policy_loss + hp.bound_coef * bound
+                opt.zero_grad(set_to_none=True)
+                loss.backward()
+                grad_norm = nn.utils.clip_grad_norm_(actor.parameters(), hp.max_grad_norm)
+                opt.step()
+                with torch.no_grad():
+                    log_ratio = logp - batch["logp"][idx, f]
+                    stats = {
+                        f"ppo/{fighters[f]}/policy_loss": policy_loss.item(),
+                        f"ppo/{fighters[f]}/bound_loss": bound.item(),
+                        f"ppo/{fighters[f]}/clip_frac": ((ratio - 1).abs() > hp.clip).float().mean().item(),
+                        f"ppo/{fighters[f]}/approx_kl": ((ratio - 1) - log_ratio).mean().item(),
+                        f"ppo/{fighters[f]}/grad_norm": grad_norm.item(),
+                    }
+                for key, v in stats.items():
+                    sums[key] = sums.get(key, 0.0) + v
+
+            v_pred = critic(obs)
+            value_loss = 0.5 * ((v_pred - returns_n[idx]) ** 2).mean()
+            critic_opt.zero_grad(set_to_none=True)
+            (hp.value_coef * value_loss).backward()
+            grad_norm = nn.utils.clip_grad_norm_(critic.parameters(), hp.max_grad_norm)
+            critic_opt.step()
+            sums["ppo/critic/value_loss"] = sums.get("ppo/critic/value_loss", 0.0) + value_loss.item()
+            sums["ppo/critic/grad_norm"] = sums.get("ppo/critic/grad_norm", 0.0) + grad_norm.item()
+            steps += 1
+    metrics = {k: v / steps for k, v in sums.items()}
+    for f, name in enumerate(fighters):
+        metrics[f"ppo/{name}/return_mean"] = batch["returns"][:, f].mean().item()
+        metrics[f"ppo/{name}/adv_raw_std"] = batch["advantages"][:, f].std().item()
+    return metrics
