@@ -34,7 +34,8 @@ apt_install() {  # apt_install PKG... : installs Debian packages that are missin
 
 # --- system packages -----------------------------------------------------------------------
 apt_install patchelf libgtest-dev g++ zstd
-if [ "${1:-}" = "--pictures" ]; then apt_install xvfb xauth; fi
+# Pictures: Xvfb and Debian 12's Mesa (llvmpipe) for the opengl3 renderer.
+if [ "${1:-}" = "--pictures" ]; then apt_install xvfb xauth libgl1 libglx-mesa0 libgl1-mesa-dri libegl-mesa0; fi
 
 # --- Python environment --------------------------------------------------------------------
 req_hash=$(cat requirements.txt pyproject.toml | sha256sum | cut -c1-16)

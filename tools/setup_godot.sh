@@ -41,7 +41,7 @@ APT_OPTS=(-o Dir::Etc::SourceList="$APTDIR/etc/sources.list" -o Dir::Etc::Source
   -o APT::Architecture=amd64 -o APT::Install-Recommends=false -o Debug::NoLocking=1)
 mkdir -p "$APTDIR/cache"
 apt-get "${APT_OPTS[@]}" update -q >&2 || die "apt-get update for sid failed (is deb.debian.org reachable?)"
-apt-get "${APT_OPTS[@]}" install -y -q --download-only godot libgl1-mesa-dri libglx-mesa0 libegl-mesa0 >&2 \
+apt-get "${APT_OPTS[@]}" install -y -q --download-only godot >&2 \
   || die "apt-get could not download godot from sid"
 n=$(ls "$APTDIR"/archives/*.deb | wc -l)
 size=$(du -sh "$APTDIR/archives" | cut -f1)

@@ -44,6 +44,12 @@ from aip.features import FeatureSpec, RawState
 
 # forward stages computed after every step and reset: body poses (and velocities) at the new state
 STAGE = mujoco.mjtStage.mjSTAGE_VEL
+# warnings that mean MuJoCo found a diverged state and reset the copy
+BAD_STATE_WARNINGS = [
+    int(mujoco.mjtWarning.mjWARN_BADQPOS),
+    int(mujoco.mjtWarning.mjWARN_BADQVEL),
+    int(mujoco.mjtWarning.mjWARN_BADQACC),
+]
 
 # ---------------------------------------------------------------------------------------------
 # Names -> ids, looked up once
@@ -395,10 +401,13 @@ class ArenaEnv:
             rows[:, self._act_idx[f]] = ctrl[:, f]
 
         failed = np.zeros(self.num_envs, dtype=bool)
+        warnings_before = self.batch.warning[:, BAD_STATE_WARNINGS, 1].copy()
         try:
             self.batch.step(nstep=self.substeps, stage=STAGE)
         except mujoco.batch.SimulationError as err:
             failed[err.ids] = True
+        # MuJoCo resets a copy whose state blew up (and counts a warning): treat it as a failure
+        failed |= (self.batch.warning[:, BAD_STATE_WARNINGS, 1] > warnings_before).any(-1)
         failed |= ~np.isfinite(self.qpos).all(-1)
         self.sim_failures += int(failed.sum())
 

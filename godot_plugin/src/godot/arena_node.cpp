@@ -187,6 +187,9 @@ void AIPArena::build_geom_meshes() {
         continue;  // other shapes are not drawn yet
     }
     const float* rgba = m->geom_matid[g] >= 0 ? m->mat_rgba + 4 * m->geom_matid[g] : m->geom_rgba + 4 * g;
+    // A textured floor is white in MuJoCo's material (the texture carries the colour): use grey.
+    static const float kFloorRgba[4] = {0.30f, 0.32f, 0.34f, 1.0f};
+    if (m->geom_type[g] == mjGEOM_PLANE) rgba = kFloorRgba;
     GDExtensionObjectPtr material = gdx::construct_object("StandardMaterial3D");
     gdx::material_set_albedo(material, {rgba[0], rgba[1], rgba[2], rgba[3]});
     gdx::material_set_roughness(material, 0.8);

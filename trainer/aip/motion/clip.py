@@ -31,6 +31,12 @@ from aip import names
 from aip.motion import rotations as rot
 
 CLIP_FORMAT = "aip.motion_clip/1"
+# Left <-> right hinge names.
+_MIRROR = {
+    j: j.replace("right_", "left_") if j.startswith("right_") else j.replace("left_", "right_")
+    for j in names.JOINTS
+    if j.startswith(("right_", "left_"))
+}
 PAIR_FORMAT = "aip.pair_clip/1"
 
 
@@ -161,6 +167,27 @@ class MotionClip:
         offset = float(meta.get("time_range_s", [0.0, 0.0])[0])
         meta["time_range_s"] = [offset + float(t[keep][0]), offset + float(t[keep][-1])]
         return MotionClip(name or self.name, self.fps, self.qpos[keep].copy(), meta, labels)
+
+    def mirrored(self, name: str | None = None) -> MotionClip:
+        """The motion reflected left-right (world y -> -y): an orthodox boxer becomes a southpaw.
+
+        Conjugating by the reflection keeps rotations about y and negates those about x and z,
+        and left and right hinges swap (their ranges are mirror images of each other).
+        """
+        q = self.qpos.copy()
+        q[:, 1] *= -1.0
+        q[:, 3:7] *= np.array([1.0, -1.0, 1.0, -1.0])
+        for k, joint in enumerate(names.JOINTS):
+            other = _MIRROR.get(joint, joint)
+            sign = -1.0 if joint[-2:] in ("_x", "_z") else 1.0
+            q[:, 7 + names.JOINTS.index(other)] = sign * self.qpos[:, 7 + k]
+        labels = None
+        if self.labels is not None:
+            swap = {"punch_left": "punch_right", "punch_right": "punch_left",
+                    "step_left": "step_right", "step_right": "step_left"}  # fmt: skip
+            labels = np.array([swap.get(lab, lab) for lab in self.labels])
+        meta = dict(self.meta, mirrored=not self.meta.get("mirrored", False))
+        return MotionClip(name or f"{self.name}_mirror", self.fps, q, meta, labels)
 
     # -- files -----------------------------------------------------------------------------
 

@@ -245,14 +245,11 @@ def _limb(top: np.ndarray, mid: np.ndarray, end: np.ndarray, bend0: np.ndarray, 
     return u, bend, flexion
 
 
-def _unwrap_clamp(angles: np.ndarray, joints: tuple[str, ...], excess: dict) -> np.ndarray:
-    """Unwrap each hinge over time, clamp it to its range, note the largest excess (deg)."""
-    out = np.unwrap(angles, axis=0)
+def _clamp(angles: np.ndarray, joints: tuple[str, ...], excess: dict) -> np.ndarray:
+    """Clamp each hinge to its range, note the largest excess (deg)."""
+    out = angles.copy()
     for k, joint in enumerate(joints):
         lo, hi = character.joint_range_rad(joint)
-        # Bring the unwrapped series back to the branch nearest the range centre.
-        centre = 0.5 * (lo + hi)
-        out[:, k] -= 2 * np.pi * np.round((np.median(out[:, k]) - centre) / (2 * np.pi))
         over = np.maximum(out[:, k] - hi, lo - out[:, k])
         if over.max() > np.deg2rad(1.0):
             excess[joint] = {"max_deg": round(float(np.rad2deg(over.max())), 1),
@@ -289,8 +286,10 @@ def retarget(
     meta: dict | None = None,
     skeleton: str | None = None,
     config: RetargetConfig = RetargetConfig(),
+    scale: float | None = None,
 ) -> MotionClip:
-    """The source motion as a boxer clip at `config.fps`."""
+    """The source motion as a boxer clip at `config.fps`; `scale` overrides the leg-length
+    ratio (two actors of one capture share one scale so that their distance scales alike)."""
     map_name, mapping = find_map(motion, skeleton)
     P = {point: motion.position(joint) for point, joint in mapping.items()}
     T = motion.num_frames
@@ -306,7 +305,7 @@ def retarget(
     )  # fmt: skip
     if not src_leg > 1e-3:
         raise RetargetError(f"{motion.source}: legs of length {src_leg:.4f} m")
-    scale = LEG / src_leg
+    scale = LEG / src_leg if scale is None else float(scale)
 
     # Trunk and head frames.
     R_pelvis = _frame_lateral_up(P["l_hip"] - P["r_hip"], P["spine"] - 0.5 * (P["l_hip"] + P["r_hip"]))
@@ -342,7 +341,11 @@ def retarget(
         low = P[f"{s}_ankle"][:, 2] <= np.percentile(P[f"{s}_ankle"][:, 2], 30)
         ref = float(np.median(pitch[low]))
         foot_ref_pitch[s] = ref
-        yaw_dir = rot.normalize(np.concatenate([d[:, :2], np.zeros((T, 1))], -1))
+        # Heading of the foot: the toe direction on the floor; where the foot points nearly
+        # straight down that is noise, so the knee's forward direction steadies it.
+        knee_fwd = R_thigh[s][..., :2, 0]
+        toe_xy = d[:, :2] / np.linalg.norm(d, axis=-1, keepdims=True)
+        yaw_dir = rot.normalize(np.concatenate([toe_xy + 0.2 * knee_fwd, np.zeros((T, 1))], -1))
         p = (pitch - ref)[:, None]
         x = np.cos(p) * yaw_dir + np.sin(p) * Z
         y = rot.normalize(np.cross(Z, x))
@@ -426,22 +429,24 @@ def retarget(
     def rel(parent, child):
         return np.swapaxes(parent, -1, -2) @ child
 
-    blocks = {
-        "abdomen": rot.mat_to_euler("zyx", rel(R_pelvis, R_torso)),
-        "neck": rot.mat_to_euler("zyx", rel(R_torso, R_head)),
-    }
+    def euler(joint: str, m: np.ndarray) -> np.ndarray:
+        hinges = [j for j in names.JOINTS if j.startswith(joint + "_")]
+        lo, hi = np.array([character.joint_range_rad(j) for j in hinges]).T
+        return rot.mat_to_euler_continuous("".join(j[-1] for j in hinges), m, lo, hi)
+
+    blocks = {"abdomen": euler("abdomen", rel(R_pelvis, R_torso)), "neck": euler("neck", rel(R_torso, R_head))}
     for s in SIDES:
         side = SIDE_NAME[s]
-        blocks[f"{side}_shoulder"] = rot.mat_to_euler("yxz", rel(R_torso, R_arm[s]))
+        blocks[f"{side}_shoulder"] = euler(f"{side}_shoulder", rel(R_torso, R_arm[s]))
         blocks[f"{side}_elbow"] = elbow[s][:, None]
-        blocks[f"{side}_hip"] = rot.mat_to_euler("yxz", rel(R_pelvis, R_thigh[s]))
+        blocks[f"{side}_hip"] = euler(f"{side}_hip", rel(R_pelvis, R_thigh[s]))
         blocks[f"{side}_knee"] = knee[s][:, None]
-        blocks[f"{side}_ankle"] = rot.mat_to_euler("yxz", rel(shin_frames(s), R_foot[s]))
+        blocks[f"{side}_ankle"] = euler(f"{side}_ankle", rel(shin_frames(s), R_foot[s]))
     order = ["abdomen", "neck", "right_shoulder", "right_elbow", "left_shoulder", "left_elbow",
              "right_hip", "right_knee", "right_ankle", "left_hip", "left_knee", "left_ankle"]  # fmt: skip
     hinges = np.concatenate([blocks[k] for k in order], axis=1)
     excess: dict = {}
-    hinges = _unwrap_clamp(hinges, names.JOINTS, excess)
+    hinges = _clamp(hinges, names.JOINTS, excess)
 
     qpos = np.concatenate([pelvis_pos, rot.mat_to_quat(R_pelvis), hinges], axis=1)
     info = {
@@ -458,11 +463,47 @@ def retarget(
     clip_meta.setdefault("source_file", motion.source)
     clip_meta.setdefault("composed", False)
     clip_meta["source_fps"] = float(motion.fps)
-    clip_meta["import"] = {k: v for k, v in motion.meta.items() if k != "source_fps"}
+    clip_meta["import"] = {k: v for k, v in motion.meta.items() if k not in ("source_fps", "time_range_s")}
+    clip_meta["time_range_s"] = motion.meta.get("time_range_s", [0.0, (T - 1) / motion.fps])
     clip_meta["retarget"] = info
     clip = MotionClip(name, motion.fps, qpos, clip_meta).resample(config.fps)
     clip.meta.pop("resampled_from_fps", None)
     return lift_out_of_floor(clip)
+
+
+def leg_scale(motion: SkeletonMotion, skeleton: str | None = None) -> float:
+    """Boxer leg length over the source's."""
+    _, mapping = find_map(motion, skeleton)
+    P = {p: motion.position(j) for p, j in mapping.items()}
+    legs = [np.linalg.norm(P[f"{s}_knee"] - P[f"{s}_hip"], axis=-1)
+            + np.linalg.norm(P[f"{s}_ankle"] - P[f"{s}_knee"], axis=-1) for s in SIDES]  # fmt: skip
+    return float(LEG / np.median(np.mean(legs, axis=0)))
+
+
+def retarget_pair(
+    red: SkeletonMotion,
+    blue: SkeletonMotion,
+    name: str,
+    meta: dict | None = None,
+    skeletons: tuple[str | None, str | None] = (None, None),
+    config: RetargetConfig = RetargetConfig(),
+):
+    """A real two-person capture (one timeline, one world frame) as a PairClip."""
+    from aip.motion.clip import PairClip
+
+    if red.num_frames != blue.num_frames or abs(red.fps - blue.fps) > 1e-6:
+        raise RetargetError(
+            f"pair {name!r}: red has {red.num_frames} frames at {red.fps:g} fps, "
+            f"blue {blue.num_frames} at {blue.fps:g}: a pair needs one timeline"
+        )
+    scale = 0.5 * (leg_scale(red, skeletons[0]) + leg_scale(blue, skeletons[1]))
+    actors = tuple(
+        retarget(m, f"{name}_{role}", dict(meta or {}, role=role), sk, config, scale=scale)
+        for m, role, sk in zip((red, blue), ("red", "blue"), skeletons, strict=True)
+    )
+    n = min(a.num_frames for a in actors)
+    actors = tuple(MotionClip(a.name, a.fps, a.qpos[:n], a.meta) for a in actors)
+    return PairClip(name, config.fps, actors, dict(meta or {}, composed=False, captured=True))
 
 
 def lift_out_of_floor(clip: MotionClip) -> MotionClip:

@@ -160,6 +160,42 @@ def mat_to_euler(order: str, m: np.ndarray) -> np.ndarray:
     return np.stack([a, b, c], axis=-1)
 
 
+def wrap_angle(a: np.ndarray) -> np.ndarray:
+    """Angles into (-pi, pi]."""
+    return np.pi - np.mod(np.pi - a, 2 * np.pi)
+
+
+def mat_to_euler_continuous(
+    order: str, m: np.ndarray, lo: np.ndarray, hi: np.ndarray, range_weight: float = 4.0
+) -> np.ndarray:
+    """Euler angles over time (T, 3), choosing per frame between the two solutions
+    (a, b, c) and (a + pi, pi - b, c + pi), each shifted by whole turns toward the previous
+    frame, the one that is least outside [lo, hi] (weighted) and then closest to the previous
+    frame. Avoids the jumps a plain decomposition makes near its singularity.
+    """
+    prim = mat_to_euler(order, m)
+    alt = wrap_angle(prim + np.array([np.pi, 0.0, np.pi]))
+    alt[:, 1] = wrap_angle(np.pi - prim[:, 1])
+    out = np.empty_like(prim)
+
+    def outside(c):
+        return np.sum(np.maximum(c - hi, 0.0) + np.maximum(lo - c, 0.0))
+
+    prev = None
+    for t in range(len(prim)):
+        best, best_cost = None, np.inf
+        for cand in (prim[t], alt[t]):
+            if prev is not None:
+                cand = cand - 2 * np.pi * np.round((cand - prev) / (2 * np.pi))
+                cost = range_weight * outside(cand) + np.sum(np.abs(cand - prev))
+            else:
+                cost = range_weight * outside(cand) + 1e-3 * np.sum(np.abs(cand))
+            if cost < best_cost:
+                best, best_cost = cand, cost
+        out[t] = prev = best
+    return out
+
+
 def quat_slerp(a: np.ndarray, b: np.ndarray, t: np.ndarray) -> np.ndarray:
     """Spherical interpolation from a (t=0) to b (t=1), along the short arc."""
     t = np.asarray(t, dtype=float)[..., None]

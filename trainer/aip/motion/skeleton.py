@@ -37,6 +37,22 @@ class SkeletonMotion:
         except ValueError:
             raise KeyError(f"{self.source}: no joint {name!r} (has {', '.join(self.joint_names)})") from None
 
+    def slice(self, start_s: float | None, end_s: float | None) -> SkeletonMotion:
+        """Frames with start_s <= t <= end_s (None: from the start / to the end)."""
+        t = np.arange(self.num_frames) / self.fps
+        keep = np.ones(self.num_frames, bool)
+        if start_s is not None:
+            keep &= t >= start_s - 1e-9
+        if end_s is not None:
+            keep &= t <= end_s + 1e-9
+        if keep.sum() < 2:
+            raise MotionImportError(
+                f"{self.source}: time range [{start_s}, {end_s}] s holds {int(keep.sum())} frame(s) "
+                f"of a {t[-1]:.2f} s motion"
+            )
+        meta = dict(self.meta, time_range_s=[float(t[keep][0]), float(t[keep][-1])])
+        return SkeletonMotion(self.source, self.fps, self.joint_names, self.parents, self.positions[keep], meta)
+
     def position(self, name: str) -> np.ndarray:
         return self.positions[:, self.index(name)]
 

@@ -1,0 +1,52 @@
+# AIP boxers: every target sets up what it needs first (tools/setup.sh is idempotent).
+#   make demo    set up, build, run the Godot demo (no display: record a video + screenshot)
+#   make test    set up, build, run every test (Python, C++ core, headless Godot)
+#   make setup | build | bench | data | train | export | assets | lint | clean
+SHELL := /bin/bash
+PY := .venv/bin/python
+TARGET ?= template_debug
+CONFIG ?= trainer/configs/shadowbox.toml
+JOBS ?= 2
+
+.PHONY: demo test setup setup-pictures build bench data train export lint clean assets
+
+setup:
+	@tools/setup.sh
+
+setup-pictures:
+	@tools/setup.sh --pictures
+
+build: setup
+	@.venv/bin/scons -Q -j$(JOBS) target=$(TARGET)
+
+demo: setup-pictures build
+	@if [ -n "$$DISPLAY" ] && [ -z "$$CI" ]; then \
+	  source tools/godot_env.sh && "$$GODOT_BIN" --path demo_project; \
+	else \
+	  tools/render_demo.sh out 10; \
+	fi
+
+test: build
+	@$(PY) -m pytest tests/python -q
+
+bench: build
+	@$(PY) trainer/bench.py
+
+data: setup
+	@$(PY) -m aip.motion build
+
+train: setup
+	@$(PY) trainer/train.py --config $(CONFIG)
+
+export: setup
+	@$(PY) export/export_onnx.py $(CHECKPOINT) -o demo_project/policies
+
+# Regenerates the MJCF from aip.character and ships the arena with the Godot addon.
+assets: setup
+	@$(PY) -m aip.character && cp trainer/aip/assets/arena.xml demo_project/addons/aip/models/arena.xml
+
+lint: setup
+	@.venv/bin/ruff check trainer export tests
+
+clean:
+	rm -rf build demo_project/addons/aip/bin/*.so* out

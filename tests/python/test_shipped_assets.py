@@ -1,0 +1,28 @@
+"""The Godot addon ships the trainer's arena model byte for byte."""
+
+from __future__ import annotations
+
+import hashlib
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[2]
+
+
+def sha256(path: Path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def test_addon_arena_is_the_trainers_arena():
+    trainer = REPO / "trainer" / "aip" / "assets" / "arena.xml"
+    shipped = REPO / "demo_project" / "addons" / "aip" / "models" / "arena.xml"
+    assert shipped.exists(), f"{shipped} missing: copy {trainer} there (make assets)"
+    assert sha256(shipped) == sha256(trainer), (
+        f"{shipped} differs from {trainer}: run `make assets` after changing the character")
+
+
+def test_gdextension_names_built_libraries():
+    text = (REPO / "demo_project" / "addons" / "aip" / "aip.gdextension").read_text()
+    assert 'entry_symbol = "aip_library_init"' in text
+    assert 'compatibility_minimum = "4.6"' in text
+    for lib in ("libmujoco.so.4.0.1", "libonnxruntime.so.1", "libaip.linux.template_debug.x86_64.so"):
+        assert lib in text

@@ -1,0 +1,64 @@
+"""TrainConfig: defaults, TOML loading, --set overrides, unknown keys, resolved copy, hash."""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+
+import pytest
+
+from aip.config import SECTIONS, ConfigError, TrainConfig, field_docs, load_config, write_config
+
+CONFIGS = Path(__file__).resolve().parents[2] / "trainer" / "configs"
+
+
+def test_defaults_validate_and_derive():
+    cfg = load_config(None)
+    d = cfg.derived
+    assert d.substeps == 4
+    assert d.policy_dt_s == pytest.approx(1 / 30)
+    assert d.episode_steps == round(cfg.env.episode_s * 30)
+    assert d.batch_env_steps == cfg.env.num_envs * cfg.ppo.horizon_steps
+
+
+def test_every_field_has_a_doc():
+    for name, cls in SECTIONS.items():
+        docs = field_docs(cls)
+        missing = [f.name for f in dataclasses.fields(cls) if not docs.get(f.name)]
+        assert not missing, f"[{name}] fields without a doc line: {missing}"
+
+
+@pytest.mark.parametrize("name", ["smoke.toml", "shadowbox.toml"])
+def test_shipped_configs_load(name):
+    cfg = load_config(CONFIGS / name)
+    assert cfg.run.name == name.removesuffix(".toml")
+
+
+def test_unknown_key_lists_valid_ones(tmp_path):
+    path = tmp_path / "bad.toml"
+    path.write_text("[ppo]\nlearning_rate = 1e-3\n")
+    with pytest.raises(ConfigError) as err:
+        load_config(path)
+    assert "ppo.learning_rate" in str(err.value) and "ppo.actor_lr" in str(err.value)
+    with pytest.raises(ConfigError, match="valid keys"):
+        load_config(None, ["nosuch.key=1"])
+
+
+def test_overrides_are_typed():
+    cfg = load_config(None, ["ppo.actor_lr=1e-3", "env.num_envs=8", "disc.hidden=[64, 32]", "disc.reward_form=lsgan"])
+    assert cfg.ppo.actor_lr == 1e-3 and cfg.env.num_envs == 8
+    assert cfg.disc.hidden == [64, 32] and cfg.disc.reward_form == "lsgan"
+    with pytest.raises(ConfigError, match="must be int"):
+        load_config(None, ["env.num_envs=1.5"])
+    with pytest.raises(ConfigError, match="reward_form"):
+        load_config(None, ["disc.reward_form=wgan"])
+    with pytest.raises(ConfigError, match="substeps"):
+        load_config(None, ["sim.policy_hz=7"])
+
+
+def test_resolved_copy_round_trips(tmp_path):
+    cfg = load_config(CONFIGS / "smoke.toml", ["ppo.gamma=0.98"])
+    write_config(cfg, tmp_path / "config.toml")
+    again = load_config(tmp_path / "config.toml")
+    assert again == cfg and again.hash() == cfg.hash()
+    assert again.hash() != TrainConfig().hash()

@@ -1,0 +1,144 @@
+"""A tiny training run end to end, and exact resume.
+
+The smoke run uses synthetic clips (tests must not depend on a built dataset cache), the
+shipped smoke config with a smaller budget, and checks that the losses stay finite and that
+every discriminator tells dataset transitions from those of a random policy.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import sys
+from pathlib import Path
+
+import pytest
+import torch
+
+from aip import features as feat
+from aip.config import load_config
+from aip.env import observations
+from aip.runlog import read_metrics
+
+ROOT = Path(__file__).resolve().parents[2]
+sys.path.insert(0, str(ROOT / "trainer"))
+import train  # noqa: E402  (trainer/train.py, the CLI)
+
+SMOKE = ROOT / "trainer" / "configs" / "smoke.toml"
+
+
+def smoke_overrides(tmp_path: Path, iterations: int) -> list[str]:
+    return [
+        "env.data_source=synthetic",
+        f"run.runs_dir={json.dumps(str(tmp_path))}",
+        f"run.iterations={iterations}",
+        "run.progress_bar=false",
+    ]
+
+
+@torch.no_grad()
+def random_policy_inputs(agent, steps: int = 24):
+    """Discriminator inputs of transitions made by uniformly random actions."""
+    env, spec = agent.env, agent.spec
+    raw = env.reset(seed=12345).raw
+    gen = torch.Generator().manual_seed(7)
+    ints, commons = [[] for _ in agent.fighters], []
+    for _ in range(steps):
+        a = torch.rand(env.num_envs, env.num_fighters, env.act_size, generator=gen) * 2 - 1
+        state = env.step(a)
+        obs, nxt = observations(spec, raw), observations(spec, state.next_raw)
+        for f in range(len(agent.fighters)):
+            ints[f].append(feat.disc_int_input(spec, obs[:, f], nxt[:, f]))
+        commons.append(feat.disc_common_input(spec, obs, nxt).flatten(0, 1))
+        raw = state.raw
+    return [torch.cat(x) for x in ints], torch.cat(commons)
+
+
+@pytest.fixture(scope="module")
+def smoke_run(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("runs")
+    cfg = load_config(SMOKE, smoke_overrides(tmp, 40))
+    run_dir = tmp / "smoke"
+    run_dir.mkdir()
+    agent = train.train(cfg, run_dir, resume=False)
+    return agent, run_dir
+
+
+def test_smoke_run_writes_its_folder(smoke_run):
+    agent, run_dir = smoke_run
+    for name in ("config.toml", "run.json", "checkpoint.pt", "policy.pt", "metrics.jsonl"):
+        assert (run_dir / name).exists(), name
+    assert list((run_dir / "tb").glob("events.*"))
+    info = json.loads((run_dir / "run.json").read_text())
+    assert info["reward_form"] == "bce" and len(info["arena_sha256"]) == 64
+    policy = torch.load(run_dir / "policy.pt", weights_only=False)
+    for key in ("actors", "feature_spec", "action_mapping", "config", "config_hash", "arena_sha256", "run_id"):
+        assert key in policy, key
+    assert policy["run_id"] == run_dir.name
+    assert "obs_norm.mean" in policy["actors"][0]
+
+
+def test_smoke_losses_finite_and_keys_stable(smoke_run):
+    agent, run_dir = smoke_run
+    rows = read_metrics(run_dir)
+    assert len(rows) == 40
+    keys = [
+        "reward/int/red", "reward/int/blue", "reward/style/red", "reward/style/blue",
+        "disc/int_red/acc_real", "disc/int_blue/acc_fake", "disc/common/loss", "disc/common/logit_real",
+        "ppo/red/policy_loss", "ppo/blue/policy_loss", "ppo/critic/value_loss", "perf/env_steps_per_s",
+    ]  # fmt: skip
+    for row in rows:
+        for k in keys:
+            assert k in row and math.isfinite(row[k]), (row["iter"], k, row.get(k))
+    assert any("episode/fall_rate" in r for r in rows) and any("episode/length_s" in r for r in rows)
+
+
+def test_each_discriminator_separates_data_from_random_policy(smoke_run):
+    agent, _ = smoke_run
+    fake_int, fake_common = random_policy_inputs(agent)
+    gen = torch.Generator().manual_seed(3)
+    checks = []
+    for f, name in enumerate(agent.fighters):
+        real = agent.demo.sample_interaction(f, 2048, gen)
+        checks.append((f"int_{name}", agent.disc_int[f], real, fake_int[f]))
+    checks.append(("common", agent.disc_common, agent.demo.sample_common(2048, gen), fake_common))
+    for name, disc, real, fake in checks:
+        with torch.no_grad():
+            acc = 0.5 * ((disc(real) > 0).float().mean() + (disc(fake) < 0).float().mean()).item()
+        assert acc > 0.75, f"{name}: accuracy {acc:.2f} (chance 0.5)"
+
+
+def test_resume_continues_exactly(tmp_path):
+    """6 iterations straight == 3 iterations, resume, 3 more (every weight bit for bit)."""
+    over = smoke_overrides(tmp_path, 6) + ["run.checkpoint_every_iters=3", "disc.replay_size=600"]
+    straight_dir = tmp_path / "straight"
+    straight_dir.mkdir()
+    straight = train.train(load_config(SMOKE, over), straight_dir, resume=False)
+
+    split_dir = tmp_path / "split"
+    split_dir.mkdir()
+    train.train(load_config(SMOKE, over + ["run.iterations=3"]), split_dir, resume=False)
+    train.main(["--resume", str(split_dir), "--set", "run.iterations=6"])
+    resumed = torch.load(split_dir / "checkpoint.pt", weights_only=False)
+    assert resumed["iteration"] == 6
+
+    expect = straight.state_dict()
+    for key in ("actors", "disc_int"):
+        for a, b in zip(expect[key], resumed[key]):
+            for name in a:
+                assert torch.equal(a[name], b[name]), f"{key}.{name} differs after resume"
+    for key in ("critic", "disc_common", "value_norm"):
+        for name in expect[key]:
+            assert torch.equal(expect[key][name], resumed[key][name]), f"{key}.{name} differs after resume"
+    assert torch.equal(expect["replay_common"]["data"], resumed["replay_common"]["data"])
+    rows_a, rows_b = read_metrics(straight_dir), read_metrics(split_dir)
+    assert [r["reward/total/red"] for r in rows_a] == [r["reward/total/red"] for r in rows_b]
+
+
+def test_resume_refuses_changed_method(tmp_path):
+    over = smoke_overrides(tmp_path, 1)
+    run_dir = tmp_path / "one"
+    run_dir.mkdir()
+    train.train(load_config(SMOKE, over), run_dir, resume=False)
+    with pytest.raises(SystemExit, match="only run"):
+        train.main(["--resume", str(run_dir), "--set", "ppo.gamma=0.5"])

@@ -1,0 +1,55 @@
+"""`python -m aip.motion build [--manifest M] [--mocap-dir D] [--cache-dir C] [--no-sheets]`:
+build the single-actor and interaction sets into the cache and print the quality report.
+
+`python -m aip.motion sheet CLIP.npz... --out sheet.png`: a contact sheet of clip files."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+from aip.motion import dataset
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m aip.motion", description=__doc__)
+    sub = parser.add_subparsers(dest="command", required=True)
+    b = sub.add_parser("build", help="build the datasets into the cache")
+    b.add_argument("--manifest", type=Path, default=dataset.DEFAULT_MANIFEST)
+    b.add_argument("--mocap-dir", type=Path, default=dataset.DEFAULT_MOCAP_DIR)
+    b.add_argument("--cache-dir", type=Path, default=None, help="default $AIP_DATA_DIR or ~/.cache/aip/data")
+    b.add_argument("--no-sheets", action="store_true", help="skip the contact sheet PNGs")
+    s = sub.add_parser("sheet", help="contact sheet of clip files")
+    s.add_argument("clips", nargs="+", type=Path)
+    s.add_argument("--out", type=Path, required=True)
+    args = parser.parse_args(argv)
+
+    if args.command == "build":
+        start = time.time()
+        try:
+            result = dataset.build(args.manifest, args.mocap_dir, args.cache_dir, sheets=not args.no_sheets)
+        except (ValueError, FileNotFoundError) as e:
+            print(f"error: {e}", file=sys.stderr)
+            return 1
+        cache = args.cache_dir or dataset.default_cache_dir()
+        print(result.report)
+        print(f"[data] wrote {cache} in {time.time() - start:.1f} s")
+        return 0
+
+    from aip.motion import render
+    from aip.motion.clip import ClipError, MotionClip, PairClip
+
+    items = []
+    for path in args.clips:
+        try:
+            items.append(MotionClip.load(path))
+        except ClipError:
+            items.append(PairClip.load(path))
+    print(render.contact_sheet(items, args.out, ", ".join(p.name for p in args.clips)))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

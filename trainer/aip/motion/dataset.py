@@ -1,0 +1,265 @@
+"""The single-actor and interaction datasets: built from a manifest into a cache, loaded by the
+trainer.
+
+Cache layout (default ~/.cache/aip/data, or $AIP_DATA_DIR):
+    index.json              sets, clip files and weights, manifest hash
+    single/<name>.npz       MotionClip files
+    pair/<name>.npz         PairClip files
+    report.txt, report.json the quality report
+    single_contact_sheet.png, pair_contact_sheet.png
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from aip.motion import bvh, deepmimic, labels, quality
+from aip.motion.clip import MotionClip, PairClip
+from aip.motion.compose import ComposeConfig, compose_pairs
+from aip.motion.retarget import RetargetConfig, retarget, retarget_pair
+from aip.motion.skeleton import MotionImportError, SkeletonMotion
+
+REPO_ROOT = Path(__file__).resolve().parents[3]
+DEFAULT_MANIFEST = REPO_ROOT / "trainer" / "configs" / "data" / "manifest.toml"
+DEFAULT_MOCAP_DIR = REPO_ROOT.parent / "shared" / "mocap"
+INDEX_FORMAT = "aip.dataset_index/1"
+
+SINGLE_KEYS = {"name", "file", "format", "skeleton", "character", "start_s", "end_s", "weight",
+               "licence", "attribution", "enabled", "compose", "mirror", "units", "up"}  # fmt: skip
+PAIR_KEYS = {"name", "red", "blue", "start_s", "end_s", "weight", "licence", "attribution", "enabled"}
+SOURCE_KEYS = {"file", "format", "skeleton", "character", "units", "up"}
+
+
+class ManifestError(ValueError):
+    """A manifest entry that is not what the format says (names the entry and the key)."""
+
+
+def default_cache_dir() -> Path:
+    return Path(os.environ.get("AIP_DATA_DIR", Path.home() / ".cache" / "aip" / "data"))
+
+
+# ---------------------------------------------------------------------------------------------
+# Manifest
+# ---------------------------------------------------------------------------------------------
+
+
+@dataclass
+class Manifest:
+    path: Path
+    fps: float
+    single: list[dict]
+    pairs: list[dict]
+    compose: ComposeConfig | None
+    compose_weight: float
+    compose_sources: list[str] | None
+    digest: str = ""
+
+
+def _check_keys(where: str, entry: dict, valid: set[str], required: tuple[str, ...]) -> None:
+    unknown = sorted(set(entry) - valid)
+    if unknown:
+        raise ManifestError(f"{where}: unknown keys {unknown}; valid: {', '.join(sorted(valid))}")
+    missing = [k for k in required if k not in entry]
+    if missing:
+        raise ManifestError(f"{where}: missing keys {missing}")
+
+
+def load_manifest(path: str | Path) -> Manifest:
+    path = Path(path)
+    try:
+        raw = path.read_bytes()
+        doc = tomllib.loads(raw.decode())
+    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as e:
+        raise ManifestError(f"{path}: {e}") from e
+    _check_keys(str(path), doc, {"settings", "compose", "single", "pair"}, ("single",))
+    fps = float(doc.get("settings", {}).get("fps", 30.0))
+    single = []
+    for i, entry in enumerate(doc["single"]):
+        _check_keys(f"{path}: [[single]] #{i + 1} ({entry.get('name', '?')})", entry, SINGLE_KEYS, ("name", "file", "format"))
+        single.append(entry)
+    names_seen = [e["name"] for e in single]
+    dupes = sorted({n for n in names_seen if names_seen.count(n) > 1})
+    if dupes:
+        raise ManifestError(f"{path}: clip names used twice: {dupes}")
+    pairs = []
+    for i, entry in enumerate(doc.get("pair", [])):
+        where = f"{path}: [[pair]] #{i + 1} ({entry.get('name', '?')})"
+        _check_keys(where, entry, PAIR_KEYS, ("name", "red", "blue"))
+        for role in ("red", "blue"):
+            _check_keys(f"{where} {role}", entry[role], SOURCE_KEYS, ("file", "format"))
+        pairs.append(entry)
+    comp = dict(doc.get("compose", {}))
+    enabled = comp.pop("enabled", True)
+    weight = float(comp.pop("weight", 1.0))
+    sources = comp.pop("sources", None)
+    try:
+        compose = ComposeConfig(**comp) if enabled else None
+    except TypeError as e:
+        raise ManifestError(f"{path}: [compose]: {e}; valid: {', '.join(ComposeConfig.__dataclass_fields__)}") from None
+    return Manifest(path, fps, single, pairs, compose, weight, sources, hashlib.sha256(raw).hexdigest()[:16])
+
+
+def _load_source(entry: dict, mocap_dir: Path) -> SkeletonMotion:
+    file = mocap_dir / entry["file"]
+    fmt = entry["format"]
+    if fmt == "bvh":
+        return bvh.load(file, entry.get("units", "auto"), entry.get("up", "auto"))
+    if fmt == "deepmimic":
+        if "character" not in entry:
+            raise ManifestError(f"{entry.get('name', file)}: a deepmimic entry needs 'character' (skeleton file)")
+        return deepmimic.load(file, mocap_dir / entry["character"])
+    raise ManifestError(f"{entry.get('name', file)}: format must be bvh or deepmimic, got {fmt!r}")
+
+
+# ---------------------------------------------------------------------------------------------
+# Build
+# ---------------------------------------------------------------------------------------------
+
+
+@dataclass
+class BuildResult:
+    single: list[tuple[MotionClip, float]] = field(default_factory=list)
+    pairs: list[tuple[PairClip, float]] = field(default_factory=list)
+    single_quality: list[quality.ClipQuality] = field(default_factory=list)
+    pair_quality: list[quality.PairQuality] = field(default_factory=list)
+    report: str = ""
+
+
+def import_single(entry: dict, mocap_dir: Path, fps: float) -> MotionClip:
+    """One manifest entry: import, cut to its time range, retarget, label."""
+    motion = _load_source(entry, mocap_dir).slice(entry.get("start_s"), entry.get("end_s"))
+    meta = {
+        "source_file": entry["file"],
+        "licence": entry.get("licence", "unknown"),
+        "attribution": entry.get("attribution", ""),
+        "composed": False,
+    }
+    clip = retarget(motion, entry["name"], meta, entry.get("skeleton"), RetargetConfig(fps=fps))
+    clip.labels = labels.label_clip(clip)
+    return clip
+
+
+def build(
+    manifest_path: str | Path = DEFAULT_MANIFEST,
+    mocap_dir: str | Path = DEFAULT_MOCAP_DIR,
+    cache_dir: str | Path | None = None,
+    sheets: bool = True,
+    progress=print,
+) -> BuildResult:
+    """Import, retarget, label and compose everything the manifest lists; write the cache."""
+    manifest = load_manifest(manifest_path)
+    mocap_dir = Path(mocap_dir)
+    if not mocap_dir.is_dir():
+        raise FileNotFoundError(f"motion capture folder {mocap_dir} does not exist (pass --mocap-dir)")
+    cache = Path(cache_dir) if cache_dir is not None else default_cache_dir()
+    for sub in ("single", "pair"):
+        (cache / sub).mkdir(parents=True, exist_ok=True)
+        for old in (cache / sub).glob("*.npz"):
+            old.unlink()
+    result = BuildResult()
+
+    # Single-actor set.
+    compose_sources = []
+    for entry in manifest.single:
+        if not entry.get("enabled", True):
+            progress(f"[data] skip {entry['name']} (enabled = false)")
+            continue
+        try:
+            clip = import_single(entry, mocap_dir, manifest.fps)
+        except MotionImportError as e:
+            raise MotionImportError(f"manifest entry {entry['name']!r}: {e}") from e
+        clips = [clip] + ([clip.mirrored()] if entry.get("mirror", False) else [])
+        for c in clips:
+            result.single.append((c, float(entry.get("weight", 1.0))))
+        if entry.get("compose", True) and (manifest.compose_sources is None or entry["name"] in manifest.compose_sources):
+            compose_sources.append(clip)
+        progress(f"[data] {entry['name']}: {clip.duration_s:.2f} s")
+
+    # Interaction set: real pairs, then composed ones.
+    for entry in manifest.pairs:
+        if not entry.get("enabled", True):
+            continue
+        motions = [_load_source(entry[r], mocap_dir).slice(entry.get("start_s"), entry.get("end_s")) for r in ("red", "blue")]
+        meta = {"licence": entry.get("licence", "unknown"), "attribution": entry.get("attribution", ""),
+                "source_files": [entry["red"]["file"], entry["blue"]["file"]]}  # fmt: skip
+        pair = retarget_pair(*motions, entry["name"], meta,
+                             (entry["red"].get("skeleton"), entry["blue"].get("skeleton")),
+                             RetargetConfig(fps=manifest.fps))  # fmt: skip
+        for actor in pair.actors:
+            actor.labels = labels.label_clip(actor)
+        result.pairs.append((pair, float(entry.get("weight", 1.0))))
+    if manifest.compose is not None:
+        for pair in compose_pairs(compose_sources, manifest.compose):
+            result.pairs.append((pair, manifest.compose_weight))
+        progress(f"[data] composed {sum(p.meta.get('composed', False) for p, _ in result.pairs)} pairs")
+
+    # Files and index.
+    index = {"format": INDEX_FORMAT, "manifest": str(manifest.path), "manifest_sha256_16": manifest.digest,
+             "fps": manifest.fps, "single": [], "pair": []}  # fmt: skip
+    for clip, weight in result.single:
+        clip.save(cache / "single" / f"{clip.name}.npz")
+        index["single"].append({"file": f"single/{clip.name}.npz", "weight": weight, "seconds": clip.duration_s})
+    for pair, weight in result.pairs:
+        pair.save(cache / "pair" / f"{pair.name}.npz")
+        index["pair"].append({"file": f"pair/{pair.name}.npz", "weight": weight, "seconds": pair.duration_s,
+                              "composed": bool(pair.meta.get("composed", False))})  # fmt: skip
+
+    # Quality report.
+    result.single_quality = [quality.clip_quality(c) for c, _ in result.single]
+    result.pair_quality = [quality.pair_quality(p) for p, _ in result.pairs]
+    lines = [f"single-actor set: {len(result.single)} clips, {sum(c.duration_s for c, _ in result.single):.1f} s"]
+    lines += ["  " + q.row() for q in result.single_quality]
+    n_composed = sum(p.meta.get("composed", False) for p, _ in result.pairs)
+    lines.append(f"interaction set: {len(result.pairs)} pairs ({n_composed} composed), "
+                 f"{sum(p.duration_s for p, _ in result.pairs):.1f} s")  # fmt: skip
+    lines += ["  " + q.row() for q in result.pair_quality]
+    result.report = "\n".join(lines)
+    (cache / "report.txt").write_text(result.report + "\n")
+    (cache / "report.json").write_text(json.dumps(
+        {"single": [quality.as_dict(q) for q in result.single_quality],
+         "pair": [quality.as_dict(q) for q in result.pair_quality]}, indent=1))  # fmt: skip
+    index["single_seconds"] = round(sum(c.duration_s for c, _ in result.single), 2)
+    index["pair_seconds"] = round(sum(p.duration_s for p, _ in result.pairs), 2)
+    (cache / "index.json").write_text(json.dumps(index, indent=1))
+
+    if sheets:
+        from aip.motion import render
+
+        render.contact_sheet([c for c, _ in result.single], cache / "single_contact_sheet.png", "single-actor set")
+        if result.pairs:
+            render.contact_sheet([p for p, _ in result.pairs], cache / "pair_contact_sheet.png",
+                                 "interaction set (composed pairs: red left-hand side of the line)")  # fmt: skip
+    return result
+
+
+# ---------------------------------------------------------------------------------------------
+# Loading (the trainer's entry points)
+# ---------------------------------------------------------------------------------------------
+
+
+def _index(cache_dir: str | Path | None) -> tuple[Path, dict]:
+    cache = Path(cache_dir) if cache_dir is not None else default_cache_dir()
+    path = cache / "index.json"
+    if not path.is_file():
+        raise FileNotFoundError(f"no dataset at {cache} (index.json missing): run `make data` first")
+    index = json.loads(path.read_text())
+    if index.get("format") != INDEX_FORMAT:
+        raise ValueError(f"{path}: expected format {INDEX_FORMAT!r}, found {index.get('format')!r}")
+    return cache, index
+
+
+def load_single_set(cache_dir: str | Path | None = None) -> list[tuple[MotionClip, float]]:
+    """The single-actor set: (clip, weight) pairs."""
+    cache, index = _index(cache_dir)
+    return [(MotionClip.load(cache / e["file"]), float(e["weight"])) for e in index["single"]]
+
+
+def load_pair_set(cache_dir: str | Path | None = None) -> list[tuple[PairClip, float]]:
+    """The interaction set: (pair, weight); actors[0] plays red, actors[1] blue."""
+    cache, index = _index(cache_dir)
+    return [(PairClip.load(cache / e["file"]), float(e["weight"])) for e in index["pair"]]
