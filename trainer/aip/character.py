@@ -235,8 +235,10 @@ FIGHTER_RGBA = {"red": (0.8, 0.1, 0.1, 1.0), "blue": (0.1, 0.25, 0.85, 1.0)}
 def _assets(fighters: tuple[str, ...]) -> list[str]:
     lines = [
         "<asset>",
-        '  <texture name="grid" type="2d" builtin="checker" width="512" height="512" '
-        'rgb1="0.32 0.34 0.36" rgb2="0.26 0.28 0.30"/>',
+        (
+            '  <texture name="grid" type="2d" builtin="checker" width="512" height="512" '
+            'rgb1="0.32 0.34 0.36" rgb2="0.26 0.28 0.30"/>'
+        ),
         '  <material name="floor" texture="grid" texrepeat="8 8" reflectance="0.05"/>',
         '  <material name="skin" rgba="0.85 0.66 0.53 1"/>',
         '  <material name="shoe" rgba="0.15 0.15 0.15 1"/>',
@@ -252,15 +254,19 @@ def _assets(fighters: tuple[str, ...]) -> list[str]:
 def _defaults() -> list[str]:
     lines = [
         "<default>",
-        '  <geom contype="1" conaffinity="1" condim="3" friction="1 0.005 0.0001" '
-        'solref="0.02 1" solimp="0.9 0.95 0.001"/>',
+        (
+            '  <geom contype="1" conaffinity="1" condim="3" friction="1 0.005 0.0001" '
+            'solref="0.02 1" solimp="0.9 0.95 0.001"/>'
+        ),
     ]
     for group, g in GROUPS.items():
         lines += [
             f'  <default class="{group}">',
             f'    <joint type="hinge" armature="{_f(g.armature)}" damping="{_f(g.damping)}"/>',
-            f'    <position kp="{_f(g.kp)}" kv="{_f(g.kv)}" '
-            f'forcerange="{_f(-g.force)} {_f(g.force)}"/>',
+            (
+                f'    <position kp="{_f(g.kp)}" kv="{_f(g.kv)}" '
+                f'forcerange="{_f(-g.force)} {_f(g.force)}"/>'
+            ),
             "  </default>",
         ]
     lines.append("</default>")

@@ -138,8 +138,8 @@ class RunConfig:
     """seed of torch, numpy and the environment's resets"""
     device: str = "cpu"
     """'cpu', 'cuda' or 'auto' (CUDA when present); the simulator always runs on the CPU"""
-    torch_threads: int = 2
-    """torch intra-op threads"""
+    torch_threads: int = 1
+    """torch intra-op threads (1: small networks on shared cores stall badly with more)"""
     iterations: int = 1000
     """training iterations (rollout + discriminator update + PPO update)"""
     checkpoint_every_iters: int = 50

@@ -73,12 +73,12 @@ def label_clip(clip: MotionClip) -> np.ndarray:
     extension = np.linalg.norm(arm, axis=-1) / ARM_REACH_M
     forward = np.einsum("tsk,tk->ts", arm[..., :2], fwd)
     punching = (extension > PUNCH_EXTENSION) & (forward > PUNCH_FORWARD_M)
-    pad = int(round(PUNCH_PAD_S * fps))
+    pad = round(PUNCH_PAD_S * fps)
     punching = np.stack([_dilate(punching[:, k], pad) for k in range(2)], -1)
 
     # Steps.
     vel = np.gradient(clip.root_pos[:, :2], 1.0 / fps, axis=0) if T > 1 else np.zeros((T, 2))
-    vel = _smooth(vel, int(round(STEP_SMOOTH_S * fps)))
+    vel = _smooth(vel, round(STEP_SMOOTH_S * fps))
     v_fwd, v_left = np.sum(vel * fwd, -1), np.sum(vel * left, -1)
     moving = np.hypot(v_fwd, v_left) > STEP_SPEED_M_S
 
@@ -94,7 +94,7 @@ def label_clip(clip: MotionClip) -> np.ndarray:
     labels[punching[:, 1] & (~both | ~right_first)] = "punch_left"
 
     # Drop flickers: short runs take the previous run's label.
-    min_run = max(1, int(round(MIN_RUN_S * fps)))
+    min_run = max(1, round(MIN_RUN_S * fps))
     start = 0
     for t in range(1, T + 1):
         if t == T or labels[t] != labels[start]:

@@ -79,7 +79,7 @@ def lowest_geom_points(clip: MotionClip) -> np.ndarray:
 class ClipQuality:
     name: str
     seconds: float
-    foot_slide_mean_m_s: float  # mean horizontal foot speed while in contact
+    foot_slide_mean_m_s: float  # mean horizontal speed of the foot box while in contact
     foot_slide_p95_m_s: float
     contact_fraction: float  # frames x feet in contact
     penetration_max_m: float  # deepest floor penetration of any geom

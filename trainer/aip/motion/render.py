@@ -14,15 +14,15 @@ import numpy as np
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
-import matplotlib  # noqa: E402
+import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import mujoco  # noqa: E402
+import matplotlib.pyplot as plt
+import mujoco
 
-from aip import character, names  # noqa: E402
-from aip.motion import rotations as rot  # noqa: E402
-from aip.motion.clip import MotionClip, PairClip  # noqa: E402
+from aip import character, names
+from aip.motion import rotations as rot
+from aip.motion.clip import MotionClip, PairClip
 
 TILE_W, TILE_H = 320, 240
 
@@ -100,7 +100,7 @@ def render_frames(item: MotionClip | PairClip, times_s: np.ndarray, scene: _Scen
 def _label_at(clip: MotionClip, t: float) -> str:
     if clip.labels is None:
         return ""
-    return str(clip.labels[min(int(round(t * clip.fps)), clip.num_frames - 1)])
+    return str(clip.labels[min(round(float(t) * clip.fps), clip.num_frames - 1)])
 
 
 def pick_times(item: MotionClip | PairClip, columns: int) -> np.ndarray:
@@ -155,4 +155,4 @@ def contact_sheet(items: list[MotionClip | PairClip], path: str | Path, title: s
     return path
 
 
-__all__ = ["contact_sheet", "render_frames", "pick_times", "names"]
+__all__ = ["contact_sheet", "names", "pick_times", "render_frames"]

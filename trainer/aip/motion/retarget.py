@@ -369,8 +369,8 @@ def retarget(
     pelvis_pos[:, 2] -= np.percentile(lows.min(axis=1), 20)
 
     # Contact phases and ankle targets.
-    min_len = max(1, int(round(config.min_phase_s * motion.fps)))
-    blend = max(1, int(round(config.blend_s * motion.fps)))
+    min_len = max(1, round(config.min_phase_s * motion.fps))
+    blend = max(1, round(config.blend_s * motion.fps))
     targets, contact = {}, {}
     for s in SIDES:
         _, ankle = ankle_pos(s, pelvis_pos)
