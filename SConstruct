@@ -88,7 +88,7 @@ if env["compiledb"]:
 
 # --- the core: plain C++ ---------------------------------------------------------------------
 core_env = env.Clone()
-core_sources = ["mujoco_world.cpp", "onnx_model.cpp"]
+core_sources = ["mujoco_world.cpp", "onnx_model.cpp", "sha256.cpp", "policy.cpp", "puppet.cpp", "arena.cpp"]
 core_objs = [core_env.SharedObject(os.path.join(build, "core", s.replace(".cpp", ".os")), "#godot_plugin/src/core/" + s)
              for s in core_sources]
 core_lib = core_env.StaticLibrary(os.path.join(build, "aip_core"), core_objs)

@@ -18,6 +18,7 @@ import torch
 from aip import features as feat
 from aip.config import load_config
 from aip.env import observations
+from aip.networks import Actor
 from aip.runlog import read_metrics
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -38,15 +39,20 @@ def smoke_overrides(tmp_path: Path, iterations: int) -> list[str]:
 
 @torch.no_grad()
 def random_policy_inputs(agent, steps: int = 24):
-    """Discriminator inputs of transitions made by uniformly random actions."""
-    env, spec = agent.env, agent.spec
+    """Discriminator inputs of transitions made by a randomly initialised policy (fresh actors,
+    another seed: what every run starts from), on held-out reset seeds."""
+    env, spec, cfg = agent.env, agent.spec, agent.cfg
+    torch.manual_seed(4321)
+    actors = [Actor(spec.obs_size, env.act_size, cfg.ppo.actor_hidden, cfg.ppo.action_std) for _ in agent.fighters]
     raw = env.reset(seed=12345).raw
     gen = torch.Generator().manual_seed(7)
     ints, commons = [[] for _ in agent.fighters], []
     for _ in range(steps):
-        a = torch.rand(env.num_envs, env.num_fighters, env.act_size, generator=gen) * 2 - 1
+        obs = observations(spec, raw)
+        a = torch.stack([actor.dist(obs[:, f]).mean for f, actor in enumerate(actors)], 1)
+        a = a + cfg.ppo.action_std * torch.randn(a.shape, generator=gen)
         state = env.step(a)
-        obs, nxt = observations(spec, raw), observations(spec, state.next_raw)
+        nxt = observations(spec, state.next_raw)
         for f in range(len(agent.fighters)):
             ints[f].append(feat.disc_int_input(spec, obs[:, f], nxt[:, f]))
         commons.append(feat.disc_common_input(spec, obs, nxt).flatten(0, 1))

@@ -329,6 +329,26 @@ def _actuator_lines(fighters: tuple[str, ...], prefix: bool) -> list[str]:
     return lines
 
 
+def _custom_lines(fighters: tuple[str, ...]) -> list[str]:
+    """Names the runtime reads from the model itself (MuJoCo custom text), so that the Godot
+    plug-in finds each fighter's bodies, joints and actuators without a second list in C++."""
+    fields = {
+        "aip:fighters": fighters,
+        "aip:bodies": names.BODIES,
+        "aip:joints": names.JOINTS,
+        "aip:actuators": names.ACTUATORS,
+        "aip:foot_bodies": names.FOOT_BODIES,
+        "aip:hand_bodies": names.HAND_BODIES,
+        "aip:head_body": (names.HEAD_BODY,),
+        "aip:torso_bodies": names.TORSO_BODIES,
+        "aip:glove_geoms": names.GLOVE_GEOMS,
+        "aip:stand_key": (names.STAND_KEY,),
+    }
+    lines = ["<custom>"]
+    lines += [f'  <text name="{k}" data="{" ".join(v)}"/>' for k, v in fields.items() if v]
+    return [*lines, "</custom>"] if len(lines) > 1 else []
+
+
 def _model(model_name: str, fighters: tuple[str, ...], placements, prefix: bool) -> str:
     """MJCF text of a floor and one boxer per fighter at (pos, quat)."""
     lines = [
@@ -350,6 +370,7 @@ def _model(model_name: str, fighters: tuple[str, ...], placements, prefix: bool)
     for fighter, (pos, quat) in zip(fighters, placements, strict=True):
         lines += _fighter_lines(fighter, prefix, pos, quat)
     lines += ["</worldbody>", *_contact_lines(fighters, prefix), *_actuator_lines(fighters, prefix)]
+    lines += _custom_lines(fighters if prefix else ())
 
     # The stand keyframe: every boxer in the guard, ctrl holding it.
     qpos, ctrl = [], []

@@ -191,7 +191,7 @@ def load_sets(source: str, seed: int = 0):
         build = getattr(dataset, "build", None)
         if build is None:
             raise FileNotFoundError("the motion dataset cache is empty and aip.motion.dataset has no build()")
-        build()
+        build(sheets=False)
         single, pairs = dataset.load_single_set(), dataset.load_pair_set()
     return single, pairs
 

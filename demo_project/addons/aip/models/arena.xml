@@ -266,6 +266,18 @@
   <position name="blue/left_ankle_x" joint="blue/left_ankle_x" class="ankle" ctrlrange="-0.610865 0.610865"/>
   <position name="blue/left_ankle_z" joint="blue/left_ankle_z" class="ankle" ctrlrange="-0.610865 0.610865"/>
 </actuator>
+<custom>
+  <text name="aip:fighters" data="red blue"/>
+  <text name="aip:bodies" data="pelvis torso head right_upper_arm right_lower_arm right_hand left_upper_arm left_lower_arm left_hand right_thigh right_shin right_foot left_thigh left_shin left_foot"/>
+  <text name="aip:joints" data="abdomen_z abdomen_y abdomen_x neck_z neck_y neck_x right_shoulder_y right_shoulder_x right_shoulder_z right_elbow left_shoulder_y left_shoulder_x left_shoulder_z left_elbow right_hip_y right_hip_x right_hip_z right_knee right_ankle_y right_ankle_x right_ankle_z left_hip_y left_hip_x left_hip_z left_knee left_ankle_y left_ankle_x left_ankle_z"/>
+  <text name="aip:actuators" data="abdomen_z abdomen_y abdomen_x neck_z neck_y neck_x right_shoulder_y right_shoulder_x right_shoulder_z right_elbow left_shoulder_y left_shoulder_x left_shoulder_z left_elbow right_hip_y right_hip_x right_hip_z right_knee right_ankle_y right_ankle_x right_ankle_z left_hip_y left_hip_x left_hip_z left_knee left_ankle_y left_ankle_x left_ankle_z"/>
+  <text name="aip:foot_bodies" data="right_foot left_foot"/>
+  <text name="aip:hand_bodies" data="right_hand left_hand"/>
+  <text name="aip:head_body" data="head"/>
+  <text name="aip:torso_bodies" data="pelvis torso"/>
+  <text name="aip:glove_geoms" data="right_glove left_glove"/>
+  <text name="aip:stand_key" data="stand"/>
+</custom>
 <keyframe>
   <key name="stand" qpos="-0.9 0 0.922718 1 0 0 0 0 0.0872665 0 0 -0.0872665 0 -0.959931 -0.139626 0.610865 2.44346 -0.959931 0.139626 -0.610865 2.44346 -0.261799 0 0 0.523599 -0.261799 0 0 -0.261799 0 0 0.523599 -0.261799 0 0 0.9 0 0.922718 0 0 0 1 0 0.0872665 0 0 -0.0872665 0 -0.959931 -0.139626 0.610865 2.44346 -0.959931 0.139626 -0.610865 2.44346 -0.261799 0 0 0.523599 -0.261799 0 0 -0.261799 0 0 0.523599 -0.261799 0 0" ctrl="0 0.0872665 0 0 -0.0872665 0 -0.959931 -0.139626 0.610865 2.44346 -0.959931 0.139626 -0.610865 2.44346 -0.261799 0 0 0.523599 -0.261799 0 0 -0.261799 0 0 0.523599 -0.261799 0 0 0 0.0872665 0 0 -0.0872665 0 -0.959931 -0.139626 0.610865 2.44346 -0.959931 0.139626 -0.610865 2.44346 -0.261799 0 0 0.523599 -0.261799 0 0 -0.261799 0 0 0.523599 -0.261799 0 0"/>
 </keyframe>

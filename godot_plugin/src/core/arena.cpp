@@ -1,0 +1,344 @@
+#include "arena.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <fstream>
+#include <iterator>
+#include <set>
+
+#include "policy.h"
+#include "puppet.h"
+#include "sha256.h"
+
+namespace aip {
+
+const char* control_mode_name(ControlMode p_mode) {
+  switch (p_mode) {
+    case ControlMode::kPassive: return "passive";
+    case ControlMode::kPolicy: return "policy";
+    case ControlMode::kPuppet: return "puppet";
+  }
+  return "?";
+}
+
+Arena::~Arena() = default;
+
+std::unique_ptr<Arena> Arena::load_file(const std::string& p_path, std::string* r_error) {
+  std::ifstream in(p_path, std::ios::binary);
+  if (!in) {
+    if (r_error) *r_error = "cannot load MJCF '" + p_path + "': file not found or not readable";
+    return nullptr;
+  }
+  const std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  std::unique_ptr<World> world = World::load_file(p_path, r_error);
+  if (!world) return nullptr;
+  return from_world(std::move(world), bytes, r_error);
+}
+
+std::unique_ptr<Arena> Arena::load_string(const std::string& p_xml, std::string* r_error) {
+  std::unique_ptr<World> world = World::load_string(p_xml, r_error);
+  if (!world) return nullptr;
+  return from_world(std::move(world), p_xml, r_error);
+}
+
+std::unique_ptr<Arena> Arena::from_world(std::unique_ptr<World> p_world, const std::string& p_bytes, std::string* r_error) {
+  std::unique_ptr<Arena> arena(new Arena());
+  arena->world_ = std::move(p_world);
+  arena->sha256_ = sha256_hex(p_bytes);
+  if (!arena->build_layouts(r_error)) return nullptr;
+  arena->reset_bout();
+  arena->bouts_ = 0;
+  return arena;
+}
+
+// Custom text field of the model, or "" when absent.
+static std::string custom_text(const mjModel* p_m, const char* p_name) {
+  const int id = mj_name2id(p_m, mjOBJ_TEXT, p_name);
+  return id < 0 ? std::string() : std::string(p_m->text_data + p_m->text_adr[id]);
+}
+
+bool Arena::build_layouts(std::string* r_error) {
+  const mjModel* m = world_->model();
+  auto fail = [&](const std::string& p_why) {
+    if (r_error) *r_error = "not an AIP arena model: " + p_why;
+    return false;
+  };
+  const std::vector<std::string> fighters = split_words(custom_text(m, "aip:fighters"));
+  bodies_ = split_words(custom_text(m, "aip:bodies"));
+  joints_ = split_words(custom_text(m, "aip:joints"));
+  actuators_ = split_words(custom_text(m, "aip:actuators"));
+  if (fighters.empty() || bodies_.empty() || joints_.empty() || actuators_.empty())
+    return fail("custom text fields aip:fighters, aip:bodies, aip:joints and aip:actuators are required "
+                "(the arena written by python -m aip.character has them)");
+  const std::vector<std::string> feet = split_words(custom_text(m, "aip:foot_bodies"));
+  const std::vector<std::string> gloves = split_words(custom_text(m, "aip:glove_geoms"));
+  std::vector<std::string> targets = split_words(custom_text(m, "aip:torso_bodies"));
+  for (const std::string& h : split_words(custom_text(m, "aip:head_body"))) targets.push_back(h);
+  const std::string stand = custom_text(m, "aip:stand_key");
+  stand_key_ = stand.empty() ? (m->nkey > 0 ? 0 : -1) : mj_name2id(m, mjOBJ_KEY, split_words(stand)[0].c_str());
+  floor_geom_ = mj_name2id(m, mjOBJ_GEOM, "floor");
+
+  auto id_of = [&](int p_type, const std::string& p_name, int* r_id) {
+    *r_id = mj_name2id(m, p_type, p_name.c_str());
+    return *r_id >= 0;
+  };
+  fighters_.clear();
+  for (const std::string& f : fighters) {
+    Fighter fighter;
+    FighterLayout& L = fighter.layout;
+    L.name = f;
+    int root = -1;
+    if (!id_of(mjOBJ_BODY, f + "/" + bodies_[0], &root)) return fail("no body " + f + "/" + bodies_[0]);
+    const int free = m->body_jntadr[root];
+    if (m->body_jntnum[root] < 1 || m->jnt_type[free] != mjJNT_FREE)
+      return fail("body " + f + "/" + bodies_[0] + " must carry a free joint first");
+    for (int k = 0; k < 7; ++k) L.qpos_index.push_back(m->jnt_qposadr[free] + k);
+    for (int k = 0; k < 6; ++k) L.qvel_index.push_back(m->jnt_dofadr[free] + k);
+    for (const std::string& j : joints_) {
+      int id;
+      if (!id_of(mjOBJ_JOINT, f + "/" + j, &id)) return fail("no joint " + f + "/" + j);
+      L.qpos_index.push_back(m->jnt_qposadr[id]);
+      L.qvel_index.push_back(m->jnt_dofadr[id]);
+    }
+    std::set<int> foot_ids, target_ids;
+    for (const std::string& b : bodies_) {
+      int id;
+      if (!id_of(mjOBJ_BODY, f + "/" + b, &id)) return fail("no body " + f + "/" + b);
+      L.body_ids.push_back(id);
+      if (std::find(feet.begin(), feet.end(), b) != feet.end()) foot_ids.insert(id);
+      if (std::find(targets.begin(), targets.end(), b) != targets.end()) L.target_body_ids.push_back(id);
+    }
+    for (const std::string& a : actuators_) {
+      int id;
+      if (!id_of(mjOBJ_ACTUATOR, f + "/" + a, &id)) return fail("no actuator " + f + "/" + a);
+      L.actuator_ids.push_back(id);
+      L.ctrl_low.push_back(m->actuator_ctrlrange[2 * id]);
+      L.ctrl_high.push_back(m->actuator_ctrlrange[2 * id + 1]);
+    }
+    for (int g = 0; g < m->ngeom; ++g) {
+      const int b = m->geom_bodyid[g];
+      if (std::find(L.body_ids.begin(), L.body_ids.end(), b) != L.body_ids.end() && !foot_ids.count(b))
+        L.fall_geom_ids.push_back(g);
+    }
+    for (const std::string& g : gloves) {
+      int id;
+      if (id_of(mjOBJ_GEOM, f + "/" + g, &id)) L.glove_geom_ids.push_back(id);
+    }
+    fighter.passive_ctrl.assign(L.actuator_ids.size(), 0.0);
+    if (stand_key_ >= 0)
+      for (size_t i = 0; i < L.actuator_ids.size(); ++i)
+        fighter.passive_ctrl[i] = m->key_ctrl[stand_key_ * m->nu + L.actuator_ids[i]];
+    fighters_.push_back(std::move(fighter));
+  }
+  touching_.assign(size_t(m->ngeom), std::vector<bool>(size_t(m->nbody), false));
+  return true;
+}
+
+PolicyContract Arena::contract() const {
+  PolicyContract c;
+  c.arena_sha256 = sha256_;
+  c.bodies = bodies_;
+  c.joints = joints_;
+  c.actuators = actuators_;
+  c.timestep_s = world_->timestep();
+  if (!fighters_.empty()) {
+    c.nq = int(fighters_[0].layout.qpos_index.size());
+    c.nv = int(fighters_[0].layout.qvel_index.size());
+    c.nbody = int(fighters_[0].layout.body_ids.size());
+    c.nu = int(fighters_[0].layout.actuator_ids.size());
+  }
+  return c;
+}
+
+int Arena::fighter_index(const std::string& p_name) const {
+  for (int i = 0; i < fighter_count(); ++i)
+    if (fighters_[size_t(i)].layout.name == p_name) return i;
+  return -1;
+}
+
+void Arena::set_policy(int p_fighter, std::unique_ptr<Policy> p_policy) {
+  if (p_policy) decimation_ = p_policy->decimation();
+  fighters_[size_t(p_fighter)].policy = std::move(p_policy);
+}
+
+void Arena::set_puppet(int p_fighter, std::unique_ptr<Puppet> p_puppet) {
+  Fighter& f = fighters_[size_t(p_fighter)];
+  f.puppet = std::move(p_puppet);
+  if (f.puppet) {
+    std::vector<double> q;
+    for (int i : f.layout.qpos_index) q.push_back(world_->data()->qpos[i]);
+    f.puppet->reset(q.data());
+  }
+}
+
+bool Arena::set_mode(int p_fighter, ControlMode p_mode, std::string* r_error) {
+  Fighter& f = fighters_[size_t(p_fighter)];
+  if ((p_mode == ControlMode::kPolicy && !f.policy) || (p_mode == ControlMode::kPuppet && !f.puppet)) {
+    if (r_error)
+      *r_error = "fighter '" + f.layout.name + "' has no " + (p_mode == ControlMode::kPolicy ? "policy" : "puppet clips") +
+                 ": it stays passive";
+    f.mode = ControlMode::kPassive;
+    return false;
+  }
+  f.mode = p_mode;
+  return true;
+}
+
+void Arena::gather(int p_fighter, RawState* r_state) const {
+  const FighterLayout& L = fighters_[size_t(p_fighter)].layout;
+  const mjData* d = world_->data();
+  r_state->qpos.resize(L.qpos_index.size());
+  r_state->qvel.resize(L.qvel_index.size());
+  r_state->xpos.resize(3 * L.body_ids.size());
+  for (size_t i = 0; i < L.qpos_index.size(); ++i) r_state->qpos[i] = float(d->qpos[L.qpos_index[i]]);
+  for (size_t i = 0; i < L.qvel_index.size(); ++i) r_state->qvel[i] = float(d->qvel[L.qvel_index[i]]);
+  for (size_t b = 0; b < L.body_ids.size(); ++b)
+    for (int k = 0; k < 3; ++k) r_state->xpos[3 * b + k] = float(d->xpos[3 * L.body_ids[b] + k]);
+}
+
+void Arena::run_controllers(TickStats* r_stats) {
+  mjData* d = world_->data();
+  RawState self, opponent;
+  std::vector<double> ctrl;
+  for (int f = 0; f < fighter_count(); ++f) {
+    Fighter& F = fighters_[size_t(f)];
+    if (F.mode == ControlMode::kPolicy) {
+      gather(f, &self);
+      gather((f + 1) % fighter_count(), &opponent);
+      std::string error;
+      if (!F.policy->act(self, opponent, &ctrl, &error)) {
+        F.mode = ControlMode::kPassive;  // the caller sees the mode change; the bout goes on
+        ctrl = F.passive_ctrl;
+      } else {
+        r_stats->policy_usec += F.policy->last_run_usec();
+        r_stats->policy_steps += 1;
+      }
+    } else if (F.mode == ControlMode::kPuppet) {
+      // The actuators hold the puppet's own pose so they do not fight the written state.
+      ctrl.assign(F.layout.actuator_ids.size(), 0.0);
+      for (size_t i = 0; i < ctrl.size() && 7 + i < F.layout.qpos_index.size(); ++i)
+        ctrl[i] = std::clamp(d->qpos[F.layout.qpos_index[7 + i]], F.layout.ctrl_low[i], F.layout.ctrl_high[i]);
+    } else {
+      ctrl = F.passive_ctrl;
+    }
+    for (size_t i = 0; i < F.layout.actuator_ids.size(); ++i) d->ctrl[F.layout.actuator_ids[i]] = ctrl[i];
+  }
+}
+
+TickStats Arena::tick(int p_substeps, std::string* r_error) {
+  TickStats stats;
+  hits_.clear();
+  const auto t0 = std::chrono::steady_clock::now();
+  bool any_puppet = false;
+  for (const Fighter& f : fighters_) any_puppet = any_puppet || f.mode == ControlMode::kPuppet;
+  const double dt = world_->timestep();
+  std::vector<double> q, v;
+  for (int remaining = p_substeps; remaining > 0;) {
+    if (steps_ % decimation_ == 0) run_controllers(&stats);
+    int chunk = std::min<long>(remaining, decimation_ - steps_ % decimation_);
+    if (any_puppet) {
+      chunk = 1;  // puppets write their pose before every physics step
+      mjData* d = world_->data();
+      for (Fighter& f : fighters_) {
+        if (f.mode != ControlMode::kPuppet) continue;
+        q.resize(f.layout.qpos_index.size());
+        v.resize(f.layout.qvel_index.size());
+        f.puppet->advance(dt, q.data(), v.data());
+        for (size_t i = 0; i < q.size(); ++i) d->qpos[f.layout.qpos_index[i]] = q[i];
+        for (size_t i = 0; i < v.size(); ++i) d->qvel[f.layout.qvel_index[i]] = v[i];
+      }
+    }
+    std::string error;
+    if (!world_->step(chunk, &error)) {
+      // The world reset itself to the stand keyframe: this bout is over.
+      stats.diverged = true;
+      if (r_error) *r_error = error;
+      reset_bout();
+      break;
+    }
+    steps_ += chunk;
+    remaining -= chunk;
+    detect_hits();
+  }
+  const double total = std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count();
+  stats.physics_usec = total - stats.policy_usec;
+  return stats;
+}
+
+void Arena::reset_bout() {
+  const mjModel* m = world_->model();
+  mjData* d = world_->data();
+  if (stand_key_ >= 0) {
+    mj_resetDataKeyframe(m, d, stand_key_);
+  } else {
+    mj_resetData(m, d);
+  }
+  mj_forward(m, d);
+  steps_ = 0;
+  ++bouts_;
+  for (auto& row : touching_) std::fill(row.begin(), row.end(), false);
+  std::vector<double> q;
+  for (Fighter& f : fighters_) {
+    if (!f.puppet) continue;
+    q.clear();
+    for (int i : f.layout.qpos_index) q.push_back(d->qpos[i]);
+    f.puppet->reset(q.data());
+  }
+}
+
+bool Arena::fallen(int p_fighter) const {
+  const mjModel* m = world_->model();
+  const mjData* d = world_->data();
+  for (int g : fighters_[size_t(p_fighter)].layout.fall_geom_ids) {
+    const double* R = d->geom_xmat + 9 * g;  // row 2 is the world-z row
+    const double* s = m->geom_size + 3 * g;
+    const double rz[3] = {std::fabs(R[6]), std::fabs(R[7]), std::fabs(R[8])};
+    double extent;
+    switch (m->geom_type[g]) {
+      case mjGEOM_SPHERE: extent = s[0]; break;
+      case mjGEOM_CAPSULE: extent = s[0] + s[1] * rz[2]; break;
+      case mjGEOM_BOX: extent = rz[0] * s[0] + rz[1] * s[1] + rz[2] * s[2]; break;
+      case mjGEOM_CYLINDER: extent = s[0] * std::sqrt(std::max(0.0, 1 - rz[2] * rz[2])) + s[1] * rz[2]; break;
+      case mjGEOM_ELLIPSOID:
+        extent = std::sqrt(rz[0] * rz[0] * s[0] * s[0] + rz[1] * rz[1] * s[1] * s[1] + rz[2] * rz[2] * s[2] * s[2]);
+        break;
+      default: extent = m->geom_rbound[g];
+    }
+    if (d->geom_xpos[3 * g + 2] - extent < fall_margin_m) return true;
+  }
+  return false;
+}
+
+void Arena::detect_hits() {
+  const mjModel* m = world_->model();
+  mjData* d = world_->data();
+  std::vector<std::pair<int, int>> now;  // (glove geom, struck body) touching now
+  for (int c = 0; c < d->ncon; ++c) {
+    const int g1 = d->contact[c].geom[0], g2 = d->contact[c].geom[1];
+    for (int a = 0; a < fighter_count(); ++a) {
+      const FighterLayout& A = fighters_[size_t(a)].layout;
+      for (int glove : A.glove_geom_ids) {
+        if (glove != g1 && glove != g2) continue;
+        const int other_body = m->geom_bodyid[glove == g1 ? g2 : g1];
+        for (int t = 0; t < fighter_count(); ++t) {
+          if (t == a) continue;
+          const FighterLayout& T = fighters_[size_t(t)].layout;
+          if (std::find(T.target_body_ids.begin(), T.target_body_ids.end(), other_body) == T.target_body_ids.end()) continue;
+          now.emplace_back(glove, other_body);
+          if (touching_[size_t(glove)][size_t(other_body)]) continue;  // the same touch scores once
+          double vg[6], vt[6];
+          mj_objectVelocity(m, d, mjOBJ_GEOM, glove, vg, 0);
+          mj_objectVelocity(m, d, mjOBJ_BODY, other_body, vt, 0);
+          const double dv[3] = {vg[3] - vt[3], vg[4] - vt[4], vg[5] - vt[5]};
+          const double speed = std::sqrt(dv[0] * dv[0] + dv[1] * dv[1] + dv[2] * dv[2]);
+          if (speed >= hit_speed_mps) hits_.push_back({a, t, other_body, speed});
+        }
+      }
+    }
+  }
+  for (auto& row : touching_) std::fill(row.begin(), row.end(), false);
+  for (const auto& [g, b] : now) touching_[size_t(g)][size_t(b)] = true;
+}
+
+}  // namespace aip

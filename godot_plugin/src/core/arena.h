@@ -1,0 +1,135 @@
+// The boxing arena at runtime: a MuJoCo world holding several fighters, each driven by an ONNX
+// policy, a kinematic puppet, or nothing. The fighters' names (bodies, joints, actuators, feet,
+// gloves) are read from the model's own custom text fields (written by aip.character), so the
+// C++ side keeps no second list of them. Plain C++: no Godot headers.
+#pragma once
+
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "mujoco_world.h"
+
+namespace aip {
+
+class Policy;
+class Puppet;
+
+// Where one fighter lives in the arena model's arrays.
+struct FighterLayout {
+  std::string name;                // e.g. "red"
+  std::vector<int> qpos_index;     // root pos (3), root quat (4), hinges: the policy's qpos input
+  std::vector<int> qvel_index;     // root lin vel (3), root ang vel (3), hinges
+  std::vector<int> body_ids;       // in the model's aip:bodies order
+  std::vector<int> actuator_ids;   // in the model's aip:actuators order
+  std::vector<double> ctrl_low, ctrl_high;
+  std::vector<int> fall_geom_ids;  // geoms of bodies other than the feet
+  std::vector<int> glove_geom_ids;
+  std::vector<int> target_body_ids;  // head and torso: where a glove scores a hit
+};
+
+// Everything a policy must agree with to drive a fighter of this arena.
+struct PolicyContract {
+  std::string arena_sha256;
+  std::vector<std::string> bodies, joints, actuators;
+  double timestep_s = 0;
+  int nq = 0, nv = 0, nbody = 0, nu = 0;  // per fighter
+};
+
+// Raw state of one fighter as the exported policy takes it (float32, world frame, z up).
+struct RawState {
+  std::vector<float> qpos, qvel, xpos;
+};
+
+enum class ControlMode { kPassive, kPolicy, kPuppet };
+const char* control_mode_name(ControlMode p_mode);
+
+struct HitEvent {
+  int attacker = -1;
+  int target = -1;
+  int target_body = -1;  // MuJoCo body id that was struck
+  double speed_mps = 0;  // glove speed relative to the struck body
+};
+
+struct TickStats {
+  double physics_usec = 0;
+  double policy_usec = 0;
+  int policy_steps = 0;
+  bool diverged = false;
+};
+
+class Arena {
+ public:
+  // Loads the arena MJCF; null and r_error (with the reason) if it cannot be used.
+  static std::unique_ptr<Arena> load_file(const std::string& p_path, std::string* r_error);
+  static std::unique_ptr<Arena> load_string(const std::string& p_xml, std::string* r_error);
+  ~Arena();
+
+  World& world() { return *world_; }
+  const World& world() const { return *world_; }
+  const std::string& model_sha256() const { return sha256_; }
+  PolicyContract contract() const;
+
+  int fighter_count() const { return int(fighters_.size()); }
+  int fighter_index(const std::string& p_name) const;
+  const FighterLayout& layout(int p_fighter) const { return fighters_[p_fighter].layout; }
+  ControlMode mode(int p_fighter) const { return fighters_[p_fighter].mode; }
+  const Policy* policy(int p_fighter) const { return fighters_[p_fighter].policy.get(); }
+  Puppet* puppet(int p_fighter) { return fighters_[p_fighter].puppet.get(); }
+
+  // Puts a policy (already checked against contract()) in charge of a fighter.
+  void set_policy(int p_fighter, std::unique_ptr<Policy> p_policy);
+  void set_puppet(int p_fighter, std::unique_ptr<Puppet> p_puppet);
+  // Switching to kPolicy or kPuppet without one falls back to kPassive and says why.
+  bool set_mode(int p_fighter, ControlMode p_mode, std::string* r_error);
+
+  void gather(int p_fighter, RawState* r_state) const;
+  // Advances p_substeps physics steps; controllers run every policy_decimation() steps, on the
+  // state reached so far, exactly as in training. A divergence resets the bout and is counted.
+  TickStats tick(int p_substeps, std::string* r_error);
+  // Back to the stand keyframe; controllers restart their clocks.
+  void reset_bout();
+
+  // Sim steps per controller step (1 / (timestep * policy rate)); 4 for 120 Hz and 30 Hz.
+  int policy_decimation() const { return decimation_; }
+  void set_policy_decimation(int p_steps) { decimation_ = p_steps < 1 ? 1 : p_steps; }
+  long step_count() const { return steps_; }
+  int bout_count() const { return bouts_; }
+
+  // A fighter has fallen when a geom of a body other than its feet is within fall_margin_m of the
+  // floor (its lowest point, from shape and pose: the training's early-termination rule).
+  bool fallen(int p_fighter) const;
+  double fall_margin_m = 0.01;
+  // Hits found during the last tick: a glove touching the other fighter's head or torso faster
+  // than hit_speed_mps.
+  const std::vector<HitEvent>& hits() const { return hits_; }
+  double hit_speed_mps = 2.0;
+
+ private:
+  struct Fighter {
+    FighterLayout layout;
+    ControlMode mode = ControlMode::kPassive;
+    std::unique_ptr<Policy> policy;
+    std::unique_ptr<Puppet> puppet;
+    std::vector<double> passive_ctrl;  // the stand keyframe's ctrl (or zeros)
+  };
+  Arena() = default;
+  static std::unique_ptr<Arena> from_world(std::unique_ptr<World> p_world, const std::string& p_bytes, std::string* r_error);
+  bool build_layouts(std::string* r_error);
+  void run_controllers(TickStats* r_stats);
+  void detect_hits();
+
+  std::unique_ptr<World> world_;
+  std::string sha256_;
+  std::vector<std::string> bodies_, joints_, actuators_;
+  std::vector<Fighter> fighters_;
+  std::vector<HitEvent> hits_;
+  int stand_key_ = -1;
+  int floor_geom_ = -1;
+  int decimation_ = 4;
+  long steps_ = 0;
+  int bouts_ = 0;
+  std::vector<std::vector<bool>> touching_;  // [glove geom][body]: contact last tick (hits count once)
+};
+
+}  // namespace aip

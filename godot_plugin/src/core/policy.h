@@ -1,0 +1,49 @@
+// An exported fighter policy: an ONNX graph from raw MuJoCo state to actuator targets, accepted
+// only when its metadata and signature match the arena it is asked to drive.
+//
+// Inputs (float32, batch 1): self_qpos [1, nq], self_qvel [1, nv], self_xpos [1, nbody, 3] and the
+// same three for the opponent (opp_*); output ctrl [1, nu]. Metadata keys (aip/...) are listed in
+// docs/policy_format.md.
+#pragma once
+
+#include <map>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "arena.h"
+#include "onnx_model.h"
+
+namespace aip {
+
+constexpr const char* kPolicyFormatVersion = "1";
+
+class Policy {
+ public:
+  // Loads p_path and checks it against p_contract; null with the reason otherwise.
+  static std::unique_ptr<Policy> load(const std::string& p_path, const PolicyContract& p_contract, std::string* r_error);
+
+  // ctrl for one fighter from its state and its opponent's.
+  bool act(const RawState& p_self, const RawState& p_opponent, std::vector<double>* r_ctrl, std::string* r_error);
+
+  const std::string& path() const { return model_->path(); }
+  const std::map<std::string, std::string>& metadata() const { return model_->metadata(); }
+  std::string role() const;       // the fighter it was trained as
+  double policy_hz() const { return policy_hz_; }
+  int decimation() const { return decimation_; }
+  double last_run_usec() const { return last_usec_; }
+
+ private:
+  Policy() = default;
+  std::unique_ptr<OnnxModel> model_;
+  int in_[6] = {};   // input indices: self qpos, qvel, xpos, opp qpos, qvel, xpos
+  int out_ = 0;
+  double policy_hz_ = 0;
+  int decimation_ = 1;
+  double last_usec_ = 0;
+};
+
+// Splits "a b c" (custom text, metadata lists) into words.
+std::vector<std::string> split_words(const std::string& p_text);
+
+}  // namespace aip

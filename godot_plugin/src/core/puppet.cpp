@@ -1,0 +1,221 @@
+#include "puppet.h"
+
+#include <mujoco/mujoco.h>
+
+#include <cmath>
+#include <fstream>
+#include <sstream>
+
+namespace aip {
+
+namespace {
+
+// Yaw of the root's forward axis (local +x) for a wxyz quaternion.
+double heading(const double* q) {
+  const double fx = 1 - 2 * (q[2] * q[2] + q[3] * q[3]);
+  const double fy = 2 * (q[1] * q[2] + q[0] * q[3]);
+  return std::atan2(fy, fx);
+}
+
+void yaw_quat(double p_yaw, double* r_q) {
+  r_q[0] = std::cos(0.5 * p_yaw);
+  r_q[1] = 0;
+  r_q[2] = 0;
+  r_q[3] = std::sin(0.5 * p_yaw);
+}
+
+// Normalised linear interpolation of unit quaternions (shortest way round).
+void nlerp(const double* a, const double* b, double t, double* r) {
+  const double sign = (a[0] * b[0] + a[1] * b[1] + a[2] * b[2] + a[3] * b[3]) < 0 ? -1.0 : 1.0;
+  for (int i = 0; i < 4; ++i) r[i] = (1 - t) * a[i] + t * sign * b[i];
+  mju_normalize4(r);
+}
+
+}  // namespace
+
+std::unique_ptr<std::vector<PuppetClip>> load_puppet_clips(const std::string& p_path, std::string* r_error) {
+  std::ifstream in(p_path);
+  auto fail = [&](int p_line, const std::string& p_what) {
+    if (r_error) *r_error = p_path + (p_line > 0 ? ":" + std::to_string(p_line) : "") + ": " + p_what;
+    return nullptr;
+  };
+  if (!in) return fail(0, "cannot open the puppet clip library");
+  auto clips = std::make_unique<std::vector<PuppetClip>>();
+  std::string line;
+  int line_no = 0;
+  if (!std::getline(in, line) || line.rfind("aip-puppet-clips 1", 0) != 0)
+    return fail(1, "expected the header 'aip-puppet-clips 1', found '" + line.substr(0, 40) + "'");
+  ++line_no;
+  while (std::getline(in, line)) {
+    ++line_no;
+    if (line.empty()) continue;
+    std::istringstream head(line);
+    std::string word;
+    PuppetClip clip;
+    int frames = 0, loop = 0;
+    head >> word >> clip.name >> clip.command >> clip.fps >> frames >> clip.nq >> loop;
+    if (word != "clip" || head.fail() || frames <= 0 || clip.nq < 7 || clip.fps <= 0)
+      return fail(line_no, "expected 'clip <name> <command> <fps> <frames> <nq> <loop>', found '" + line.substr(0, 60) + "'");
+    clip.loop = loop != 0;
+    clip.frames.reserve(size_t(frames) * size_t(clip.nq));
+    for (int f = 0; f < frames; ++f) {
+      if (!std::getline(in, line)) return fail(line_no, "clip '" + clip.name + "' ends after " + std::to_string(f) + " of " + std::to_string(frames) + " frames");
+      ++line_no;
+      std::istringstream row(line);
+      for (int k = 0; k < clip.nq; ++k) {
+        double v;
+        if (!(row >> v) || !std::isfinite(v))
+          return fail(line_no, "expected " + std::to_string(clip.nq) + " finite numbers in frame " + std::to_string(f) + " of clip '" + clip.name + "'");
+        clip.frames.push_back(v);
+      }
+    }
+    clips->push_back(std::move(clip));
+  }
+  if (clips->empty()) return fail(line_no, "no clips in the library");
+  return clips;
+}
+
+Puppet::Puppet(std::vector<PuppetClip> p_clips, int p_nq) : nq_(p_nq) {
+  for (PuppetClip& c : p_clips)
+    if (c.nq == p_nq && c.frame_count() > 0) clips_.push_back(std::move(c));
+  pose_.assign(size_t(nq_), 0.0);
+  last_pose_ = pose_;
+  pose_[3] = last_pose_[3] = 1.0;
+}
+
+std::vector<std::string> Puppet::commands() const {
+  std::vector<std::string> out;
+  for (const PuppetClip& c : clips_) {
+    bool seen = false;
+    for (const std::string& s : out) seen = seen || s == c.command;
+    if (!seen) out.push_back(c.command);
+  }
+  return out;
+}
+
+int Puppet::find_clip(const std::string& p_command) const {
+  // Clips of one command take turns so that repeated jabs are not all the same jab.
+  std::vector<int> matches;
+  for (int i = 0; i < int(clips_.size()); ++i)
+    if (clips_[i].command == p_command) matches.push_back(i);
+  if (matches.empty()) return -1;
+  return matches[counter_ % matches.size()];
+}
+
+bool Puppet::command(const std::string& p_command, std::string* r_error) {
+  const int clip = find_clip(p_command);
+  if (clip < 0) {
+    if (r_error) {
+      std::string known;
+      for (const std::string& c : commands()) known += (known.empty() ? "" : ", ") + c;
+      *r_error = "unknown puppet command '" + p_command + "'; known: " + (known.empty() ? "none (no clips)" : known);
+    }
+    return false;
+  }
+  if (p_command == current_command_ && now_.clip >= 0 && clips_[now_.clip].loop) return true;  // keep looping
+  ++counter_;
+  current_command_ = p_command;
+  start(clip, pose_.data());
+  return true;
+}
+
+void Puppet::reset(const double* p_qpos) {
+  pose_.assign(p_qpos, p_qpos + nq_);
+  last_pose_ = pose_;
+  now_ = Playing();
+  before_ = Playing();
+  blend_left_ = 0;
+  current_command_ = "guard";
+  const int guard = find_clip("guard");
+  if (guard >= 0) {
+    start(guard, p_qpos);
+    blend_left_ = 0;
+  }
+}
+
+void Puppet::start(int p_clip, const double* p_from_qpos) {
+  before_ = now_;
+  blend_left_ = before_.clip >= 0 ? blend_s : 0.0;
+  const PuppetClip& c = clips_[p_clip];
+  now_ = Playing();
+  now_.clip = p_clip;
+  now_.anchor_yaw = heading(p_from_qpos + 3) - heading(c.frames.data() + 3);
+  now_.anchor_xy[0] = p_from_qpos[0];
+  now_.anchor_xy[1] = p_from_qpos[1];
+}
+
+void Puppet::sample(const Playing& p_play, double* r_qpos) const {
+  const PuppetClip& c = clips_[p_play.clip];
+  const int n = c.frame_count();
+  double f = p_play.time * c.fps;
+  if (c.loop) {
+    f = std::fmod(f, double(n - 1 > 0 ? n - 1 : 1));
+  } else if (f > n - 1) {
+    f = n - 1;
+  }
+  const int i0 = int(std::floor(f)), i1 = i0 + 1 < n ? i0 + 1 : i0;
+  const double t = f - i0;
+  const double* a = c.frames.data() + size_t(i0) * nq_;
+  const double* b = c.frames.data() + size_t(i1) * nq_;
+  const double* first = c.frames.data();
+  // Root: the clip's displacement from its first frame, turned by anchor_yaw, from the anchor.
+  const double dx = (1 - t) * a[0] + t * b[0] - first[0], dy = (1 - t) * a[1] + t * b[1] - first[1];
+  const double cy = std::cos(p_play.anchor_yaw), sy = std::sin(p_play.anchor_yaw);
+  r_qpos[0] = p_play.anchor_xy[0] + cy * dx - sy * dy;
+  r_qpos[1] = p_play.anchor_xy[1] + sy * dx + cy * dy;
+  r_qpos[2] = (1 - t) * a[2] + t * b[2];
+  double q[4], yaw[4];
+  nlerp(a + 3, b + 3, t, q);
+  yaw_quat(p_play.anchor_yaw, yaw);
+  mju_mulQuat(r_qpos + 3, yaw, q);
+  for (int k = 7; k < nq_; ++k) r_qpos[k] = (1 - t) * a[k] + t * b[k];
+}
+
+void Puppet::advance(double p_dt, double* r_qpos, double* r_qvel) {
+  last_pose_ = pose_;
+  if (now_.clip >= 0) {
+    // Turning: the anchor turns about where the puppet stands, so the root does not jump.
+    const double turn = turn_rate * p_dt;
+    if (turn != 0) {
+      const double ox = now_.anchor_xy[0] - pose_[0], oy = now_.anchor_xy[1] - pose_[1];
+      now_.anchor_xy[0] = pose_[0] + std::cos(turn) * ox - std::sin(turn) * oy;
+      now_.anchor_xy[1] = pose_[1] + std::sin(turn) * ox + std::cos(turn) * oy;
+      now_.anchor_yaw += turn;
+    }
+    now_.time += p_dt;
+    const PuppetClip& c = clips_[now_.clip];
+    std::vector<double> target(static_cast<size_t>(nq_));
+    sample(now_, target.data());
+    if (blend_left_ > 0 && before_.clip >= 0) {
+      before_.time += p_dt;
+      std::vector<double> old(static_cast<size_t>(nq_));
+      sample(before_, old.data());
+      blend_left_ = std::max(0.0, blend_left_ - p_dt);
+      const double w = blend_s > 0 ? 1.0 - blend_left_ / blend_s : 1.0;
+      for (int k = 0; k < nq_; ++k)
+        if (k < 3 || k >= 7) target[size_t(k)] = (1 - w) * old[size_t(k)] + w * target[size_t(k)];
+      double q[4];
+      nlerp(old.data() + 3, target.data() + 3, w, q);
+      for (int k = 0; k < 4; ++k) target[size_t(3 + k)] = q[k];
+    }
+    pose_ = target;
+    // A one-shot move that has finished hands back to the guard.
+    if (!c.loop && now_.time * c.fps >= c.frame_count() - 1 && current_command_ != "guard") {
+      const int guard = find_clip("guard");
+      if (guard >= 0) {
+        current_command_ = "guard";
+        start(guard, pose_.data());
+      }
+    }
+  }
+  for (int k = 0; k < nq_; ++k) r_qpos[k] = pose_[size_t(k)];
+  // Velocities consistent with MuJoCo's free joint: world linear, local angular.
+  const double inv = p_dt > 0 ? 1.0 / p_dt : 0.0;
+  for (int k = 0; k < 3; ++k) r_qvel[k] = (pose_[size_t(k)] - last_pose_[size_t(k)]) * inv;
+  double w[3];
+  mju_subQuat(w, pose_.data() + 3, last_pose_.data() + 3);
+  for (int k = 0; k < 3; ++k) r_qvel[3 + k] = w[k] * inv;
+  for (int k = 7; k < nq_; ++k) r_qvel[k - 1] = (pose_[size_t(k)] - last_pose_[size_t(k)]) * inv;
+}
+
+}  // namespace aip

@@ -1,0 +1,204 @@
+// Core tests for aip::Arena and aip::Puppet on a small inline two-fighter model.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+
+#include "core/arena.h"
+#include "core/puppet.h"
+
+namespace {
+
+// Two "fighters", each a free torso with a hinged arm ending in a glove, plus a foot.
+std::string fighter_xml(const std::string& f, double x, double yaw_deg) {
+  return "<body name='" + f + "/torso' pos='" + std::to_string(x) + " 0 1' euler='0 0 " + std::to_string(yaw_deg) + "'>"
+         "<freejoint name='" + f + "/root'/>"
+         "<geom name='" + f + "/torso' type='capsule' fromto='0 0 -0.3 0 0 0.3' size='0.15' mass='30'/>"
+         "<body name='" + f + "/arm' pos='0.15 0 0.2'>"
+         "<joint name='" + f + "/shoulder' type='hinge' axis='0 1 0' range='-1.5 1.5'/>"
+         "<geom type='capsule' fromto='0 0 0 0.3 0 0' size='0.04' mass='2'/>"
+         "<geom name='" + f + "/glove' type='sphere' pos='0.35 0 0' size='0.06' mass='0.5'/></body>"
+         "<body name='" + f + "/foot' pos='0 0 -0.9'>"
+         "<joint name='" + f + "/ankle' type='hinge' axis='0 1 0' range='-0.5 0.5'/>"
+         "<geom name='" + f + "/foot' type='box' size='0.1 0.05 0.02' mass='1'/></body></body>";
+}
+
+std::string arena_xml() {
+  return "<mujoco><option timestep='0.005'/><worldbody><geom name='floor' type='plane' size='5 5 0.1'/>" +
+         fighter_xml("red", -0.5, 0) + fighter_xml("blue", 0.5, 180) +
+         "</worldbody><actuator>"
+         "<position name='red/shoulder' joint='red/shoulder' kp='50' ctrlrange='-1.5 1.5'/>"
+         "<position name='red/ankle' joint='red/ankle' kp='50' ctrlrange='-0.5 0.5'/>"
+         "<position name='blue/shoulder' joint='blue/shoulder' kp='50' ctrlrange='-1.5 1.5'/>"
+         "<position name='blue/ankle' joint='blue/ankle' kp='50' ctrlrange='-0.5 0.5'/></actuator>"
+         "<custom><text name='aip:fighters' data='red blue'/><text name='aip:bodies' data='torso arm foot'/>"
+         "<text name='aip:joints' data='shoulder ankle'/><text name='aip:actuators' data='shoulder ankle'/>"
+         "<text name='aip:foot_bodies' data='foot'/><text name='aip:torso_bodies' data='torso'/>"
+         "<text name='aip:glove_geoms' data='glove'/><text name='aip:stand_key' data='stand'/></custom>"
+         "<keyframe><key name='stand' qpos='-0.5 0 1 1 0 0 0 0 0  0.5 0 1 0 0 0 1 0 0' ctrl='0.2 0 -0.2 0'/></keyframe>"
+         "</mujoco>";
+}
+
+TEST(Arena, LayoutsComeFromTheModelsCustomText) {
+  std::string error;
+  auto arena = aip::Arena::load_string(arena_xml(), &error);
+  ASSERT_NE(arena, nullptr) << error;
+  ASSERT_EQ(arena->fighter_count(), 2);
+  EXPECT_EQ(arena->fighter_index("blue"), 1);
+  const aip::FighterLayout& red = arena->layout(0);
+  EXPECT_EQ(red.qpos_index.size(), 9u);  // 7 free + 2 hinges
+  EXPECT_EQ(red.qvel_index.size(), 8u);
+  EXPECT_EQ(red.body_ids.size(), 3u);
+  EXPECT_EQ(red.actuator_ids.size(), 2u);
+  EXPECT_EQ(red.glove_geom_ids.size(), 1u);
+  EXPECT_DOUBLE_EQ(red.ctrl_low[0], -1.5);
+  // Blue's qpos starts after red's 9 numbers.
+  EXPECT_EQ(arena->layout(1).qpos_index[0], 9);
+  const aip::PolicyContract c = arena->contract();
+  EXPECT_EQ(c.nq, 9);
+  EXPECT_EQ(c.nbody, 3);
+  EXPECT_EQ(c.arena_sha256.size(), 64u);
+}
+
+TEST(Arena, ModelWithoutFighterNamesIsRefused) {
+  std::string error;
+  auto arena = aip::Arena::load_string("<mujoco><worldbody><geom type='plane' size='1 1 1'/></worldbody></mujoco>", &error);
+  EXPECT_EQ(arena, nullptr);
+  EXPECT_NE(error.find("aip:fighters"), std::string::npos) << error;
+}
+
+TEST(Arena, PassiveFightersHoldTheStandKeyframeCtrl) {
+  std::string error;
+  auto arena = aip::Arena::load_string(arena_xml(), &error);
+  ASSERT_NE(arena, nullptr) << error;
+  arena->tick(8, &error);
+  const mjData* d = arena->world().data();
+  EXPECT_DOUBLE_EQ(d->ctrl[arena->layout(0).actuator_ids[0]], 0.2);
+  EXPECT_DOUBLE_EQ(d->ctrl[arena->layout(1).actuator_ids[0]], -0.2);
+  EXPECT_EQ(arena->step_count(), 8);
+}
+
+TEST(Arena, PolicyModeWithoutPolicyFallsBackToPassive) {
+  std::string error;
+  auto arena = aip::Arena::load_string(arena_xml(), &error);
+  ASSERT_NE(arena, nullptr) << error;
+  EXPECT_FALSE(arena->set_mode(0, aip::ControlMode::kPolicy, &error));
+  EXPECT_NE(error.find("no policy"), std::string::npos) << error;
+  EXPECT_EQ(arena->mode(0), aip::ControlMode::kPassive);
+}
+
+TEST(Arena, FallIsDetectedWhenTheTorsoReachesTheFloor) {
+  std::string error;
+  auto arena = aip::Arena::load_string(arena_xml(), &error);
+  ASSERT_NE(arena, nullptr) << error;
+  EXPECT_FALSE(arena->fallen(0));
+  // Lay red's torso on the floor: rotate it 90 degrees about y and lower it.
+  mjData* d = arena->world().data();
+  const auto& q = arena->layout(0).qpos_index;
+  d->qpos[q[2]] = 0.16;
+  d->qpos[q[3]] = std::cos(M_PI / 4);
+  d->qpos[q[5]] = std::sin(M_PI / 4);
+  arena->world().forward_kinematics();
+  EXPECT_TRUE(arena->fallen(0));
+  EXPECT_FALSE(arena->fallen(1));
+}
+
+TEST(Arena, FastGloveOnTheOpponentsTorsoIsAHit) {
+  std::string error;
+  auto arena = aip::Arena::load_string(arena_xml(), &error);
+  ASSERT_NE(arena, nullptr) << error;
+  // Move red next to blue and throw it at blue's torso at 4 m/s.
+  mjData* d = arena->world().data();
+  const auto& q = arena->layout(0).qpos_index;
+  const auto& v = arena->layout(0).qvel_index;
+  d->qpos[q[0]] = 0.5 - 0.15 - 0.41 - 0.06 - 0.03;
+  d->qvel[v[0]] = 4.0;
+  bool hit = false;
+  for (int i = 0; i < 20 && !hit; ++i) {
+    arena->tick(1, &error);
+    for (const aip::HitEvent& h : arena->hits()) hit = hit || (h.attacker == 0 && h.target == 1 && h.speed_mps > 2.0);
+  }
+  EXPECT_TRUE(hit);
+}
+
+TEST(Arena, DivergenceResetsTheBout) {
+  std::string error;
+  auto arena = aip::Arena::load_string(arena_xml(), &error);
+  ASSERT_NE(arena, nullptr) << error;
+  const int bouts = arena->bout_count();
+  arena->world().data()->qvel[0] = NAN;
+  aip::TickStats s = arena->tick(4, &error);
+  EXPECT_TRUE(s.diverged);
+  EXPECT_EQ(arena->bout_count(), bouts + 1);
+  EXPECT_EQ(arena->world().divergence_count(), 1);
+  EXPECT_DOUBLE_EQ(arena->world().data()->qpos[0], -0.5);
+}
+
+// --- puppet ---------------------------------------------------------------------------------
+
+std::string write_file(const std::string& name, const std::string& text) {
+  const std::string path = testing::TempDir() + "/" + name;
+  std::ofstream(path) << text;
+  return path;
+}
+
+std::string clip_library() {
+  // "guard": stands still (loops); "step_forward": moves 0.3 m along its own +x in 10 frames.
+  std::string s = "aip-puppet-clips 1\nclip guard_a guard 10 3 9 1\n";
+  for (int f = 0; f < 3; ++f) s += "0 0 1 1 0 0 0 0.1 0\n";
+  s += "clip step_a step_forward 10 11 9 0\n";
+  for (int f = 0; f <= 10; ++f) s += std::to_string(0.03 * f) + " 0 1 1 0 0 0 0.1 0\n";
+  return s;
+}
+
+TEST(Puppet, LibraryErrorsNameFileAndLine) {
+  std::string error;
+  EXPECT_EQ(aip::load_puppet_clips(write_file("bad1.txt", "hello\n"), &error), nullptr);
+  EXPECT_NE(error.find("bad1.txt:1"), std::string::npos) << error;
+  EXPECT_EQ(aip::load_puppet_clips(write_file("bad2.txt", "aip-puppet-clips 1\nclip a guard 10 2 9 1\n0 0 1 1 0 0 0 0 0\n"), &error), nullptr);
+  EXPECT_NE(error.find("ends after 1 of 2 frames"), std::string::npos) << error;
+  EXPECT_EQ(aip::load_puppet_clips(write_file("bad3.txt", "aip-puppet-clips 1\nclip a guard 10 1 9 1\n0 0 1 nan 0 0 0 0 0\n"), &error), nullptr);
+  EXPECT_NE(error.find("bad3.txt:3"), std::string::npos) << error;
+}
+
+TEST(Puppet, StepsFromWhereItStandsAndFacesThenReturnsToGuard) {
+  std::string error;
+  auto clips = aip::load_puppet_clips(write_file("clips.txt", clip_library()), &error);
+  ASSERT_NE(clips, nullptr) << error;
+  aip::Puppet puppet(*clips, 9);
+  puppet.blend_s = 0;
+  // Standing at (2, 1) facing +y (yaw 90 degrees).
+  const double start[9] = {2, 1, 1, std::cos(M_PI / 4), 0, 0, std::sin(M_PI / 4), 0, 0};
+  puppet.reset(start);
+  EXPECT_EQ(puppet.current_command(), "guard");
+  EXPECT_FALSE(puppet.command("uppercut", &error));
+  EXPECT_NE(error.find("known: guard, step_forward"), std::string::npos) << error;
+  ASSERT_TRUE(puppet.command("step_forward", &error)) << error;
+  double q[9], v[8];
+  for (int i = 0; i < 50; ++i) puppet.advance(0.01, q, v);  // 0.5 s of a 1 s clip
+  EXPECT_NEAR(q[0], 2.0, 1e-9);   // moving along +y (its facing), not +x
+  EXPECT_NEAR(q[1], 1.15, 1e-6);
+  EXPECT_NEAR(v[1], 0.3, 1e-6);   // 0.3 m/s forward
+  EXPECT_NEAR(q[7], 0.1, 1e-12);
+  for (int i = 0; i < 60; ++i) puppet.advance(0.01, q, v);
+  EXPECT_EQ(puppet.current_command(), "guard");
+  EXPECT_NEAR(q[1], 1.3, 1e-6);
+}
+
+TEST(Puppet, DrivesAFighterInsideTheArena) {
+  std::string error;
+  auto arena = aip::Arena::load_string(arena_xml(), &error);
+  ASSERT_NE(arena, nullptr) << error;
+  auto clips = aip::load_puppet_clips(write_file("clips2.txt", clip_library()), &error);
+  ASSERT_NE(clips, nullptr) << error;
+  arena->set_puppet(0, std::make_unique<aip::Puppet>(*clips, 9));
+  ASSERT_TRUE(arena->set_mode(0, aip::ControlMode::kPuppet, &error)) << error;
+  ASSERT_TRUE(arena->puppet(0)->command("step_forward", &error));
+  for (int i = 0; i < 20; ++i) arena->tick(10, &error);  // 1 s
+  const double x = arena->world().data()->qpos[arena->layout(0).qpos_index[0]];
+  EXPECT_NEAR(x, -0.5 + 0.3, 0.02);  // red stepped 0.3 m towards +x (its facing)
+  EXPECT_GT(arena->world().data()->qpos[arena->layout(0).qpos_index[2]], 0.9);  // held up, not fallen
+}
+
+}  // namespace

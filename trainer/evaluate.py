@@ -1,0 +1,283 @@
+"""Evaluate a training run on held-out seeds: JSON figures and PNG plots.
+
+    python trainer/evaluate.py RUN_DIR [--episodes 32] [--num-envs 16] [--seed 100000] [--out DIR]
+
+Rolls out the run's latest policy.pt (deterministic: the action means) from reference-state
+resets drawn with seeds the training never used, and a standing-still baseline (PD targets held
+at the guard pose of the `stand` keyframe) from the same resets, for scale. Writes to
+RUN_DIR/eval/ (or --out):
+
+    eval.json        fall rate (per fighter), mean time standing, Frechet distance of the style
+                     features (self block) to the single-actor data for policy and baseline,
+                     distance / facing-angle histograms against the interaction set, attack
+                     rate, glove-contact rate, the run's last training figures
+    curves.png       learning curves from metrics.jsonl (rewards, episode length, fall rate,
+                     discriminator accuracies)
+    distance.png     root distance histogram, policy vs interaction set
+    facing.png       facing-angle histogram, policy vs interaction set
+    summary.png      fall rate, time standing and Frechet distance, policy vs baseline
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+from pathlib import Path
+
+import mujoco
+import numpy as np
+import torch
+
+from aip import features as feat
+from aip.agent import AIPAgent
+from aip.config import load_config
+from aip.env import observations, swap_fighters
+from aip.runlog import read_metrics
+
+ATTACK_SPEED_M_S = 3.0  # glove speed toward the opponent's head that counts as a punch
+
+
+# ---------------------------------------------------------------------------------------------
+# Statistics
+# ---------------------------------------------------------------------------------------------
+
+
+def frechet_distance(a: np.ndarray, b: np.ndarray) -> float:
+    """Frechet distance between Gaussians fitted to samples a (n, d) and b (m, d)."""
+    mu_a, mu_b = a.mean(0), b.mean(0)
+    ca, cb = np.cov(a, rowvar=False), np.cov(b, rowvar=False)
+    w, v = np.linalg.eigh(ca)
+    sqrt_a = (v * np.sqrt(np.clip(w, 0, None))) @ v.T
+    m = sqrt_a @ cb @ sqrt_a
+    tr_sqrt = np.sqrt(np.clip(np.linalg.eigvalsh((m + m.T) / 2), 0, None)).sum()
+    return float(((mu_a - mu_b) ** 2).sum() + np.trace(ca) + np.trace(cb) - 2 * tr_sqrt)
+
+
+def glove_contacts(env, data: mujoco.MjData) -> np.ndarray:
+    """(N, F) whether a glove of fighter f touches any geom of the other fighter."""
+    m = env.model
+    fighter_of_body = np.full(m.nbody, -1)
+    for f, ids in enumerate(env.layout.fighters):
+        fighter_of_body[ids.body_ids] = f
+    gloves = {int(g): f for f, ids in enumerate(env.layout.fighters) for g in ids.glove_geom_ids}
+    out = np.zeros((env.num_envs, env.num_fighters), dtype=bool)
+    for i in range(env.num_envs):
+        env.batch.get_data(i, data)
+        for c in data.contact[: data.ncon]:
+            for g, other in ((c.geom1, c.geom2), (c.geom2, c.geom1)):
+                f = gloves.get(int(g))
+                if f is not None and fighter_of_body[m.geom_bodyid[other]] == 1 - f:
+                    out[i, f] = True
+    return out
+
+
+# ---------------------------------------------------------------------------------------------
+# Rollouts
+# ---------------------------------------------------------------------------------------------
+
+
+@torch.no_grad()
+def rollout(agent: AIPAgent, policy, episodes: int, seed: int, contacts: bool) -> dict:
+    """Run until `episodes` episodes have ended (or 4 episode lengths of steps have passed)."""
+    env, spec = agent.env, agent.spec
+    raw = env.reset(seed=seed).raw
+    data = mujoco.MjData(env.model)
+    head_row = spec.key_body_ids[0]
+    hand_rows = list(agent.env.layout.hand_rows)
+    ended_len, ended_fell = [], []
+    self_feats, dist, facing, contact, attack_onsets = [], [], [], [], 0
+    attacking = torch.zeros(env.num_envs, env.num_fighters, len(hand_rows), dtype=torch.bool)
+    steps = 0
+    dt = agent.cfg.derived.policy_dt_s
+    max_steps = 4 * agent.cfg.derived.episode_steps
+    while len(ended_len) < episodes and steps < max_steps:
+        obs = observations(spec, raw)
+        state = env.step(policy(obs))
+        nxt = state.next_raw
+        self_feats.append(feat.self_features(spec, nxt).reshape(-1, spec.self_size))
+        opp = swap_fighters(nxt)
+        dist.append(feat.root_distance(nxt, opp)[:, 0])
+        facing.append(torch.rad2deg(torch.acos(feat.facing_cos(nxt, opp).clamp(-1, 1))).flatten())
+        # punches: glove speed toward the opponent's head above ATTACK_SPEED_M_S (rising edges)
+        vel = (nxt.xpos[:, :, hand_rows] - raw.xpos[:, :, hand_rows]) / dt
+        to_head = opp.xpos[:, :, head_row : head_row + 1] - nxt.xpos[:, :, hand_rows]
+        toward = (vel * to_head).sum(-1) / to_head.norm(dim=-1).clamp(min=1e-6)
+        now = (toward > ATTACK_SPEED_M_S) & ~state.done[:, None, None]
+        attack_onsets += int((now & ~attacking).sum())
+        attacking = now
+        if contacts:
+            contact.append(glove_contacts(env, data))
+        for i in state.done.nonzero().flatten().tolist():
+            ended_len.append(int(state.episode_steps[i]) * dt)
+            ended_fell.append(state.terminated[i].numpy().copy())
+        raw = state.raw
+        steps += 1
+    fighter_seconds = steps * env.num_envs * env.num_fighters * dt
+    fell = np.array(ended_fell) if ended_fell else np.zeros((0, env.num_fighters), dtype=bool)
+    return {
+        "episodes": len(ended_len),
+        "steps": steps,
+        "fall_rate": float(fell.any(-1).mean()) if len(fell) else float("nan"),
+        "fall_rate_per_fighter": {n: float(fell[:, f].mean()) if len(fell) else float("nan") for f, n in enumerate(agent.fighters)},
+        "mean_time_standing_s": float(np.mean(ended_len)) if ended_len else steps * dt,
+        "attack_rate_per_min": attack_onsets / fighter_seconds * 60.0,
+        "glove_contact_rate": float(np.mean(np.concatenate(contact))) if contact else float("nan"),
+        "_self": torch.cat(self_feats).numpy(),
+        "_distance": torch.cat(dist).numpy(),
+        "_facing_deg": torch.cat(facing).numpy(),
+    }
+
+
+def policy_fn(agent: AIPAgent):
+    return lambda obs: agent.act(obs, deterministic=True)[0]
+
+
+def standing_fn(agent: AIPAgent):
+    """Hold the PD targets at the stand keyframe's hinge angles."""
+    env = agent.env
+    key = env.model.key_qpos[env.model.key("stand").id] if env.model.nkey else env.model.qpos0
+    hinge = torch.tensor(np.stack([key[f.qpos_idx[feat.QPOS_JOINTS_START :]] for f in env.layout.fighters]), dtype=torch.float32)
+    action = feat.ctrl_to_action(hinge, env.ctrl_low, env.ctrl_high)
+    return lambda obs: action.expand(obs.shape[0], -1, -1)
+
+
+# ---------------------------------------------------------------------------------------------
+# Plots
+# ---------------------------------------------------------------------------------------------
+
+
+def plot_all(out: Path, report: dict, pol: dict, base: dict, demo, rows: list[dict]) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    def hist(name, policy_vals, data_vals, xlabel, bins):
+        fig, ax = plt.subplots(figsize=(6, 3.5))
+        ax.hist(data_vals, bins=bins, density=True, alpha=0.5, label="interaction set")
+        ax.hist(policy_vals, bins=bins, density=True, alpha=0.5, label="policy")
+        ax.set_xlabel(xlabel)
+        ax.set_ylabel("density")
+        ax.legend()
+        fig.tight_layout()
+        fig.savefig(out / name, dpi=100)
+        plt.close(fig)
+
+    hist("distance.png", pol["_distance"], demo.pair_distance_m, "root distance (m)", np.linspace(0, 4, 41))
+    data_facing = np.rad2deg(np.arccos(np.clip(demo.pair_facing_cos.reshape(-1), -1, 1)))
+    hist("facing.png", pol["_facing_deg"], data_facing, "facing angle to opponent (deg)", np.linspace(0, 180, 37))
+
+    fig, axes = plt.subplots(1, 3, figsize=(10, 3.2))
+    for ax, key, title in zip(
+        axes, ("fall_rate", "mean_time_standing_s", "frechet_style"), ("fall rate", "time standing (s)", "Frechet distance (style)")
+    ):
+        vals = [report["policy"][key], report["standing_baseline"][key]]
+        ax.bar(["policy", "standing"], vals, color=["tab:blue", "tab:gray"])
+        ax.set_title(title)
+    fig.tight_layout()
+    fig.savefig(out / "summary.png", dpi=100)
+    plt.close(fig)
+
+    if rows:
+        panels = [
+            ("reward", ["reward/int/red", "reward/int/blue", "reward/style/red", "reward/style/blue"]),
+            ("episode length (s)", ["episode/length_s"]),
+            ("fall rate", ["episode/fall_rate"]),
+            ("disc accuracy", ["disc/int_red/acc_real", "disc/int_red/acc_fake", "disc/common/acc_real", "disc/common/acc_fake"]),
+        ]
+        fig, axes = plt.subplots(1, len(panels), figsize=(15, 3.2))
+        for ax, (title, keys) in zip(axes, panels):
+            for k in keys:
+                pts = [(r["env_steps"], r[k]) for r in rows if k in r]
+                if pts:
+                    x, y = zip(*pts)
+                    w = max(1, len(y) // 50)
+                    y = np.convolve(y, np.ones(w) / w, mode="valid")
+                    ax.plot(x[w - 1 :], y, label=k.split("/", 1)[1])
+            ax.set_title(title)
+            ax.set_xlabel("env steps")
+            ax.legend(fontsize=6)
+        fig.tight_layout()
+        fig.savefig(out / "curves.png", dpi=100)
+        plt.close(fig)
+
+
+# ---------------------------------------------------------------------------------------------
+# Main
+# ---------------------------------------------------------------------------------------------
+
+
+def evaluate(run_dir: Path, episodes: int, num_envs: int, seed: int, out: Path | None = None, contacts: bool = True) -> dict:
+    run_dir = Path(run_dir)
+    out = Path(out) if out else run_dir / "eval"
+    out.mkdir(parents=True, exist_ok=True)
+    cfg = load_config(run_dir / "config.toml", [f"env.num_envs={num_envs}", "disc.replay_size=1", f"run.seed={seed}"])
+    torch.set_num_threads(cfg.run.torch_threads)
+    payload = torch.load(run_dir / "policy.pt", weights_only=False)
+    agent = AIPAgent(cfg)
+    if payload["arena_sha256"] != agent.arena_sha256:
+        raise SystemExit(f"{run_dir}: trained on arena {payload['arena_sha256'][:12]}, this arena is {agent.arena_sha256[:12]}")
+    for actor, state in zip(agent.actors, payload["actors"]):
+        actor.load_state_dict(state)
+
+    pol = rollout(agent, policy_fn(agent), episodes, seed, contacts)
+    base = rollout(agent, standing_fn(agent), episodes, seed, contacts)
+    data_self = agent.demo.single_self.numpy()
+    if len(data_self) < 2:  # no single-actor clips: the pair actors' self blocks
+        data_self = agent.demo.common[:, : agent.spec.self_size].numpy()
+    for r in (pol, base):
+        r["frechet_style"] = frechet_distance(r["_self"], data_self)
+        r["mean_distance_m"] = float(r["_distance"].mean())
+        r["mean_facing_deg"] = float(r["_facing_deg"].mean())
+
+    rows = read_metrics(run_dir)
+    last = rows[-1] if rows else {}
+    clean = lambda r: {k: v for k, v in r.items() if not k.startswith("_")}  # noqa: E731
+    data_facing = np.rad2deg(np.arccos(np.clip(agent.demo.pair_facing_cos.reshape(-1), -1, 1)))
+    report = {
+        "run_id": payload.get("run_id", run_dir.name),
+        "iteration": payload["iteration"],
+        "env_steps": payload["env_steps"],
+        "seed": seed,
+        "reward_form": payload["reward_form"],
+        "policy": clean(pol),
+        "standing_baseline": clean(base),
+        "interaction_set": {
+            "mean_distance_m": float(agent.demo.pair_distance_m.mean()),
+            "mean_facing_deg": float(data_facing.mean()),
+        },
+        "histograms": {
+            "distance_bins_m": np.linspace(0, 4, 41).tolist(),
+            "distance_policy": np.histogram(pol["_distance"], np.linspace(0, 4, 41), density=True)[0].tolist(),
+            "distance_data": np.histogram(agent.demo.pair_distance_m, np.linspace(0, 4, 41), density=True)[0].tolist(),
+            "facing_bins_deg": np.linspace(0, 180, 37).tolist(),
+            "facing_policy": np.histogram(pol["_facing_deg"], np.linspace(0, 180, 37), density=True)[0].tolist(),
+            "facing_data": np.histogram(data_facing, np.linspace(0, 180, 37), density=True)[0].tolist(),
+        },
+        "training_last": {k: v for k, v in last.items() if k.startswith(("reward/", "disc/", "episode/"))},
+    }
+    (out / "eval.json").write_text(json.dumps(report, indent=2, default=lambda x: None if isinstance(x, float) and math.isnan(x) else x) + "\n")
+    plot_all(out, report, pol, base, agent.demo, rows)
+    return report
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("run_dir", type=Path)
+    ap.add_argument("--episodes", type=int, default=32, help="episodes to finish (per policy)")
+    ap.add_argument("--num-envs", type=int, default=16)
+    ap.add_argument("--seed", type=int, default=100_000, help="reset seed, away from training seeds")
+    ap.add_argument("--out", type=Path, default=None)
+    ap.add_argument("--no-contacts", action="store_true", help="skip the glove-contact rate (faster)")
+    args = ap.parse_args()
+    report = evaluate(args.run_dir, args.episodes, args.num_envs, args.seed, args.out, not args.no_contacts)
+    p, b = report["policy"], report["standing_baseline"]
+    print(f"eval of {report['run_id']} at iteration {report['iteration']} ({report['env_steps']} env steps)")
+    for key in ("fall_rate", "mean_time_standing_s", "frechet_style", "attack_rate_per_min", "glove_contact_rate", "mean_distance_m", "mean_facing_deg"):
+        print(f"{key}: policy {p[key]:.3f}  standing {b[key]:.3f}")
+    print(f"written to {args.out or args.run_dir / 'eval'}")
+
+
+if __name__ == "__main__":
+    main()
