@@ -102,7 +102,7 @@ glue_env = env.Clone()
 glue_env.Append(CXXFLAGS=["-isystem", api_dir, "-isystem", gen_dir],
                 CPPPATH=["#godot_plugin/src/godot"])
 glue_sources = ["gdx/interface.cpp", "gdx/types.cpp", "gdx/engine.cpp", "gdx/classdb.cpp",
-                "arena_node.cpp", "policy_model.cpp", "register.cpp"]
+                "arena_node.cpp", "fighter_node.cpp", "policy_model.cpp", "register.cpp"]
 glue_objs = []
 for s in glue_sources:
     obj = glue_env.SharedObject(os.path.join(build, "godot", s.replace(".cpp", ".os")), "#godot_plugin/src/godot/" + s)

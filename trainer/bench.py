@@ -3,8 +3,9 @@
     python trainer/bench.py [--config trainer/configs/shadowbox.toml] [--iters 3] [--set k=v ...]
 
 Prints `name: value` lines:
-    raw_env_steps_per_s        mujoco.batch.Batch.step(nstep=substeps) of num_envs arena copies,
-                               from the training run's own reset states, no policy, no features
+    raw_env_steps_per_s        mujoco.batch.Batch.step(nstep=substeps) of all num_envs arena
+                               copies at once, replaying exactly the states and controls the
+                               timed training iterations stepped (no policy, no features)
     rollout_env_steps_per_s    the training loop's collection phase (features, both actors, the
                                critic, the simulator, falls, resets, discriminator inputs)
     train_env_steps_per_s      whole iterations (collection + discriminator and PPO updates)
@@ -27,28 +28,44 @@ from aip.agent import AIPAgent
 from aip.config import load_config
 
 
-def raw_stepping(agent: AIPAgent, steps: int, episode_steps: int = 30) -> float:
-    """env-steps/s of bare Batch stepping from the agent's reset distribution."""
-    env = agent.env
-    batch = mujoco.batch.Batch(env.model, env.num_envs, agent.cfg.sim.num_threads)
-    qpos, qvel, ctrl = batch.bind("qpos"), batch.bind("qvel"), batch.bind("ctrl")
-    elapsed, done = 0.0, 0
-    while done < steps:
-        q, v = env._sample_reset(env.num_envs)
-        batch.reset(stage=mujoco.mjtStage.mjSTAGE_NONE)
-        for f in range(env.num_fighters):
-            qpos[:, env._qpos_idx[f]] = q[:, f]
-            qvel[:, env._qvel_idx[f]] = v[:, f]
-            mid = 0.5 * (env.layout.fighters[f].ctrl_low + env.layout.fighters[f].ctrl_high)
-            ctrl[:, env._act_idx[f]] = mid
-        batch.forward()
-        n = min(episode_steps, steps - done)
-        t0 = time.perf_counter()
-        for _ in range(n):
+class Recorder:
+    """Records the simulator state rows of every physics call the environment makes."""
+
+    def __init__(self, env):
+        self.env = env
+        self.records: list[tuple[np.ndarray, np.ndarray]] = []
+        self._physics = env._physics
+        env._physics = self._wrapped
+
+    def _wrapped(self, ids):
+        self.records.append((ids.copy(), self.env.batch.state[ids].copy()))
+        return self._physics(ids)
+
+
+def raw_stepping(env, records, repeats: int = 2) -> float:
+    """env-steps/s of bare mujoco.batch.Batch.step(nstep=substeps) of all copies at once, from
+    exactly the states (and controls) the training loop stepped: a non-persistent batch, no
+    forward stage, no policy, no features, no resets."""
+    batch = mujoco.batch.Batch(env.model, env.num_envs, env.cfg.sim.num_threads)
+    full = []  # group records assembled into whole-batch steps
+    rows = np.zeros_like(batch.state)
+    covered = np.zeros(env.num_envs, dtype=bool)
+    for ids, state in records:
+        rows[ids] = state
+        covered[ids] = True
+        if covered.all():
+            full.append(rows.copy())
+            covered[:] = False
+    best = 0.0
+    for _ in range(repeats):
+        elapsed = 0.0
+        for state in full:
+            batch.state[:] = state
+            t0 = time.perf_counter()
             batch.step(nstep=env.substeps)
-        elapsed += time.perf_counter() - t0
-        done += n
-    return steps * env.num_envs / elapsed
+            elapsed += time.perf_counter() - t0
+        best = max(best, len(full) * env.num_envs / elapsed)
+    return best
 
 
 def main() -> None:
@@ -74,23 +91,23 @@ def main() -> None:
         prof.disable()
         pstats.Stats(prof).sort_stats("tottime").print_stats(25)
 
-    roll_rates, train_rates, sim_share = [], [], []
+    rec = Recorder(agent.env)
+    roll_rates, train_rates = [], []
     for _ in range(args.iters):
         m = agent.train_iteration()
         roll_rates.append(m["perf/rollout_env_steps_per_s"])
         train_rates.append(m["perf/env_steps_per_s"])
-        sim_share.append(m["perf/sim_s"] / m["perf/rollout_s"])
-    raw = raw_stepping(agent, steps=cfg.ppo.horizon_steps * args.iters)
+    raw = raw_stepping(agent.env, rec.records)
     roll, train = float(np.median(roll_rates)), float(np.median(train_rates))
     print(f"config: {args.config}")
     print(f"num_envs: {cfg.env.num_envs}")
-    print(f"threads: {cfg.sim.num_threads}")
+    print(f"threads: {cfg.sim.num_threads} mujoco, {cfg.run.torch_threads} torch")
+    print(f"pipeline_groups: {cfg.sim.pipeline_groups}")
     print(f"raw_env_steps_per_s: {raw:.0f}")
     print(f"rollout_env_steps_per_s: {roll:.0f}")
     print(f"train_env_steps_per_s: {train:.0f}")
     print(f"rollout_over_raw: {roll / raw:.2f}")
     print(f"train_over_raw: {train / raw:.2f}")
-    print(f"sim_share_of_rollout: {float(np.median(sim_share)):.2f}")
 
 
 if __name__ == "__main__":

@@ -61,11 +61,20 @@ TEST(Arena, LayoutsComeFromTheModelsCustomText) {
   EXPECT_EQ(c.arena_sha256.size(), 64u);
 }
 
-TEST(Arena, ModelWithoutFighterNamesIsRefused) {
+TEST(Arena, ModelWithoutFighterNamesIsAPlainWorld) {
   std::string error;
   auto arena = aip::Arena::load_string("<mujoco><worldbody><geom type='plane' size='1 1 1'/></worldbody></mujoco>", &error);
+  ASSERT_NE(arena, nullptr) << error;
+  EXPECT_EQ(arena->fighter_count(), 0);
+  EXPECT_FALSE(arena->tick(3, &error).diverged);
+}
+
+TEST(Arena, FighterNamesWithoutBodyListsAreRefused) {
+  std::string error;
+  auto arena = aip::Arena::load_string(
+      "<mujoco><worldbody/><custom><text name='aip:fighters' data='red'/></custom></mujoco>", &error);
   EXPECT_EQ(arena, nullptr);
-  EXPECT_NE(error.find("aip:fighters"), std::string::npos) << error;
+  EXPECT_NE(error.find("aip:bodies"), std::string::npos) << error;
 }
 
 TEST(Arena, PassiveFightersHoldTheStandKeyframeCtrl) {

@@ -17,7 +17,8 @@ from pathlib import Path
 # Engine class methods called through method binds: class -> method names.
 CLASS_METHODS: dict[str, list[str]] = {
     "Object": ["notification", "emit_signal", "get_instance_id"],
-    "Node": ["add_child", "set_name", "get_child_count", "queue_free", "is_inside_tree"],
+    "Node": ["add_child", "set_name", "get_child_count", "get_child", "get_parent", "queue_free",
+             "is_inside_tree"],
     "Node3D": ["set_transform", "get_transform", "set_visible"],
     "MeshInstance3D": ["set_mesh"],
     "GeometryInstance3D": ["set_material_override", "set_cast_shadows_setting"],

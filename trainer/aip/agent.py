@@ -146,53 +146,84 @@ class AIPAgent:
 
     @torch.no_grad()
     def rollout(self) -> tuple[Rollout, dict[str, float]]:
-        """Collect horizon_steps steps; the critic is evaluated afterwards in one batch."""
-        cfg, spec, dev = self.cfg, self.spec, self.device
-        T, N, F = cfg.ppo.horizon_steps, self.env.num_envs, self.env.num_fighters
-        buf: dict[str, list] = {k: [] for k in ("obs", "act", "logp", "task", "term", "done", "valid", "di", "dc")}
+        """Collect horizon_steps steps of every copy; the critic is evaluated afterwards in one
+        batch.
+
+        The copies are split into `sim.pipeline_groups` groups: while the physics of one group
+        runs on the environment's worker thread, the policy acts for the next group and the
+        previous group's step is post-processed (features, falls, bookkeeping). Each copy's
+        trajectory is still strictly sequential (act on s_t, step, observe s_{t+1}).
+        """
+        cfg, spec, dev, env = self.cfg, self.spec, self.device, self.env
+        T, N, F = cfg.ppo.horizon_steps, env.num_envs, env.num_fighters
+        G = cfg.sim.pipeline_groups
+        groups = np.array_split(np.arange(N), G)
+        keys = ("obs", "act", "logp", "task", "term", "done", "valid", "di", "dc")
+        buf = [{k: [] for k in keys} for _ in range(G)]  # per group, per step
         final_obs, final_at = [], []  # pre-reset observations of ended episodes, (t, env ids)
         ep_len, ep_fell, ep_fell_f, ep_trunc = [], 0, torch.zeros(F), 0
-        t_sim = 0.0
         t0 = time.perf_counter()
-        obs = observations(spec, self.raw).to(dev)
+        obs = [observations(spec, RawState(*(x[ids] for x in self.raw))).to(dev) for ids in groups]
+        raws = [RawState(*(x[ids] for x in self.raw)) for ids in groups]
+        acts: list = [None] * G
+        handle = [None]
+
+        def launch(g: int, act) -> None:
+            acts[g] = act
+            handle[0] = env.step_async(act[0], groups[g])
+
+        launch(0, self.act(obs[0]))
         for t in range(T):
-            actions, logp = self.act(obs)
-            ts = time.perf_counter()
-            state = self.env.step(actions)
-            t_sim += time.perf_counter() - ts
-            next_obs = observations(spec, state.next_raw).to(dev)
-
-            buf["obs"].append(obs)
-            buf["act"].append(actions)
-            buf["logp"].append(logp)
-            buf["task"].append(state.task.to(dev))
-            buf["term"].append(state.terminated.to(dev))
-            buf["done"].append(state.done.to(dev))
-            buf["valid"].append(~state.sim_failed.to(dev))
-            buf["di"].append([feat.disc_int_input(spec, obs[:, f], next_obs[:, f]) for f in range(F)])
-            buf["dc"].append(feat.disc_common_input(spec, obs, next_obs))
-
-            self.raw = state.raw
-            finished = state.done.nonzero().flatten()
-            if len(finished):
-                final_obs.append(next_obs[finished.to(dev)])
-                final_at.append((t, finished))
-                ep_len += state.episode_steps[finished].tolist()
-                ep_fell += int(state.terminated[finished].any(-1).sum())
-                ep_fell_f += state.terminated[finished].float().sum(0)
-                ep_trunc += int(state.truncated[finished].sum())
-                obs = next_obs.clone()
-                reset_raw = RawState(*(x[finished] for x in state.raw))
-                obs[finished.to(dev)] = observations(spec, reset_raw).to(dev)
-            else:
-                obs = next_obs
+            for g in range(G):
+                nxt = (g + 1) % G
+                has_next = not (t == T - 1 and nxt == 0)
+                then = None
+                if G > 1 and has_next:
+                    pre = self.act(obs[nxt])  # overlaps the physics of group g
+                    then = lambda nxt=nxt, pre=pre: launch(nxt, pre)  # noqa: E731
+                state = env.step_wait(handle[0], then)
+                # --- post-process group g's step t (overlaps the physics of group nxt) ----
+                next_obs = observations(spec, state.next_raw).to(dev)
+                o, (a, lp), b = obs[g], acts[g], buf[g]
+                b["obs"].append(o)
+                b["act"].append(a)
+                b["logp"].append(lp)
+                b["task"].append(state.task.to(dev))
+                b["term"].append(state.terminated.to(dev))
+                b["done"].append(state.done.to(dev))
+                b["valid"].append(~state.sim_failed.to(dev))
+                b["di"].append([feat.disc_int_input(spec, o[:, f], next_obs[:, f]) for f in range(F)])
+                b["dc"].append(feat.disc_common_input(spec, o, next_obs))
+                raws[g] = state.raw
+                finished = state.done.nonzero().flatten()
+                if len(finished):
+                    final_obs.append(next_obs[finished.to(dev)])
+                    final_at.append((t, torch.from_numpy(groups[g])[finished]))
+                    ep_len += state.episode_steps[finished].tolist()
+                    ep_fell += int(state.terminated[finished].any(-1).sum())
+                    ep_fell_f += state.terminated[finished].float().sum(0)
+                    ep_trunc += int(state.truncated[finished].sum())
+                    next_obs = next_obs.clone()
+                    reset_raw = RawState(*(x[finished] for x in state.raw))
+                    next_obs[finished.to(dev)] = observations(spec, reset_raw).to(dev)
+                obs[g] = next_obs
+                if G == 1 and has_next:
+                    launch(0, self.act(obs[0]))
         elapsed = time.perf_counter() - t0
+        self.raw = RawState(*(torch.cat([r[i] for r in raws]) for i in range(3)))
+        obs_last = torch.cat(obs)
+
+        # (T, N, ...) tensors: stack over steps, concatenate the groups along the env axis
+        def cat(key):
+            return torch.cat([torch.stack(b[key]) for b in buf], dim=1)
+
+        obs_all = cat("obs")
+        di = [torch.cat([torch.stack([x[f] for x in b["di"]]) for b in buf], dim=1) for f in range(F)]
 
         # critic in one batch: V(s_t), and V(s_{t+1}) = V(s_{t+1 of the next step}) unless the
         # episode ended at t (then the value of the pre-reset state)
         t1 = time.perf_counter()
-        obs_all = torch.stack(buf["obs"])
-        values_ext = self.values_of(torch.cat([obs_all, obs[None]]))  # (T + 1, N, F)
+        values_ext = self.values_of(torch.cat([obs_all, obs_last[None]]))  # (T + 1, N, F)
         values = values_ext[:-1]
         next_values = values_ext[1:].clone()
         if final_obs:
@@ -205,22 +236,21 @@ class AIPAgent:
 
         roll = Rollout(
             obs=obs_all,
-            actions=torch.stack(buf["act"]),
-            logp=torch.stack(buf["logp"]),
+            actions=cat("act"),
+            logp=cat("logp"),
             values=values,
             next_values=next_values,
-            task=torch.stack(buf["task"]),
-            terminated=torch.stack(buf["term"]),
-            done=torch.stack(buf["done"]),
-            valid=torch.stack(buf["valid"]),
-            disc_int=[torch.stack([x[f] for x in buf["di"]]) for f in range(F)],
-            disc_common=torch.stack(buf["dc"]),
+            task=cat("task"),
+            terminated=cat("term"),
+            done=cat("done"),
+            valid=cat("valid"),
+            disc_int=di,
+            disc_common=cat("dc"),
         )
         self.env_steps += T * N
         n_ep = len(ep_len)
         metrics = {
             "perf/rollout_s": elapsed,
-            "perf/sim_s": t_sim,
             "perf/critic_s": t_critic,
             "perf/rollout_env_steps_per_s": T * N / elapsed,
             "episode/count": float(n_ep),

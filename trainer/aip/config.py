@@ -38,6 +38,8 @@ class SimConfig:
     """policy (control) rate; 1 / (sim_dt_s * policy_hz) must be a whole number of substeps"""
     num_threads: int = 2
     """threads of the batched MuJoCo stepper (mujoco.batch.Batch)"""
+    pipeline_groups: int = 2
+    """groups of arena copies; one group's physics runs on a worker thread while the policy acts for the next (1: none)"""
     arena_xml: str = ""
     """arena MJCF path; empty: the character package's `aip.character.arena_xml()`"""
 
@@ -238,6 +240,10 @@ def validate(cfg: TrainConfig) -> None:
     if not 0.0 <= cfg.env.rsi_interaction_frac <= 1.0:
         raise ConfigError(
             f"env.rsi_interaction_frac must be in [0, 1], got {cfg.env.rsi_interaction_frac}"
+        )
+    if not 1 <= cfg.sim.pipeline_groups <= cfg.env.num_envs:
+        raise ConfigError(
+            f"sim.pipeline_groups must be in [1, env.num_envs = {cfg.env.num_envs}], got {cfg.sim.pipeline_groups}"
         )
     batch = cfg.env.num_envs * cfg.ppo.horizon_steps
     if cfg.ppo.minibatches < 1 or batch % cfg.ppo.minibatches:

@@ -260,21 +260,23 @@ class ArenaEnv:
 
     # --- raw state ------------------------------------------------------------------------
 
-    def gather(self) -> RawState:
-        """RawState (N, F, ...) of the batch as it is now, float32 torch."""
-        qpos = self.qpos[:, self._qpos_idx]
-        qvel = self.qvel[:, self._qvel_idx]
-        xpos = self.xpos[:, self._body_idx]
+    def gather(self, ids: np.ndarray | None = None) -> RawState:
+        """RawState (n, F, ...) of copies ids (default all) as they are now, float32 torch."""
+        rows = slice(None) if ids is None else ids
+        qpos = self.qpos[rows][:, self._qpos_idx]
+        qvel = self.qvel[rows][:, self._qvel_idx]
+        xpos = self.xpos[rows][:, self._body_idx]
         return RawState(
             torch.from_numpy(qpos).float(), torch.from_numpy(qvel).float(), torch.from_numpy(xpos).float()
         )
 
     # --- falls ----------------------------------------------------------------------------
 
-    def lowest_point(self, geom_ids: np.ndarray) -> np.ndarray:
-        """(N, G) height of the lowest point of each geom, from its shape and pose."""
-        z = self.geom_xpos[:, geom_ids, 2]
-        R = self.geom_xmat[:, geom_ids]  # (N, G, 9) row-major: R[6:9] is the world-z row
+    def lowest_point(self, geom_ids: np.ndarray, ids: np.ndarray | None = None) -> np.ndarray:
+        """(n, G) height of the lowest point of each geom, from its shape and pose."""
+        rows = slice(None) if ids is None else ids
+        z = self.geom_xpos[rows][:, geom_ids, 2]
+        R = self.geom_xmat[rows][:, geom_ids]  # (n, G, 9) row-major: R[6:9] is the world-z row
         size = self._geom_size[geom_ids]
         gtype = self._geom_type[geom_ids]
         rz = np.abs(R[..., 6:9])
@@ -302,10 +304,10 @@ class ArenaEnv:
         )
         return z - ext
 
-    def fallen(self) -> np.ndarray:
-        """(N, F) bool: a non-foot geom of fighter f touches the floor."""
+    def fallen(self, ids: np.ndarray | None = None) -> np.ndarray:
+        """(n, F) bool: a non-foot geom of fighter f touches the floor."""
         margin = self.cfg.env.fall_contact_margin_m
-        return np.stack([(self.lowest_point(g) < margin).any(-1) for g in self._fall_geoms], -1)
+        return np.stack([(self.lowest_point(g, ids) < margin).any(-1) for g in self._fall_geoms], -1)
 
     # --- resets ---------------------------------------------------------------------------
 
@@ -395,33 +397,64 @@ class ArenaEnv:
 
     def step(self, actions: torch.Tensor) -> EnvState:
         """Apply normalised actions (N, F, A), step substeps physics steps, auto-reset."""
+        return self.step_wait(self.step_async(actions))
+
+    # The CPU backend can also step a group of copies on a worker thread while the caller
+    # computes the next actions of another group (the training loop's pipeline):
+    #   handle = env.step_async(actions_g, ids_g); ...; state_g = env.step_wait(handle)
+    # state_g then holds the rows of ids_g only. Groups must not overlap while in flight.
+
+    def step_async(self, actions: torch.Tensor, ids: np.ndarray | None = None) -> "_StepHandle":
+        ids = np.arange(self.num_envs) if ids is None else np.asarray(ids)
         ctrl = feat.action_to_ctrl(actions.detach().cpu().float(), self.ctrl_low, self.ctrl_high).numpy()
-        rows = self.ctrl  # live view of the state rows
+        rows = self.ctrl[ids]
         for f in range(self.num_fighters):
             rows[:, self._act_idx[f]] = ctrl[:, f]
+        self.ctrl[ids] = rows
+        warnings_before = self.batch.warning[ids][:, BAD_STATE_WARNINGS, 1].copy()
+        future = self._worker().submit(self._physics, ids)
+        return _StepHandle(ids, future, warnings_before)
 
-        failed = np.zeros(self.num_envs, dtype=bool)
-        warnings_before = self.batch.warning[:, BAD_STATE_WARNINGS, 1].copy()
+    def _worker(self):
+        if getattr(self, "_pool", None) is None:
+            from concurrent.futures import ThreadPoolExecutor
+
+            self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="arena")
+        return self._pool
+
+    def _physics(self, ids: np.ndarray) -> np.ndarray:
+        """Step copies ids (runs on the worker thread); the ids whose simulation raised."""
         try:
-            self.batch.step(nstep=self.substeps, stage=STAGE)
+            self.batch.step(ids=ids if len(ids) < self.num_envs else None, nstep=self.substeps, stage=STAGE)
         except mujoco.batch.SimulationError as err:
-            failed[err.ids] = True
+            return np.asarray(err.ids)
+        return np.zeros(0, dtype=int)
+
+    def step_wait(self, handle: "_StepHandle", then=None) -> EnvState:
+        """Finish a step_async; `then()` (if given) runs as soon as the physics has finished,
+        before the post-processing, to launch the next group's physics."""
+        ids = handle.ids
+        raised = handle.future.result()
+        if then is not None:
+            then()
+        failed = np.isin(ids, raised)
         # MuJoCo resets a copy whose state blew up (and counts a warning): treat it as a failure
-        failed |= (self.batch.warning[:, BAD_STATE_WARNINGS, 1] > warnings_before).any(-1)
-        failed |= ~np.isfinite(self.qpos).all(-1)
+        failed |= (self.batch.warning[ids][:, BAD_STATE_WARNINGS, 1] > handle.warnings_before).any(-1)
+        failed |= ~np.isfinite(self.qpos[ids]).all(-1)
         self.sim_failures += int(failed.sum())
 
-        self.steps += 1
-        next_raw = self.gather()
-        fell = self.fallen() | failed[:, None]
-        truncated = (self.steps >= self.episode_steps_max) & ~fell.any(-1)
+        self.steps[ids] += 1
+        steps = self.steps[ids]
+        next_raw = self.gather(ids)
+        fell = self.fallen(ids) | failed[:, None]
+        truncated = (steps >= self.episode_steps_max) & ~fell.any(-1)
         done = fell.any(-1) | truncated
         task = self.task_reward(next_raw)
-        episode_steps = np.where(done, self.steps, 0)
+        episode_steps = np.where(done, steps, 0)
 
-        ids = np.flatnonzero(done)
-        self._reset_ids(ids)
-        raw = self.gather() if len(ids) else next_raw
+        ended = ids[done]
+        self._reset_ids(ended)
+        raw = self.gather(ids) if len(ended) else next_raw
         if failed.any():  # the failed copies' pre-reset state is not usable data
             next_raw = RawState(*(torch.where(_rows(torch.from_numpy(failed), t), r, t) for t, r in zip(next_raw, raw)))
         return EnvState(
@@ -456,6 +489,13 @@ class ArenaEnv:
         self.steps[:] = state["steps"]
         self.rng.bit_generator.state = state["rng"]
         self.sim_failures = state["sim_failures"]
+
+
+@dataclass
+class _StepHandle:
+    ids: np.ndarray
+    future: object
+    warnings_before: np.ndarray
 
 
 def _cdf(weights: np.ndarray) -> np.ndarray:

@@ -68,9 +68,15 @@ bool Arena::build_layouts(std::string* r_error) {
   bodies_ = split_words(custom_text(m, "aip:bodies"));
   joints_ = split_words(custom_text(m, "aip:joints"));
   actuators_ = split_words(custom_text(m, "aip:actuators"));
-  if (fighters.empty() || bodies_.empty() || joints_.empty() || actuators_.empty())
-    return fail("custom text fields aip:fighters, aip:bodies, aip:joints and aip:actuators are required "
-                "(the arena written by python -m aip.character has them)");
+  if (fighters.empty()) {
+    // A plain MuJoCo world (no boxers): it steps and renders, but has no fighters to drive.
+    touching_.assign(size_t(m->ngeom), std::vector<bool>(size_t(m->nbody), false));
+    stand_key_ = m->nkey > 0 ? 0 : -1;
+    return true;
+  }
+  if (bodies_.empty() || joints_.empty() || actuators_.empty())
+    return fail("custom text aip:fighters is set but aip:bodies, aip:joints or aip:actuators is missing "
+                "(the arena written by python -m aip.character has them all)");
   const std::vector<std::string> feet = split_words(custom_text(m, "aip:foot_bodies"));
   const std::vector<std::string> gloves = split_words(custom_text(m, "aip:glove_geoms"));
   std::vector<std::string> targets = split_words(custom_text(m, "aip:torso_bodies"));

@@ -60,7 +60,8 @@ struct TickStats {
 
 class Arena {
  public:
-  // Loads the arena MJCF; null and r_error (with the reason) if it cannot be used.
+  // Loads the arena MJCF; null and r_error (with the reason) if it cannot be used. A model without
+  // the aip: custom text is a plain world with no fighters.
   static std::unique_ptr<Arena> load_file(const std::string& p_path, std::string* r_error);
   static std::unique_ptr<Arena> load_string(const std::string& p_xml, std::string* r_error);
   ~Arena();

@@ -3,6 +3,7 @@
 #include <chrono>
 
 #include "convert.h"
+#include "fighter_node.h"
 
 namespace aip {
 
@@ -19,6 +20,10 @@ void AIPArena::bind() {
   gdx::bind_method<&A::is_running>(c, "is_running");
   gdx::bind_method<&A::set_show_geoms>(c, "set_show_geoms", {"show"});
   gdx::bind_method<&A::get_show_geoms>(c, "get_show_geoms");
+  gdx::bind_method<&A::set_reset_after_fall_s>(c, "set_reset_after_fall_s", {"seconds"});
+  gdx::bind_method<&A::get_reset_after_fall_s>(c, "get_reset_after_fall_s");
+  gdx::bind_method<&A::set_hit_speed>(c, "set_hit_speed", {"meters_per_second"});
+  gdx::bind_method<&A::get_hit_speed>(c, "get_hit_speed");
   gdx::bind_method<&A::load_model>(c, "load_model", {"path"});
   gdx::bind_method<&A::is_loaded>(c, "is_loaded");
   gdx::bind_method<&A::get_last_error>(c, "get_last_error");
@@ -34,7 +39,11 @@ void AIPArena::bind() {
   gdx::bind_method<&A::get_qpos>(c, "get_qpos");
   gdx::bind_method<&A::set_qpos>(c, "set_qpos", {"qpos"});
   gdx::bind_method<&A::get_divergence_count>(c, "get_divergence_count");
+  gdx::bind_method<&A::get_bout_count>(c, "get_bout_count");
   gdx::bind_method<&A::get_physics_usec>(c, "get_physics_usec");
+  gdx::bind_method<&A::get_policy_usec>(c, "get_policy_usec");
+  gdx::bind_method<&A::get_fighter_names>(c, "get_fighter_names");
+  gdx::bind_method<&A::get_model_sha256>(c, "get_model_sha256");
 
   gdx::bind_property(c, "model_path", GDEXTENSION_VARIANT_TYPE_STRING, "set_model_path", "get_model_path",
                      gdx::kHintFile, "*.xml");
@@ -42,9 +51,19 @@ void AIPArena::bind() {
                      "1,64,1");
   gdx::bind_property(c, "running", GDEXTENSION_VARIANT_TYPE_BOOL, "set_running", "is_running");
   gdx::bind_property(c, "show_geoms", GDEXTENSION_VARIANT_TYPE_BOOL, "set_show_geoms", "get_show_geoms");
+  gdx::bind_property(c, "reset_after_fall_s", GDEXTENSION_VARIANT_TYPE_FLOAT, "set_reset_after_fall_s",
+                     "get_reset_after_fall_s", gdx::kHintRange, "0,30,0.1");
+  gdx::bind_property(c, "hit_speed", GDEXTENSION_VARIANT_TYPE_FLOAT, "set_hit_speed", "get_hit_speed",
+                     gdx::kHintRange, "0,20,0.1");
 
   gdx::bind_signal(c, "model_loaded");
   gdx::bind_signal(c, "simulation_diverged", {{"reason", GDEXTENSION_VARIANT_TYPE_STRING}});
+  gdx::bind_signal(c, "fighter_fell", {{"fighter", GDEXTENSION_VARIANT_TYPE_STRING}});
+  gdx::bind_signal(c, "bout_reset");
+  gdx::bind_signal(c, "hit_landed", {{"attacker", GDEXTENSION_VARIANT_TYPE_STRING},
+                                     {"target", GDEXTENSION_VARIANT_TYPE_STRING},
+                                     {"body", GDEXTENSION_VARIANT_TYPE_STRING},
+                                     {"speed", GDEXTENSION_VARIANT_TYPE_FLOAT}});
 
   gdx::bind_virtual<&A::_ready>("_ready");
   gdx::bind_virtual<&A::_physics_process>("_physics_process");
@@ -55,100 +74,169 @@ void AIPArena::fail(const std::string& p_message) {
   GDX_ERROR("AIPArena: " + p_message);
 }
 
+void AIPArena::report(const std::string& p_message) { fail(p_message); }
+
+void AIPArena::set_hit_speed(double p_mps) {
+  hit_speed_mps_ = p_mps;
+  if (arena_) arena_->hit_speed_mps = p_mps;
+}
+
 bool AIPArena::load_model(const std::string& p_path) {
   clear_geom_meshes();
-  world_.reset();
+  arena_.reset();
   model_path_ = p_path;
   if (p_path.empty()) {
     fail("no model_path set");
     return false;
   }
   std::string error;
-  const std::string file = gdx::globalize_path(p_path);
-  world_ = World::load_file(file, &error);
-  if (!world_) {
+  arena_ = Arena::load_file(gdx::globalize_path(p_path), &error);
+  if (!arena_) {
     fail(error);  // the node stays inert: nothing is stepped until a model loads
     return false;
   }
+  arena_->hit_speed_mps = hit_speed_mps_;
   last_error_.clear();
+  fallen_.assign(size_t(arena_->fighter_count()), false);
+  fall_timer_ = -1;
   if (show_geoms_) build_geom_meshes();
+  attach_fighters();
   gdx::emit_signal(owner(), gdx::StringName("model_loaded"), nullptr, 0);
   return true;
 }
 
+void AIPArena::attach_fighters() {
+  fighters_.assign(arena_ ? size_t(arena_->fighter_count()) : 0, nullptr);
+  const int64_t n = gdx::node_get_child_count(owner());
+  for (int64_t i = 0; i < n; ++i) {
+    AIPFighter* f = gdx::instance_of<AIPFighter>(gdx::node_get_child(owner(), i));
+    if (!f) continue;
+    const int index = arena_ ? arena_->fighter_index(f->get_fighter()) : -1;
+    if (arena_ && index < 0) {
+      std::string names;
+      for (int k = 0; k < arena_->fighter_count(); ++k) names += (k ? ", " : "") + arena_->layout(k).name;
+      fail("AIPFighter '" + f->get_fighter() + "': the arena model has no such fighter (it has: " +
+           (names.empty() ? "none" : names) + ")");
+    } else if (index >= 0 && fighters_[size_t(index)]) {
+      fail("two AIPFighter nodes drive fighter '" + f->get_fighter() + "'; the second is ignored");
+      f->attach(nullptr, -1);
+      continue;
+    }
+    if (index >= 0) fighters_[size_t(index)] = f->owner();
+    f->attach(arena_ ? this : nullptr, index);
+  }
+}
+
+void AIPArena::after_tick(const TickStats& p_stats, const std::string& p_error) {
+  physics_usec_ = p_stats.physics_usec;
+  policy_usec_ = p_stats.policy_usec;
+  if (p_stats.diverged) {
+    last_error_ = p_error;
+    GDX_WARNING("AIPArena: " + p_error);
+    Variant reason(p_error);
+    gdx::emit_signal(owner(), gdx::StringName("simulation_diverged"), &reason, 1);
+    fallen_.assign(fallen_.size(), false);
+    fall_timer_ = -1;
+    gdx::emit_signal(owner(), gdx::StringName("bout_reset"), nullptr, 0);
+    return;
+  }
+  for (const HitEvent& h : arena_->hits()) {
+    Variant args[4] = {Variant(arena_->layout(h.attacker).name), Variant(arena_->layout(h.target).name),
+                       Variant(arena_->world().body_name(h.target_body)), Variant(h.speed_mps)};
+    gdx::emit_signal(owner(), gdx::StringName("hit_landed"), args, 4);
+  }
+  for (int f = 0; f < arena_->fighter_count(); ++f) {
+    const bool down = arena_->fallen(f);
+    if (down && !fallen_[size_t(f)]) {
+      Variant name(arena_->layout(f).name);
+      gdx::emit_signal(owner(), gdx::StringName("fighter_fell"), &name, 1);
+      if (fall_timer_ < 0) fall_timer_ = 0;
+    }
+    fallen_[size_t(f)] = down;
+  }
+}
+
 bool AIPArena::step(int64_t p_substeps) {
-  if (!world_) {
+  if (!arena_) {
     GDX_WARN_ONCE("AIPArena.step: no model loaded");
     return false;
   }
-  const auto t0 = std::chrono::steady_clock::now();
   std::string error;
-  const bool ok = world_->step(int(p_substeps), &error);
-  physics_usec_ = std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count();
-  if (!ok) {
-    last_error_ = error;
-    GDX_WARNING("AIPArena: " + error);
-    Variant reason(error);
-    gdx::emit_signal(owner(), gdx::StringName("simulation_diverged"), &reason, 1);
-  }
-  update_geom_meshes();
-  return ok;
+  const TickStats stats = arena_->tick(int(p_substeps), &error);
+  after_tick(stats, error);
+  update_visuals();
+  return !stats.diverged;
 }
 
 void AIPArena::reset() {
-  if (!world_) return;
-  world_->reset();
-  update_geom_meshes();
+  if (!arena_) return;
+  arena_->reset_bout();
+  fallen_.assign(fallen_.size(), false);
+  fall_timer_ = -1;
+  update_visuals();
+  gdx::emit_signal(owner(), gdx::StringName("bout_reset"), nullptr, 0);
 }
 
-double AIPArena::get_time() const { return world_ ? world_->data()->time : 0.0; }
-double AIPArena::get_timestep() const { return world_ ? world_->timestep() : 0.0; }
-int64_t AIPArena::get_body_count() const { return world_ ? world_->body_count() : 0; }
-int64_t AIPArena::find_body(const std::string& p_name) const { return world_ ? world_->body_id(p_name) : -1; }
-std::string AIPArena::get_body_name(int64_t p_body) const { return world_ ? world_->body_name(int(p_body)) : ""; }
-int64_t AIPArena::get_divergence_count() const { return world_ ? world_->divergence_count() : 0; }
+double AIPArena::get_time() const { return arena_ ? arena_->world().data()->time : 0.0; }
+double AIPArena::get_timestep() const { return arena_ ? arena_->world().timestep() : 0.0; }
+int64_t AIPArena::get_body_count() const { return arena_ ? arena_->world().body_count() : 0; }
+int64_t AIPArena::find_body(const std::string& p_name) const { return arena_ ? arena_->world().body_id(p_name) : -1; }
+std::string AIPArena::get_body_name(int64_t p_body) const { return arena_ ? arena_->world().body_name(int(p_body)) : ""; }
+int64_t AIPArena::get_divergence_count() const { return arena_ ? arena_->world().divergence_count() : 0; }
+
+gdx::Array AIPArena::get_fighter_names() const {
+  gdx::Array out;
+  for (int f = 0; arena_ && f < arena_->fighter_count(); ++f) out.push_back(Variant(arena_->layout(f).name));
+  return out;
+}
 
 gdx::Transform3D AIPArena::get_body_transform(int64_t p_body) const {
-  if (!world_ || p_body < 0 || p_body >= world_->body_count()) {
+  if (!arena_ || p_body < 0 || p_body >= arena_->world().body_count()) {
     GDX_WARN_ONCE("AIPArena.get_body_transform: body index out of range or no model");
     return {};
   }
-  const mjData* d = world_->data();
+  const mjData* d = arena_->world().data();
   return convert::transform_to_godot(d->xpos + 3 * p_body, d->xmat + 9 * p_body);
 }
 
 gdx::PackedFloat64Array AIPArena::get_body_positions() const {
-  if (!world_) return {};
-  const mjData* d = world_->data();
-  return gdx::PackedFloat64Array(std::vector<double>(d->xpos, d->xpos + 3 * world_->body_count()));
+  if (!arena_) return {};
+  const mjData* d = arena_->world().data();
+  return gdx::PackedFloat64Array(std::vector<double>(d->xpos, d->xpos + 3 * arena_->world().body_count()));
 }
 
 gdx::PackedFloat64Array AIPArena::get_qpos() const {
-  if (!world_) return {};
-  const mjData* d = world_->data();
-  return gdx::PackedFloat64Array(std::vector<double>(d->qpos, d->qpos + world_->model()->nq));
+  if (!arena_) return {};
+  const mjData* d = arena_->world().data();
+  return gdx::PackedFloat64Array(std::vector<double>(d->qpos, d->qpos + arena_->world().model()->nq));
 }
 
 bool AIPArena::set_qpos(const gdx::PackedFloat64Array& p_qpos) {
-  if (!world_) return false;
+  if (!arena_) return false;
   std::vector<double> q = p_qpos.to_vector();
-  if (int(q.size()) != world_->model()->nq) {
-    fail("set_qpos: got " + std::to_string(q.size()) + " values, the model has nq = " + std::to_string(world_->model()->nq));
+  const int nq = arena_->world().model()->nq;
+  if (int(q.size()) != nq) {
+    fail("set_qpos: got " + std::to_string(q.size()) + " values, the model has nq = " + std::to_string(nq));
     return false;
   }
-  std::copy(q.begin(), q.end(), world_->data()->qpos);
-  world_->forward_kinematics();
-  update_geom_meshes();
+  std::copy(q.begin(), q.end(), arena_->world().data()->qpos);
+  arena_->world().forward_kinematics();
+  update_visuals();
   return true;
 }
 
 void AIPArena::_ready() {
-  if (!model_path_.empty() && !world_) load_model(model_path_);
+  if (!model_path_.empty() && !arena_) load_model(model_path_);
 }
 
-void AIPArena::_physics_process(double) {
-  if (!world_ || !running_ || gdx::is_editor_hint()) return;
+void AIPArena::_physics_process(double p_delta) {
+  if (!arena_ || !running_ || gdx::is_editor_hint()) return;
   step(substeps_);
+  // After a knockdown the bout resets when its count has run out.
+  if (fall_timer_ >= 0) {
+    fall_timer_ += p_delta;
+    if (reset_after_fall_s_ > 0 && fall_timer_ >= reset_after_fall_s_) reset();
+  }
 }
 
 // --- geom meshes ---------------------------------------------------------------------------
@@ -159,7 +247,7 @@ void AIPArena::clear_geom_meshes() {
 }
 
 void AIPArena::build_geom_meshes() {
-  const mjModel* m = world_->model();
+  const mjModel* m = arena_->world().model();
   for (int g = 0; g < m->ngeom; ++g) {
     if (m->geom_group[g] > 2) continue;  // MuJoCo shows groups 0-2 by default
     const double* size = m->geom_size + 3 * g;
@@ -197,19 +285,21 @@ void AIPArena::build_geom_meshes() {
     GDExtensionObjectPtr node = gdx::construct_object("MeshInstance3D");
     gdx::mesh_instance_set_mesh(node, mesh);
     gdx::geometry_set_material_override(node, material);
-    const std::string name = world_->geom_name(g);
+    const std::string name = arena_->world().geom_name(g);
     gdx::node_set_name(node, name.empty() ? "geom_" + std::to_string(g) : name);
     gdx::node_add_child(owner(), node);
     geom_nodes_.emplace_back(g, node);
   }
-  update_geom_meshes();
+  update_visuals();
 }
 
-void AIPArena::update_geom_meshes() {
-  if (!world_) return;
-  const mjData* d = world_->data();
+void AIPArena::update_visuals() {
+  if (!arena_) return;
+  const mjData* d = arena_->world().data();
   for (const auto& [g, node] : geom_nodes_)
     gdx::node3d_set_transform(node, convert::transform_to_godot(d->geom_xpos + 3 * g, d->geom_xmat + 9 * g));
+  for (GDExtensionObjectPtr object : fighters_)
+    if (AIPFighter* f = gdx::instance_of<AIPFighter>(object)) f->follow_root();
 }
 
 }  // namespace aip

@@ -1,15 +1,18 @@
-// AIPArena (Node3D): a MuJoCo world inside the scene. Loads an MJCF file, steps it inside the
-// physics tick, shows its geoms as meshes and answers questions about body poses.
+// AIPArena (Node3D): the boxing arena inside the scene. Loads an MJCF file (the shipped
+// arena.xml or any MuJoCo model), steps it inside the physics tick, drives the AIPFighter
+// children through the core Arena, shows the geoms as meshes and reports falls, hits and resets.
 #pragma once
 
 #include <memory>
 #include <string>
 #include <vector>
 
-#include "core/mujoco_world.h"
+#include "core/arena.h"
 #include "gdx/classdb.h"
 
 namespace aip {
+
+class AIPFighter;
 
 class AIPArena : public gdx::Wrapped {
  public:
@@ -26,10 +29,14 @@ class AIPArena : public gdx::Wrapped {
   bool is_running() const { return running_; }
   void set_show_geoms(bool p_show) { show_geoms_ = p_show; }
   bool get_show_geoms() const { return show_geoms_; }
+  void set_reset_after_fall_s(double p_seconds) { reset_after_fall_s_ = p_seconds; }
+  double get_reset_after_fall_s() const { return reset_after_fall_s_; }
+  void set_hit_speed(double p_mps);
+  double get_hit_speed() const { return hit_speed_mps_; }
 
   // Methods.
   bool load_model(const std::string& p_path);
-  bool is_loaded() const { return world_ != nullptr; }
+  bool is_loaded() const { return arena_ != nullptr; }
   std::string get_last_error() const { return last_error_; }
   bool step(int64_t p_substeps);
   void reset();
@@ -43,26 +50,42 @@ class AIPArena : public gdx::Wrapped {
   gdx::PackedFloat64Array get_qpos() const;
   bool set_qpos(const gdx::PackedFloat64Array& p_qpos);
   int64_t get_divergence_count() const;
+  int64_t get_bout_count() const { return arena_ ? arena_->bout_count() : 0; }
   double get_physics_usec() const { return physics_usec_; }
+  double get_policy_usec() const { return policy_usec_; }
+  gdx::Array get_fighter_names() const;
+  std::string get_model_sha256() const { return arena_ ? arena_->model_sha256() : ""; }
 
   // Virtuals.
   void _ready();
   void _physics_process(double p_delta);
 
+  // For AIPFighter.
+  Arena* core() { return arena_.get(); }
+  void attach_fighters();
+  void report(const std::string& p_message);
+
  private:
   void fail(const std::string& p_message);
   void build_geom_meshes();
   void clear_geom_meshes();
-  void update_geom_meshes();
+  void update_visuals();
+  void after_tick(const TickStats& p_stats, const std::string& p_error);
 
   std::string model_path_;
   int64_t substeps_ = 2;
   bool running_ = true;
   bool show_geoms_ = true;
-  std::unique_ptr<World> world_;
+  double reset_after_fall_s_ = 2.0;
+  double hit_speed_mps_ = 2.0;
+  std::unique_ptr<Arena> arena_;
   std::string last_error_;
   double physics_usec_ = 0.0;
+  double policy_usec_ = 0.0;
+  std::vector<bool> fallen_;
+  double fall_timer_ = -1.0;  // seconds since the first fall of this bout, -1 when nobody is down
   std::vector<std::pair<int, GDExtensionObjectPtr>> geom_nodes_;  // (geom id, MeshInstance3D)
+  std::vector<GDExtensionObjectPtr> fighters_;  // AIPFighter nodes by fighter index (null: none)
 };
 
 }  // namespace aip

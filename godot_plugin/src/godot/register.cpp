@@ -4,6 +4,7 @@
 #include <string>
 
 #include "arena_node.h"
+#include "fighter_node.h"
 #include "core/mujoco_world.h"
 #include "gdx/classdb.h"
 #include "gdx/engine.h"
@@ -24,6 +25,7 @@ void initialize(void*, GDExtensionInitializationLevel p_level) {
   }
   aip::install_mujoco_handlers();
   gdx::register_class<aip::AIPArena>();
+  gdx::register_class<aip::AIPFighter>();
   gdx::register_class<aip::AIPPolicyModel>();
   g_ready = true;
 }
@@ -31,6 +33,7 @@ void initialize(void*, GDExtensionInitializationLevel p_level) {
 void deinitialize(void*, GDExtensionInitializationLevel p_level) {
   if (p_level != GDEXTENSION_INITIALIZATION_SCENE || !g_ready) return;
   gdx::unregister_class(aip::AIPPolicyModel::kClassName);
+  gdx::unregister_class(aip::AIPFighter::kClassName);
   gdx::unregister_class(aip::AIPArena::kClassName);
   g_ready = false;
 }

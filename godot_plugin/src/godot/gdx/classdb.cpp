@@ -1,6 +1,30 @@
 #include "classdb.h"
 
+#include <mutex>
+#include <unordered_map>
+
 namespace gdx {
+
+namespace {
+std::mutex g_registry_mutex;
+std::unordered_map<GDExtensionObjectPtr, Wrapped*> g_registry;
+}  // namespace
+
+void registry_add(GDExtensionObjectPtr p_object, Wrapped* p_instance) {
+  std::lock_guard<std::mutex> lock(g_registry_mutex);
+  g_registry[p_object] = p_instance;
+}
+
+void registry_remove(GDExtensionObjectPtr p_object) {
+  std::lock_guard<std::mutex> lock(g_registry_mutex);
+  g_registry.erase(p_object);
+}
+
+Wrapped* registry_find(GDExtensionObjectPtr p_object) {
+  std::lock_guard<std::mutex> lock(g_registry_mutex);
+  auto it = g_registry.find(p_object);
+  return it == g_registry.end() ? nullptr : it->second;
+}
 
 void register_class_info(const char* p_class, const char* p_parent, GDExtensionClassCreateInstance2 p_create,
                          GDExtensionClassFreeInstance p_free, GDExtensionClassGetVirtual2 p_get_virtual,

@@ -142,6 +142,7 @@ struct Invoker {
                            GDExtensionCallError* r_error, std::index_sequence<I...>) {
     (void)p_args;
     (void)r_values;
+    (void)r_error;
     bool ok = true;
     // Stops at the first argument that does not convert, and names it in the call error.
     ((ok = ok && [&] {
@@ -271,8 +272,30 @@ class Wrapped {
  private:
   template <class T>
   friend struct ClassRegistrar;
+  template <class T>
+  friend T* instance_of(GDExtensionObjectPtr);
   GDExtensionObjectPtr owner_ = nullptr;
+  const void* class_tag_ = nullptr;
 };
+
+// Live instances of our classes by engine object, so that an Object* from the engine (a child
+// node, a parent) can be turned back into our C++ instance, checked for its class.
+void registry_add(GDExtensionObjectPtr p_object, Wrapped* p_instance);
+void registry_remove(GDExtensionObjectPtr p_object);
+Wrapped* registry_find(GDExtensionObjectPtr p_object);
+
+template <class T>
+const void* class_tag() {
+  static const char tag = 0;
+  return &tag;
+}
+
+// The T behind an engine object, or null when it is not a T of ours.
+template <class T>
+T* instance_of(GDExtensionObjectPtr p_object) {
+  Wrapped* w = p_object ? registry_find(p_object) : nullptr;
+  return (w && w->class_tag_ == class_tag<T>()) ? static_cast<T*>(w) : nullptr;
+}
 
 using VirtualTable = std::vector<std::pair<std::string, GDExtensionClassCallVirtual>>;
 
@@ -288,13 +311,19 @@ struct ClassRegistrar {
     GDExtensionObjectPtr object = gi.classdb_construct_object2(parent.ptr());
     T* self = new T();
     self->owner_ = object;
+    self->class_tag_ = class_tag<T>();
+    registry_add(object, self);
     gi.object_set_instance(object, cls.ptr(), self);
     gi.object_set_instance_binding(object, g_library, self, &binding_callbacks());
     if (p_notify_postinitialize) object_notification(object, 0);  // NOTIFICATION_POSTINITIALIZE
     return object;
   }
 
-  static void free(void*, GDExtensionClassInstancePtr p_instance) { delete static_cast<T*>(p_instance); }
+  static void free(void*, GDExtensionClassInstancePtr p_instance) {
+    T* self = static_cast<T*>(p_instance);
+    registry_remove(self->owner_);
+    delete self;
+  }
 
   static GDExtensionClassCallVirtual get_virtual(void*, GDExtensionConstStringNamePtr p_name, uint32_t) {
     const std::string name = static_cast<const StringName*>(p_name)->utf8();

@@ -7,6 +7,7 @@ namespace {
 // Every engine method the glue calls, resolved in init_engine().
 enum BindId {
   kObjectNotification, kObjectEmitSignal, kNodeAddChild, kNodeSetName, kNodeQueueFree,
+  kNodeGetChildCount, kNodeGetChild, kNodeGetParent,
   kNode3DSetTransform, kNode3DSetVisible, kMeshInstanceSetMesh, kGeometrySetMaterialOverride,
   kCapsuleSetRadius, kCapsuleSetHeight, kSphereSetRadius, kSphereSetHeight, kBoxSetSize,
   kPlaneSetSize, kMaterialSetAlbedo, kMaterialSetRoughness, kProjectSettingsGlobalizePath,
@@ -15,7 +16,8 @@ enum BindId {
 
 const api::ClassMethod* const kBindDescs[kBindCount] = {
     &api::Object_notification, &api::Object_emit_signal, &api::Node_add_child, &api::Node_set_name,
-    &api::Node_queue_free, &api::Node3D_set_transform, &api::Node3D_set_visible,
+    &api::Node_queue_free, &api::Node_get_child_count, &api::Node_get_child, &api::Node_get_parent,
+    &api::Node3D_set_transform, &api::Node3D_set_visible,
     &api::MeshInstance3D_set_mesh, &api::GeometryInstance3D_set_material_override,
     &api::CapsuleMesh_set_radius, &api::CapsuleMesh_set_height, &api::SphereMesh_set_radius,
     &api::SphereMesh_set_height, &api::BoxMesh_set_size, &api::PlaneMesh_set_size,
@@ -108,6 +110,26 @@ void node_set_name(GDExtensionObjectPtr p_node, const std::string& p_name) {
 }
 
 void node_queue_free(GDExtensionObjectPtr p_node) { ptrcall(kNodeQueueFree, p_node, {}); }
+
+int64_t node_get_child_count(GDExtensionObjectPtr p_node) {
+  uint8_t internal = 0;
+  int64_t n = 0;
+  ptrcall(kNodeGetChildCount, p_node, {&internal}, &n);
+  return n;
+}
+
+GDExtensionObjectPtr node_get_child(GDExtensionObjectPtr p_node, int64_t p_index) {
+  uint8_t internal = 0;
+  GDExtensionObjectPtr child = nullptr;
+  ptrcall(kNodeGetChild, p_node, {&p_index, &internal}, &child);
+  return child;
+}
+
+GDExtensionObjectPtr node_get_parent(GDExtensionObjectPtr p_node) {
+  GDExtensionObjectPtr parent = nullptr;
+  ptrcall(kNodeGetParent, p_node, {}, &parent);
+  return parent;
+}
 
 void node3d_set_transform(GDExtensionObjectPtr p_node, const Transform3D& p_transform) {
   ptrcall(kNode3DSetTransform, p_node, {&p_transform});

@@ -39,6 +39,9 @@ void emit_signal(GDExtensionObjectPtr p_object, const StringName& p_signal, cons
 void node_add_child(GDExtensionObjectPtr p_parent, GDExtensionObjectPtr p_child);
 void node_set_name(GDExtensionObjectPtr p_node, const std::string& p_name);
 void node_queue_free(GDExtensionObjectPtr p_node);
+int64_t node_get_child_count(GDExtensionObjectPtr p_node);
+GDExtensionObjectPtr node_get_child(GDExtensionObjectPtr p_node, int64_t p_index);
+GDExtensionObjectPtr node_get_parent(GDExtensionObjectPtr p_node);
 void node3d_set_transform(GDExtensionObjectPtr p_node, const Transform3D& p_transform);
 void node3d_set_visible(GDExtensionObjectPtr p_node, bool p_visible);
 

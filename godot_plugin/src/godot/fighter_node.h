@@ -1,0 +1,68 @@
+// AIPFighter (Node3D, child of AIPArena): one boxer of the arena model and what drives it: an
+// exported ONNX policy, the player's puppet, or nothing. The node follows the boxer's pelvis so
+// cameras and HUD elements can be attached to it.
+#pragma once
+
+#include <string>
+
+#include "gdx/classdb.h"
+
+namespace aip {
+
+class AIPArena;
+
+class AIPFighter : public gdx::Wrapped {
+ public:
+  static constexpr const char* kClassName = "AIPFighter";
+  static constexpr const char* kParentName = "Node3D";
+  static void bind();
+
+  // Properties.
+  void set_fighter(const std::string& p_name);
+  std::string get_fighter() const { return fighter_; }
+  void set_control_mode(int64_t p_mode);
+  int64_t get_control_mode() const { return mode_; }
+  void set_policy_path(const std::string& p_path);
+  std::string get_policy_path() const { return policy_path_; }
+  void set_puppet_clips_path(const std::string& p_path);
+  std::string get_puppet_clips_path() const { return puppet_clips_path_; }
+  void set_team_color(const gdx::Color& p_color) { team_color_ = p_color; }
+  gdx::Color get_team_color() const { return team_color_; }
+
+  // Methods.
+  bool command(const std::string& p_move);
+  void set_turn_rate(double p_radians_per_s);
+  std::string get_current_command() const;
+  gdx::Array get_commands() const;
+  int64_t get_active_mode() const;  // what actually drives it (after any fall-back)
+  bool is_fallen() const;
+  gdx::Vector3 get_root_position() const;
+  double get_heading() const;  // yaw of the boxer's forward axis, Godot frame (radians about +y)
+  std::string get_last_error() const { return last_error_; }
+  gdx::Dictionary get_policy_metadata() const;
+  double get_policy_usec() const;
+  int64_t get_index() const { return index_; }
+
+  void _ready();
+
+  // For AIPArena: binds this node to fighter p_index of the arena (or -1), applying mode,
+  // policy and puppet; every refusal is reported and leaves the fighter passive.
+  void attach(AIPArena* p_arena, int p_index);
+  void follow_root();
+
+ private:
+  void apply();
+  void refuse(const std::string& p_message);
+
+  std::string fighter_ = "red";
+  int64_t mode_ = 0;  // 0 passive, 1 policy, 2 puppet (ControlMode order)
+  std::string policy_path_;
+  std::string puppet_clips_path_;
+  gdx::Color team_color_{0.8f, 0.1f, 0.1f, 1.0f};
+  AIPArena* arena() const;  // the arena this fighter is attached to, if it still exists
+  GDExtensionObjectPtr arena_object_ = nullptr;
+  int index_ = -1;
+  std::string last_error_;
+};
+
+}  // namespace aip
