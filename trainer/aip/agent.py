@@ -19,6 +19,7 @@ import hashlib
 import time
 from dataclasses import dataclass
 
+import mujoco
 import numpy as np
 import torch
 
@@ -95,6 +96,8 @@ class AIPAgent:
         # --- networks -----------------------------------------------------------------------
         dev, p, d = self.device, cfg.ppo, cfg.disc
         self.actors = [Actor(O, A, p.actor_hidden, p.action_std).to(dev) for _ in range(F)]
+        if p.init_stand_pose:
+            self._init_stand_pose()
         self.critic = CentralCritic(O, p.critic_hidden, F).to(dev)
         self.value_norm = ValueNorm(F, p.value_norm_beta).to(dev)
         self.disc_int = [Discriminator(self.spec.disc_int_size, d.hidden).to(dev) for _ in range(F)]
@@ -116,6 +119,21 @@ class AIPAgent:
         self.env_steps = 0
         self.run_id = ""  # the run folder's name, set by train.py
         self.raw = self.env.reset(cfg.run.seed).raw
+
+    @torch.no_grad()
+    def _init_stand_pose(self) -> None:
+        """Bias each actor's output so that its first mean actions hold the 'stand' keyframe's
+        PD targets (a mid-range crouch otherwise); the action mapping itself is unchanged."""
+        model = self.model
+        if model.nkey == 0:
+            return
+        key = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_KEY, "stand")
+        key = max(key, 0)
+        for f, actor in enumerate(self.actors):
+            ids = self.env.layout.fighters[f]
+            ctrl = torch.tensor(model.key_ctrl[key][ids.actuator_ids], dtype=torch.float32)
+            action = feat.ctrl_to_action(ctrl, self.env.ctrl_low[f], self.env.ctrl_high[f])
+            actor.net[-1].bias.copy_(action.clamp(-0.95, 0.95).to(actor.net[-1].bias.device))
 
     @property
     def disc_names(self) -> list[str]:

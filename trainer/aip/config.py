@@ -102,6 +102,8 @@ class PPOConfig:
     """hidden layer widths of each fighter's actor MLP (ReLU)"""
     critic_hidden: list[int] = field(default_factory=lambda: [1024, 512])
     """hidden layer widths of the centralised critic MLP (ReLU)"""
+    init_stand_pose: bool = True
+    """start each actor's mean action at the 'stand' keyframe's PD targets (last-layer bias)"""
     action_std: float = 0.055
     """fixed standard deviation of the Gaussian policy, in normalised action units"""
     actor_lr: float = 2e-5

@@ -53,7 +53,8 @@ void AIPFighter::bind() {
 AIPArena* AIPFighter::arena() const { return gdx::instance_of<AIPArena>(arena_object_); }
 
 void AIPFighter::refuse(const std::string& p_message) {
-  last_error_ = p_message;
+  // The first refusal is the cause; later ones (e.g. "stays passive") are its consequence.
+  last_error_ = last_error_.empty() ? p_message : last_error_ + "; " + p_message;
   GDX_ERROR("AIPFighter '" + fighter_ + "': " + p_message);
 }
 
