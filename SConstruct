@@ -8,6 +8,7 @@
 # and build/<target>/:
 #   libaip_core.a      the plain C++ core (MuJoCo world, ONNX model; no Godot headers)
 #   core_tests         GoogleTest executable for the core (tests=yes, the default)
+#   runtime_bench      per-tick cost of physics and policies (make bench)
 #
 # Dependencies come from .deps/ (made by tools/setup.sh): MuJoCo and ONNX Runtime headers and
 # libraries, and gdextension_interface.h + extension_api.json dumped from the Godot binary.
@@ -126,3 +127,12 @@ if env["tests"]:
     core_tests = test_env.Program(os.path.join(build, "core_tests"), test_objs)
     test_env.Depends(core_tests, libs)
     Default(core_tests)
+
+# --- runtime benchmark -------------------------------------------------------------------------
+bench_env = core_env.Clone()
+bench_env.Append(LIBS=[core_lib, File(os.path.join(bin_dir, "libmujoco.so.4.0.1")), File(os.path.join(bin_dir, "libonnxruntime.so.1")), "pthread"],
+                 LINKFLAGS=["-Wl,-rpath," + bin_dir])
+runtime_bench = bench_env.Program(os.path.join(build, "runtime_bench"),
+                                  [bench_env.Object(os.path.join(build, "bench", "runtime_bench.o"), "#godot_plugin/bench/runtime_bench.cpp")])
+bench_env.Depends(runtime_bench, libs)
+Default(runtime_bench)

@@ -41,7 +41,7 @@ class SimConfig:
     pipeline_groups: int = 2
     """groups of arena copies; one group's physics runs on a worker thread while the policy acts for the next (1: none)"""
     arena_xml: str = ""
-    """arena MJCF path; empty: the character package's `aip.character.arena_xml()`"""
+    """arena MJCF path; empty: the committed trainer/aip/assets/arena.xml (the file the runtime ships)"""
 
 
 @dataclass
