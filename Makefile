@@ -8,7 +8,7 @@ TARGET ?= template_debug
 CONFIG ?= trainer/configs/shadowbox.toml
 JOBS ?= 2
 
-.PHONY: demo test setup setup-pictures build bench data train export lint clean assets
+.PHONY: demo test setup setup-pictures build bench data train export lint clean assets puppet
 
 setup:
 	@tools/setup.sh
@@ -19,7 +19,12 @@ setup-pictures:
 build: setup
 	@.venv/bin/scons -Q -j$(JOBS) target=$(TARGET)
 
-demo: setup-pictures build
+# The player's puppet clips come from the motion datasets (built once into ~/.cache/aip/data).
+puppet: setup
+	@if [ ! -f "$${AIP_DATA_DIR:-$$HOME/.cache/aip/data}/index.json" ]; then $(PY) -m aip.motion build --no-sheets; fi
+	@$(PY) -m aip.motion puppet -o demo_project/puppet/clips.txt
+
+demo: setup-pictures build puppet
 	@if [ -n "$$DISPLAY" ] && [ -z "$$CI" ]; then \
 	  source tools/godot_env.sh && "$$GODOT_BIN" --path demo_project; \
 	else \
@@ -31,6 +36,7 @@ test: build
 
 bench: build
 	@$(PY) trainer/bench.py
+	@build/$(TARGET)/runtime_bench trainer/aip/assets/arena.xml demo_project/policies
 
 data: setup
 	@$(PY) -m aip.motion build

@@ -23,7 +23,6 @@ import mujoco
 import mujoco.batch
 import numpy as np
 import torch
-
 from aip.agent import AIPAgent
 from aip.config import load_config
 
@@ -69,11 +68,17 @@ def raw_stepping(env, records, repeats: int = 2) -> float:
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     ap.add_argument("--config", default="trainer/configs/shadowbox.toml")
-    ap.add_argument("--iters", type=int, default=3, help="timed training iterations (after one warm-up)")
+    ap.add_argument(
+        "--iters", type=int, default=3, help="timed training iterations (after one warm-up)"
+    )
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
-    ap.add_argument("--profile", action="store_true", help="cProfile one rollout and print the top entries")
+    ap.add_argument(
+        "--profile", action="store_true", help="cProfile one rollout and print the top entries"
+    )
     args = ap.parse_args()
 
     cfg = load_config(args.config, args.set)

@@ -28,7 +28,6 @@ from pathlib import Path
 import mujoco
 import numpy as np
 import torch
-
 from aip import features as feat
 from aip.agent import AIPAgent
 from aip.config import load_config
@@ -119,7 +118,10 @@ def rollout(agent: AIPAgent, policy, episodes: int, seed: int, contacts: bool) -
         "episodes": len(ended_len),
         "steps": steps,
         "fall_rate": float(fell.any(-1).mean()) if len(fell) else float("nan"),
-        "fall_rate_per_fighter": {n: float(fell[:, f].mean()) if len(fell) else float("nan") for f, n in enumerate(agent.fighters)},
+        "fall_rate_per_fighter": {
+            n: float(fell[:, f].mean()) if len(fell) else float("nan")
+            for f, n in enumerate(agent.fighters)
+        },
         "mean_time_standing_s": float(np.mean(ended_len)) if ended_len else steps * dt,
         "attack_rate_per_min": attack_onsets / fighter_seconds * 60.0,
         "glove_contact_rate": float(np.mean(np.concatenate(contact))) if contact else float("nan"),
@@ -137,7 +139,10 @@ def standing_fn(agent: AIPAgent):
     """Hold the PD targets at the stand keyframe's hinge angles."""
     env = agent.env
     key = env.model.key_qpos[env.model.key("stand").id] if env.model.nkey else env.model.qpos0
-    hinge = torch.tensor(np.stack([key[f.qpos_idx[feat.QPOS_JOINTS_START :]] for f in env.layout.fighters]), dtype=torch.float32)
+    hinge = torch.tensor(
+        np.stack([key[f.qpos_idx[feat.QPOS_JOINTS_START :]] for f in env.layout.fighters]),
+        dtype=torch.float32,
+    )
     action = feat.ctrl_to_action(hinge, env.ctrl_low, env.ctrl_high)
     return lambda obs: action.expand(obs.shape[0], -1, -1)
 
@@ -164,13 +169,27 @@ def plot_all(out: Path, report: dict, pol: dict, base: dict, demo, rows: list[di
         fig.savefig(out / name, dpi=100)
         plt.close(fig)
 
-    hist("distance.png", pol["_distance"], demo.pair_distance_m, "root distance (m)", np.linspace(0, 4, 41))
+    hist(
+        "distance.png",
+        pol["_distance"],
+        demo.pair_distance_m,
+        "root distance (m)",
+        np.linspace(0, 4, 41),
+    )
     data_facing = np.rad2deg(np.arccos(np.clip(demo.pair_facing_cos.reshape(-1), -1, 1)))
-    hist("facing.png", pol["_facing_deg"], data_facing, "facing angle to opponent (deg)", np.linspace(0, 180, 37))
+    hist(
+        "facing.png",
+        pol["_facing_deg"],
+        data_facing,
+        "facing angle to opponent (deg)",
+        np.linspace(0, 180, 37),
+    )
 
     fig, axes = plt.subplots(1, 3, figsize=(10, 3.2))
     for ax, key, title in zip(
-        axes, ("fall_rate", "mean_time_standing_s", "frechet_style"), ("fall rate", "time standing (s)", "Frechet distance (style)")
+        axes,
+        ("fall_rate", "mean_time_standing_s", "frechet_style"),
+        ("fall rate", "time standing (s)", "Frechet distance (style)"),
     ):
         vals = [report["policy"][key], report["standing_baseline"][key]]
         ax.bar(["policy", "standing"], vals, color=["tab:blue", "tab:gray"])
@@ -181,10 +200,21 @@ def plot_all(out: Path, report: dict, pol: dict, base: dict, demo, rows: list[di
 
     if rows:
         panels = [
-            ("reward", ["reward/int/red", "reward/int/blue", "reward/style/red", "reward/style/blue"]),
+            (
+                "reward",
+                ["reward/int/red", "reward/int/blue", "reward/style/red", "reward/style/blue"],
+            ),
             ("episode length (s)", ["episode/length_s"]),
             ("fall rate", ["episode/fall_rate"]),
-            ("disc accuracy", ["disc/int_red/acc_real", "disc/int_red/acc_fake", "disc/common/acc_real", "disc/common/acc_fake"]),
+            (
+                "disc accuracy",
+                [
+                    "disc/int_red/acc_real",
+                    "disc/int_red/acc_fake",
+                    "disc/common/acc_real",
+                    "disc/common/acc_fake",
+                ],
+            ),
         ]
         fig, axes = plt.subplots(1, len(panels), figsize=(15, 3.2))
         for ax, (title, keys) in zip(axes, panels):
@@ -208,16 +238,28 @@ def plot_all(out: Path, report: dict, pol: dict, base: dict, demo, rows: list[di
 # ---------------------------------------------------------------------------------------------
 
 
-def evaluate(run_dir: Path, episodes: int, num_envs: int, seed: int, out: Path | None = None, contacts: bool = True) -> dict:
+def evaluate(
+    run_dir: Path,
+    episodes: int,
+    num_envs: int,
+    seed: int,
+    out: Path | None = None,
+    contacts: bool = True,
+) -> dict:
     run_dir = Path(run_dir)
     out = Path(out) if out else run_dir / "eval"
     out.mkdir(parents=True, exist_ok=True)
-    cfg = load_config(run_dir / "config.toml", [f"env.num_envs={num_envs}", "disc.replay_size=1", f"run.seed={seed}"])
+    cfg = load_config(
+        run_dir / "config.toml",
+        [f"env.num_envs={num_envs}", "disc.replay_size=1", f"run.seed={seed}"],
+    )
     torch.set_num_threads(cfg.run.torch_threads)
     payload = torch.load(run_dir / "policy.pt", weights_only=False)
     agent = AIPAgent(cfg)
     if payload["arena_sha256"] != agent.arena_sha256:
-        raise SystemExit(f"{run_dir}: trained on arena {payload['arena_sha256'][:12]}, this arena is {agent.arena_sha256[:12]}")
+        raise SystemExit(
+            f"{run_dir}: trained on arena {payload['arena_sha256'][:12]}, this arena is {agent.arena_sha256[:12]}"
+        )
     for actor, state in zip(agent.actors, payload["actors"]):
         actor.load_state_dict(state)
 
@@ -233,7 +275,7 @@ def evaluate(run_dir: Path, episodes: int, num_envs: int, seed: int, out: Path |
 
     rows = read_metrics(run_dir)
     last = rows[-1] if rows else {}
-    clean = lambda r: {k: v for k, v in r.items() if not k.startswith("_")}  # noqa: E731
+    clean = lambda r: {k: v for k, v in r.items() if not k.startswith("_")}
     data_facing = np.rad2deg(np.arccos(np.clip(agent.demo.pair_facing_cos.reshape(-1), -1, 1)))
     report = {
         "run_id": payload.get("run_id", run_dir.name),
@@ -249,32 +291,67 @@ def evaluate(run_dir: Path, episodes: int, num_envs: int, seed: int, out: Path |
         },
         "histograms": {
             "distance_bins_m": np.linspace(0, 4, 41).tolist(),
-            "distance_policy": np.histogram(pol["_distance"], np.linspace(0, 4, 41), density=True)[0].tolist(),
-            "distance_data": np.histogram(agent.demo.pair_distance_m, np.linspace(0, 4, 41), density=True)[0].tolist(),
+            "distance_policy": np.histogram(pol["_distance"], np.linspace(0, 4, 41), density=True)[
+                0
+            ].tolist(),
+            "distance_data": np.histogram(
+                agent.demo.pair_distance_m, np.linspace(0, 4, 41), density=True
+            )[0].tolist(),
             "facing_bins_deg": np.linspace(0, 180, 37).tolist(),
-            "facing_policy": np.histogram(pol["_facing_deg"], np.linspace(0, 180, 37), density=True)[0].tolist(),
-            "facing_data": np.histogram(data_facing, np.linspace(0, 180, 37), density=True)[0].tolist(),
+            "facing_policy": np.histogram(
+                pol["_facing_deg"], np.linspace(0, 180, 37), density=True
+            )[0].tolist(),
+            "facing_data": np.histogram(data_facing, np.linspace(0, 180, 37), density=True)[
+                0
+            ].tolist(),
         },
-        "training_last": {k: v for k, v in last.items() if k.startswith(("reward/", "disc/", "episode/"))},
+        "training_last": {
+            k: v for k, v in last.items() if k.startswith(("reward/", "disc/", "episode/"))
+        },
     }
-    (out / "eval.json").write_text(json.dumps(report, indent=2, default=lambda x: None if isinstance(x, float) and math.isnan(x) else x) + "\n")
+    (out / "eval.json").write_text(
+        json.dumps(
+            report,
+            indent=2,
+            default=lambda x: None if isinstance(x, float) and math.isnan(x) else x,
+        )
+        + "\n"
+    )
     plot_all(out, report, pol, base, agent.demo, rows)
     return report
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     ap.add_argument("run_dir", type=Path)
     ap.add_argument("--episodes", type=int, default=32, help="episodes to finish (per policy)")
     ap.add_argument("--num-envs", type=int, default=16)
-    ap.add_argument("--seed", type=int, default=100_000, help="reset seed, away from training seeds")
+    ap.add_argument(
+        "--seed", type=int, default=100_000, help="reset seed, away from training seeds"
+    )
     ap.add_argument("--out", type=Path, default=None)
-    ap.add_argument("--no-contacts", action="store_true", help="skip the glove-contact rate (faster)")
+    ap.add_argument(
+        "--no-contacts", action="store_true", help="skip the glove-contact rate (faster)"
+    )
     args = ap.parse_args()
-    report = evaluate(args.run_dir, args.episodes, args.num_envs, args.seed, args.out, not args.no_contacts)
+    report = evaluate(
+        args.run_dir, args.episodes, args.num_envs, args.seed, args.out, not args.no_contacts
+    )
     p, b = report["policy"], report["standing_baseline"]
-    print(f"eval of {report['run_id']} at iteration {report['iteration']} ({report['env_steps']} env steps)")
-    for key in ("fall_rate", "mean_time_standing_s", "frechet_style", "attack_rate_per_min", "glove_contact_rate", "mean_distance_m", "mean_facing_deg"):
+    print(
+        f"eval of {report['run_id']} at iteration {report['iteration']} ({report['env_steps']} env steps)"
+    )
+    for key in (
+        "fall_rate",
+        "mean_time_standing_s",
+        "frechet_style",
+        "attack_rate_per_min",
+        "glove_contact_rate",
+        "mean_distance_m",
+        "mean_facing_deg",
+    ):
         print(f"{key}: policy {p[key]:.3f}  standing {b[key]:.3f}")
     print(f"written to {args.out or args.run_dir / 'eval'}")
 

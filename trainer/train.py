@@ -26,17 +26,26 @@ import time
 from pathlib import Path
 
 import torch
-
 from aip.agent import AIPAgent
 from aip.config import TrainConfig, load_config, write_config
 from aip.runlog import RunLog, atomic_save, atomic_write_text, new_run_dir
 
 
 def parse_args(argv=None) -> argparse.Namespace:
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     ap.add_argument("--config", help="TOML config (trainer/configs/*.toml)")
-    ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override, e.g. ppo.actor_lr=1e-5")
-    ap.add_argument("--resume", metavar="RUN_DIR", help="continue the run in RUN_DIR from its checkpoint")
+    ap.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override, e.g. ppo.actor_lr=1e-5",
+    )
+    ap.add_argument(
+        "--resume", metavar="RUN_DIR", help="continue the run in RUN_DIR from its checkpoint"
+    )
     args = ap.parse_args(argv)
     if bool(args.config) == bool(args.resume):
         ap.error("give exactly one of --config or --resume")
@@ -53,7 +62,9 @@ def resolve(args: argparse.Namespace) -> tuple[TrainConfig, Path, bool]:
         cfg = load_config(run_dir / "config.toml", args.set)
         changed = [s for s in ("sim", "env", "disc", "ppo") if getattr(saved, s) != getattr(cfg, s)]
         if changed:
-            raise SystemExit(f"--resume: only run.* may change, but --set changed section(s) {', '.join(changed)}")
+            raise SystemExit(
+                f"--resume: only run.* may change, but --set changed section(s) {', '.join(changed)}"
+            )
         return cfg, run_dir, True
     cfg = load_config(args.config, args.set)
     return cfg, new_run_dir(cfg.run.runs_dir, cfg.run.name), False
@@ -73,7 +84,9 @@ def train(cfg: TrainConfig, run_dir: Path, resume: bool) -> AIPAgent:
     if resume:
         agent.load_state_dict(torch.load(run_dir / "checkpoint.pt", weights_only=False))
         info = json.loads(info_path.read_text())
-        info.setdefault("resumed_at", []).append({"time": time.strftime("%Y-%m-%dT%H:%M:%S"), "iteration": agent.iteration})
+        info.setdefault("resumed_at", []).append(
+            {"time": time.strftime("%Y-%m-%dT%H:%M:%S"), "iteration": agent.iteration}
+        )
     else:
         info = {
             "run_id": run_dir.name,

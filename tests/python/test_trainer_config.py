@@ -6,7 +6,6 @@ import dataclasses
 from pathlib import Path
 
 import pytest
-
 from aip.config import SECTIONS, ConfigError, TrainConfig, field_docs, load_config, write_config
 
 CONFIGS = Path(__file__).resolve().parents[2] / "trainer" / "configs"
@@ -45,7 +44,10 @@ def test_unknown_key_lists_valid_ones(tmp_path):
 
 
 def test_overrides_are_typed():
-    cfg = load_config(None, ["ppo.actor_lr=1e-3", "env.num_envs=8", "disc.hidden=[64, 32]", "disc.reward_form=lsgan"])
+    cfg = load_config(
+        None,
+        ["ppo.actor_lr=1e-3", "env.num_envs=8", "disc.hidden=[64, 32]", "disc.reward_form=lsgan"],
+    )
     assert cfg.ppo.actor_lr == 1e-3 and cfg.env.num_envs == 8
     assert cfg.disc.hidden == [64, 32] and cfg.disc.reward_form == "lsgan"
     with pytest.raises(ConfigError, match="must be int"):
@@ -62,3 +64,14 @@ def test_resolved_copy_round_trips(tmp_path):
     again = load_config(tmp_path / "config.toml")
     assert again == cfg and again.hash() == cfg.hash()
     assert again.hash() != TrainConfig().hash()
+
+
+def test_docs_list_every_key():
+    doc = (CONFIGS.parents[1] / "docs" / "trainer.md").read_text()
+    missing = [
+        f"{s}.{f.name}"
+        for s, cls in SECTIONS.items()
+        for f in dataclasses.fields(cls)
+        if f"`{s}.{f.name}`" not in doc
+    ]
+    assert not missing, f"docs/trainer.md's config reference lacks {missing}"

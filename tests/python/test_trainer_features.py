@@ -2,13 +2,13 @@
 
 from __future__ import annotations
 
+import itertools
 import math
 
 import mujoco
 import numpy as np
 import pytest
 import torch
-
 from aip import features as feat
 from aip import names
 from aip.character import ASSET_DIR
@@ -49,7 +49,7 @@ def test_sizes_and_layout(arena):
     assert spec.disc_common_size == 168 and spec.disc_int_size == 278
     ranges = list(spec.layout().values())
     assert ranges[0][0] == 0 and ranges[-1][1] == spec.obs_size
-    assert all(a[1] == b[0] for a, b in zip(ranges, ranges[1:]))
+    assert all(a[1] == b[0] for a, b in itertools.pairwise(ranges))
 
 
 def test_shapes_and_finite(arena):
@@ -83,13 +83,19 @@ def test_heading_invariance(arena):
     q2, v2 = qpos.copy(), qvel.copy()
     for f in range(2):
         q2[:, f], v2[:, f] = place(qpos[:, f], qvel[:, f], yaw, shift, np.zeros((len(qpos), 2)))
-    a = feat.observation_both(layout.spec, RawState(*(t.double() for t in raw_of(model, layout, qpos, qvel))))
-    b = feat.observation_both(layout.spec, RawState(*(t.double() for t in raw_of(model, layout, q2, v2))))
+    a = feat.observation_both(
+        layout.spec, RawState(*(t.double() for t in raw_of(model, layout, qpos, qvel)))
+    )
+    b = feat.observation_both(
+        layout.spec, RawState(*(t.double() for t in raw_of(model, layout, q2, v2)))
+    )
     torch.testing.assert_close(a, b, atol=1e-5, rtol=1e-5)
     # and a turn of one fighter alone does change the relative block
     q3 = qpos.copy()
     q3[:, 1], _ = place(qpos[:, 1], qvel[:, 1], yaw, qpos[:, 1, 0:2], qpos[:, 1, 0:2])
-    c = feat.observation_both(layout.spec, RawState(*(t.double() for t in raw_of(model, layout, q3, qvel))))
+    c = feat.observation_both(
+        layout.spec, RawState(*(t.double() for t in raw_of(model, layout, q3, qvel)))
+    )
     rel = slice(2 * layout.spec.self_size, None)
     assert (a[:, 0, rel] - c[:, 0, rel]).abs().max() > 1e-2
 
@@ -142,7 +148,9 @@ class _Observation(torch.nn.Module):
         self.spec = spec
 
     def forward(self, qpos, qvel, xpos, opp_qpos, opp_qvel, opp_xpos):
-        return feat.observation(self.spec, RawState(qpos, qvel, xpos), RawState(opp_qpos, opp_qvel, opp_xpos))
+        return feat.observation(
+            self.spec, RawState(qpos, qvel, xpos), RawState(opp_qpos, opp_qvel, opp_xpos)
+        )
 
 
 def test_features_export_to_onnx(arena, tmp_path):
@@ -153,9 +161,17 @@ def test_features_export_to_onnx(arena, tmp_path):
     inputs = (*(t[:, 0] for t in raw), *(t[:, 1] for t in raw))
     path = tmp_path / "obs.onnx"
     torch.onnx.export(
-        _Observation(layout.spec), inputs, str(path), opset_version=17, dynamo=False,
-        input_names=["qpos", "qvel", "xpos", "opp_qpos", "opp_qvel", "opp_xpos"], output_names=["obs"],
-        dynamic_axes={n: {0: "batch"} for n in ["qpos", "qvel", "xpos", "opp_qpos", "opp_qvel", "opp_xpos", "obs"]},
+        _Observation(layout.spec),
+        inputs,
+        str(path),
+        opset_version=17,
+        dynamo=False,
+        input_names=["qpos", "qvel", "xpos", "opp_qpos", "opp_qvel", "opp_xpos"],
+        output_names=["obs"],
+        dynamic_axes={
+            n: {0: "batch"}
+            for n in ["qpos", "qvel", "xpos", "opp_qpos", "opp_qvel", "opp_xpos", "obs"]
+        },
     )
     sess = ort.InferenceSession(str(path))
     feeds = {i.name: t[:5].numpy() for i, t in zip(sess.get_inputs(), inputs)}
@@ -173,5 +189,7 @@ def test_no_nan_on_dataset_frames(arena, mocap_dir):
     model, layout = arena
     single, pairs = load_sets("dataset")
     data = build_demo_data(model, layout, single, pairs, 30.0)
-    assert torch.isfinite(data.common).all() and all(torch.isfinite(x).all() for x in data.interaction)
+    assert torch.isfinite(data.common).all() and all(
+        torch.isfinite(x).all() for x in data.interaction
+    )
     assert dataset is not None

@@ -7,8 +7,13 @@ import math
 
 import pytest
 import torch
-
-from aip.discriminator import Discriminator, adversarial_loss, disc_loss, gradient_penalty, style_reward
+from aip.discriminator import (
+    Discriminator,
+    adversarial_loss,
+    disc_loss,
+    gradient_penalty,
+    style_reward,
+)
 from aip.networks import Actor, CentralCritic, RunningNorm, ValueNorm
 from aip.ppo import PPOHyper, action_bound_loss, gae, ppo_update
 from aip.replay import ReplayBuffer
@@ -84,7 +89,9 @@ def test_gradient_penalty_is_on_normalised_input_and_differentiable():
     disc = Discriminator(3, hidden=[8])
     disc.set_input_stats(torch.randn(100, 3) * 5 + 2)
     real = torch.randn(16, 3)
-    loss, m = disc_loss(disc, real, torch.randn(16, 3), "bce", w_gp=5.0, w_logit_reg=0.0, w_weight_decay=0.0)
+    loss, m = disc_loss(
+        disc, real, torch.randn(16, 3), "bce", w_gp=5.0, w_logit_reg=0.0, w_weight_decay=0.0
+    )
     loss.backward()
     assert all(p.grad is not None and torch.isfinite(p.grad).all() for p in disc.parameters())
     assert m["grad_penalty"] > 0
@@ -116,7 +123,13 @@ def test_disc_loss_regularisers_add_up():
     w_last = (disc.net[-1].weight ** 2).sum()
     w_hidden = (disc.net[0].weight ** 2).sum()
     total, _ = disc_loss(disc, real, fake, "bce", 2.0, 0.05, 1e-3)
-    assert total.item() == pytest.approx(base.item() + 2.0 * m["grad_penalty"].item() + 0.05 * w_last.item() + 1e-3 * w_hidden.item(), rel=1e-5)
+    assert total.item() == pytest.approx(
+        base.item()
+        + 2.0 * m["grad_penalty"].item()
+        + 0.05 * w_last.item()
+        + 1e-3 * w_hidden.item(),
+        rel=1e-5,
+    )
 
 
 # ---------------------------------------------------------------------------------------------
@@ -177,16 +190,51 @@ def test_ppo_update_moves_toward_advantage():
     with torch.no_grad():
         means = torch.stack([a(obs[:, f]) for f, a in enumerate(actors)], 1)
     actions = means + 0.5 * torch.randn(B, 2, A)
-    logp = torch.stack([actors[f].dist(obs[:, f]).log_prob(actions[:, f]).sum(-1) for f in range(2)], 1).detach()
+    logp = torch.stack(
+        [actors[f].dist(obs[:, f]).log_prob(actions[:, f]).sum(-1) for f in range(2)], 1
+    ).detach()
     adv = actions.sum(-1)  # reward actions with a large sum
     batch = {"obs": obs, "actions": actions, "logp": logp, "advantages": adv, "returns": adv}
     opts = [torch.optim.Adam(a.parameters(), lr=1e-2) for a in actors]
     metrics = ppo_update(
-        actors, critic, opts, torch.optim.Adam(critic.parameters(), 1e-3), ValueNorm(2),
-        batch, PPOHyper(0.2, 4, 2, 10.0, 1.0, 1.0), ("red", "blue"), torch.Generator().manual_seed(0),
+        actors,
+        critic,
+        opts,
+        torch.optim.Adam(critic.parameters(), 1e-3),
+        ValueNorm(2),
+        batch,
+        PPOHyper(0.2, 4, 2, 10.0, 1.0, 1.0),
+        ("red", "blue"),
+        torch.Generator().manual_seed(0),
     )
     for name in ("red", "blue"):
         assert math.isfinite(metrics[f"ppo/{name}/policy_loss"])
     with torch.no_grad():
         after = torch.stack([a(obs[:, f]) for f, a in enumerate(actors)], 1)
     assert (after.sum(-1) - means.sum(-1)).mean() > 0.05
+
+
+def test_frechet_distance():
+    import numpy as np
+
+    sys_path_trainer()
+    from evaluate import frechet_distance
+
+    rng = np.random.default_rng(0)
+    a = rng.normal(size=(4000, 3))
+    assert frechet_distance(a, a) == pytest.approx(0.0, abs=1e-6)
+    # same covariance, mean shifted by (1, 2, 2): distance |shift|^2 = 9
+    assert frechet_distance(a, a + np.array([1.0, 2.0, 2.0])) == pytest.approx(9.0, rel=1e-6)
+    # N(0, I) vs N(0, 4 I) in 3-d: 3 * (1 + 4 - 2 * 2) = 3
+    assert frechet_distance(
+        rng.normal(size=(200000, 3)), 2 * rng.normal(size=(200000, 3))
+    ) == pytest.approx(3.0, rel=0.02)
+
+
+def sys_path_trainer():
+    import sys
+    from pathlib import Path
+
+    path = str(Path(__file__).resolve().parents[2] / "trainer")
+    if path not in sys.path:
+        sys.path.insert(0, path)

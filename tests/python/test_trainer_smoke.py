@@ -14,7 +14,6 @@ from pathlib import Path
 
 import pytest
 import torch
-
 from aip import features as feat
 from aip.config import load_config
 from aip.env import observations
@@ -23,7 +22,7 @@ from aip.runlog import read_metrics
 
 ROOT = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(ROOT / "trainer"))
-import train  # noqa: E402  (trainer/train.py, the CLI)
+import train
 
 SMOKE = ROOT / "trainer" / "configs" / "smoke.toml"
 
@@ -43,7 +42,10 @@ def random_policy_inputs(agent, steps: int = 24):
     another seed: what every run starts from), on held-out reset seeds."""
     env, spec, cfg = agent.env, agent.spec, agent.cfg
     torch.manual_seed(4321)
-    actors = [Actor(spec.obs_size, env.act_size, cfg.ppo.actor_hidden, cfg.ppo.action_std) for _ in agent.fighters]
+    actors = [
+        Actor(spec.obs_size, env.act_size, cfg.ppo.actor_hidden, cfg.ppo.action_std)
+        for _ in agent.fighters
+    ]
     raw = env.reset(seed=12345).raw
     gen = torch.Generator().manual_seed(7)
     ints, commons = [[] for _ in agent.fighters], []
@@ -71,21 +73,29 @@ def smoke_run(tmp_path_factory):
 
 
 def test_smoke_run_writes_its_folder(smoke_run):
-    agent, run_dir = smoke_run
+    _, run_dir = smoke_run
     for name in ("config.toml", "run.json", "checkpoint.pt", "policy.pt", "metrics.jsonl"):
         assert (run_dir / name).exists(), name
     assert list((run_dir / "tb").glob("events.*"))
     info = json.loads((run_dir / "run.json").read_text())
     assert info["reward_form"] == "bce" and len(info["arena_sha256"]) == 64
     policy = torch.load(run_dir / "policy.pt", weights_only=False)
-    for key in ("actors", "feature_spec", "action_mapping", "config", "config_hash", "arena_sha256", "run_id"):
+    for key in (
+        "actors",
+        "feature_spec",
+        "action_mapping",
+        "config",
+        "config_hash",
+        "arena_sha256",
+        "run_id",
+    ):
         assert key in policy, key
     assert policy["run_id"] == run_dir.name
     assert "obs_norm.mean" in policy["actors"][0]
 
 
 def test_smoke_losses_finite_and_keys_stable(smoke_run):
-    agent, run_dir = smoke_run
+    _, run_dir = smoke_run
     rows = read_metrics(run_dir)
     assert len(rows) == 40
     keys = [
@@ -96,7 +106,9 @@ def test_smoke_losses_finite_and_keys_stable(smoke_run):
     for row in rows:
         for k in keys:
             assert k in row and math.isfinite(row[k]), (row["iter"], k, row.get(k))
-    assert any("episode/fall_rate" in r for r in rows) and any("episode/length_s" in r for r in rows)
+    assert any("episode/fall_rate" in r for r in rows) and any(
+        "episode/length_s" in r for r in rows
+    )
 
 
 def test_each_discriminator_separates_data_from_random_policy(smoke_run):
@@ -135,7 +147,9 @@ def test_resume_continues_exactly(tmp_path):
                 assert torch.equal(a[name], b[name]), f"{key}.{name} differs after resume"
     for key in ("critic", "disc_common", "value_norm"):
         for name in expect[key]:
-            assert torch.equal(expect[key][name], resumed[key][name]), f"{key}.{name} differs after resume"
+            assert torch.equal(expect[key][name], resumed[key][name]), (
+                f"{key}.{name} differs after resume"
+            )
     assert torch.equal(expect["replay_common"]["data"], resumed["replay_common"]["data"])
     rows_a, rows_b = read_metrics(straight_dir), read_metrics(split_dir)
     assert [r["reward/total/red"] for r in rows_a] == [r["reward/total/red"] for r in rows_b]
@@ -148,3 +162,22 @@ def test_resume_refuses_changed_method(tmp_path):
     train.train(load_config(SMOKE, over), run_dir, resume=False)
     with pytest.raises(SystemExit, match="only run"):
         train.main(["--resume", str(run_dir), "--set", "ppo.gamma=0.5"])
+
+
+def test_evaluate_writes_report_and_plots(smoke_run):
+    import evaluate
+
+    _, run_dir = smoke_run
+    report = evaluate.evaluate(run_dir, episodes=4, num_envs=4, seed=100_000)
+    for key in (
+        "fall_rate",
+        "mean_time_standing_s",
+        "frechet_style",
+        "attack_rate_per_min",
+        "glove_contact_rate",
+    ):
+        assert math.isfinite(report["policy"][key]), key
+        assert math.isfinite(report["standing_baseline"][key]), key
+    assert report["policy"]["episodes"] >= 4
+    for name in ("eval.json", "curves.png", "distance.png", "facing.png", "summary.png"):
+        assert (run_dir / "eval" / name).stat().st_size > 0, name

@@ -80,8 +80,8 @@ class AIPAgent:
         # --- arena, data, environment -------------------------------------------------------
         self.model, arena_bytes = load_arena(cfg)
         self.arena_sha256 = hashlib.sha256(arena_bytes).hexdigest()
-        from aip.env import ArenaLayout
         from aip import names
+        from aip.env import ArenaLayout
 
         self.fighters = tuple(names.FIGHTERS)
         layout = ArenaLayout.from_model(self.model, names)
@@ -108,11 +108,15 @@ class AIPAgent:
 
         self.actor_opts = [torch.optim.Adam(a.parameters(), lr=p.actor_lr) for a in self.actors]
         self.critic_opt = torch.optim.Adam(self.critic.parameters(), lr=p.critic_lr)
-        self.disc_opts = [torch.optim.Adam(m.parameters(), lr=d.lr) for m in self.disc_int + [self.disc_common]]
+        self.disc_opts = [
+            torch.optim.Adam(m.parameters(), lr=d.lr) for m in self.disc_int + [self.disc_common]
+        ]
 
         self.replay_int = [ReplayBuffer(d.replay_size, self.spec.disc_int_size) for _ in range(F)]
         self.replay_common = ReplayBuffer(d.replay_size, self.spec.disc_common_size)
-        self.hp = PPOHyper(p.clip, p.epochs, p.minibatches, p.bound_coef, p.value_coef, p.max_grad_norm)
+        self.hp = PPOHyper(
+            p.clip, p.epochs, p.minibatches, p.bound_coef, p.value_coef, p.max_grad_norm
+        )
 
         # --- state ---------------------------------------------------------------------------
         self.iteration = 0
@@ -144,7 +148,9 @@ class AIPAgent:
     # =========================================================================================
 
     @torch.no_grad()
-    def act(self, obs: torch.Tensor, deterministic: bool = False) -> tuple[torch.Tensor, torch.Tensor]:
+    def act(
+        self, obs: torch.Tensor, deterministic: bool = False
+    ) -> tuple[torch.Tensor, torch.Tensor]:
         """Actions and log-probabilities (N, F, A), (N, F) for observations (N, F, O)."""
         actions, logps = [], []
         for f, actor in enumerate(self.actors):
@@ -198,7 +204,7 @@ class AIPAgent:
                 then = None
                 if G > 1 and has_next:
                     pre = self.act(obs[nxt])  # overlaps the physics of group g
-                    then = lambda nxt=nxt, pre=pre: launch(nxt, pre)  # noqa: E731
+                    then = lambda nxt=nxt, pre=pre: launch(nxt, pre)
                 state = env.step_wait(handle[0], then)
                 # --- post-process group g's step t (overlaps the physics of group nxt) ----
                 next_obs = observations(spec, state.next_raw).to(dev)
@@ -210,7 +216,9 @@ class AIPAgent:
                 b["term"].append(state.terminated.to(dev))
                 b["done"].append(state.done.to(dev))
                 b["valid"].append(~state.sim_failed.to(dev))
-                b["di"].append([feat.disc_int_input(spec, o[:, f], next_obs[:, f]) for f in range(F)])
+                b["di"].append(
+                    [feat.disc_int_input(spec, o[:, f], next_obs[:, f]) for f in range(F)]
+                )
                 b["dc"].append(feat.disc_common_input(spec, o, next_obs))
                 raws[g] = state.raw
                 finished = state.done.nonzero().flatten()
@@ -236,7 +244,9 @@ class AIPAgent:
             return torch.cat([torch.stack(b[key]) for b in buf], dim=1)
 
         obs_all = cat("obs")
-        di = [torch.cat([torch.stack([x[f] for x in b["di"]]) for b in buf], dim=1) for f in range(F)]
+        di = [
+            torch.cat([torch.stack([x[f] for x in b["di"]]) for b in buf], dim=1) for f in range(F)
+        ]
 
         # critic in one batch: V(s_t), and V(s_{t+1}) = V(s_{t+1 of the next step}) unless the
         # episode ended at t (then the value of the pre-reset state)
@@ -291,7 +301,10 @@ class AIPAgent:
         """(T, N, F) total rewards of a rollout and the per-term means."""
         d = self.cfg.disc
         r_int = torch.stack(
-            [style_reward(self.disc_int[f](roll.disc_int[f]), d.reward_form, d.reward_max) for f in range(len(self.fighters))],
+            [
+                style_reward(self.disc_int[f](roll.disc_int[f]), d.reward_form, d.reward_max)
+                for f in range(len(self.fighters))
+            ],
             -1,
         )
         r_style = style_reward(self.disc_common(roll.disc_common), d.reward_form, d.reward_max)
@@ -320,14 +333,22 @@ class AIPAgent:
         replays = self.replay_int + [self.replay_common]
         sums: dict[str, float] = {}
         for _ in range(d.updates_per_iter):
-            for k, (disc, opt, replay, name) in enumerate(zip(discs, self.disc_opts, replays, self.disc_names)):
+            for k, (disc, opt, replay, name) in enumerate(
+                zip(discs, self.disc_opts, replays, self.disc_names)
+            ):
                 if k < len(self.fighters):
                     real = self.demo.sample_interaction(k, d.batch_size, self.gen)
                 else:
                     real = self.demo.sample_common(d.batch_size, self.gen)
                 fake = replay.sample(d.batch_size, self.gen)
                 loss, m = disc_loss(
-                    disc, real.to(dev), fake.to(dev), d.reward_form, d.w_gp, d.w_logit_reg, d.w_weight_decay
+                    disc,
+                    real.to(dev),
+                    fake.to(dev),
+                    d.reward_form,
+                    d.w_gp,
+                    d.w_logit_reg,
+                    d.w_weight_decay,
                 )
                 opt.zero_grad(set_to_none=True)
                 loss.backward()
@@ -342,9 +363,17 @@ class AIPAgent:
 
     def update_policies(self, roll: Rollout, rewards: torch.Tensor) -> dict[str, float]:
         p = self.cfg.ppo
-        adv, ret = gae(rewards, roll.values, roll.next_values, roll.terminated, roll.done[..., None], p.gamma, p.gae_lambda)
+        adv, ret = gae(
+            rewards,
+            roll.values,
+            roll.next_values,
+            roll.terminated,
+            roll.done[..., None],
+            p.gamma,
+            p.gae_lambda,
+        )
         valid = roll.valid.reshape(-1)
-        flat = lambda x: x.reshape((-1,) + x.shape[2:])[valid]  # noqa: E731
+        flat = lambda x: x.reshape((-1,) + x.shape[2:])[valid]
         batch = {
             "obs": flat(roll.obs),
             "actions": flat(roll.actions),
@@ -355,7 +384,15 @@ class AIPAgent:
         if batch["obs"].shape[0] < p.minibatches:
             return {}
         return ppo_update(
-            self.actors, self.critic, self.actor_opts, self.critic_opt, self.value_norm, batch, self.hp, self.fighters, self.gen
+            self.actors,
+            self.critic,
+            self.actor_opts,
+            self.critic_opt,
+            self.value_norm,
+            batch,
+            self.hp,
+            self.fighters,
+            self.gen,
         )
 
     def update_normalizers(self, roll: Rollout) -> None:
@@ -421,7 +458,9 @@ class AIPAgent:
 
     def load_state_dict(self, state: dict) -> None:
         if state.get("format") != CHECKPOINT_FORMAT:
-            raise ValueError(f"not an AIP checkpoint: format {state.get('format')!r}, expected {CHECKPOINT_FORMAT!r}")
+            raise ValueError(
+                f"not an AIP checkpoint: format {state.get('format')!r}, expected {CHECKPOINT_FORMAT!r}"
+            )
         if state["arena_sha256"] != self.arena_sha256:
             raise ValueError(
                 f"the checkpoint was trained on arena {state['arena_sha256'][:12]}, this arena is {self.arena_sha256[:12]}"

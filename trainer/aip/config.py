@@ -13,6 +13,7 @@ from __future__ import annotations
 import ast
 import dataclasses
 import hashlib
+import itertools
 import json
 import math
 import tomllib
@@ -227,7 +228,9 @@ def validate(cfg: TrainConfig) -> None:
             f"1 / (sim.sim_dt_s * sim.policy_hz) must be a whole number of substeps, got {ratio:.4f}"
         )
     if cfg.disc.reward_form not in ("bce", "lsgan"):
-        raise ConfigError(f"disc.reward_form must be 'bce' or 'lsgan', got {cfg.disc.reward_form!r}")
+        raise ConfigError(
+            f"disc.reward_form must be 'bce' or 'lsgan', got {cfg.disc.reward_form!r}"
+        )
     if cfg.env.data_source not in ("dataset", "synthetic"):
         raise ConfigError(
             f"env.data_source must be 'dataset' or 'synthetic', got {cfg.env.data_source!r}"
@@ -273,10 +276,10 @@ def field_docs(section_cls: type) -> dict[str, str]:
     tree = ast.parse(inspect.getsource(section_cls))
     docs: dict[str, str] = {}
     body = tree.body[0].body  # type: ignore[attr-defined]
-    for node, nxt in zip(body, body[1:]):
-        if isinstance(node, ast.AnnAssign) and isinstance(nxt, ast.Expr):
-            if isinstance(nxt.value, ast.Constant) and isinstance(nxt.value.value, str):
-                docs[node.target.id] = nxt.value.value  # type: ignore[union-attr]
+    for node, nxt in itertools.pairwise(body):
+        is_doc = isinstance(nxt, ast.Expr) and isinstance(nxt.value, ast.Constant)
+        if isinstance(node, ast.AnnAssign) and is_doc and isinstance(nxt.value.value, str):
+            docs[node.target.id] = nxt.value.value  # type: ignore[union-attr]
     return docs
 
 

@@ -72,7 +72,7 @@ class Kinematics:
             mujoco.mj_kinematics(m, d)
             for f in range(Fp):
                 xpos[t, f] = d.xpos[self.layout.fighters[f].body_ids]
-        as_t = lambda a: torch.from_numpy(np.ascontiguousarray(a)).float()  # noqa: E731
+        as_t = lambda a: torch.from_numpy(np.ascontiguousarray(a)).float()
         return RawState(as_t(qpos), as_t(qvel), as_t(xpos))
 
 
@@ -86,7 +86,9 @@ def _resampled(clip, fps: float) -> tuple[np.ndarray, np.ndarray]:
 # ---------------------------------------------------------------------------------------------
 
 
-def build_demo_data(model: mujoco.MjModel, layout: ArenaLayout, single_set, pair_set, policy_hz: float) -> DemoData:
+def build_demo_data(
+    model: mujoco.MjModel, layout: ArenaLayout, single_set, pair_set, policy_hz: float
+) -> DemoData:
     """single_set: [(MotionClip, weight)], pair_set: [(PairClip, weight)] -> DemoData."""
     if not single_set and not pair_set:
         raise ValueError("no motion data: both the single-actor and the interaction set are empty")
@@ -132,7 +134,7 @@ def build_demo_data(model: mujoco.MjModel, layout: ArenaLayout, single_set, pair
         distances.append(feat.root_distance(raw, opp)[:, 0].numpy())
         facings.append(feat.facing_cos(raw, opp).numpy())
 
-    cat_np = lambda xs, shape: np.concatenate(xs) if xs else np.zeros(shape)  # noqa: E731
+    cat_np = lambda xs, shape: np.concatenate(xs) if xs else np.zeros(shape)
     pool = ResetPool(
         single_qpos=cat_np(pool_sq, (0, spec.qpos_size)),
         single_qvel=cat_np(pool_sv, (0, spec.qvel_size)),
@@ -146,7 +148,9 @@ def build_demo_data(model: mujoco.MjModel, layout: ArenaLayout, single_set, pair
         pool.single_qvel = pool.pair_qvel.reshape(-1, spec.qvel_size)
         pool.single_w = np.repeat(pool.pair_w, F)
     if not interaction[0]:
-        raise ValueError("the interaction set is empty: the interaction discriminators have no data")
+        raise ValueError(
+            "the interaction set is empty: the interaction discriminators have no data"
+        )
     data = DemoData(
         pool=pool,
         common=torch.cat(common),
@@ -166,7 +170,9 @@ def build_demo_data(model: mujoco.MjModel, layout: ArenaLayout, single_set, pair
         "single_seconds": float(sum(c.duration_s for c, _ in single_set)),
         "pair_seconds": float(sum(p.duration_s for p, _ in pair_set)),
     }
-    for name, t in [("common", data.common)] + [(f"int_{i}", x) for i, x in enumerate(data.interaction)]:
+    for name, t in [("common", data.common)] + [
+        (f"int_{i}", x) for i, x in enumerate(data.interaction)
+    ]:
         if not torch.isfinite(t).all():
             raise ValueError(f"motion data gives non-finite {name} discriminator samples")
     return data
@@ -190,7 +196,9 @@ def load_sets(source: str, seed: int = 0):
     if not single or not pairs:
         build = getattr(dataset, "build", None)
         if build is None:
-            raise FileNotFoundError("the motion dataset cache is empty and aip.motion.dataset has no build()")
+            raise FileNotFoundError(
+                "the motion dataset cache is empty and aip.motion.dataset has no build()"
+            )
         build(sheets=False)
         single, pairs = dataset.load_single_set(), dataset.load_pair_set()
     return single, pairs
@@ -228,10 +236,15 @@ def synthetic_sets(seed: int = 0, num_clips: int = 3, seconds: float = 4.0, fps:
         qpos[:, 7:] = hinges
         return MotionClip(name, fps, qpos, {"synthetic": True})
 
-    single = [(actor(0.0, rng.uniform(-3, 3), f"synthetic_single_{i}"), 1.0) for i in range(num_clips)]
+    single = [
+        (actor(0.0, rng.uniform(-3, 3), f"synthetic_single_{i}"), 1.0) for i in range(num_clips)
+    ]
     pairs = []
     for i in range(num_clips):
         half = rng.uniform(0.6, 0.8)
-        a, b = actor(-half, 0.0, f"synthetic_pair_{i}_red"), actor(half, math.pi, f"synthetic_pair_{i}_blue")
+        a, b = (
+            actor(-half, 0.0, f"synthetic_pair_{i}_red"),
+            actor(half, math.pi, f"synthetic_pair_{i}_blue"),
+        )
         pairs.append((PairClip(f"synthetic_pair_{i}", fps, (a, b), {"synthetic": True}), 1.0))
     return single, pairs

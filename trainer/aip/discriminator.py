@@ -67,7 +67,9 @@ def adversarial_loss(logit_real: torch.Tensor, logit_fake: torch.Tensor, form: s
     raise ValueError(f"reward form must be 'bce' or 'lsgan', got {form!r}")
 
 
-def gradient_penalty(disc: Discriminator, real_normalized: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+def gradient_penalty(
+    disc: Discriminator, real_normalized: torch.Tensor
+) -> tuple[torch.Tensor, torch.Tensor]:
     """Mean squared gradient norm of the logit w.r.t. normalised real inputs; also the logits."""
     x = real_normalized.detach().requires_grad_(True)
     logit = disc.logits_normalized(x)

@@ -78,7 +78,7 @@ class ArenaLayout:
     hand_rows: tuple[int, ...]  # rows of RawState.xpos holding the hands
 
     @staticmethod
-    def from_model(model: mujoco.MjModel, names: ModuleType) -> "ArenaLayout":
+    def from_model(model: mujoco.MjModel, names: ModuleType) -> ArenaLayout:
         def lookup(kind: str, name: str) -> int:
             i = mujoco.mj_name2id(model, getattr(mujoco.mjtObj, f"mjOBJ_{kind.upper()}"), name)
             if i < 0:
@@ -90,7 +90,9 @@ class ArenaLayout:
             root = lookup("body", names.prefixed(f, names.BODIES[0]))
             free = model.body_jntadr[root]
             if model.body_jntnum[root] < 1 or model.jnt_type[free] != mujoco.mjtJoint.mjJNT_FREE:
-                raise ValueError(f"body {names.prefixed(f, names.BODIES[0])!r} must carry a free joint first")
+                raise ValueError(
+                    f"body {names.prefixed(f, names.BODIES[0])!r} must carry a free joint first"
+                )
             hinges = [lookup("joint", names.prefixed(f, j)) for j in names.JOINTS]
             qpos_idx = np.r_[model.jnt_qposadr[free] + np.arange(7), model.jnt_qposadr[hinges]]
             qvel_idx = np.r_[model.jnt_dofadr[free] + np.arange(6), model.jnt_dofadr[hinges]]
@@ -98,12 +100,24 @@ class ArenaLayout:
             act_ids = np.array([lookup("actuator", names.prefixed(f, a)) for a in names.ACTUATORS])
             foot_ids = {lookup("body", names.prefixed(f, b)) for b in names.FOOT_BODIES}
             non_foot = set(body_ids.tolist()) - foot_ids
-            fall_geoms = np.array([g for g in range(model.ngeom) if model.geom_bodyid[g] in non_foot])
+            fall_geoms = np.array(
+                [g for g in range(model.ngeom) if model.geom_bodyid[g] in non_foot]
+            )
             gloves = [names.prefixed(f, g) for g in getattr(names, "GLOVE_GEOMS", ())]
             glove_ids = np.array([lookup("geom", g) for g in gloves], dtype=int)
             lo, hi = model.actuator_ctrlrange[act_ids].T
             fighters.append(
-                FighterIds(f, qpos_idx, qvel_idx, body_ids, act_ids, lo.copy(), hi.copy(), fall_geoms, glove_ids)
+                FighterIds(
+                    f,
+                    qpos_idx,
+                    qvel_idx,
+                    body_ids,
+                    act_ids,
+                    lo.copy(),
+                    hi.copy(),
+                    fall_geoms,
+                    glove_ids,
+                )
             )
         spec = FeatureSpec(
             num_joints=len(names.JOINTS),
@@ -182,7 +196,9 @@ def rotate_z(v: np.ndarray, yaw: np.ndarray) -> np.ndarray:
     return np.stack([c * v[..., 0] - s * v[..., 1], s * v[..., 0] + c * v[..., 1], v[..., 2]], -1)
 
 
-def place(qpos: np.ndarray, qvel: np.ndarray, yaw: np.ndarray, xy: np.ndarray, pivot_xy: np.ndarray):
+def place(
+    qpos: np.ndarray, qvel: np.ndarray, yaw: np.ndarray, xy: np.ndarray, pivot_xy: np.ndarray
+):
     """Turn a fighter state by yaw about pivot_xy, then move the pivot to xy. (n, 35), (n, 34)."""
     qpos, qvel = qpos.copy(), qvel.copy()
     rel = qpos[:, 0:3].copy()
@@ -214,7 +230,13 @@ class EnvState:
 
 
 class ArenaEnv:
-    def __init__(self, cfg: TrainConfig, model: mujoco.MjModel, pool: ResetPool, names: ModuleType | None = None):
+    def __init__(
+        self,
+        cfg: TrainConfig,
+        model: mujoco.MjModel,
+        pool: ResetPool,
+        names: ModuleType | None = None,
+    ):
         if names is None:
             from aip import names
         self.cfg = cfg
@@ -267,7 +289,9 @@ class ArenaEnv:
         qvel = self.qvel[rows][:, self._qvel_idx]
         xpos = self.xpos[rows][:, self._body_idx]
         return RawState(
-            torch.from_numpy(qpos).float(), torch.from_numpy(qvel).float(), torch.from_numpy(xpos).float()
+            torch.from_numpy(qpos).float(),
+            torch.from_numpy(qvel).float(),
+            torch.from_numpy(xpos).float(),
         )
 
     # --- falls ----------------------------------------------------------------------------
@@ -292,7 +316,8 @@ class ArenaEnv:
                     (rz * size).sum(-1),
                     np.where(
                         gtype == G.mjGEOM_CYLINDER,
-                        size[:, 0] * np.sqrt(np.clip(1 - rz[..., 2] ** 2, 0, 1)) + size[:, 1] * rz[..., 2],
+                        size[:, 0] * np.sqrt(np.clip(1 - rz[..., 2] ** 2, 0, 1))
+                        + size[:, 1] * rz[..., 2],
                         np.where(
                             gtype == G.mjGEOM_ELLIPSOID,
                             np.sqrt(((rz * size) ** 2).sum(-1)),
@@ -307,13 +332,17 @@ class ArenaEnv:
     def fallen(self, ids: np.ndarray | None = None) -> np.ndarray:
         """(n, F) bool: a non-foot geom of fighter f touches the floor."""
         margin = self.cfg.env.fall_contact_margin_m
-        return np.stack([(self.lowest_point(g, ids) < margin).any(-1) for g in self._fall_geoms], -1)
+        return np.stack(
+            [(self.lowest_point(g, ids) < margin).any(-1) for g in self._fall_geoms], -1
+        )
 
     # --- resets ---------------------------------------------------------------------------
 
     def _draw(self, cdf: np.ndarray, n: int) -> np.ndarray:
         """n indices drawn with the probabilities whose cumulative sums are cdf."""
-        return np.minimum(np.searchsorted(cdf, self.rng.random(n) * cdf[-1], side="right"), len(cdf) - 1)
+        return np.minimum(
+            np.searchsorted(cdf, self.rng.random(n) * cdf[-1], side="right"), len(cdf) - 1
+        )
 
     def _sample_reset(self, n: int) -> tuple[np.ndarray, np.ndarray]:
         """(n, F, 35) qpos and (n, F, 34) qvel of fresh episodes."""
@@ -330,7 +359,9 @@ class ArenaEnv:
             pq, pv = pool.pair_qpos[frame], pool.pair_qvel[frame]
             mid = pq[:, :, 0:2].mean(1)
             for f in range(F):
-                qpos[use_pair, f], qvel[use_pair, f] = place(pq[:, f], pv[:, f], yaw[use_pair], np.zeros((k, 2)), mid)
+                qpos[use_pair, f], qvel[use_pair, f] = place(
+                    pq[:, f], pv[:, f], yaw[use_pair], np.zeros((k, 2)), mid
+                )
 
         k = n - k
         if k:
@@ -404,9 +435,11 @@ class ArenaEnv:
     #   handle = env.step_async(actions_g, ids_g); ...; state_g = env.step_wait(handle)
     # state_g then holds the rows of ids_g only. Groups must not overlap while in flight.
 
-    def step_async(self, actions: torch.Tensor, ids: np.ndarray | None = None) -> "_StepHandle":
+    def step_async(self, actions: torch.Tensor, ids: np.ndarray | None = None) -> _StepHandle:
         ids = np.arange(self.num_envs) if ids is None else np.asarray(ids)
-        ctrl = feat.action_to_ctrl(actions.detach().cpu().float(), self.ctrl_low, self.ctrl_high).numpy()
+        ctrl = feat.action_to_ctrl(
+            actions.detach().cpu().float(), self.ctrl_low, self.ctrl_high
+        ).numpy()
         rows = self.ctrl[ids]
         for f in range(self.num_fighters):
             rows[:, self._act_idx[f]] = ctrl[:, f]
@@ -425,12 +458,14 @@ class ArenaEnv:
     def _physics(self, ids: np.ndarray) -> np.ndarray:
         """Step copies ids (runs on the worker thread); the ids whose simulation raised."""
         try:
-            self.batch.step(ids=ids if len(ids) < self.num_envs else None, nstep=self.substeps, stage=STAGE)
+            self.batch.step(
+                ids=ids if len(ids) < self.num_envs else None, nstep=self.substeps, stage=STAGE
+            )
         except mujoco.batch.SimulationError as err:
             return np.asarray(err.ids)
         return np.zeros(0, dtype=int)
 
-    def step_wait(self, handle: "_StepHandle", then=None) -> EnvState:
+    def step_wait(self, handle: _StepHandle, then=None) -> EnvState:
         """Finish a step_async; `then()` (if given) runs as soon as the physics has finished,
         before the post-processing, to launch the next group's physics."""
         ids = handle.ids
@@ -439,7 +474,9 @@ class ArenaEnv:
             then()
         failed = np.isin(ids, raised)
         # MuJoCo resets a copy whose state blew up (and counts a warning): treat it as a failure
-        failed |= (self.batch.warning[ids][:, BAD_STATE_WARNINGS, 1] > handle.warnings_before).any(-1)
+        failed |= (self.batch.warning[ids][:, BAD_STATE_WARNINGS, 1] > handle.warnings_before).any(
+            -1
+        )
         failed |= ~np.isfinite(self.qpos[ids]).all(-1)
         self.sim_failures += int(failed.sum())
 
@@ -456,7 +493,12 @@ class ArenaEnv:
         self._reset_ids(ended)
         raw = self.gather(ids) if len(ended) else next_raw
         if failed.any():  # the failed copies' pre-reset state is not usable data
-            next_raw = RawState(*(torch.where(_rows(torch.from_numpy(failed), t), r, t) for t, r in zip(next_raw, raw)))
+            next_raw = RawState(
+                *(
+                    torch.where(_rows(torch.from_numpy(failed), t), r, t)
+                    for t, r in zip(next_raw, raw)
+                )
+            )
         return EnvState(
             raw=raw,
             next_raw=next_raw,

@@ -155,8 +155,12 @@ def quat_rotate(q: torch.Tensor, v: torch.Tensor) -> torch.Tensor:
 def quat_axes_xz(q: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
     """World directions (..., 3) of the local x and z axes of unit quaternions q (..., 4) wxyz."""
     w, x, y, z = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
-    x_axis = torch.stack([1 - 2 * (y * y + z * z), 2 * (x * y + w * z), 2 * (x * z - w * y)], dim=-1)
-    z_axis = torch.stack([2 * (x * z + w * y), 2 * (y * z - w * x), 1 - 2 * (x * x + y * y)], dim=-1)
+    x_axis = torch.stack(
+        [1 - 2 * (y * y + z * z), 2 * (x * y + w * z), 2 * (x * z - w * y)], dim=-1
+    )
+    z_axis = torch.stack(
+        [2 * (x * z + w * y), 2 * (y * z - w * x), 1 - 2 * (x * x + y * y)], dim=-1
+    )
     return x_axis, z_axis
 
 
@@ -288,7 +292,9 @@ def facing_cos(me: RawState, opp: RawState) -> torch.Tensor:
 # ---------------------------------------------------------------------------------------------
 
 
-def action_to_ctrl(action: torch.Tensor, ctrl_low: torch.Tensor, ctrl_high: torch.Tensor) -> torch.Tensor:
+def action_to_ctrl(
+    action: torch.Tensor, ctrl_low: torch.Tensor, ctrl_high: torch.Tensor
+) -> torch.Tensor:
     """Map normalised actions (..., J) in [-1, 1] (clipped) to ctrl in [ctrl_low, ctrl_high].
 
     The position actuators' ctrlrange equals the joint range, so -1/+1 are the joint limits and
@@ -298,6 +304,8 @@ def action_to_ctrl(action: torch.Tensor, ctrl_low: torch.Tensor, ctrl_high: torc
     return ctrl_low + 0.5 * (a + 1.0) * (ctrl_high - ctrl_low)
 
 
-def ctrl_to_action(ctrl: torch.Tensor, ctrl_low: torch.Tensor, ctrl_high: torch.Tensor) -> torch.Tensor:
+def ctrl_to_action(
+    ctrl: torch.Tensor, ctrl_low: torch.Tensor, ctrl_high: torch.Tensor
+) -> torch.Tensor:
     """Inverse of action_to_ctrl (without the clip)."""
     return 2.0 * (ctrl - ctrl_low) / (ctrl_high - ctrl_low) - 1.0

@@ -106,7 +106,9 @@ class Actor(nn.Module):
         # small last layer so that the first actions stay near the middle of the joint ranges
         nn.init.uniform_(self.net[-1].weight, -0.01, 0.01)
         nn.init.zeros_(self.net[-1].bias)
-        self.register_buffer("log_std", torch.full((act_size,), float(torch.log(torch.tensor(action_std)))))
+        self.register_buffer(
+            "log_std", torch.full((act_size,), float(torch.log(torch.tensor(action_std))))
+        )
 
     def forward(self, obs: torch.Tensor) -> torch.Tensor:
         """The action mean (deterministic policy): what the exporter puts into the graph."""

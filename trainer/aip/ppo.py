@@ -120,7 +120,10 @@ def ppo_update(
                     stats = {
                         f"ppo/{fighters[f]}/policy_loss": policy_loss.item(),
                         f"ppo/{fighters[f]}/bound_loss": bound.item(),
-                        f"ppo/{fighters[f]}/clip_frac": ((ratio - 1).abs() > hp.clip).float().mean().item(),
+                        f"ppo/{fighters[f]}/clip_frac": ((ratio - 1).abs() > hp.clip)
+                        .float()
+                        .mean()
+                        .item(),
                         f"ppo/{fighters[f]}/approx_kl": ((ratio - 1) - log_ratio).mean().item(),
                         f"ppo/{fighters[f]}/grad_norm": grad_norm.item(),
                     }
@@ -133,7 +136,9 @@ def ppo_update(
             (hp.value_coef * value_loss).backward()
             grad_norm = nn.utils.clip_grad_norm_(critic.parameters(), hp.max_grad_norm)
             critic_opt.step()
-            sums["ppo/critic/value_loss"] = sums.get("ppo/critic/value_loss", 0.0) + value_loss.item()
+            sums["ppo/critic/value_loss"] = (
+                sums.get("ppo/critic/value_loss", 0.0) + value_loss.item()
+            )
             sums["ppo/critic/grad_norm"] = sums.get("ppo/critic/grad_norm", 0.0) + grad_norm.item()
             steps += 1
     metrics = {k: v / steps for k, v in sums.items()}

@@ -60,14 +60,16 @@ class RunLog:
 
         self.run_dir = Path(run_dir)
         self.writer = SummaryWriter(str(self.run_dir / "tb"), purge_step=start_iter + 1)
-        self.jsonl = open(self.run_dir / "metrics.jsonl", "a")
+        self.jsonl = open(self.run_dir / "metrics.jsonl", "a")  # noqa: SIM115 (closed in close())
         self.bar = None
         if progress_bar:
             from tqdm import tqdm
 
             self.bar = tqdm(total=total_iters, initial=start_iter, unit="it", dynamic_ncols=True)
 
-    def log(self, iteration: int, env_steps: int, metrics: dict[str, float], write_tb: bool = True) -> None:
+    def log(
+        self, iteration: int, env_steps: int, metrics: dict[str, float], write_tb: bool = True
+    ) -> None:
         if write_tb:
             for key, value in metrics.items():
                 if isinstance(value, (int, float)) and math.isfinite(value):

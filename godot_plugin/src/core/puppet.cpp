@@ -148,11 +148,7 @@ void Puppet::sample(const Playing& p_play, double* r_qpos) const {
   const PuppetClip& c = clips_[p_play.clip];
   const int n = c.frame_count();
   double f = p_play.time * c.fps;
-  if (c.loop) {
-    f = std::fmod(f, double(n - 1 > 0 ? n - 1 : 1));
-  } else if (f > n - 1) {
-    f = n - 1;
-  }
+  if (f > n - 1) f = n - 1;  // looping clips restart (blended) in advance()
   const int i0 = int(std::floor(f)), i1 = i0 + 1 < n ? i0 + 1 : i0;
   const double t = f - i0;
   const double* a = c.frames.data() + size_t(i0) * nq_;
@@ -199,12 +195,19 @@ void Puppet::advance(double p_dt, double* r_qpos, double* r_qvel) {
       for (int k = 0; k < 4; ++k) target[size_t(3 + k)] = q[k];
     }
     pose_ = target;
-    // A one-shot move that has finished hands back to the guard.
-    if (!c.loop && now_.time * c.fps >= c.frame_count() - 1 && current_command_ != "guard") {
-      const int guard = find_clip("guard");
-      if (guard >= 0) {
-        current_command_ = "guard";
-        start(guard, pose_.data());
+    // At its end a looping clip starts again from where the puppet stands (blended, so the loop
+    // has no seam); a one-shot move hands back to the guard.
+    if (now_.time * c.fps >= c.frame_count() - 1) {
+      if (c.loop) {
+        ++counter_;
+        const int next = find_clip(current_command_);
+        start(next >= 0 ? next : now_.clip, pose_.data());
+      } else if (current_command_ != "guard") {
+        const int guard = find_clip("guard");
+        if (guard >= 0) {
+          current_command_ = "guard";
+          start(guard, pose_.data());
+        }
       }
     }
   }

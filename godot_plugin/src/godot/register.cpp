@@ -11,11 +11,21 @@
 #include "gdx/interface.h"
 #include "policy_model.h"
 
+namespace aip {
+extern const char* const kDocClasses[];
+extern const size_t kDocClassCount;
+}  // namespace aip
+
 namespace {
 
 bool g_ready = false;
 
 void initialize(void*, GDExtensionInitializationLevel p_level) {
+  // The class reference for the editor's help (godot_plugin/doc_classes/).
+  if (p_level == GDEXTENSION_INITIALIZATION_EDITOR && g_ready) {
+    for (size_t i = 0; i < aip::kDocClassCount; ++i) gdx::gi.editor_help_load_xml_from_utf8_chars(aip::kDocClasses[i]);
+    return;
+  }
   if (p_level != GDEXTENSION_INITIALIZATION_SCENE) return;
   std::string missing;
   if (!gdx::init_types(&missing) || !gdx::init_engine(&missing)) {

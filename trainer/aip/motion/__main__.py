@@ -1,7 +1,9 @@
 """`python -m aip.motion build [--manifest M] [--mocap-dir D] [--cache-dir C] [--no-sheets]`:
 build the single-actor and interaction sets into the cache and print the quality report.
 
-`python -m aip.motion sheet CLIP.npz... --out sheet.png`: a contact sheet of clip files."""
+`python -m aip.motion sheet CLIP.npz... --out sheet.png`: a contact sheet of clip files.
+
+`python -m aip.motion puppet -o FILE`: the player's puppet clips for the Godot runtime."""
 
 from __future__ import annotations
 
@@ -24,7 +26,21 @@ def main(argv: list[str] | None = None) -> int:
     s = sub.add_parser("sheet", help="contact sheet of clip files")
     s.add_argument("clips", nargs="+", type=Path)
     s.add_argument("--out", type=Path, required=True)
+    p = sub.add_parser("puppet", help="write the puppet clip library for the Godot runtime")
+    p.add_argument("-o", "--out", type=Path, required=True)
+    p.add_argument("--cache-dir", type=Path, default=None)
     args = parser.parse_args(argv)
+
+    if args.command == "puppet":
+        from aip.motion import puppet
+
+        try:
+            summary = puppet.build(args.out, args.cache_dir)
+        except (ValueError, FileNotFoundError) as e:
+            print(f"error: {e}", file=sys.stderr)
+            return 1
+        print(f"[puppet] wrote {args.out}: {summary}")
+        return 0
 
     if args.command == "build":
         start = time.time()

@@ -1,0 +1,87 @@
+<?xml version="1.0" encoding="UTF-8" ?>
+<class name="AIPFighter" inherits="Node3D" xmlns:xsi="http://www.w3.org/2001/XMLSchema-instance">
+	<brief_description>
+		One boxer of an [AIPArena] and what drives it: an ONNX policy, the player's puppet, or nothing.
+	</brief_description>
+	<description>
+		Add it as a direct child of an [AIPArena] and name the [member fighter] it drives. In [code]policy[/code] mode an ONNX model exported by the trainer runs at its policy rate on the raw MuJoCo state of this boxer and its opponent; the model is refused (with the reason in Godot's error output) when it was exported for another arena, or its inputs do not match, and the fighter falls back to [code]passive[/code]. In [code]puppet[/code] mode motion clips chosen with [method command] are written into MuJoCo as this boxer's state, so the AI sees the player as a boxer of its world. [code]passive[/code] holds the stand pose targets.
+		The node follows the boxer: upright at its pelvis, turned to its heading.
+	</description>
+	<tutorials>
+	</tutorials>
+	<methods>
+		<method name="command">
+			<return type="bool" />
+			<param index="0" name="move" type="String" />
+			<description>Puppet move: guard, step_forward, step_back, step_left, step_right, jab, cross, hook or dodge (see [method get_commands]). One-shot moves return to guard when they end.</description>
+		</method>
+		<method name="get_active_mode" qualifiers="const">
+			<return type="int" />
+			<description>What drives the boxer now (0 passive, 1 policy, 2 puppet), after any fall-back.</description>
+		</method>
+		<method name="get_commands" qualifiers="const">
+			<return type="Array" />
+			<description>The puppet moves the clip library holds.</description>
+		</method>
+		<method name="get_current_command" qualifiers="const">
+			<return type="String" />
+			<description>The puppet move playing now.</description>
+		</method>
+		<method name="get_heading" qualifiers="const">
+			<return type="float" />
+			<description>Yaw of the boxer's forward direction in radians about Godot's +y.</description>
+		</method>
+		<method name="get_index" qualifiers="const">
+			<return type="int" />
+			<description>Index of the fighter in the arena model, or -1 when not attached.</description>
+		</method>
+		<method name="get_last_error" qualifiers="const">
+			<return type="String" />
+			<description>Why the last policy or puppet was refused, or an empty string.</description>
+		</method>
+		<method name="get_policy_metadata" qualifiers="const">
+			<return type="Dictionary" />
+			<description>The metadata of the loaded policy (run id, arena hash, rates...).</description>
+		</method>
+		<method name="get_policy_usec" qualifiers="const">
+			<return type="float" />
+			<description>Microseconds the last policy evaluation took.</description>
+		</method>
+		<method name="get_root_position" qualifiers="const">
+			<return type="Vector3" />
+			<description>The pelvis position in Godot's frame.</description>
+		</method>
+		<method name="is_fallen" qualifiers="const">
+			<return type="bool" />
+			<description>Whether a body other than the feet touches the floor.</description>
+		</method>
+		<method name="set_turn_rate">
+			<return type="void" />
+			<param index="0" name="radians_per_second" type="float" />
+			<description>Puppet turn while moves play (positive turns left).</description>
+		</method>
+	</methods>
+	<members>
+		<member name="control_mode" type="int" setter="set_control_mode" getter="get_control_mode" default="0">
+			0 passive, 1 policy, 2 puppet.
+		</member>
+		<member name="fighter" type="String" setter="set_fighter" getter="get_fighter" default="&quot;red&quot;">
+			The fighter of the arena model this node drives ("red" or "blue").
+		</member>
+		<member name="policy_path" type="String" setter="set_policy_path" getter="get_policy_path" default="&quot;&quot;">
+			ONNX policy exported by export/export_onnx.py, e.g. [code]res://policies/red.onnx[/code].
+		</member>
+		<member name="puppet_clips_path" type="String" setter="set_puppet_clips_path" getter="get_puppet_clips_path" default="&quot;&quot;">
+			Puppet clip library written by [code]python -m aip.motion puppet[/code].
+		</member>
+		<member name="team_color" type="Color" setter="set_team_color" getter="get_team_color" default="Color(0.8, 0.1, 0.1, 1)">
+			The team's colour, for HUD elements.
+		</member>
+	</members>
+	<signals>
+		<signal name="mode_changed">
+			<param index="0" name="mode" type="int" />
+			<description>The active mode after a change of mode, policy or clips.</description>
+		</signal>
+	</signals>
+</class>
