@@ -254,7 +254,7 @@ def evaluate(
         [f"env.num_envs={num_envs}", "disc.replay_size=1", f"run.seed={seed}"],
     )
     torch.set_num_threads(cfg.run.torch_threads)
-    payload = torch.load(run_dir / "policy.pt", weights_only=False)
+    payload = torch.load(run_dir / "policy.pt", map_location="cpu", weights_only=False)
     agent = AIPAgent(cfg)
     if payload["arena_sha256"] != agent.arena_sha256:
         raise SystemExit(

@@ -82,7 +82,9 @@ def train(cfg: TrainConfig, run_dir: Path, resume: bool) -> AIPAgent:
     agent.run_id = run_dir.name
     info_path = run_dir / "run.json"
     if resume:
-        agent.load_state_dict(torch.load(run_dir / "checkpoint.pt", weights_only=False))
+        agent.load_state_dict(
+            torch.load(run_dir / "checkpoint.pt", map_location="cpu", weights_only=False)
+        )
         info = json.loads(info_path.read_text())
         info.setdefault("resumed_at", []).append(
             {"time": time.strftime("%Y-%m-%dT%H:%M:%S"), "iteration": agent.iteration}

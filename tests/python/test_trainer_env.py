@@ -132,11 +132,18 @@ def test_state_restore_is_exact():
         assert torch.equal(a, b)
 
 
-def test_failed_simulation_is_reset_and_counted():
+def test_failed_simulation_is_reset_and_counted(tmp_path):
     env, _ = make_env(n=2)
     env.reset(seed=0)
     env.qvel[1] = 1e12  # a copy that will diverge
-    state = env.step(torch.zeros(2, 2, env.act_size))
+    log = mujoco.MjLogConfig.get()
+    quiet = mujoco.MjLogConfig.get()
+    quiet.logfile = str(tmp_path / "MUJOCO_LOG.TXT")  # keep MuJoCo's warning out of the checkout
+    quiet.set()
+    try:
+        state = env.step(torch.zeros(2, 2, env.act_size))
+    finally:
+        log.set()
     assert all(torch.isfinite(t).all() for t in state.raw)
     assert state.sim_failed.tolist() == [False, True]
     assert bool(state.done[1]) and bool(state.terminated[1].all()) and env.sim_failures == 1

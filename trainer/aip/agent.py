@@ -24,10 +24,11 @@ import numpy as np
 import torch
 
 from aip import features as feat
+from aip import names
 from aip.config import TrainConfig
 from aip.demo_data import DemoData, build_demo_data, load_sets
 from aip.discriminator import Discriminator, disc_loss, style_reward
-from aip.env import ArenaEnv, load_arena, observations
+from aip.env import ArenaEnv, ArenaLayout, load_arena, observations
 from aip.features import RawState
 from aip.networks import Actor, CentralCritic, ValueNorm
 from aip.ppo import PPOHyper, gae, ppo_update
@@ -80,9 +81,6 @@ class AIPAgent:
         # --- arena, data, environment -------------------------------------------------------
         self.model, arena_bytes = load_arena(cfg)
         self.arena_sha256 = hashlib.sha256(arena_bytes).hexdigest()
-        from aip import names
-        from aip.env import ArenaLayout
-
         self.fighters = tuple(names.FIGHTERS)
         layout = ArenaLayout.from_model(self.model, names)
         if demo is None:
@@ -131,8 +129,7 @@ class AIPAgent:
         model = self.model
         if model.nkey == 0:
             return
-        key = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_KEY, "stand")
-        key = max(key, 0)
+        key = max(mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_KEY, names.STAND_KEY), 0)
         for f, actor in enumerate(self.actors):
             ids = self.env.layout.fighters[f]
             ctrl = torch.tensor(model.key_ctrl[key][ids.actuator_ids], dtype=torch.float32)
@@ -491,8 +488,6 @@ class AIPAgent:
     def policy_payload(self) -> dict:
         """Everything the exporter needs, and nothing to train with (small)."""
         L = self.env.layout
-        from aip import names
-
         return {
             "format": POLICY_FORMAT,
             "run_id": self.run_id,

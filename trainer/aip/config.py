@@ -39,8 +39,8 @@ class SimConfig:
     """policy (control) rate; 1 / (sim_dt_s * policy_hz) must be a whole number of substeps"""
     num_threads: int = 2
     """threads of the batched MuJoCo stepper (mujoco.batch.Batch)"""
-    pipeline_groups: int = 2
-    """groups of arena copies; one group's physics runs on a worker thread while the policy acts for the next (1: none)"""
+    pipeline_groups: int = 1
+    """groups of arena copies; one group's physics runs on a worker thread while the policy acts for the next (1: none; pays only with spare cores)"""
     arena_xml: str = ""
     """arena MJCF path; empty: the committed trainer/aip/assets/arena.xml (the file the runtime ships)"""
 

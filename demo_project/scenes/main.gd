@@ -1,0 +1,153 @@
+# The demo: two physics-simulated boxers in a ring.
+#   watch  AI against AI, both boxers run their shipped ONNX policies
+#   spar   the player drives the blue boxer as a puppet; the red AI keeps its policy
+# The start menu shows first (a watch bout runs behind it). Command-line options (after `--`):
+#   --mode=menu|watch|spar   start there (default: menu)
+#   --camera=broadcast|follow|orbit
+#   --screenshot=PATH        save a PNG of frame --screenshot-frame (default 150), keep running
+extends Node3D
+
+enum Mode { MENU, WATCH, SPAR }
+const MODE_NAMES := ["menu", "watch", "spar"]
+const Bout := preload("res://scenes/bout.gd")
+const PUPPET := 2
+const POLICY := 1
+
+## Where the demo starts; the --mode= option overrides it.
+@export var start_mode := "menu"
+@export var puppet_clips_path := "res://puppet/clips.txt"
+
+var mode := Mode.MENU
+var screenshot_path := ""
+var screenshot_frame := 150
+var frame := 0
+
+@onready var arena: AIPArena = $Arena
+@onready var red: AIPFighter = $Arena/Red
+@onready var blue: AIPFighter = $Arena/Blue
+@onready var bout: Bout = $Bout
+@onready var player_input: Node = $PlayerInput
+@onready var camera_rig: Node3D = $CameraRig
+@onready var hud: CanvasLayer = $HUD
+@onready var menu: Control = $HUD/StartMenu
+@onready var controls_card: Control = $HUD/ControlsCard
+
+
+func _ready() -> void:
+	process_mode = Node.PROCESS_MODE_ALWAYS  # so that pause can be undone
+	var camera_view := ""
+	for arg in OS.get_cmdline_user_args():
+		if arg.begins_with("--mode="):
+			start_mode = arg.trim_prefix("--mode=")
+		elif arg.begins_with("--camera="):
+			camera_view = arg.trim_prefix("--camera=")
+		elif arg.begins_with("--screenshot="):
+			screenshot_path = arg.trim_prefix("--screenshot=")
+		elif arg.begins_with("--screenshot-frame="):
+			screenshot_frame = int(arg.trim_prefix("--screenshot-frame="))
+	if not arena.is_loaded():
+		push_error("demo: the arena model did not load: " + arena.get_last_error())
+		return
+	# The ring's canvas is the floor: hide the arena's own floor plane.
+	var floor_mesh := arena.get_node_or_null("floor")
+	if floor_mesh != null:
+		floor_mesh.visible = false
+	hud.watch(bout, arena)
+	menu.chosen.connect(func(m: String) -> void: set_mode(MODE_NAMES.find(m) as Mode))
+	if camera_view in camera_rig.VIEW_NAMES:
+		camera_rig.set_view(camera_rig.VIEW_NAMES.find(camera_view))
+	var wanted := MODE_NAMES.find(start_mode)
+	if wanted < 0:
+		push_warning("demo: unknown --mode=%s (expected one of %s); showing the menu" % [start_mode, MODE_NAMES])
+		wanted = Mode.MENU
+	set_mode(wanted as Mode)
+
+
+## Switches between the menu (a watch bout behind it), watch and spar; starts a new fight.
+func set_mode(p_mode: Mode) -> void:
+	mode = p_mode
+	var warnings: PackedStringArray = []
+	var spar := mode == Mode.SPAR
+	if spar and blue.puppet_clips_path == "":
+		if FileAccess.file_exists(puppet_clips_path):
+			blue.puppet_clips_path = puppet_clips_path
+	if spar and blue.puppet_clips_path != "":
+		blue.control_mode = PUPPET
+	else:
+		blue.control_mode = POLICY
+	if spar and blue.get_active_mode() != PUPPET:
+		warnings.append("spar needs the puppet clips (%s): run `make data` and " % puppet_clips_path
+			+ "`.venv/bin/python -m aip.motion puppet -o demo_project/puppet/clips.txt`")
+		mode = Mode.WATCH
+	for f: AIPFighter in [red, blue]:
+		if f.get_active_mode() == 0:
+			warnings.append("%s is passive: %s" % [f.fighter, f.get_last_error()])
+	player_input.fighter = blue
+	player_input.opponent = red
+	player_input.enabled = mode == Mode.SPAR
+	camera_rig.player = blue if mode == Mode.SPAR else null
+	menu.visible = mode == Mode.MENU
+	controls_card.visible = mode == Mode.SPAR
+	hud.warning = "\n".join(warnings)
+	bout.new_fight()
+	_set_paused(false)
+
+
+func _process(_delta: float) -> void:
+	frame += 1
+	_handle_actions()
+	hud.mode_text = ["WATCH  ·  AI vs AI", "WATCH  ·  AI vs AI", "SPAR  ·  you are BLUE"][mode]
+	hud.camera_text = "camera: %s (C)   ·   controls (H)" % camera_rig.view_name()
+	if mode == Mode.SPAR:
+		hud.camera_text += "\nyou: %s%s" % [blue.get_current_command(), "   auto-face" if player_input.auto_face else ""]
+	if screenshot_path != "" and frame == screenshot_frame:
+		_save_screenshot()
+
+
+func _handle_actions() -> void:
+	if mode == Mode.MENU:
+		if Input.is_action_just_pressed("start_watch"):
+			set_mode(Mode.WATCH)
+		elif Input.is_action_just_pressed("start_spar"):
+			set_mode(Mode.SPAR)
+		return
+	if Input.is_action_just_pressed("menu"):
+		set_mode(Mode.MENU)
+	elif Input.is_action_just_pressed("switch_mode"):
+		set_mode(Mode.SPAR if mode == Mode.WATCH else Mode.WATCH)
+	elif Input.is_action_just_pressed("reset_bout"):
+		arena.reset()
+	elif Input.is_action_just_pressed("pause"):
+		_set_paused(not get_tree().paused)
+	if Input.is_action_just_pressed("toggle_controls"):
+		controls_card.visible = not controls_card.visible
+	if Input.is_action_just_pressed("cycle_camera"):
+		camera_rig.cycle()
+
+
+func _set_paused(p_paused: bool) -> void:
+	get_tree().paused = p_paused
+	hud.paused = p_paused
+
+
+func _save_screenshot() -> void:
+	var image := get_viewport().get_texture().get_image()
+	if image == null or image.is_empty():
+		push_warning("demo: no rendered image to save (headless?)")
+		return
+	var error := image.save_png(screenshot_path)
+	if error != OK:
+		push_error("demo: cannot write the screenshot %s (error %d)" % [screenshot_path, error])
+		return
+	print("screenshot: ", screenshot_path)
+	# Where each boxer is in the picture (pixel rectangle of its bodies), for checks of the image.
+	var camera := get_viewport().get_camera_3d()
+	for f: AIPFighter in [red, blue]:
+		var points: Array[Vector2] = []
+		for body in arena.get_body_count():
+			if arena.get_body_name(body).begins_with(f.fighter + "/"):
+				points.append(camera.unproject_position(arena.get_body_transform(body).origin))
+		var rect := Rect2(points[0], Vector2.ZERO)
+		for p in points:
+			rect = rect.expand(p)
+		print("screenshot-boxer %s %d %d %d %d" % [f.fighter, rect.position.x, rect.position.y, rect.end.x, rect.end.y])

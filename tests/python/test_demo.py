@@ -1,0 +1,168 @@
+"""The demo scene (demo_project/scenes/main.tscn) in headless Godot and under Xvfb.
+
+Each test runs a copy of the demo project (project.godot copied for its input map; addons,
+policies, puppet clips and scenes linked) with a GDScript driver from tests/godot/.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import shutil
+import subprocess
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from godot_env import GodotRun, godot_binary, run_godot
+
+REPO = Path(__file__).resolve().parents[2]
+DEMO = REPO / "demo_project"
+GODOT_TESTS = REPO / "tests" / "godot"
+CLIPS = DEMO / "puppet" / "clips.txt"
+
+
+def demo_project(root: Path, scripts: list[str]) -> Path:
+    """A throw-away copy of the demo project holding the given test scripts."""
+    if not list((DEMO / "addons" / "aip" / "bin").glob("libaip.linux.*.so")):
+        raise RuntimeError("no built extension in demo_project/addons/aip/bin: run `make build` first")
+    project = root / "project"
+    project.mkdir(parents=True)
+    shutil.copy(DEMO / "project.godot", project / "project.godot")
+    for folder in ("addons", "policies", "puppet", "scenes"):
+        if (DEMO / folder).exists():
+            (project / folder).symlink_to(DEMO / folder, target_is_directory=True)
+    (project / ".godot").mkdir()
+    (project / ".godot" / "extension_list.cfg").write_text("res://addons/aip/aip.gdextension\n")
+    for name in scripts:
+        shutil.copy(GODOT_TESTS / name, project / name)
+    return project
+
+
+def errors_in(run: GodotRun) -> list[str]:
+    return [line for line in (run.stdout + run.stderr).splitlines() if "SCRIPT ERROR" in line or "ERROR:" in line]
+
+
+def assert_clean(run: GodotRun) -> None:
+    detail = f"\n{run.stdout[-4000:]}\n{run.stderr[-4000:]}"
+    assert run.returncode == 0, f"Godot exited {run.returncode}{detail}"
+    assert not run.fails, "\n".join(run.fails) + detail
+    assert not errors_in(run), "\n".join(errors_in(run)) + detail
+
+
+# --- watch mode ----------------------------------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def watch_run(tmp_path_factory) -> GodotRun:
+    project = demo_project(tmp_path_factory.mktemp("demo_watch"), ["test_demo_watch.gd"])
+    run = run_godot(project, ["--fixed-fps", "60", "--script", "res://test_demo_watch.gd"], timeout_s=90)
+    print(run.stdout)
+    return run
+
+
+def test_watch_mode_runs_600_frames_without_errors(watch_run):
+    assert_clean(watch_run)
+    for check in ("watch mode ran 600 physics frames", "both", "every knockdown is followed by a reset"):
+        if check == "both":
+            assert sum(line.startswith("PASS ") and "runs its shipped policy" in line for line in watch_run.passes) == 2
+        else:
+            assert any(line.startswith("PASS " + check) for line in watch_run.passes), watch_run.stdout
+
+
+def test_watch_mode_reports_standing_time(watch_run):
+    # The shipped policies come from a tiny smoke run: they fall fast. The scene must keep going
+    # and reset its bouts; how long they stood is reported, not required.
+    stand = [line for line in watch_run.stdout.splitlines() if line.startswith("STAND ")]
+    assert stand, watch_run.stdout
+    fields = dict(item.split("=", 1) for item in re.findall(r"\w+=(?:\[[^\]]*\]|\{[^}]*\}|\S+)", stand[0]))
+    falls, bouts = int(fields["falls"]), int(fields["bouts"])
+    print(f"both boxers stood at most {fields['longest_s']} s; {falls} falls, {bouts} bouts in 10 s")
+    assert falls == 0 or bouts >= 2, "a knockdown must reset the bout"
+
+
+def test_reset_and_pause_actions(watch_run):
+    for check in ("the reset_bout action resets the bout", "the pause action stops the simulation",
+                  "pausing again resumes it"):
+        assert any(line.startswith("PASS " + check) for line in watch_run.passes), watch_run.stdout
+
+
+# --- spar mode -----------------------------------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def spar_run(tmp_path_factory) -> GodotRun:
+    if not CLIPS.exists():
+        message = f"{CLIPS} missing: run `make data` and `.venv/bin/python -m aip.motion puppet -o {CLIPS.relative_to(REPO)}`"
+        if os.environ.get("CI"):
+            pytest.fail(message)
+        pytest.skip(message)
+    project = demo_project(tmp_path_factory.mktemp("demo_spar"), ["test_demo_spar.gd"])
+    run = run_godot(project, ["--fixed-fps", "60", "--script", "res://test_demo_spar.gd"], timeout_s=90)
+    print(run.stdout)
+    return run
+
+
+def test_spar_mode_runs_without_errors(spar_run):
+    assert_clean(spar_run)
+
+
+@pytest.mark.parametrize("check", [
+    "blue is a puppet in spar mode, red keeps its policy",
+    "a standing puppet stays where it is",
+    "move_forward (W key event) steps the puppet towards its facing",
+    "move_left steps the puppet to its left",
+    "the jab key plays the jab",
+    "turn_left turns the puppet left",
+    "the red AI moves differently when the puppet steps",
+])
+def test_spar_check_passed(spar_run, check):
+    assert any(line.startswith("PASS " + check) for line in spar_run.passes), \
+        f"no PASS line for {check!r}\n{spar_run.stdout}\n{spar_run.stderr[-3000:]}"
+
+
+# --- a picture under Xvfb --------------------------------------------------------------------
+
+
+def test_screenshot_shows_both_boxers(tmp_path):
+    if not shutil.which("Xvfb"):
+        message = "Xvfb missing: run tools/setup.sh --pictures"
+        if os.environ.get("CI"):
+            pytest.fail(message)
+        pytest.skip(message)
+    import matplotlib.image
+
+    project = demo_project(tmp_path, [])
+    home = tmp_path / "home"
+    home.mkdir()
+    shot = tmp_path / "shot.png"
+    display = next(n for n in range(90, 80, -1) if not Path(f"/tmp/.X{n}-lock").exists())
+    xvfb = subprocess.Popen(["Xvfb", f":{display}", "-screen", "0", "1280x720x24", "+extension", "GLX", "-nolisten", "tcp"],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        time.sleep(1.0)
+        env = dict(os.environ, DISPLAY=f":{display}", HOME=str(home), XDG_CONFIG_HOME=str(home / ".config"),
+                   XDG_DATA_HOME=str(home / ".local/share"), XDG_CACHE_HOME=str(home / ".cache"))
+        cmd = [str(godot_binary()), "--path", str(project), "--rendering-driver", "opengl3", "--audio-driver", "Dummy",
+               "--fixed-fps", "30", "--quit-after", "50", "--",
+               "--mode=watch", f"--screenshot={shot}", "--screenshot-frame=40"]
+        proc = subprocess.run(cmd, capture_output=True, text=True, timeout=120, env=env)
+    finally:
+        xvfb.terminate()
+        xvfb.wait(timeout=10)
+    run = GodotRun(proc.returncode, proc.stdout, proc.stderr)
+    assert_clean(run)
+    assert shot.exists(), f"no screenshot written\n{proc.stdout[-2000:]}\n{proc.stderr[-2000:]}"
+
+    rgb = matplotlib.image.imread(str(shot))[..., :3].astype(np.float64)  # floats in [0, 1]
+    assert rgb.shape[:2] == (720, 1280), rgb.shape
+    assert rgb.std() > 0.05, f"the picture is nearly uniform (std {rgb.std():.3f})"
+    r, g, b = rgb[..., 0], rgb[..., 1], rgb[..., 2]
+    # Gloves and trunks: clearly red or clearly blue pixels, a few hundred of each at least.
+    reddish = ((r > 0.3) & (r > 1.8 * g) & (r > 1.8 * b)).sum()
+    bluish = ((b > 0.3) & (b > 1.6 * r) & (b > 1.2 * g)).sum()
+    print(f"screenshot {shot}: std {rgb.std():.3f}, red-ish {reddish} px, blue-ish {bluish} px")
+    assert reddish > 300, f"no red boxer in the picture ({reddish} red-ish pixels)"
+    assert bluish > 300, f"no blue boxer in the picture ({bluish} blue-ish pixels)"
