@@ -23,6 +23,7 @@ import mujoco
 import mujoco.batch
 import numpy as np
 import torch
+
 from aip.agent import AIPAgent
 from aip.config import load_config
 
@@ -67,7 +68,7 @@ def raw_stepping(env, records, repeats: int = 2) -> float:
     return best
 
 
-def main() -> None:
+def main(argv=None) -> dict[str, float]:
     ap = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
@@ -79,7 +80,7 @@ def main() -> None:
     ap.add_argument(
         "--profile", action="store_true", help="cProfile one rollout and print the top entries"
     )
-    args = ap.parse_args()
+    args = ap.parse_args(argv)
 
     cfg = load_config(args.config, args.set)
     torch.set_num_threads(cfg.run.torch_threads)
@@ -104,15 +105,20 @@ def main() -> None:
         train_rates.append(m["perf/env_steps_per_s"])
     raw = raw_stepping(agent.env, rec.records)
     roll, train = float(np.median(roll_rates)), float(np.median(train_rates))
+    figures = {
+        "raw_env_steps_per_s": raw,
+        "rollout_env_steps_per_s": roll,
+        "train_env_steps_per_s": train,
+        "rollout_over_raw": roll / raw,
+        "train_over_raw": train / raw,
+    }
     print(f"config: {args.config}")
     print(f"num_envs: {cfg.env.num_envs}")
     print(f"threads: {cfg.sim.num_threads} mujoco, {cfg.run.torch_threads} torch")
     print(f"pipeline_groups: {cfg.sim.pipeline_groups}")
-    print(f"raw_env_steps_per_s: {raw:.0f}")
-    print(f"rollout_env_steps_per_s: {roll:.0f}")
-    print(f"train_env_steps_per_s: {train:.0f}")
-    print(f"rollout_over_raw: {roll / raw:.2f}")
-    print(f"train_over_raw: {train / raw:.2f}")
+    for name, value in figures.items():
+        print(f"{name}: {value:.2f}" if name.endswith("_raw") else f"{name}: {value:.0f}")
+    return figures
 
 
 if __name__ == "__main__":

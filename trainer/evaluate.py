@@ -28,13 +28,37 @@ from pathlib import Path
 import mujoco
 import numpy as np
 import torch
+
 from aip import features as feat
 from aip.agent import AIPAgent
 from aip.config import load_config
 from aip.env import observations, swap_fighters
 from aip.runlog import read_metrics
 
-ATTACK_SPEED_M_S = 3.0  # glove speed toward the opponent's head that counts as a punch
+# glove speed toward the opponent's head, relative to the own root, that counts as a punch (the
+# interaction set's 99th percentile is about 2.5 m/s at 30 Hz)
+ATTACK_SPEED_M_S = 1.5
+
+
+def glove_speed_toward_head(
+    spec, obs_t: torch.Tensor, self_t1: torch.Tensor, dt: float
+) -> torch.Tensor:
+    """(..., 2) speed of each hand toward the opponent's head, relative to the own root, from
+    features only (o(t) and self(t+1)), so that policy and dataset are measured the same way."""
+    from aip import names
+
+    layout = spec.layout()
+    k0, k1 = layout["self/key_body_pos"]
+    r0, r1 = layout["rel/key_body_pos"]
+    key_names = [names.KEY_BODIES[i] for i in range(len(spec.key_body_ids))]
+    hands = [key_names.index(h) for h in names.HAND_BODIES]
+    head = key_names.index(names.HEAD_BODY)
+    key_t = obs_t[..., k0:k1].unflatten(-1, (-1, 3))
+    key_t1 = self_t1[..., k0:k1].unflatten(-1, (-1, 3))
+    opp_head = obs_t[..., r0:r1].unflatten(-1, (-1, 3))[..., head : head + 1, :]
+    vel = (key_t1[..., hands, :] - key_t[..., hands, :]) / dt
+    to_head = opp_head - key_t[..., hands, :]
+    return (vel * to_head).sum(-1) / to_head.norm(dim=-1).clamp(min=1e-6)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -82,11 +106,9 @@ def rollout(agent: AIPAgent, policy, episodes: int, seed: int, contacts: bool) -
     env, spec = agent.env, agent.spec
     raw = env.reset(seed=seed).raw
     data = mujoco.MjData(env.model)
-    head_row = spec.key_body_ids[0]
-    hand_rows = list(agent.env.layout.hand_rows)
     ended_len, ended_fell = [], []
-    self_feats, dist, facing, contact, attack_onsets = [], [], [], [], 0
-    attacking = torch.zeros(env.num_envs, env.num_fighters, len(hand_rows), dtype=torch.bool)
+    self_feats, dist, facing, contact, attack_onsets, attack_steps = [], [], [], [], 0, 0
+    attacking = torch.zeros(env.num_envs, env.num_fighters, 2, dtype=torch.bool)
     steps = 0
     dt = agent.cfg.derived.policy_dt_s
     max_steps = 4 * agent.cfg.derived.episode_steps
@@ -99,11 +121,10 @@ def rollout(agent: AIPAgent, policy, episodes: int, seed: int, contacts: bool) -
         dist.append(feat.root_distance(nxt, opp)[:, 0])
         facing.append(torch.rad2deg(torch.acos(feat.facing_cos(nxt, opp).clamp(-1, 1))).flatten())
         # punches: glove speed toward the opponent's head above ATTACK_SPEED_M_S (rising edges)
-        vel = (nxt.xpos[:, :, hand_rows] - raw.xpos[:, :, hand_rows]) / dt
-        to_head = opp.xpos[:, :, head_row : head_row + 1] - nxt.xpos[:, :, hand_rows]
-        toward = (vel * to_head).sum(-1) / to_head.norm(dim=-1).clamp(min=1e-6)
+        toward = glove_speed_toward_head(spec, obs, feat.self_features(spec, nxt), dt)
         now = (toward > ATTACK_SPEED_M_S) & ~state.done[:, None, None]
         attack_onsets += int((now & ~attacking).sum())
+        attack_steps += int(now.any(-1).sum())
         attacking = now
         if contacts:
             contact.append(glove_contacts(env, data))
@@ -124,6 +145,7 @@ def rollout(agent: AIPAgent, policy, episodes: int, seed: int, contacts: bool) -
         },
         "mean_time_standing_s": float(np.mean(ended_len)) if ended_len else steps * dt,
         "attack_rate_per_min": attack_onsets / fighter_seconds * 60.0,
+        "attack_time_frac": attack_steps * dt / fighter_seconds,
         "glove_contact_rate": float(np.mean(np.concatenate(contact))) if contact else float("nan"),
         "_self": torch.cat(self_feats).numpy(),
         "_distance": torch.cat(dist).numpy(),
@@ -273,9 +295,21 @@ def evaluate(
         r["mean_distance_m"] = float(r["_distance"].mean())
         r["mean_facing_deg"] = float(r["_facing_deg"].mean())
 
+    # the interaction set measured the same way: o_f(t) | self_f(t+1) are its D_f samples
+    spec, dt = agent.spec, agent.cfg.derived.policy_dt_s
+    data_attack = []
+    for real in agent.demo.interaction:
+        toward = glove_speed_toward_head(
+            spec, real[:, : spec.obs_size], real[:, spec.obs_size :], dt
+        )
+        data_attack.append((toward > ATTACK_SPEED_M_S).any(-1).float().mean().item())
+
     rows = read_metrics(run_dir)
     last = rows[-1] if rows else {}
-    clean = lambda r: {k: v for k, v in r.items() if not k.startswith("_")}
+
+    def clean(r):
+        return {k: v for k, v in r.items() if not k.startswith("_")}
+
     data_facing = np.rad2deg(np.arccos(np.clip(agent.demo.pair_facing_cos.reshape(-1), -1, 1)))
     report = {
         "run_id": payload.get("run_id", run_dir.name),
@@ -288,6 +322,7 @@ def evaluate(
         "interaction_set": {
             "mean_distance_m": float(agent.demo.pair_distance_m.mean()),
             "mean_facing_deg": float(data_facing.mean()),
+            "attack_time_frac": float(np.mean(data_attack)),
         },
         "histograms": {
             "distance_bins_m": np.linspace(0, 4, 41).tolist(),
@@ -348,11 +383,13 @@ def main() -> None:
         "mean_time_standing_s",
         "frechet_style",
         "attack_rate_per_min",
+        "attack_time_frac",
         "glove_contact_rate",
         "mean_distance_m",
         "mean_facing_deg",
     ):
         print(f"{key}: policy {p[key]:.3f}  standing {b[key]:.3f}")
+    print(f"interaction set: attack_time_frac {report['interaction_set']['attack_time_frac']:.3f}")
     print(f"written to {args.out or args.run_dir / 'eval'}")
 
 

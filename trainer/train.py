@@ -26,6 +26,7 @@ import time
 from pathlib import Path
 
 import torch
+
 from aip.agent import AIPAgent
 from aip.config import TrainConfig, load_config, write_config
 from aip.runlog import RunLog, atomic_save, atomic_write_text, new_run_dir

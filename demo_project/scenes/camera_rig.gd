@@ -11,7 +11,7 @@ const VIEW_NAMES := ["broadcast", "follow", "orbit"]
 
 @export var red_path: NodePath = ^"../Arena/Red"
 @export var blue_path: NodePath = ^"../Arena/Blue"
-@export var broadcast_position := Vector3(0.0, 1.9, 5.0)
+@export var broadcast_position := Vector3(0.0, 2.5, 4.4)
 ## How quickly the camera catches up with its target (1/s).
 @export var smoothing := 4.0
 @export var orbit_sensitivity := 0.006

@@ -30,10 +30,6 @@ func _ready() -> void:
 	style.set_corner_radius_all(8)
 	style.set_content_margin_all(12)
 	add_theme_stylebox_override("panel", style)
-	set_anchors_preset(Control.PRESET_CENTER_RIGHT)
-	grow_horizontal = Control.GROW_DIRECTION_BEGIN
-	grow_vertical = Control.GROW_DIRECTION_BOTH
-	position.x -= 14
 	var grid := GridContainer.new()
 	grid.columns = 2
 	grid.add_theme_constant_override("h_separation", 16)
@@ -43,3 +39,7 @@ func _ready() -> void:
 		var is_heading: bool = row[0] == ""
 		grid.add_child(UI.label(row[0], 14, UI.DIM))
 		grid.add_child(UI.label(row[1], 15 if is_heading else 14, UI.BLUE if is_heading else UI.TEXT))
+	# Right edge, centred vertically, once the grid has given the card its size.
+	grow_horizontal = Control.GROW_DIRECTION_BEGIN
+	grow_vertical = Control.GROW_DIRECTION_BOTH
+	set_anchors_and_offsets_preset(Control.PRESET_CENTER_RIGHT, Control.PRESET_MODE_MINSIZE, 14)

@@ -37,6 +37,7 @@ func _ready() -> void:
 	root.set_anchors_preset(Control.PRESET_FULL_RECT)
 	root.mouse_filter = Control.MOUSE_FILTER_IGNORE
 	add_child(root)
+	move_child(root, 0)  # under the start menu and the controls card
 
 	# Scoreboard, top centre.
 	var board := UI.panel()
@@ -73,14 +74,15 @@ func _ready() -> void:
 	_feed.set_anchors_preset(Control.PRESET_CENTER_TOP)
 	_feed.grow_horizontal = Control.GROW_DIRECTION_BOTH
 	_feed.horizontal_alignment = HORIZONTAL_ALIGNMENT_CENTER
-	_feed.position.y = 104
+	_feed.position.y = 108
 	root.add_child(_feed)
 
-	_center = UI.label("", 54)
-	_center.set_anchors_preset(Control.PRESET_CENTER)
+	# The big message sits above the boxers, under the scoreboard.
+	_center = UI.label("", 44)
+	_center.set_anchors_preset(Control.PRESET_CENTER_TOP)
 	_center.grow_horizontal = Control.GROW_DIRECTION_BOTH
-	_center.grow_vertical = Control.GROW_DIRECTION_BOTH
 	_center.horizontal_alignment = HORIZONTAL_ALIGNMENT_CENTER
+	_center.position.y = 150
 	root.add_child(_center)
 
 	_cost = UI.label("", 13, UI.DIM)

@@ -5,6 +5,8 @@
 #   --mode=menu|watch|spar   start there (default: menu)
 #   --camera=broadcast|follow|orbit
 #   --screenshot=PATH        save a PNG of frame --screenshot-frame (default 150), keep running
+#   --render-scale=F         draw the 3D view at F times the window's resolution (the HUD stays
+#                            sharp); software rendering records faster with F below 1
 extends Node3D
 
 enum Mode { MENU, WATCH, SPAR }
@@ -45,6 +47,8 @@ func _ready() -> void:
 			screenshot_path = arg.trim_prefix("--screenshot=")
 		elif arg.begins_with("--screenshot-frame="):
 			screenshot_frame = int(arg.trim_prefix("--screenshot-frame="))
+		elif arg.begins_with("--render-scale="):
+			get_viewport().scaling_3d_scale = clampf(float(arg.trim_prefix("--render-scale=")), 0.25, 2.0)
 	if not arena.is_loaded():
 		push_error("demo: the arena model did not load: " + arena.get_last_error())
 		return
@@ -52,6 +56,7 @@ func _ready() -> void:
 	var floor_mesh := arena.get_node_or_null("floor")
 	if floor_mesh != null:
 		floor_mesh.visible = false
+	_simplify_geom_meshes()
 	hud.watch(bout, arena)
 	menu.chosen.connect(func(m: String) -> void: set_mode(MODE_NAMES.find(m) as Mode))
 	if camera_view in camera_rig.VIEW_NAMES:
@@ -128,6 +133,22 @@ func _handle_actions() -> void:
 func _set_paused(p_paused: bool) -> void:
 	get_tree().paused = p_paused
 	hud.paused = p_paused
+
+
+## The arena draws its geoms with Godot's default primitive meshes (64 segments a circle);
+## a quarter of that looks the same at this distance and keeps software rendering fast.
+func _simplify_geom_meshes() -> void:
+	for child in arena.get_children():
+		var mesh_instance := child as MeshInstance3D
+		if mesh_instance == null:
+			continue
+		var mesh := mesh_instance.mesh
+		if mesh is CapsuleMesh:
+			(mesh as CapsuleMesh).radial_segments = 16
+			(mesh as CapsuleMesh).rings = 4
+		elif mesh is SphereMesh:
+			(mesh as SphereMesh).radial_segments = 16
+			(mesh as SphereMesh).rings = 8
 
 
 func _save_screenshot() -> void:

@@ -6,6 +6,7 @@ import dataclasses
 from pathlib import Path
 
 import pytest
+
 from aip.config import SECTIONS, ConfigError, TrainConfig, field_docs, load_config, write_config
 
 CONFIGS = Path(__file__).resolve().parents[2] / "trainer" / "configs"

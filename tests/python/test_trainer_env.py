@@ -4,9 +4,11 @@ from __future__ import annotations
 
 import math
 
+import mujoco
 import numpy as np
 import pytest
 import torch
+
 from aip import features as feat
 from aip import names
 from aip.config import load_config

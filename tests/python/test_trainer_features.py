@@ -9,6 +9,7 @@ import mujoco
 import numpy as np
 import pytest
 import torch
+
 from aip import features as feat
 from aip import names
 from aip.character import ASSET_DIR

@@ -7,6 +7,7 @@ import math
 
 import pytest
 import torch
+
 from aip.discriminator import (
     Discriminator,
     adversarial_loss,
@@ -183,10 +184,10 @@ def test_action_bound_loss():
 
 def test_ppo_update_moves_toward_advantage():
     torch.manual_seed(0)
-    O, A, B = 4, 2, 64
-    actors = [Actor(O, A, [16], action_std=0.5) for _ in range(2)]
-    critic = CentralCritic(O, [16], 2)
-    obs = torch.randn(B, 2, O)
+    obs_size, A, B = 4, 2, 64
+    actors = [Actor(obs_size, A, [16], action_std=0.5) for _ in range(2)]
+    critic = CentralCritic(obs_size, [16], 2)
+    obs = torch.randn(B, 2, obs_size)
     with torch.no_grad():
         means = torch.stack([a(obs[:, f]) for f, a in enumerate(actors)], 1)
     actions = means + 0.5 * torch.randn(B, 2, A)

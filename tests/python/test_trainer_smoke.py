@@ -14,6 +14,7 @@ from pathlib import Path
 
 import pytest
 import torch
+
 from aip import features as feat
 from aip.config import load_config
 from aip.env import observations
@@ -22,7 +23,7 @@ from aip.runlog import read_metrics
 
 ROOT = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(ROOT / "trainer"))
-import train
+import train  # noqa: E402  (trainer/train.py, the CLI, after its folder is on sys.path)
 
 SMOKE = ROOT / "trainer" / "configs" / "smoke.toml"
 
@@ -186,3 +187,32 @@ def test_evaluate_writes_report_and_plots(smoke_run):
     assert report["policy"]["episodes"] >= 4
     for name in ("eval.json", "curves.png", "distance.png", "facing.png", "summary.png"):
         assert (run_dir / "eval" / name).stat().st_size > 0, name
+
+
+def test_bench_prints_its_figures(capsys):
+    import bench
+
+    figures = bench.main(
+        [
+            "--config",
+            str(SMOKE),
+            "--iters",
+            "1",
+            "--set",
+            "env.data_source=synthetic",
+            "--set",
+            "run.progress_bar=false",
+        ]
+    )
+    out = capsys.readouterr().out
+    for name in (
+        "raw_env_steps_per_s",
+        "rollout_env_steps_per_s",
+        "train_env_steps_per_s",
+        "rollout_over_raw",
+    ):
+        assert f"{name}: " in out
+        assert figures[name] > 0
+    # the collection loop cannot be faster than bare physics of the same states (a wrong raw
+    # baseline, e.g. one that steps nothing, would show here)
+    assert figures["rollout_over_raw"] < 1.5

@@ -89,14 +89,14 @@ class AIPAgent:
         self.demo = demo
         self.env = ArenaEnv(cfg, self.model, demo.pool, names)
         self.spec = self.env.spec
-        F, A, O = self.env.num_fighters, self.env.act_size, self.spec.obs_size
+        F, A, obs_size = self.env.num_fighters, self.env.act_size, self.spec.obs_size
 
         # --- networks -----------------------------------------------------------------------
         dev, p, d = self.device, cfg.ppo, cfg.disc
-        self.actors = [Actor(O, A, p.actor_hidden, p.action_std).to(dev) for _ in range(F)]
+        self.actors = [Actor(obs_size, A, p.actor_hidden, p.action_std).to(dev) for _ in range(F)]
         if p.init_stand_pose:
             self._init_stand_pose()
-        self.critic = CentralCritic(O, p.critic_hidden, F).to(dev)
+        self.critic = CentralCritic(obs_size, p.critic_hidden, F).to(dev)
         self.value_norm = ValueNorm(F, p.value_norm_beta).to(dev)
         self.disc_int = [Discriminator(self.spec.disc_int_size, d.hidden).to(dev) for _ in range(F)]
         self.disc_common = Discriminator(self.spec.disc_common_size, d.hidden).to(dev)
@@ -191,7 +191,7 @@ class AIPAgent:
 
         def launch(g: int, act) -> None:
             acts[g] = act
-            handle[0] = env.step_async(act[0], groups[g])
+            handle[0] = env.step_async(act[0], groups[g], inline=G == 1)
 
         launch(0, self.act(obs[0]))
         for t in range(T):
@@ -201,7 +201,10 @@ class AIPAgent:
                 then = None
                 if G > 1 and has_next:
                     pre = self.act(obs[nxt])  # overlaps the physics of group g
-                    then = lambda nxt=nxt, pre=pre: launch(nxt, pre)
+
+                    def then(nxt=nxt, pre=pre):
+                        launch(nxt, pre)
+
                 state = env.step_wait(handle[0], then)
                 # --- post-process group g's step t (overlaps the physics of group nxt) ----
                 next_obs = observations(spec, state.next_raw).to(dev)
@@ -370,7 +373,10 @@ class AIPAgent:
             p.gae_lambda,
         )
         valid = roll.valid.reshape(-1)
-        flat = lambda x: x.reshape((-1,) + x.shape[2:])[valid]
+
+        def flat(x):
+            return x.reshape((-1,) + x.shape[2:])[valid]
+
         batch = {
             "obs": flat(roll.obs),
             "actions": flat(roll.actions),

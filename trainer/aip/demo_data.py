@@ -72,8 +72,9 @@ class Kinematics:
             mujoco.mj_kinematics(m, d)
             for f in range(Fp):
                 xpos[t, f] = d.xpos[self.layout.fighters[f].body_ids]
-        as_t = lambda a: torch.from_numpy(np.ascontiguousarray(a)).float()
-        return RawState(as_t(qpos), as_t(qvel), as_t(xpos))
+        return RawState(
+            *(torch.from_numpy(np.ascontiguousarray(a)).float() for a in (qpos, qvel, xpos))
+        )
 
 
 def _resampled(clip, fps: float) -> tuple[np.ndarray, np.ndarray]:
@@ -134,7 +135,9 @@ def build_demo_data(
         distances.append(feat.root_distance(raw, opp)[:, 0].numpy())
         facings.append(feat.facing_cos(raw, opp).numpy())
 
-    cat_np = lambda xs, shape: np.concatenate(xs) if xs else np.zeros(shape)
+    def cat_np(xs, shape):
+        return np.concatenate(xs) if xs else np.zeros(shape)
+
     pool = ResetPool(
         single_qpos=cat_np(pool_sq, (0, spec.qpos_size)),
         single_qvel=cat_np(pool_sv, (0, spec.qvel_size)),

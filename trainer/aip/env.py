@@ -30,6 +30,7 @@ episode counters and the reset RNG: a resumed run continues exactly.
 
 from __future__ import annotations
 
+from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass
 from types import ModuleType
 
@@ -428,14 +429,18 @@ class ArenaEnv:
 
     def step(self, actions: torch.Tensor) -> EnvState:
         """Apply normalised actions (N, F, A), step substeps physics steps, auto-reset."""
-        return self.step_wait(self.step_async(actions))
+        return self.step_wait(self.step_async(actions, inline=True))
 
     # The CPU backend can also step a group of copies on a worker thread while the caller
     # computes the next actions of another group (the training loop's pipeline):
     #   handle = env.step_async(actions_g, ids_g); ...; state_g = env.step_wait(handle)
     # state_g then holds the rows of ids_g only. Groups must not overlap while in flight.
 
-    def step_async(self, actions: torch.Tensor, ids: np.ndarray | None = None) -> _StepHandle:
+    def step_async(
+        self, actions: torch.Tensor, ids: np.ndarray | None = None, inline: bool = False
+    ) -> _StepHandle:
+        """Write the actions of copies ids and start their physics (on the worker thread, or
+        here and now if inline)."""
         ids = np.arange(self.num_envs) if ids is None else np.asarray(ids)
         ctrl = feat.action_to_ctrl(
             actions.detach().cpu().float(), self.ctrl_low, self.ctrl_high
@@ -445,13 +450,15 @@ class ArenaEnv:
             rows[:, self._act_idx[f]] = ctrl[:, f]
         self.ctrl[ids] = rows
         warnings_before = self.batch.warning[ids][:, BAD_STATE_WARNINGS, 1].copy()
-        future = self._worker().submit(self._physics, ids)
+        if inline:
+            future = Future()
+            future.set_result(self._physics(ids))
+        else:
+            future = self._worker().submit(self._physics, ids)
         return _StepHandle(ids, future, warnings_before)
 
     def _worker(self):
         if getattr(self, "_pool", None) is None:
-            from concurrent.futures import ThreadPoolExecutor
-
             self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="arena")
         return self._pool
 

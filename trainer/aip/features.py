@@ -173,13 +173,33 @@ def heading_cos_sin(q: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
     return fx / norm, fy / norm
 
 
-def to_heading_frame(v: torch.Tensor, c: torch.Tensor, s: torch.Tensor) -> torch.Tensor:
-    """Rotate world vectors v (..., 3) by minus the heading yaw given as cos c, sin s (...,).
+def quat_to_mat(q: torch.Tensor) -> torch.Tensor:
+    """Rotation matrices (..., 3, 3) of unit quaternions (..., 4) wxyz; column j = local axis j."""
+    w, x, y, z = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
+    return _mat3(
+        (1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)),
+        (2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)),
+        (2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)),
+    )
 
-    c and s broadcast against v's leading dims (add trailing singleton dims for extra axes).
-    """
-    x, y, z = v[..., 0], v[..., 1], v[..., 2]
-    return torch.stack([c * x + s * y, -s * x + c * y, z], dim=-1)
+
+def _mat3(*rows) -> torch.Tensor:
+    """(..., 3, 3) from three rows of three (...,) tensors (stacks only: any batch shape exports)."""
+    return torch.stack([torch.stack(row, dim=-1) for row in rows], dim=-2)
+
+
+def heading_mat(rot: torch.Tensor) -> torch.Tensor:
+    """World -> heading frame (..., 3, 3): minus the yaw of the forward axis (column 0 of rot)."""
+    fx, fy = rot[..., 0, 0], rot[..., 1, 0]
+    norm = torch.sqrt(fx * fx + fy * fy + 1e-12)
+    c, s = fx / norm, fy / norm
+    zero, one = torch.zeros_like(c), torch.ones_like(c)
+    return _mat3((c, s, zero), (-s, c, zero), (zero, zero, one))
+
+
+def _rows_times(vecs: torch.Tensor, mat: torch.Tensor) -> torch.Tensor:
+    """mat @ v for every row v of vecs (..., n, 3): one MatMul."""
+    return torch.matmul(vecs, mat.transpose(-1, -2))
 
 
 # ---------------------------------------------------------------------------------------------
@@ -187,22 +207,27 @@ def to_heading_frame(v: torch.Tensor, c: torch.Tensor, s: torch.Tensor) -> torch
 # ---------------------------------------------------------------------------------------------
 
 
-def self_features(spec: FeatureSpec, me: RawState) -> torch.Tensor:
-    """The self block (..., spec.self_size) of one fighter."""
+def root_frames(me: RawState) -> tuple[torch.Tensor, torch.Tensor]:
+    """(root -> world, world -> heading) rotation matrices (..., 3, 3) of one fighter."""
+    rot = quat_to_mat(me.qpos[..., QPOS_ROOT_QUAT])
+    return rot, heading_mat(rot)
+
+
+def self_features(spec: FeatureSpec, me: RawState, frames=None) -> torch.Tensor:
+    """The self block (..., spec.self_size) of one fighter (frames: its root_frames, if known)."""
     root_pos = me.qpos[..., QPOS_ROOT_POS]
-    root_quat = me.qpos[..., QPOS_ROOT_QUAT]
-    c, s = heading_cos_sin(root_quat)
+    rot, head = root_frames(me) if frames is None else frames
+    head_rot = torch.matmul(head, rot)  # root -> heading
+    k = len(spec.key_body_ids)
 
-    tangent, normal = quat_axes_xz(root_quat)  # local forward (+x) and up (+z) axes in world
-    rot_tn = torch.cat([to_heading_frame(tangent, c, s), to_heading_frame(normal, c, s)], dim=-1)
-
-    linvel = to_heading_frame(me.qvel[..., QVEL_ROOT_LINVEL], c, s)
-    angvel_world = quat_rotate(root_quat, me.qvel[..., QVEL_ROOT_ANGVEL])
-    angvel = to_heading_frame(angvel_world, c, s)
-
+    # tangent (local +x) and normal (local +z) axes in the heading frame
+    rot_tn = torch.cat([head_rot[..., :, 0], head_rot[..., :, 2]], dim=-1)
+    angvel = _rows_times(me.qvel[..., None, QVEL_ROOT_ANGVEL], head_rot)[..., 0, :]
+    # root linear velocity and key bodies relative to the root, world -> heading in one product
     key = me.xpos[..., list(spec.key_body_ids), :] - root_pos.unsqueeze(-2)
-    key = to_heading_frame(key, c.unsqueeze(-1), s.unsqueeze(-1))
-    key = key.flatten(-2)
+    vecs = _rows_times(torch.cat([me.qvel[..., None, QVEL_ROOT_LINVEL], key], dim=-2), head)
+    linvel = vecs[..., 0, :]
+    key = vecs[..., 1 : 1 + k, :].flatten(-2)
 
     return torch.cat(
         [
@@ -218,26 +243,46 @@ def self_features(spec: FeatureSpec, me: RawState) -> torch.Tensor:
     )
 
 
-def relative_features(spec: FeatureSpec, me: RawState, opp: RawState) -> torch.Tensor:
+def relative_features(
+    spec: FeatureSpec, me: RawState, opp: RawState, my_frames=None, opp_frames=None
+) -> torch.Tensor:
     """The opponent seen from `me`: relative block (..., spec.relative_size)."""
     my_pos = me.qpos[..., QPOS_ROOT_POS]
-    c, s = heading_cos_sin(me.qpos[..., QPOS_ROOT_QUAT])
-    opp_quat = opp.qpos[..., QPOS_ROOT_QUAT]
-    oc, os_ = heading_cos_sin(opp_quat)
+    _, head = root_frames(me) if my_frames is None else my_frames
+    opp_rot, opp_head = root_frames(opp) if opp_frames is None else opp_frames
+    k = len(spec.key_body_ids)
 
-    rel_pos = to_heading_frame(opp.qpos[..., QPOS_ROOT_POS] - my_pos, c, s)
+    # opponent heading relative to mine: rows 0 of the heading matrices hold (cos, sin)
+    c, s = head[..., 0, 0], head[..., 0, 1]
+    oc, os_ = opp_head[..., 0, 0], opp_head[..., 0, 1]
     rel_heading = torch.stack([c * oc + s * os_, c * os_ - s * oc], dim=-1)
+
+    # root position, key bodies, linear and angular velocity, world -> my heading in one product
+    rel_pos = opp.qpos[..., None, QPOS_ROOT_POS] - my_pos.unsqueeze(-2)
     key = opp.xpos[..., list(spec.key_body_ids), :] - my_pos.unsqueeze(-2)
-    key = to_heading_frame(key, c.unsqueeze(-1), s.unsqueeze(-1)).flatten(-2)
-    linvel = to_heading_frame(opp.qvel[..., QVEL_ROOT_LINVEL], c, s)
-    angvel = to_heading_frame(quat_rotate(opp_quat, opp.qvel[..., QVEL_ROOT_ANGVEL]), c, s)
-    return torch.cat([rel_pos, rel_heading, key, linvel, angvel], dim=-1)
+    angvel_world = _rows_times(opp.qvel[..., None, QVEL_ROOT_ANGVEL], opp_rot)
+    vecs = torch.cat([rel_pos, key, opp.qvel[..., None, QVEL_ROOT_LINVEL], angvel_world], dim=-2)
+    vecs = _rows_times(vecs, head)
+    return torch.cat(
+        [
+            vecs[..., 0, :],
+            rel_heading,
+            vecs[..., 1 : 1 + k, :].flatten(-2),
+            vecs[..., 1 + k :, :].flatten(-2),
+        ],
+        dim=-1,
+    )
 
 
 def observation(spec: FeatureSpec, me: RawState, opp: RawState) -> torch.Tensor:
     """Policy observation o_s (..., spec.obs_size): self | opponent's self | relative."""
+    fm, fo = root_frames(me), root_frames(opp)
     return torch.cat(
-        [self_features(spec, me), self_features(spec, opp), relative_features(spec, me, opp)],
+        [
+            self_features(spec, me, fm),
+            self_features(spec, opp, fo),
+            relative_features(spec, me, opp, fm, fo),
+        ],
         dim=-1,
     )
 
@@ -246,9 +291,11 @@ def observation_both(spec: FeatureSpec, raw: RawState) -> torch.Tensor:
     """Observations of both fighters at once from a RawState with a fighter axis (..., 2, ...)
     at dim -2 of qpos: (..., 2, obs_size). Equal to `observation` per fighter (tested), but
     computes each fighter's self block once (the training loop's fast path)."""
-    self_f = self_features(spec, raw)  # (..., 2, S)
+    frames = root_frames(raw)
+    self_f = self_features(spec, raw, frames)  # (..., 2, S)
     opp = RawState(raw.qpos.flip(-2), raw.qvel.flip(-2), raw.xpos.flip(-3))
-    rel = relative_features(spec, raw, opp)
+    opp_frames = (frames[0].flip(-3), frames[1].flip(-3))
+    rel = relative_features(spec, raw, opp, frames, opp_frames)
     return torch.cat([self_f, self_f.flip(-2), rel], dim=-1)
 
 
