@@ -15,6 +15,8 @@ const VIEW_NAMES := ["broadcast", "follow", "orbit"]
 ## How quickly the camera catches up with its target (1/s).
 @export var smoothing := 4.0
 @export var orbit_sensitivity := 0.006
+## Half the distance between the ropes: the follow camera stays inside them.
+@export var ring_half_size := 2.85
 
 var view := View.BROADCAST
 ## Set by the main scene in spar mode: FOLLOW sits behind this boxer.
@@ -96,8 +98,11 @@ func _place(blend: float) -> void:
 				away.y = 0
 				away = away.normalized() if away.length() > 0.05 else Vector3.RIGHT
 				var side := away.cross(Vector3.UP)
-				eye = player.global_position + away * 2.2 + side * 0.7 + Vector3.UP * 0.55
-				look = opponent.global_position.lerp(player.global_position, 0.25)
+				eye = player.global_position + away * 3.0 + side * 1.2 + Vector3.UP * 0.9
+				# Stay inside the ropes so that they do not cross the picture.
+				eye.x = clampf(eye.x, -ring_half_size, ring_half_size)
+				eye.z = clampf(eye.z, -ring_half_size, ring_half_size)
+				look = opponent.global_position.lerp(player.global_position, 0.4)
 			else:
 				var line := red.global_position - blue.global_position
 				line.y = 0

@@ -33,13 +33,13 @@ func _ready() -> void:
 	var grid := GridContainer.new()
 	grid.columns = 2
 	grid.add_theme_constant_override("h_separation", 16)
-	grid.add_theme_constant_override("v_separation", 3)
+	grid.add_theme_constant_override("v_separation", 1)
 	add_child(grid)
 	for row: Array in ROWS:
 		var is_heading: bool = row[0] == ""
-		grid.add_child(UI.label(row[0], 14, UI.DIM))
-		grid.add_child(UI.label(row[1], 15 if is_heading else 14, UI.BLUE if is_heading else UI.TEXT))
-	# Right edge, centred vertically, once the grid has given the card its size.
+		grid.add_child(UI.label(row[0], 13, UI.DIM))
+		grid.add_child(UI.label(row[1], 14 if is_heading else 13, UI.BLUE if is_heading else UI.TEXT))
+	# Bottom right corner, once the grid has given the card its size.
 	grow_horizontal = Control.GROW_DIRECTION_BEGIN
-	grow_vertical = Control.GROW_DIRECTION_BOTH
-	set_anchors_and_offsets_preset(Control.PRESET_CENTER_RIGHT, Control.PRESET_MODE_MINSIZE, 14)
+	grow_vertical = Control.GROW_DIRECTION_BEGIN
+	set_anchors_and_offsets_preset(Control.PRESET_BOTTOM_RIGHT, Control.PRESET_MODE_MINSIZE, 14)

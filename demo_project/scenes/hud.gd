@@ -12,6 +12,7 @@ var mode_text := ""
 var camera_text := ""
 var warning := ""  # shown at the bottom (e.g. a missing policy or puppet clips)
 var paused := false
+var show_messages := true  # off under the start menu
 
 var _red_score: Label
 var _blue_score: Label
@@ -158,6 +159,8 @@ func _process(delta: float) -> void:
 
 
 func _center_message() -> String:
+	if not show_messages:
+		return ""
 	if paused:
 		return "PAUSED"
 	match bout.phase:

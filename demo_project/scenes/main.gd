@@ -92,6 +92,7 @@ func set_mode(p_mode: Mode) -> void:
 	player_input.enabled = mode == Mode.SPAR
 	camera_rig.player = blue if mode == Mode.SPAR else null
 	menu.visible = mode == Mode.MENU
+	hud.show_messages = mode != Mode.MENU
 	controls_card.visible = mode == Mode.SPAR
 	hud.warning = "\n".join(warnings)
 	bout.new_fight()

@@ -1,6 +1,6 @@
 # The start menu: the game's name, the two modes and how to pick them. The watch bout runs
-# behind it. Emits `chosen` with "watch" or "spar" (buttons, or the start_watch / start_spar
-# actions handled by the main scene).
+# behind it. Emits `chosen` with "watch" or "spar" (its buttons: mouse, or arrows / d-pad and
+# Enter / gamepad A; the 1 and 2 keys are the start_watch / start_spar actions of the main scene).
 extends Control
 
 signal chosen(mode: String)
@@ -17,11 +17,14 @@ func _ready() -> void:
 	add_child(dim)
 
 	var center := CenterContainer.new()
+	center.name = "Center"
 	center.set_anchors_preset(Control.PRESET_FULL_RECT)
 	add_child(center)
 	var card := UI.panel(0.82)
+	card.name = "Card"
 	center.add_child(card)
 	var box := VBoxContainer.new()
+	box.name = "Box"
 	box.add_theme_constant_override("separation", 14)
 	card.add_child(box)
 
@@ -36,6 +39,13 @@ func _ready() -> void:
 	var hint := UI.label("H shows the controls   ·   Tab switches modes in the ring   ·   Esc comes back here", 14, UI.DIM)
 	hint.horizontal_alignment = HORIZONTAL_ALIGNMENT_CENTER
 	box.add_child(hint)
+	visibility_changed.connect(_focus_first)
+	_focus_first.call_deferred()
+
+
+func _focus_first() -> void:
+	if is_visible_in_tree():
+		($Center/Card/Box/Watch as Button).grab_focus()
 
 
 func _button(text: String, mode: String, node_name: String) -> Button:

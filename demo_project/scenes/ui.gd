@@ -32,4 +32,4 @@ static func panel(alpha: float = 0.72) -> PanelContainer:
 
 static func clock_text(seconds: float) -> String:
 	var s := int(ceil(maxf(seconds - 0.001, 0.0)))  # 55.0000x s reads 0:55
-	return "%d:%02d" % [s / 60, s % 60]
+	return "%d:%02d" % [floori(s / 60.0), s % 60]

@@ -116,6 +116,7 @@ def test_spar_mode_runs_without_errors(spar_run):
     "move_left steps the puppet to its left",
     "the jab key plays the jab",
     "turn_left turns the puppet left",
+    "the bout is deterministic (two standing runs agree)",
     "the red AI moves differently when the puppet steps",
 ])
 def test_spar_check_passed(spar_run, check):
@@ -159,10 +160,19 @@ def test_screenshot_shows_both_boxers(tmp_path):
     rgb = matplotlib.image.imread(str(shot))[..., :3].astype(np.float64)  # floats in [0, 1]
     assert rgb.shape[:2] == (720, 1280), rgb.shape
     assert rgb.std() > 0.05, f"the picture is nearly uniform (std {rgb.std():.3f})"
-    r, g, b = rgb[..., 0], rgb[..., 1], rgb[..., 2]
-    # Gloves and trunks: clearly red or clearly blue pixels, a few hundred of each at least.
-    reddish = ((r > 0.3) & (r > 1.8 * g) & (r > 1.8 * b)).sum()
-    bluish = ((b > 0.3) & (b > 1.6 * r) & (b > 1.2 * g)).sum()
-    print(f"screenshot {shot}: std {rgb.std():.3f}, red-ish {reddish} px, blue-ish {bluish} px")
-    assert reddish > 300, f"no red boxer in the picture ({reddish} red-ish pixels)"
-    assert bluish > 300, f"no blue boxer in the picture ({bluish} blue-ish pixels)"
+    # The scene prints where each boxer's bodies are in the picture; its gloves and trunks must
+    # show there in its colour (the HUD's red and blue names and the corner pads lie elsewhere).
+    boxes = {m[0]: [int(v) for v in m[1:]] for m in re.findall(r"screenshot-boxer (\w+) (-?\d+) (-?\d+) (-?\d+) (-?\d+)", proc.stdout)}
+    assert set(boxes) == {"red", "blue"}, proc.stdout[-2000:]
+    found = {}
+    for name, (x0, y0, x1, y1) in boxes.items():
+        crop = rgb[max(0, y0 - 12):y1 + 12, max(0, x0 - 12):x1 + 12]
+        assert crop.size, f"{name} is outside the picture: {boxes[name]}"
+        r, g, b = crop[..., 0], crop[..., 1], crop[..., 2]
+        if name == "red":
+            found[name] = int(((r > 0.3) & (r > 1.8 * g) & (r > 1.8 * b)).sum())
+        else:
+            found[name] = int(((b > 0.3) & (b > 1.6 * r) & (b > 1.2 * g)).sum())
+    print(f"screenshot {shot}: std {rgb.std():.3f}, boxers at {boxes}, own-colour pixels {found}")
+    for name, count in found.items():
+        assert count > 150, f"the {name} boxer's colour is missing where it stands ({count} pixels in {boxes[name]})"

@@ -151,3 +151,27 @@ def test_failed_simulation_is_reset_and_counted(tmp_path):
     assert bool(state.done[1]) and bool(state.terminated[1].all()) and env.sim_failures == 1
     assert env.steps[1] == 0, "the failed copy starts a fresh episode"
     assert np.isfinite(env.qpos).all()
+
+
+def test_lowest_point_matches_mujoco_geom_distance():
+    """The fall check's lowest point of every geom = MuJoCo's distance from the floor plane."""
+    env, _ = make_env(n=4)
+    env.reset(seed=4)
+    rng = np.random.default_rng(0)
+    for f in env.layout.fighters:  # arbitrary root orientations, high enough to float
+        quat = rng.normal(size=(4, 4))
+        env.qpos[:, f.qpos_idx[3:7]] = quat / np.linalg.norm(quat, axis=-1, keepdims=True)
+        env.qpos[:, f.qpos_idx[2]] = 1.5
+    env.batch.forward()
+    floor = mujoco.mj_name2id(env.model, mujoco.mjtObj.mjOBJ_GEOM, names.FLOOR_GEOM)
+    data = mujoco.MjData(env.model)
+    fromto = np.zeros(6)
+    for f in range(2):
+        geoms = env.layout.fighters[f].fall_geom_ids
+        ours = env.lowest_point(geoms)
+        for i in range(4):
+            env.batch.get_data(i, data)
+            ref = [
+                mujoco.mj_geomDistance(env.model, data, floor, int(g), 10.0, fromto) for g in geoms
+            ]
+            np.testing.assert_allclose(ours[i], ref, atol=1e-6)

@@ -164,6 +164,8 @@ def test_running_norm_matches_batch_statistics():
 
 def test_value_norm_round_trip():
     vn = ValueNorm(2, beta=0.9)
+    x0 = torch.randn(4, 2)
+    torch.testing.assert_close(vn.denormalize(x0), x0)  # identity before any data
     for _ in range(50):
         vn.update(torch.randn(64, 2) * 3 + torch.tensor([5.0, -1.0]))
     mean, std = vn.stats()

@@ -141,7 +141,7 @@ class RunConfig:
     """parent folder of run folders"""
     seed: int = 0
     """seed of torch, numpy and the environment's resets"""
-    device: str = "cpu"
+    device: str = "auto"
     """'cpu', 'cuda' or 'auto' (CUDA when present); the simulator always runs on the CPU"""
     torch_threads: int = 1
     """torch intra-op threads (1: small networks on shared cores stall badly with more)"""

@@ -304,30 +304,31 @@ class ArenaEnv:
         R = self.geom_xmat[rows][:, geom_ids]  # (n, G, 9) row-major: R[6:9] is the world-z row
         size = self._geom_size[geom_ids]
         gtype = self._geom_type[geom_ids]
-        rz = np.abs(R[..., 6:9])
+        rz = np.abs(R[..., 6:9])  # |world z . local axis j|
         G = mujoco.mjtGeom
-        ext = np.where(
-            gtype == G.mjGEOM_SPHERE,
-            size[:, 0],
-            np.where(
-                gtype == G.mjGEOM_CAPSULE,
-                size[:, 0] + size[:, 1] * rz[..., 2],
-                np.where(
-                    gtype == G.mjGEOM_BOX,
-                    (rz * size).sum(-1),
-                    np.where(
-                        gtype == G.mjGEOM_CYLINDER,
-                        size[:, 0] * np.sqrt(np.clip(1 - rz[..., 2] ** 2, 0, 1))
-                        + size[:, 1] * rz[..., 2],
-                        np.where(
-                            gtype == G.mjGEOM_ELLIPSOID,
-                            np.sqrt(((rz * size) ** 2).sum(-1)),
-                            self._geom_rbound[geom_ids],
-                        ),
-                    ),
-                ),
-            ),
+        sphere, capsule, box = (
+            (gtype == G.mjGEOM_SPHERE),
+            (gtype == G.mjGEOM_CAPSULE),
+            (gtype == G.mjGEOM_BOX),
         )
+        # spheres, capsules and boxes: extent below the centre = const + sum_j |R_zj| w_j
+        const = np.where(sphere | capsule, size[:, 0], 0.0)
+        w = np.where(box[:, None], size, 0.0)
+        w[:, 2] += np.where(capsule, size[:, 1], 0.0)
+        ext = const + (rz * w).sum(-1)
+        other = ~(sphere | capsule | box)
+        if other.any():
+            ro, so, to = rz[:, other], size[other], gtype[other]
+            cylinder = (
+                so[:, 0] * np.sqrt(np.clip(1 - ro[..., 2] ** 2, 0, 1)) + so[:, 1] * ro[..., 2]
+            )
+            ellipsoid = np.sqrt(((ro * so) ** 2).sum(-1))
+            bound = np.broadcast_to(self._geom_rbound[geom_ids][other], cylinder.shape)
+            ext[:, other] = np.where(
+                to == G.mjGEOM_CYLINDER,
+                cylinder,
+                np.where(to == G.mjGEOM_ELLIPSOID, ellipsoid, bound),
+            )
         return z - ext
 
     def fallen(self, ids: np.ndarray | None = None) -> np.ndarray:

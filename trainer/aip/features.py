@@ -276,15 +276,22 @@ def relative_features(
 
 def observation(spec: FeatureSpec, me: RawState, opp: RawState) -> torch.Tensor:
     """Policy observation o_s (..., spec.obs_size): self | opponent's self | relative."""
-    fm, fo = root_frames(me), root_frames(opp)
-    return torch.cat(
-        [
-            self_features(spec, me, fm),
-            self_features(spec, opp, fo),
-            relative_features(spec, me, opp, fm, fo),
-        ],
-        dim=-1,
+    # both fighters' self blocks in one pass over a stacked state (half the graph nodes)
+    both = RawState(
+        torch.stack([me.qpos, opp.qpos], dim=-2),
+        torch.stack([me.qvel, opp.qvel], dim=-2),
+        torch.stack([me.xpos, opp.xpos], dim=-3),
     )
+    rot, head = root_frames(both)
+    self_f = self_features(spec, both, (rot, head))
+    rel = relative_features(
+        spec,
+        me,
+        opp,
+        (rot[..., 0, :, :], head[..., 0, :, :]),
+        (rot[..., 1, :, :], head[..., 1, :, :]),
+    )
+    return torch.cat([self_f[..., 0, :], self_f[..., 1, :], rel], dim=-1)
 
 
 def observation_both(spec: FeatureSpec, raw: RawState) -> torch.Tensor:

@@ -64,7 +64,7 @@ class ValueNorm(nn.Module):
     def __init__(self, size: int, beta: float = 0.995, eps: float = 1e-5):
         super().__init__()
         self.register_buffer("mean", torch.zeros(size, dtype=torch.float64))
-        self.register_buffer("mean_sq", torch.ones(size, dtype=torch.float64))
+        self.register_buffer("mean_sq", torch.zeros(size, dtype=torch.float64))
         self.register_buffer("debias", torch.zeros((), dtype=torch.float64))
         self.beta = beta
         self.eps = eps
@@ -77,6 +77,9 @@ class ValueNorm(nn.Module):
         self.debias.mul_(self.beta).add_(1 - self.beta)
 
     def stats(self) -> tuple[torch.Tensor, torch.Tensor]:
+        """Debiased mean and std; (0, 1) before the first update."""
+        if float(self.debias) == 0.0:
+            return torch.zeros_like(self.mean).float(), torch.ones_like(self.mean).float()
         d = torch.clamp(self.debias, min=self.eps)
         mean = self.mean / d
         var = torch.clamp(self.mean_sq / d - mean**2, min=1e-2)
