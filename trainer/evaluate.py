@@ -1,6 +1,7 @@
 """Evaluate a training run on held-out seeds: JSON figures and PNG plots.
 
     python trainer/evaluate.py RUN_DIR [--episodes 32] [--num-envs 16] [--seed 100000] [--out DIR]
+                               [--video SECONDS]
 
 Rolls out the run's latest policy.pt (deterministic: the action means) from reference-state
 resets drawn with seeds the training never used, and a standing-still baseline (PD targets held
@@ -16,6 +17,8 @@ RUN_DIR/eval/ (or --out):
     distance.png     root distance histogram, policy vs interaction set
     facing.png       facing-angle histogram, policy vs interaction set
     summary.png      fall rate, time standing and Frechet distance, policy vs baseline
+    bout.gif         with --video SECONDS: copy 0 rendered offscreen (MuJoCo, EGL), and
+    bout_frames.png  four of its frames side by side
 """
 
 from __future__ import annotations
@@ -23,7 +26,10 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 from pathlib import Path
+
+os.environ.setdefault("MUJOCO_GL", "egl")  # offscreen rendering for --video (software EGL works)
 
 import mujoco
 import numpy as np
@@ -114,7 +120,7 @@ def rollout(agent: AIPAgent, policy, episodes: int, seed: int, contacts: bool) -
     max_steps = 4 * agent.cfg.derived.episode_steps
     while len(ended_len) < episodes and steps < max_steps:
         obs = observations(spec, raw)
-        state = env.step(policy(obs))
+        state = env.step(policy(obs.to(agent.device)))
         nxt = state.next_raw
         self_feats.append(feat.self_features(spec, nxt).reshape(-1, spec.self_size))
         opp = swap_fighters(nxt)
@@ -167,6 +173,41 @@ def standing_fn(agent: AIPAgent):
     )
     action = feat.ctrl_to_action(hinge, env.ctrl_low, env.ctrl_high)
     return lambda obs: action.expand(obs.shape[0], -1, -1)
+
+
+@torch.no_grad()
+def render_bout(agent: AIPAgent, path: Path, seconds: float, seed: int, size=(360, 640)) -> int:
+    """A GIF of copy 0 driven by the deterministic policy (episodes restart as in training)."""
+    import imageio.v3 as iio
+
+    env, spec = agent.env, agent.spec
+    raw = env.reset(seed=seed).raw
+    renderer = mujoco.Renderer(env.model, *size)
+    cam = mujoco.MjvCamera()
+    cam.type = mujoco.mjtCamera.mjCAMERA_FREE
+    cam.distance, cam.elevation = 4.0, -12.0
+    data = mujoco.MjData(env.model)
+    frames = []
+    for _ in range(round(seconds * agent.cfg.sim.policy_hz)):
+        raw = env.step(
+            agent.act(observations(spec, raw).to(agent.device), deterministic=True)[0]
+        ).raw
+        env.batch.get_data(0, data)
+        mid = raw.qpos[0, :, 0:3].mean(0).numpy()
+        d = (raw.qpos[0, 1, 0:2] - raw.qpos[0, 0, 0:2]).numpy()
+        cam.lookat[:] = [mid[0], mid[1], 0.9]
+        cam.azimuth = math.degrees(math.atan2(d[1], d[0])) + 90.0
+        renderer.update_scene(data, cam)
+        frames.append(renderer.render().copy())
+    renderer.close()
+    iio.imwrite(path, np.stack(frames), duration=round(1000 / agent.cfg.sim.policy_hz), loop=0)
+    # a strip of 4 frames, small enough for docs
+    picks = np.linspace(0, len(frames) - 1, 4).round().astype(int)
+    iio.imwrite(
+        path.with_name(path.stem + "_frames.png"),
+        np.concatenate([frames[i][::2, ::2] for i in picks], 1),
+    )
+    return len(frames)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -267,6 +308,7 @@ def evaluate(
     seed: int,
     out: Path | None = None,
     contacts: bool = True,
+    video_s: float = 0.0,
 ) -> dict:
     run_dir = Path(run_dir)
     out = Path(out) if out else run_dir / "eval"
@@ -353,6 +395,8 @@ def evaluate(
         + "\n"
     )
     plot_all(out, report, pol, base, agent.demo, rows)
+    if video_s > 0:
+        render_bout(agent, out / "bout.gif", video_s, seed + 1)
     return report
 
 
@@ -370,9 +414,18 @@ def main() -> None:
     ap.add_argument(
         "--no-contacts", action="store_true", help="skip the glove-contact rate (faster)"
     )
+    ap.add_argument(
+        "--video", type=float, default=0.0, metavar="SECONDS", help="also write bout.gif"
+    )
     args = ap.parse_args()
     report = evaluate(
-        args.run_dir, args.episodes, args.num_envs, args.seed, args.out, not args.no_contacts
+        args.run_dir,
+        args.episodes,
+        args.num_envs,
+        args.seed,
+        args.out,
+        not args.no_contacts,
+        args.video,
     )
     p, b = report["policy"], report["standing_baseline"]
     print(

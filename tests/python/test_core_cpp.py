@@ -30,7 +30,8 @@ def test_core_cpp(tmp_path):
     act = np.concatenate([session.run(["act"], {"obs": o[None]})[0] for o in obs])
     np.savetxt(tmp_path / "tiny_obs.txt", obs, fmt="%.9g")
     np.savetxt(tmp_path / "tiny_act.txt", act, fmt="%.9g")
-    proc = subprocess.run([str(core_tests_binary()), "--gtest_brief=0"], capture_output=True, text=True,
+    # PolicyParity.* needs an exported pair: tests/python/test_export.py runs it.
+    proc = subprocess.run([str(core_tests_binary()), "--gtest_brief=0", "--gtest_filter=-PolicyParity.*"], capture_output=True, text=True,
                           timeout=300, env=dict(os.environ, AIP_TEST_FIXTURES=str(tmp_path)))
     print(proc.stdout[-6000:])
     assert proc.returncode == 0, proc.stdout[-6000:] + proc.stderr[-3000:]

@@ -105,17 +105,20 @@ def test_rotation_helpers_match_mujoco():
     rng = np.random.default_rng(2)
     q = rng.normal(size=(8, 4))
     q /= np.linalg.norm(q, axis=-1, keepdims=True)
-    v = rng.normal(size=(8, 3))
-    ours = feat.quat_rotate(torch.from_numpy(q), torch.from_numpy(v)).numpy()
-    x_axis, z_axis = feat.quat_axes_xz(torch.from_numpy(q))
+    ours = feat.quat_to_mat(torch.from_numpy(q)).numpy()
+    head = feat.heading_mat(torch.from_numpy(ours)).numpy()
+    c, s = feat.heading_cos_sin(torch.from_numpy(q))
     for i in range(8):
-        ref = np.zeros(3)
-        mujoco.mju_rotVecQuat(ref, v[i], q[i])
-        np.testing.assert_allclose(ours[i], ref, atol=1e-12)
         mat = np.zeros(9)
         mujoco.mju_quat2Mat(mat, q[i])
-        np.testing.assert_allclose(x_axis[i].numpy(), mat.reshape(3, 3)[:, 0], atol=1e-12)
-        np.testing.assert_allclose(z_axis[i].numpy(), mat.reshape(3, 3)[:, 2], atol=1e-12)
+        np.testing.assert_allclose(ours[i], mat.reshape(3, 3), atol=1e-12)
+        # the heading frame turns the forward axis onto +x in the floor plane
+        fwd = head[i] @ mat.reshape(3, 3)[:, 0]
+        assert abs(fwd[1]) < 1e-9 and fwd[0] > 0
+        yaw = math.atan2(mat[3], mat[0])
+        assert float(c[i]) == pytest.approx(math.cos(yaw)) and float(s[i]) == pytest.approx(
+            math.sin(yaw)
+        )
 
 
 def test_self_block_values_at_rest(arena):

@@ -138,32 +138,6 @@ class FeatureSpec:
 # ---------------------------------------------------------------------------------------------
 
 
-def cross(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
-    ax, ay, az = a[..., 0], a[..., 1], a[..., 2]
-    bx, by, bz = b[..., 0], b[..., 1], b[..., 2]
-    return torch.stack([ay * bz - az * by, az * bx - ax * bz, ax * by - ay * bx], dim=-1)
-
-
-def quat_rotate(q: torch.Tensor, v: torch.Tensor) -> torch.Tensor:
-    """Rotate vectors v (..., 3) by unit quaternions q (..., 4) wxyz."""
-    w = q[..., 0:1]
-    u = q[..., 1:4]
-    t = 2.0 * cross(u, v)
-    return v + w * t + cross(u, t)
-
-
-def quat_axes_xz(q: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-    """World directions (..., 3) of the local x and z axes of unit quaternions q (..., 4) wxyz."""
-    w, x, y, z = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
-    x_axis = torch.stack(
-        [1 - 2 * (y * y + z * z), 2 * (x * y + w * z), 2 * (x * z - w * y)], dim=-1
-    )
-    z_axis = torch.stack(
-        [2 * (x * z + w * y), 2 * (y * z - w * x), 1 - 2 * (x * x + y * y)], dim=-1
-    )
-    return x_axis, z_axis
-
-
 def heading_cos_sin(q: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
     """Cosine and sine of the yaw of the forward axis (local +x) rotated by q, each (...,)."""
     w, x, y, z = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
