@@ -7,6 +7,7 @@ import math
 import mujoco
 import numpy as np
 import pytest
+
 from aip import character, names
 from aip.motion import rotations as rot
 from aip.motion.clip import ClipError, MotionClip, PairClip

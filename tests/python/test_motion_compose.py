@@ -3,9 +3,10 @@
 from __future__ import annotations
 
 import numpy as np
+from test_motion_import import bvh_text, column, rest_frames
+
 from aip.motion import bvh, compose, retarget
 from aip.motion.quality import facing_errors
-from test_motion_import import bvh_text, column, rest_frames
 
 
 def _clip(tmp_path, name, punch_at=None, frames=90):

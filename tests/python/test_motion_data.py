@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+
 from aip.motion import bvh, dataset, labels, retarget
 from aip.motion.clip import PairClip
 
@@ -57,8 +58,8 @@ def test_composed_pairs_meet_distance_and_facing_bands(built):
         assert all(a.meta["composed"] for a in pair.actors)
         assert 1.2 <= q.distance_m["min"] and q.distance_m["max"] <= 2.4, q.row()
         assert q.facing_deg["max"] <= 60.0 and q.facing_deg["p50"] <= 30.0, q.row()
-        # Rigid placement: each actor slides exactly as much as its source window.
-        for actor, aq in zip(pair.actors, q.actors, strict=True):
+        # Rigid placement keeps each actor's feet where its source window had them.
+        for aq in q.actors:
             assert aq.penetration_max_m <= PENETRATION_MAX_M
         assert pair.meta["timing_score"] > 0.0
 

@@ -9,6 +9,7 @@ import math
 
 import numpy as np
 import pytest
+
 from aip import names
 from aip.motion import bvh, deepmimic, retarget
 from aip.motion.skeleton import MotionImportError
