@@ -7,7 +7,7 @@
 #   .deps/mujoco/           MuJoCo C library and headers (from the mujoco-core wheel)
 #   .deps/onnxruntime/      libonnxruntime.so.1 (onnxruntime wheel) + C API headers (Debian)
 #   .deps/godot/            the Godot binary in use, extension_api.json, gdextension_interface.h
-#   ~/.cache/aip/           downloads (pip wheels, Debian packages, the gathered Godot)
+#   ~/.cache/aip/           downloads (wheels/, Debian packages, the gathered Godot)
 #
 # --pictures also installs Xvfb (Debian) for screenshots and videos without a display.
 set -euo pipefail
@@ -40,12 +40,20 @@ if [ "${1:-}" = "--pictures" ]; then apt_install xvfb xauth libgl1 libglx-mesa0 
 # --- Python environment --------------------------------------------------------------------
 req_hash=$(cat requirements.txt pyproject.toml | sha256sum | cut -c1-16)
 if [ ! -x .venv/bin/python ] || [ "$(cat .venv/.aip-requirements 2>/dev/null)" != "$req_hash" ]; then
-  say "creating .venv from requirements.txt (pip cache: $CACHE/pip; torch alone is ~3 GB the first time)"
+  # Wheels are kept in the cache (the registry's responses are not cached by pip itself), so a
+  # fresh clone installs from disk: torch alone is about 3 GB the first time.
+  WHEELS="$CACHE/wheels"
+  mkdir -p "$WHEELS"
+  say "creating .venv from requirements.txt (wheels cached in $WHEELS)"
   [ -x .venv/bin/python ] || "$PY" -m venv .venv || die "python3 -m venv failed"
   t0=$SECONDS
-  PIP_CACHE_DIR="$CACHE/pip" .venv/bin/pip install -q -r requirements.txt >&2 \
-    || die "pip install -r requirements.txt failed"
-  PIP_CACHE_DIR="$CACHE/pip" .venv/bin/pip install -q --no-deps -e . >&2 || die "pip install -e . failed"
+  if ! .venv/bin/pip install -q --no-index --find-links "$WHEELS" -r requirements.txt >/dev/null 2>&1; then
+    say "downloading the pinned wheels into $WHEELS"
+    .venv/bin/pip download -q -d "$WHEELS" -r requirements.txt >&2 || die "pip download -r requirements.txt failed"
+    .venv/bin/pip install -q --no-index --find-links "$WHEELS" -r requirements.txt >&2 \
+      || die "pip install -r requirements.txt (from $WHEELS) failed"
+  fi
+  .venv/bin/pip install -q --no-deps -e . >&2 || die "pip install -e . failed"
   echo "$req_hash" > .venv/.aip-requirements
   say "Python environment ready in $((SECONDS - t0)) s ($(du -sh .venv | cut -f1))"
 else
