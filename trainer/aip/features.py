@@ -147,14 +147,41 @@ def heading_cos_sin(q: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
     return fx / norm, fy / norm
 
 
+def _quat_to_mat_terms() -> tuple[torch.Tensor, torch.Tensor]:
+    """Constants of quat_to_mat: R (row-major, 9) = flatten(q q^T) (16) @ W + b for q = wxyz.
+
+    Every entry of the rotation matrix is a constant plus a sum of products of two quaternion
+    components, so one outer product and one matrix product give all nine (a handful of graph
+    nodes instead of dozens when exported)."""
+    w, x, y, z = range(4)
+    weights = torch.zeros(4, 4, 9)
+    bias = torch.tensor([1.0, 0, 0, 0, 1, 0, 0, 0, 1])
+    terms = {
+        0: {(y, y): -2, (z, z): -2}, 1: {(x, y): 2, (w, z): -2}, 2: {(x, z): 2, (w, y): 2},
+        3: {(x, y): 2, (w, z): 2}, 4: {(x, x): -2, (z, z): -2}, 5: {(y, z): 2, (w, x): -2},
+        6: {(x, z): 2, (w, y): -2}, 7: {(y, z): 2, (w, x): 2}, 8: {(x, x): -2, (y, y): -2},
+    }  # fmt: skip
+    for entry, products in terms.items():
+        for (a, b), k in products.items():
+            weights[a, b, entry] = k
+    return weights.reshape(16, 9), bias
+
+
+_QUAT_W, _QUAT_B = _quat_to_mat_terms()
+# heading matrix (row-major) = c * _HEAD_C + s * _HEAD_S + _HEAD_1
+_HEAD_C = torch.tensor([1.0, 0, 0, 0, 1, 0, 0, 0, 0])
+_HEAD_S = torch.tensor([0.0, 1, 0, -1, 0, 0, 0, 0, 0])
+_HEAD_1 = torch.tensor([0.0, 0, 0, 0, 0, 0, 0, 0, 1])
+
+
 def quat_to_mat(q: torch.Tensor) -> torch.Tensor:
-    """Rotation matrices (..., 3, 3) of unit quaternions (..., 4) wxyz; column j = local axis j."""
-    w, x, y, z = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
-    return _mat3(
-        (1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)),
-        (2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)),
-        (2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)),
-    )
+    """Rotation matrices (..., 3, 3) of unit quaternions (..., 4) wxyz; column j = local axis j.
+
+    R = [[1-2(y²+z²), 2(xy-wz), 2(xz+wy)], [2(xy+wz), 1-2(x²+z²), 2(yz-wx)],
+         [2(xz-wy), 2(yz+wx), 1-2(x²+y²)]], computed as one outer product and one matmul."""
+    outer = (q.unsqueeze(-1) * q.unsqueeze(-2)).flatten(-2)
+    flat = torch.matmul(outer, _QUAT_W.to(q)) + _QUAT_B.to(q)
+    return flat.unflatten(-1, (3, 3))
 
 
 def _mat3(*rows) -> torch.Tensor:
@@ -163,12 +190,12 @@ def _mat3(*rows) -> torch.Tensor:
 
 
 def heading_mat(rot: torch.Tensor) -> torch.Tensor:
-    """World -> heading frame (..., 3, 3): minus the yaw of the forward axis (column 0 of rot)."""
-    fx, fy = rot[..., 0, 0], rot[..., 1, 0]
-    norm = torch.sqrt(fx * fx + fy * fy + 1e-12)
-    c, s = fx / norm, fy / norm
-    zero, one = torch.zeros_like(c), torch.ones_like(c)
-    return _mat3((c, s, zero), (-s, c, zero), (zero, zero, one))
+    """World -> heading frame (..., 3, 3): minus the yaw of the forward axis (column 0 of rot),
+    i.e. [[c, s, 0], [-s, c, 0], [0, 0, 1]]."""
+    fx, fy = rot[..., 0, 0:1], rot[..., 1, 0:1]
+    inv = torch.rsqrt(fx * fx + fy * fy + 1e-12)
+    c, s = fx * inv, fy * inv
+    return (c * _HEAD_C.to(rot) + s * _HEAD_S.to(rot) + _HEAD_1.to(rot)).unflatten(-1, (3, 3))
 
 
 def _rows_times(vecs: torch.Tensor, mat: torch.Tensor) -> torch.Tensor:
@@ -249,23 +276,16 @@ def relative_features(
 
 
 def observation(spec: FeatureSpec, me: RawState, opp: RawState) -> torch.Tensor:
-    """Policy observation o_s (..., spec.obs_size): self | opponent's self | relative."""
-    # both fighters' self blocks in one pass over a stacked state (half the graph nodes)
+    """Policy observation o_s (..., spec.obs_size): self | opponent's self | relative.
+
+    Both fighters go through the feature functions together (a fighter axis), which is what keeps
+    the exported graph small: each operation runs once for the pair instead of once per fighter."""
     both = RawState(
         torch.stack([me.qpos, opp.qpos], dim=-2),
         torch.stack([me.qvel, opp.qvel], dim=-2),
         torch.stack([me.xpos, opp.xpos], dim=-3),
     )
-    rot, head = root_frames(both)
-    self_f = self_features(spec, both, (rot, head))
-    rel = relative_features(
-        spec,
-        me,
-        opp,
-        (rot[..., 0, :, :], head[..., 0, :, :]),
-        (rot[..., 1, :, :], head[..., 1, :, :]),
-    )
-    return torch.cat([self_f[..., 0, :], self_f[..., 1, :], rel], dim=-1)
+    return observation_both(spec, both)[..., 0, :]
 
 
 def observation_both(spec: FeatureSpec, raw: RawState) -> torch.Tensor:
