@@ -133,3 +133,16 @@ def test_godot_fighters_parity_and_refusals(exported, tmp_path):
     for needed in ("closed-loop bout", "another arena refused", "falls back to passive", "keeps running"):
         assert any(needed in line for line in run.passes), f"no PASS for {needed!r}\n{run.stdout}"
     assert "AIPFighter 'red'" in run.stderr, "refusals must go through Godot's error output"
+
+
+def test_shipped_policies_reproduce_their_parity_fixtures():
+    """The pair in demo_project/policies (exported from our training run) runs in the C++ runtime
+    exactly as the exporter saw it: ctrl on dataset states and a 2 s closed-loop bout."""
+    shipped = REPO / "demo_project" / "policies"
+    exe = REPO / "build" / "template_debug" / "core_tests"
+    proc = subprocess.run([str(exe), "--gtest_filter=PolicyParity.CtrlMatches*:PolicyParity.ClosedLoop*"],
+                          capture_output=True, text=True, timeout=300,
+                          env=dict(os.environ, AIP_POLICY_DIR=str(shipped), AIP_ARENA_XML=str(ARENA)))
+    print(proc.stdout[-3000:])
+    assert proc.returncode == 0, proc.stdout[-6000:] + proc.stderr[-2000:]
+    assert "[  PASSED  ] 2 tests" in proc.stdout
