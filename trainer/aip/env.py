@@ -42,6 +42,7 @@ import torch
 from aip import features as feat
 from aip.config import TrainConfig
 from aip.features import FeatureSpec, RawState
+from aip.motion import rotations as rot
 
 # forward stages computed after every step and reset: body poses (and velocities) at the new state
 STAGE = mujoco.mjtStage.mjSTAGE_VEL
@@ -173,20 +174,6 @@ def yaw_quat(yaw: np.ndarray) -> np.ndarray:
     return np.stack([np.cos(yaw / 2), np.zeros_like(yaw), np.zeros_like(yaw), np.sin(yaw / 2)], -1)
 
 
-def quat_mul_np(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    aw, ax, ay, az = np.moveaxis(a, -1, 0)
-    bw, bx, by, bz = np.moveaxis(b, -1, 0)
-    return np.stack(
-        [
-            aw * bw - ax * bx - ay * by - az * bz,
-            aw * bx + ax * bw + ay * bz - az * by,
-            aw * by - ax * bz + ay * bw + az * bx,
-            aw * bz + ax * by - ay * bx + az * bw,
-        ],
-        -1,
-    )
-
-
 def heading_np(quat: np.ndarray) -> np.ndarray:
     c, s = feat.heading_cos_sin(torch.from_numpy(quat))
     return np.arctan2(s.numpy(), c.numpy())
@@ -207,7 +194,7 @@ def place(
     pos = rotate_z(rel, yaw)
     pos[:, 0:2] += xy
     qpos[:, 0:3] = pos
-    quat = quat_mul_np(yaw_quat(yaw), qpos[:, 3:7])
+    quat = rot.quat_mul(yaw_quat(yaw), qpos[:, 3:7])
     qpos[:, 3:7] = quat / np.linalg.norm(quat, axis=-1, keepdims=True)
     qvel[:, 0:3] = rotate_z(qvel[:, 0:3], yaw)  # world linear velocity; angular is local
     return qpos, qvel
