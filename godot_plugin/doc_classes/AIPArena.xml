@@ -65,6 +65,10 @@
 			<return type="PackedFloat64Array" />
 			<description>MuJoCo's generalized positions of the whole model.</description>
 		</method>
+		<method name="get_qvel" qualifiers="const">
+			<return type="PackedFloat64Array" />
+			<description>MuJoCo's generalized velocities of the whole model.</description>
+		</method>
 		<method name="get_time" qualifiers="const">
 			<return type="float" />
 			<description>Simulated time in seconds.</description>
@@ -90,6 +94,11 @@
 			<return type="bool" />
 			<param index="0" name="qpos" type="PackedFloat64Array" />
 			<description>Writes the model's generalized positions (nq values) and updates body poses.</description>
+		</method>
+		<method name="set_qvel">
+			<return type="bool" />
+			<param index="0" name="qvel" type="PackedFloat64Array" />
+			<description>Writes the model's generalized velocities (nv values).</description>
 		</method>
 		<method name="step">
 			<return type="bool" />

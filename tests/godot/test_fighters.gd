@@ -10,6 +10,8 @@ var arena: AIPArena
 var red: AIPFighter
 var blue: AIPFighter
 var bad_arena: AIPArena
+var hit_arena: AIPArena
+var hits: Array = []
 var frames := 0
 var time_at_start := 0.0
 
@@ -50,12 +52,21 @@ func _initialize() -> void:
 	bad_arena.add_child(fighter("green", 0, ""))
 	root.add_child(bad_arena)
 
+	# A third arena, passive boxers, for a hit thrown by hand.
+	hit_arena = AIPArena.new()
+	hit_arena.model_path = arena_path
+	hit_arena.running = false
+	hit_arena.show_geoms = false
+	hit_arena.hit_landed.connect(func(a, t, body, speed): hits.append([a, t, body, speed]))
+	root.add_child(hit_arena)
+
 
 func _process(_delta: float) -> bool:
 	frames += 1
 	if frames == 1:
 		check_parity()
 		check_refusals()
+		check_hit()
 		time_at_start = bad_arena.get_time()
 		return false
 	if frames < 30:
@@ -105,3 +116,22 @@ func check_refusals() -> void:
 	# Switching at run time: a corrupt file is refused too.
 	r.policy_path = export_dir.path_join("bad/corrupt.onnx")
 	check(r.get_active_mode() == 0 and r.get_last_error() != "", "corrupt policy refused at run time", r.get_last_error())
+
+
+func check_hit() -> void:
+	# Red thrown at blue at 5 m/s from x = -0.6: the boxers collide, and a glove meets the other's
+	# head or torso faster than hit_speed.
+	hit_arena.reset()
+	var qpos: PackedFloat64Array = hit_arena.get_qpos()
+	var qvel: PackedFloat64Array = hit_arena.get_qvel()
+	qpos[0] = -0.6
+	qvel[0] = 5.0
+	check(hit_arena.set_qpos(qpos) and hit_arena.set_qvel(qvel), "qpos and qvel written")
+	for i in range(60):
+		hit_arena.step(1)
+		if not hits.is_empty():
+			break
+	var ok: bool = not hits.is_empty() and hits[0][0] != hits[0][1] and float(hits[0][3]) > 2.0
+	check(ok, "hit_landed emitted for a glove on the opponent's head or torso", str(hits))
+	check(not hit_arena.set_qvel(PackedFloat64Array([1.0])) and hit_arena.get_last_error().contains("nv"),
+		"set_qvel with the wrong size refused", hit_arena.get_last_error())

@@ -130,7 +130,8 @@ def test_godot_fighters_parity_and_refusals(exported, tmp_path):
     run = run_godot(project, ["--script", "res://test_fighters.gd", "--", str(out), str(ARENA)])
     print(run.stdout)
     assert run.returncode == 0 and not run.fails, run.stdout + run.stderr[-4000:]
-    for needed in ("closed-loop bout", "another arena refused", "falls back to passive", "keeps running"):
+    for needed in ("closed-loop bout", "another arena refused", "falls back to passive", "keeps running",
+                   "hit_landed emitted"):
         assert any(needed in line for line in run.passes), f"no PASS for {needed!r}\n{run.stdout}"
     assert "AIPFighter 'red'" in run.stderr, "refusals must go through Godot's error output"
 

@@ -331,8 +331,11 @@ void Arena::detect_hits() {
           if (t == a) continue;
           const FighterLayout& T = fighters_[size_t(t)].layout;
           if (std::find(T.target_body_ids.begin(), T.target_body_ids.end(), other_body) == T.target_body_ids.end()) continue;
+          // The same touch scores once: across ticks (touching_) and across the several contact
+          // points one touch can have within a tick (now).
+          const bool seen = std::find(now.begin(), now.end(), std::make_pair(glove, other_body)) != now.end();
           now.emplace_back(glove, other_body);
-          if (touching_[size_t(glove)][size_t(other_body)]) continue;  // the same touch scores once
+          if (seen || touching_[size_t(glove)][size_t(other_body)]) continue;
           double vg[6], vt[6];
           mj_objectVelocity(m, d, mjOBJ_GEOM, glove, vg, 0);
           mj_objectVelocity(m, d, mjOBJ_BODY, other_body, vt, 0);

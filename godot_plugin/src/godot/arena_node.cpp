@@ -38,6 +38,8 @@ void AIPArena::bind() {
   gdx::bind_method<&A::get_body_positions>(c, "get_body_positions");
   gdx::bind_method<&A::get_qpos>(c, "get_qpos");
   gdx::bind_method<&A::set_qpos>(c, "set_qpos", {"qpos"});
+  gdx::bind_method<&A::get_qvel>(c, "get_qvel");
+  gdx::bind_method<&A::set_qvel>(c, "set_qvel", {"qvel"});
   gdx::bind_method<&A::get_divergence_count>(c, "get_divergence_count");
   gdx::bind_method<&A::get_bout_count>(c, "get_bout_count");
   gdx::bind_method<&A::get_physics_usec>(c, "get_physics_usec");
@@ -222,6 +224,24 @@ bool AIPArena::set_qpos(const gdx::PackedFloat64Array& p_qpos) {
   std::copy(q.begin(), q.end(), arena_->world().data()->qpos);
   arena_->world().forward_kinematics();
   update_visuals();
+  return true;
+}
+
+gdx::PackedFloat64Array AIPArena::get_qvel() const {
+  if (!arena_) return {};
+  const mjData* d = arena_->world().data();
+  return gdx::PackedFloat64Array(std::vector<double>(d->qvel, d->qvel + arena_->world().model()->nv));
+}
+
+bool AIPArena::set_qvel(const gdx::PackedFloat64Array& p_qvel) {
+  if (!arena_) return false;
+  std::vector<double> v = p_qvel.to_vector();
+  const int nv = arena_->world().model()->nv;
+  if (int(v.size()) != nv) {
+    fail("set_qvel: got " + std::to_string(v.size()) + " values, the model has nv = " + std::to_string(nv));
+    return false;
+  }
+  std::copy(v.begin(), v.end(), arena_->world().data()->qvel);
   return true;
 }
 

@@ -49,6 +49,8 @@ class AIPArena : public gdx::Wrapped {
   gdx::PackedFloat64Array get_body_positions() const;
   gdx::PackedFloat64Array get_qpos() const;
   bool set_qpos(const gdx::PackedFloat64Array& p_qpos);
+  gdx::PackedFloat64Array get_qvel() const;
+  bool set_qvel(const gdx::PackedFloat64Array& p_qvel);
   int64_t get_divergence_count() const;
   int64_t get_bout_count() const { return arena_ ? arena_->bout_count() : 0; }
   double get_physics_usec() const { return physics_usec_; }
