@@ -137,4 +137,22 @@ TEST(PolicyParity, MismatchedModelsAreRefusedWithTheReason) {
   }
 }
 
+TEST(PolicyParity, PolicyFailingAtRunTimeLeavesTheFighterPassiveWithTheReason) {
+  REQUIRE_EXPORT();
+  auto arena = load_arena();
+  ASSERT_NE(arena, nullptr);
+  std::string error;
+  auto policy = aip::Policy::load(env("AIP_POLICY_DIR") + "/bad/nan_ctrl.onnx", arena->contract(), &error);
+  ASSERT_NE(policy, nullptr) << error;  // its signature and metadata are right
+  arena->set_policy(0, std::move(policy));
+  ASSERT_TRUE(arena->set_mode(0, aip::ControlMode::kPolicy, &error)) << error;
+  const aip::TickStats stats = arena->tick(8, &error);
+  EXPECT_FALSE(stats.diverged);
+  EXPECT_EQ(arena->mode(0), aip::ControlMode::kPassive);
+  const std::string why = arena->take_fighter_error(0);
+  EXPECT_NE(why.find("non-finite ctrl"), std::string::npos) << why;
+  EXPECT_EQ(arena->take_fighter_error(0), "");
+  for (int i = 0; i < arena->world().model()->nu; ++i) EXPECT_TRUE(std::isfinite(arena->world().data()->ctrl[i]));
+}
+
 }  // namespace

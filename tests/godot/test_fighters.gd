@@ -58,6 +58,8 @@ func _initialize() -> void:
 	hit_arena.running = false
 	hit_arena.show_geoms = false
 	hit_arena.hit_landed.connect(func(a, t, body, speed): hits.append([a, t, body, speed]))
+	# Its blue fighter's policy loads (right names, shapes, metadata) but answers NaN.
+	hit_arena.add_child(fighter("blue", 1, export_dir.path_join("bad/nan_ctrl.onnx")))
 	root.add_child(hit_arena)
 
 
@@ -121,6 +123,11 @@ func check_refusals() -> void:
 func check_hit() -> void:
 	# Red thrown at blue at 5 m/s from x = -0.6: the boxers collide, and a glove meets the other's
 	# head or torso faster than hit_speed.
+	var nan_fighter: AIPFighter = hit_arena.get_child(hit_arena.get_child_count() - 1)
+	var loaded_as_policy := nan_fighter.get_active_mode() == 1
+	hit_arena.step(4)
+	check(loaded_as_policy and nan_fighter.get_active_mode() == 0 and nan_fighter.get_last_error().contains("non-finite"),
+		"a policy failing at run time is reported and its fighter goes passive", nan_fighter.get_last_error())
 	hit_arena.reset()
 	var qpos: PackedFloat64Array = hit_arena.get_qpos()
 	var qvel: PackedFloat64Array = hit_arena.get_qvel()

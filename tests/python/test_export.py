@@ -67,6 +67,15 @@ def write_bad_models(out: Path) -> None:
         [helper.make_tensor_value_info("ctrl", TensorProto.FLOAT, [1, nu])])
     wrong = helper.make_model(graph, opset_imports=[helper.make_opsetid("", 17)], ir_version=9)
     onnx.save(with_meta(wrong, **{p.key: p.value for p in good.metadata_props}), str(bad / "wrong_shape.onnx"))
+    # Right names, shapes and metadata, but it answers NaN: refused at run time, not at load.
+    nan_inputs = [helper.make_tensor_value_info(i.name, TensorProto.FLOAT,
+                                                [d.dim_value for d in i.type.tensor_type.shape.dim])
+                  for i in good.graph.input]
+    nan_graph = helper.make_graph([helper.make_node("Constant", [], ["ctrl"], value=helper.make_tensor(
+        "c", TensorProto.FLOAT, [1, nu], [float("nan")] * nu))], "nan", nan_inputs,
+        [helper.make_tensor_value_info("ctrl", TensorProto.FLOAT, [1, nu])])
+    nan_model = helper.make_model(nan_graph, opset_imports=[helper.make_opsetid("", 17)], ir_version=9)
+    onnx.save(with_meta(nan_model, **{p.key: p.value for p in good.metadata_props}), str(bad / "nan_ctrl.onnx"))
     (bad / "corrupt.onnx").write_bytes((out / "red.onnx").read_bytes()[:200])
     stripped = onnx.ModelProto()
     stripped.CopyFrom(good)
@@ -121,7 +130,7 @@ def test_core_runtime_parity(exported):
                           env=dict(os.environ, AIP_POLICY_DIR=str(out), AIP_ARENA_XML=str(ARENA)))
     print(proc.stdout[-4000:])
     assert proc.returncode == 0, proc.stdout[-6000:] + proc.stderr[-2000:]
-    assert "SKIPPED" not in proc.stdout and "[  PASSED  ] 3 tests" in proc.stdout
+    assert "SKIPPED" not in proc.stdout and "[  PASSED  ] 4 tests" in proc.stdout
 
 
 def test_godot_fighters_parity_and_refusals(exported, tmp_path):
@@ -131,7 +140,7 @@ def test_godot_fighters_parity_and_refusals(exported, tmp_path):
     print(run.stdout)
     assert run.returncode == 0 and not run.fails, run.stdout + run.stderr[-4000:]
     for needed in ("closed-loop bout", "another arena refused", "falls back to passive", "keeps running",
-                   "hit_landed emitted"):
+                   "hit_landed emitted", "failing at run time"):
         assert any(needed in line for line in run.passes), f"no PASS for {needed!r}\n{run.stdout}"
     assert "AIPFighter 'red'" in run.stderr, "refusals must go through Godot's error output"
 

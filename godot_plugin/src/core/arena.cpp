@@ -203,6 +203,12 @@ void Arena::gather(int p_fighter, RawState* r_state) const {
     for (int k = 0; k < 3; ++k) r_state->xpos[3 * b + k] = float(d->xpos[3 * L.body_ids[b] + k]);
 }
 
+std::string Arena::take_fighter_error(int p_fighter) {
+  std::string out;
+  out.swap(fighters_[size_t(p_fighter)].error);
+  return out;
+}
+
 void Arena::run_controllers(TickStats* r_stats) {
   mjData* d = world_->data();
   RawState self, opponent;
@@ -214,7 +220,8 @@ void Arena::run_controllers(TickStats* r_stats) {
       gather((f + 1) % fighter_count(), &opponent);
       std::string error;
       if (!F.policy->act(self, opponent, &ctrl, &error)) {
-        F.mode = ControlMode::kPassive;  // the caller sees the mode change; the bout goes on
+        F.mode = ControlMode::kPassive;  // the bout goes on; the caller learns why from the error
+        F.error = error + "; the fighter is passive now";
         ctrl = F.passive_ctrl;
       } else {
         r_stats->policy_usec += F.policy->last_run_usec();

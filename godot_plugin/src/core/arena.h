@@ -85,6 +85,9 @@ class Arena {
   bool set_mode(int p_fighter, ControlMode p_mode, std::string* r_error);
 
   void gather(int p_fighter, RawState* r_state) const;
+  // Why a fighter's controller gave up during a tick (e.g. its policy failed and it went passive);
+  // taking it clears it.
+  std::string take_fighter_error(int p_fighter);
   // Advances p_substeps physics steps; controllers run every policy_decimation() steps, on the
   // state reached so far, exactly as in training. A divergence resets the bout and is counted.
   TickStats tick(int p_substeps, std::string* r_error);
@@ -113,6 +116,7 @@ class Arena {
     std::unique_ptr<Policy> policy;
     std::unique_ptr<Puppet> puppet;
     std::vector<double> passive_ctrl;  // the stand keyframe's ctrl (or zeros)
+    std::string error;                 // set when the controller gave up during a tick
   };
   Arena() = default;
   static std::unique_ptr<Arena> from_world(std::unique_ptr<World> p_world, const std::string& p_bytes, std::string* r_error);

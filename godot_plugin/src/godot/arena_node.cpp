@@ -142,6 +142,15 @@ void AIPArena::after_tick(const TickStats& p_stats, const std::string& p_error) 
     gdx::emit_signal(owner(), gdx::StringName("bout_reset"), nullptr, 0);
     return;
   }
+  for (int f = 0; f < arena_->fighter_count(); ++f) {
+    const std::string why = arena_->take_fighter_error(f);
+    if (why.empty()) continue;
+    if (AIPFighter* node = gdx::instance_of<AIPFighter>(fighters_[size_t(f)])) {
+      node->report(why);
+    } else {
+      fail("fighter '" + arena_->layout(f).name + "': " + why);
+    }
+  }
   for (const HitEvent& h : arena_->hits()) {
     Variant args[4] = {Variant(arena_->layout(h.attacker).name), Variant(arena_->layout(h.target).name),
                        Variant(arena_->world().body_name(h.target_body)), Variant(h.speed_mps)};

@@ -49,6 +49,8 @@ class AIPFighter : public gdx::Wrapped {
   // policy and puppet; every refusal is reported and leaves the fighter passive.
   void attach(AIPArena* p_arena, int p_index);
   void follow_root();
+  // A problem found while the arena ran this fighter (reported through Godot's error output).
+  void report(const std::string& p_message) { refuse(p_message); }
 
  private:
   void apply();
