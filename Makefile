@@ -31,7 +31,7 @@ demo: setup-pictures build puppet
 	  tools/render_demo.sh out 10; \
 	fi
 
-test: build puppet
+test: setup-pictures build puppet
 	@$(PY) -m pytest tests/python -q
 
 bench: build
