@@ -102,6 +102,10 @@ def train(cfg: TrainConfig, run_dir: Path, resume: bool) -> AIPAgent:
             "started_at": time.strftime("%Y-%m-%dT%H:%M:%S"),
             "command": sys.argv,
         }
+        if cfg.ppo.bc_pretrain_iters:
+            print(f"behaviour-cloning warm start: {cfg.ppo.bc_pretrain_iters} steps", flush=True)
+            info["bc_pretrain"] = agent.pretrain_actors()
+            print(f"  final loss {info['bc_pretrain']}", flush=True)
     write_config(cfg, run_dir / "config.toml")
     atomic_write_text(json.dumps(info, indent=2) + "\n", info_path)
 

@@ -136,6 +136,31 @@ class AIPAgent:
             action = feat.ctrl_to_action(ctrl, self.env.ctrl_low[f], self.env.ctrl_high[f])
             actor.net[-1].bias.copy_(action.clamp(-0.95, 0.95).to(actor.net[-1].bias.device))
 
+    def pretrain_actors(self) -> dict[str, float]:
+        """Behaviour-cloning warm start (`ppo.bc_pretrain_iters` steps): each actor's mean action
+        regresses the normalised next-frame joint angles of the motion data. The observation
+        normalisers first take the data's statistics. Returns the final loss per fighter."""
+        p, dev = self.cfg.ppo, self.device
+        obs = self.demo.bc_obs.to(dev)
+        results = {}
+        for f, actor in enumerate(self.actors):
+            target = feat.ctrl_to_action(
+                self.demo.bc_target.to(dev),
+                self.env.ctrl_low[f].to(dev),
+                self.env.ctrl_high[f].to(dev),
+            ).clamp(-1.0, 1.0)
+            actor.obs_norm.update(obs)
+            opt = torch.optim.Adam(actor.net.parameters(), lr=p.bc_lr)
+            loss = torch.zeros(())
+            for _ in range(p.bc_pretrain_iters):
+                idx = torch.randint(len(obs), (p.bc_batch,), generator=self.gen).to(dev)
+                loss = torch.mean((actor(obs[idx]) - target[idx]) ** 2)
+                opt.zero_grad()
+                loss.backward()
+                opt.step()
+            results[f"bc/loss/{self.fighters[f]}"] = loss.item()
+        return results
+
     @property
     def disc_names(self) -> list[str]:
         return [f"int_{f}" for f in self.fighters] + ["common"]

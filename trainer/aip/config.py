@@ -105,6 +105,13 @@ class PPOConfig:
     """hidden layer widths of the centralised critic MLP (ReLU)"""
     init_stand_pose: bool = True
     """start each actor's mean action at the 'stand' keyframe's PD targets (last-layer bias)"""
+    bc_pretrain_iters: int = 0
+    """gradient steps of behaviour cloning from the motion data before RL starts (0: off): each
+    actor learns to output, as PD targets, the joint angles the data reaches one policy step later"""
+    bc_lr: float = 1e-3
+    """Adam learning rate of the behaviour-cloning warm start"""
+    bc_batch: int = 1024
+    """minibatch size of the behaviour-cloning warm start"""
     action_std: float = 0.055
     """fixed standard deviation of the Gaussian policy, in normalised action units"""
     actor_lr: float = 2e-5
@@ -378,7 +385,8 @@ def to_toml(cfg: TrainConfig) -> str:
         docs = field_docs(cls)
         lines.append(f"\n[{section_name}]")
         for f in dataclasses.fields(cls):
-            lines.append(f"# {docs.get(f.name, '')}")
+            doc = docs.get(f.name, "")
+            lines += [f"# {line.strip()}" for line in doc.splitlines() or [""]]
             lines.append(f"{f.name} = {_toml_value(getattr(getattr(cfg, section_name), f.name))}")
     return "\n".join(lines) + "\n"
 

@@ -7,7 +7,11 @@ From the two sets of `aip.motion.dataset` (or a small synthetic stand-in for tes
 - `common` real samples are self(t) | self(t+1) of every single-actor clip and of each actor of
   every pair clip, weighted by clip weight and spread evenly over the clip's transitions;
 - `interaction[f]` real samples are o_f(t) | self_f(t+1) of role f of every pair clip;
-- the reset pool holds every resampled frame (single frames, and pair frames with both actors).
+- the reset pool holds every resampled frame (single frames, and pair frames with both actors);
+- `bc_obs` / `bc_target` pair each frame's observation with the next frame's joint angles, for
+  the optional behaviour-cloning warm start of the actors (`ppo.bc_pretrain_iters`). A
+  single-actor frame is observed against a copy of itself placed face to face at
+  `BC_SINGLE_DISTANCE_M`, the way single-actor resets are placed.
 
 Everything goes through `aip.features`, the same functions the environment's states go through.
 """
@@ -22,7 +26,7 @@ import numpy as np
 import torch
 
 from aip import features as feat
-from aip.env import ArenaLayout, ResetPool
+from aip.env import ArenaLayout, ResetPool, heading_np, place
 from aip.features import RawState
 
 
@@ -36,6 +40,8 @@ class DemoData:
     single_self: torch.Tensor  # (S, self_size) self features of every single-actor frame
     pair_distance_m: np.ndarray  # (P,) root distances of the pair frames
     pair_facing_cos: np.ndarray  # (P, F) facing cosines of the pair frames
+    bc_obs: torch.Tensor  # (K, obs_size) observations of data frames (both roles, all clips)
+    bc_target: torch.Tensor  # (K, num_joints) the joint angles one policy step later
     summary: dict
 
     def sample_common(self, n: int, gen: torch.Generator) -> torch.Tensor:
@@ -77,6 +83,19 @@ class Kinematics:
         )
 
 
+# root distance at which a single-actor frame faces its mirror copy in the behaviour-cloning set
+BC_SINGLE_DISTANCE_M = 1.6
+
+
+def _facing_copy(qpos: np.ndarray, qvel: np.ndarray, distance: float):
+    """(T, 35), (T, 34) -> (T, 2, 35), (T, 2, 34): the frames, and a copy of them turned to face
+    them from `distance` ahead along their heading."""
+    yaw = heading_np(qpos[:, 3:7])
+    ahead = np.stack([np.cos(yaw), np.sin(yaw)], -1) * distance
+    opp_q, opp_v = place(qpos, qvel, np.full(len(qpos), np.pi), qpos[:, 0:2] + ahead, qpos[:, 0:2])
+    return np.stack([qpos, opp_q], 1), np.stack([qvel, opp_v], 1)
+
+
 def _resampled(clip, fps: float) -> tuple[np.ndarray, np.ndarray]:
     c = clip.resample(fps) if abs(clip.fps - fps) > 1e-9 else clip
     return c.qpos, c.qvel()
@@ -98,6 +117,7 @@ def build_demo_data(
     F = len(layout.fighters)
 
     common, common_w, single_self = [], [], []
+    bc_obs, bc_target = [], []
     pool_sq, pool_sv, pool_sw = [], [], []
     for clip, weight in single_set:
         qpos, qvel = _resampled(clip, policy_hz)
@@ -111,6 +131,14 @@ def build_demo_data(
         pool_sq.append(qpos)
         pool_sv.append(qvel)
         pool_sw.append(np.full(len(qpos), weight / len(qpos)))
+        two_q, two_v = _facing_copy(qpos, qvel, BC_SINGLE_DISTANCE_M)
+        two = kin.raw(two_q, two_v)
+        bc_obs.append(
+            feat.observation(
+                spec, RawState(*(t[:-1, 0] for t in two)), RawState(*(t[:-1, 1] for t in two))
+            )
+        )
+        bc_target.append(torch.from_numpy(qpos[1:, feat.QPOS_JOINTS_START :]).float())
 
     interaction = [[] for _ in range(F)]
     inter_w, pool_pq, pool_pv, pool_pw, distances, facings = [], [], [], [], [], []
@@ -128,6 +156,8 @@ def build_demo_data(
             interaction[f].append(feat.disc_int_input(spec, obs[:-1, f], obs[1:, f]))
             common.append(feat.disc_common_input(spec, obs[:-1, f], obs[1:, f]))
             common_w.append(torch.full((T - 1,), weight / (T - 1) / F))
+            bc_obs.append(obs[:-1, f])
+            bc_target.append(torch.from_numpy(qpos[1:, f, feat.QPOS_JOINTS_START :]).float())
         inter_w.append(torch.full((T - 1,), weight / (T - 1)))
         pool_pq.append(qpos)
         pool_pv.append(qvel)
@@ -163,6 +193,8 @@ def build_demo_data(
         single_self=torch.cat(single_self) if single_self else torch.zeros(0, spec.self_size),
         pair_distance_m=np.concatenate(distances),
         pair_facing_cos=np.concatenate(facings),
+        bc_obs=torch.cat(bc_obs),
+        bc_target=torch.cat(bc_target),
         summary={},
     )
     data.summary = {
