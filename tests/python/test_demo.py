@@ -176,3 +176,19 @@ def test_screenshot_shows_both_boxers(tmp_path):
     print(f"screenshot {shot}: std {rgb.std():.3f}, boxers at {boxes}, own-colour pixels {found}")
     for name, count in found.items():
         assert count > 150, f"the {name} boxer's colour is missing where it stands ({count} pixels in {boxes[name]})"
+
+
+# --- the editor ------------------------------------------------------------------------------
+
+
+def test_editor_opens_the_project_and_main_scene(tmp_path):
+    """What a person does first: open demo_project/ in the Godot editor. The extension loads in
+    the editor, main.tscn (with its AIPArena and AIPFighter nodes) opens, nothing is reported."""
+    project = demo_project(tmp_path, [])
+    run = run_godot(project, ["--editor", "res://scenes/main.tscn", "--quit-after", "600"],
+                    timeout_s=150)
+    detail = f"\n{run.stdout[-3000:]}\n{run.stderr[-3000:]}"
+    assert run.returncode == 0, f"Godot exited {run.returncode}{detail}"
+    assert not errors_in(run), "\n".join(errors_in(run)) + detail
+    opened = list((project / ".godot" / "editor").glob("main.tscn-folding-*.cfg"))
+    assert opened, "the editor did not open scenes/main.tscn" + detail
