@@ -1,7 +1,7 @@
 """Evaluate a training run on held-out seeds: JSON figures and PNG plots.
 
     python trainer/evaluate.py RUN_DIR [--episodes 32] [--num-envs 16] [--seed 100000] [--out DIR]
-                               [--video SECONDS]
+                               [--video SECONDS] [--policy RUN_DIR/policy_<iter>.pt]
 
 Rolls out the run's latest policy.pt (deterministic: the action means) from reference-state
 resets drawn with seeds the training never used, and a standing-still baseline (PD targets held
@@ -11,7 +11,9 @@ RUN_DIR/eval/ (or --out):
     eval.json        fall rate (per fighter), mean time standing, Frechet distance of the style
                      features (self block) to the single-actor data for policy and baseline,
                      distance / facing-angle histograms against the interaction set, attack
-                     rate, glove-contact rate, the run's last training figures
+                     rate, glove-contact rate, the run's last training figures, and time
+                     standing from the demo's start (`demo_start`: every copy at the `stand`
+                     keyframe, as the demo starts its bouts)
     curves.png       learning curves from metrics.jsonl (rewards, episode length, fall rate,
                      discriminator accuracies)
     distance.png     root distance histogram, policy vs interaction set
@@ -156,6 +158,32 @@ def rollout(agent: AIPAgent, policy, episodes: int, seed: int, contacts: bool) -
         "_self": torch.cat(self_feats).numpy(),
         "_distance": torch.cat(dist).numpy(),
         "_facing_deg": torch.cat(facing).numpy(),
+    }
+
+
+def demo_start_rollout(agent: AIPAgent, policy, seed: int, qvel_noise: float = 0.05) -> dict:
+    """Every copy starts from the `stand` keyframe (where the demo starts its bouts: both in
+    guard, on their marks) with a little velocity noise; time until the first episode end of
+    each copy (a fall, or the full episode)."""
+    env = agent.env
+    dt = agent.cfg.derived.policy_dt_s
+    raw = env.reset_to_keyframe("stand", qvel_noise, seed)
+    first_end = np.full(env.num_envs, -1)
+    fell = np.zeros(env.num_envs, dtype=bool)
+    for step in range(agent.cfg.derived.episode_steps):
+        state = env.step(policy(observations(agent.spec, raw).to(agent.device)))
+        new = state.done.numpy() & (first_end < 0)
+        first_end[new] = step + 1
+        fell[new] = state.terminated.numpy()[new].any(-1)
+        raw = state.raw
+        if (first_end >= 0).all():
+            break
+    first_end[first_end < 0] = agent.cfg.derived.episode_steps
+    return {
+        "copies": env.num_envs,
+        "mean_time_standing_s": float(first_end.mean() * dt),
+        "fall_frac": float(fell.mean()),
+        "episode_s": agent.cfg.env.episode_s,
     }
 
 
@@ -309,6 +337,7 @@ def evaluate(
     out: Path | None = None,
     contacts: bool = True,
     video_s: float = 0.0,
+    policy_path: Path | None = None,
 ) -> dict:
     run_dir = Path(run_dir)
     out = Path(out) if out else run_dir / "eval"
@@ -318,7 +347,8 @@ def evaluate(
         [f"env.num_envs={num_envs}", "disc.replay_size=1", f"run.seed={seed}"],
     )
     torch.set_num_threads(cfg.run.torch_threads)
-    payload = torch.load(run_dir / "policy.pt", map_location="cpu", weights_only=False)
+    policy_path = Path(policy_path) if policy_path else run_dir / "policy.pt"
+    payload = torch.load(policy_path, map_location="cpu", weights_only=False)
     agent = AIPAgent(cfg)
     if payload["arena_sha256"] != agent.arena_sha256:
         raise SystemExit(
@@ -329,6 +359,8 @@ def evaluate(
 
     pol = rollout(agent, policy_fn(agent), episodes, seed, contacts)
     base = rollout(agent, standing_fn(agent), episodes, seed, contacts)
+    pol["demo_start"] = demo_start_rollout(agent, policy_fn(agent), seed + 7)
+    base["demo_start"] = demo_start_rollout(agent, standing_fn(agent), seed + 7)
     data_self = agent.demo.single_self.numpy()
     if len(data_self) < 2:  # no single-actor clips: the pair actors' self blocks
         data_self = agent.demo.common[:, : agent.spec.self_size].numpy()
@@ -355,6 +387,7 @@ def evaluate(
     data_facing = np.rad2deg(np.arccos(np.clip(agent.demo.pair_facing_cos.reshape(-1), -1, 1)))
     report = {
         "run_id": payload.get("run_id", run_dir.name),
+        "policy_file": policy_path.name,
         "iteration": payload["iteration"],
         "env_steps": payload["env_steps"],
         "seed": seed,
@@ -417,6 +450,12 @@ def main() -> None:
     ap.add_argument(
         "--video", type=float, default=0.0, metavar="SECONDS", help="also write bout.gif"
     )
+    ap.add_argument(
+        "--policy",
+        type=Path,
+        default=None,
+        help="a policy file of the run (e.g. RUN_DIR/policy_001000.pt) instead of its policy.pt",
+    )
     args = ap.parse_args()
     report = evaluate(
         args.run_dir,
@@ -426,6 +465,7 @@ def main() -> None:
         args.out,
         not args.no_contacts,
         args.video,
+        args.policy,
     )
     p, b = report["policy"], report["standing_baseline"]
     print(
@@ -442,6 +482,11 @@ def main() -> None:
         "mean_facing_deg",
     ):
         print(f"{key}: policy {p[key]:.3f}  standing {b[key]:.3f}")
+    pd, bd = p["demo_start"], b["demo_start"]
+    print(
+        f"from the demo's start ({pd['copies']} copies, {pd['episode_s']:.0f} s): time standing "
+        f"policy {pd['mean_time_standing_s']:.2f} s  standing {bd['mean_time_standing_s']:.2f} s"
+    )
     print(f"interaction set: attack_time_frac {report['interaction_set']['attack_time_frac']:.3f}")
     print(f"written to {args.out or args.run_dir / 'eval'}")
 

@@ -60,7 +60,7 @@ func _process(_delta: float) -> void:
 		var blob: MeshInstance3D = pair[1]
 		var p := caster.global_position
 		var lift := clampf(p.y / 0.95, 0.2, 1.5)
-		blob.position = Vector3(p.x, 0.004, p.z)
+		blob.position = Vector3(p.x, 0.01, p.z)  # above the centre circle (top at 0.004)
 		blob.scale = Vector3.ONE * (1.15 - 0.2 * lift)
 
 

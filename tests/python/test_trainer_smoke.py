@@ -185,8 +185,28 @@ def test_evaluate_writes_report_and_plots(smoke_run):
         assert math.isfinite(report["policy"][key]), key
         assert math.isfinite(report["standing_baseline"][key]), key
     assert report["policy"]["episodes"] >= 4
+    for block in ("policy", "standing_baseline"):
+        start = report[block]["demo_start"]
+        assert start["copies"] == 4
+        assert 0 < start["mean_time_standing_s"] <= start["episode_s"]
     for name in ("eval.json", "curves.png", "distance.png", "facing.png", "summary.png"):
         assert (run_dir / "eval" / name).stat().st_size > 0, name
+
+
+def test_keyframe_reset_puts_every_copy_on_its_marks(smoke_run):
+    agent, _ = smoke_run
+    env = agent.env
+    raw = env.reset_to_keyframe("stand", qvel_noise=0.0)
+    key = env.model.key("stand").id
+    for f, fighter in enumerate(env.layout.fighters):
+        expect = torch.tensor(env.model.key_qpos[key][fighter.qpos_idx], dtype=torch.float32)
+        assert torch.allclose(raw.qpos[:, f], expect.expand_as(raw.qpos[:, f]), atol=1e-6)
+    assert float(raw.qvel.abs().max()) == 0.0
+    noisy = env.reset_to_keyframe("stand", qvel_noise=0.05, seed=3)
+    assert 0.0 < float(noisy.qvel.abs().max()) < 1.0
+    # and the copies then step on from there like any other state
+    state = env.step(torch.zeros(env.num_envs, env.num_fighters, env.act_size))
+    assert torch.isfinite(state.next_raw.qpos).all()
 
 
 def test_bench_prints_its_figures(capsys):

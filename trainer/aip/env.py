@@ -390,6 +390,25 @@ class ArenaEnv:
         self.batch.forward(ids, stage=STAGE)
         self.steps[ids] = 0
 
+    def reset_to_keyframe(
+        self, key: str, qvel_noise: float = 0.0, seed: int | None = None
+    ) -> RawState:
+        """Put every copy at the model's keyframe `key` (both fighters, and its ctrl), with
+        Gaussian joint-velocity noise of std `qvel_noise` so that deterministic policies still
+        see different bouts; the demo starts its bouts from the `stand` keyframe this way.
+        Later auto-resets draw from the reset pool as usual. Returns the raw state."""
+        model, n = self.model, self.num_envs
+        k = model.key(key).id
+        rng = np.random.default_rng(seed)
+        ids = np.arange(n)
+        self.batch.reset(ids, stage=mujoco.mjtStage.mjSTAGE_NONE)
+        self.qpos[ids] = np.tile(model.key_qpos[k], (n, 1))
+        self.qvel[ids] = rng.normal(0.0, qvel_noise, (n, model.nv)) if qvel_noise else 0.0
+        self.ctrl[ids] = np.tile(model.key_ctrl[k], (n, 1))
+        self.batch.forward(ids, stage=STAGE)
+        self.steps[ids] = 0
+        return self.gather()
+
     def reset(self, seed: int | None = None) -> EnvState:
         if seed is not None:
             self.rng = np.random.default_rng(seed)
