@@ -4,8 +4,8 @@
 #
 #   tools/render_demo.sh [OUT_DIR] [SECONDS] [SCENE] [MODE]
 #
-# The main scene is recorded in MODE (default watch: AI against AI, no menu); the screenshot is
-# the middle frame. SCENE picks another scene (e.g. res://scenes/arena_preview.tscn).
+# The main scene is recorded in MODE (default watch: AI against AI, no menu; spar: the scripted
+# player of --autoplay drives the blue puppet); the screenshot is the middle frame. SCENE picks another scene (e.g. res://scenes/arena_preview.tscn).
 # With a DISPLAY set (a desktop), the same command records on that display instead.
 set -euo pipefail
 TOP="$(cd "$(dirname "$0")/.." && pwd)"
@@ -13,6 +13,8 @@ OUT="$(mkdir -p "${1:-$TOP/out}" && cd "${1:-$TOP/out}" && pwd)"
 SECONDS_LONG="${2:-10}"
 SCENE="${3:-}"
 MODE="${4:-watch}"
+EXTRA=()
+[ "$MODE" = spar ] && EXTRA=(--autoplay)
 source "$TOP/tools/godot_env.sh"
 
 XVFB_PID=""
@@ -31,7 +33,7 @@ echo "[demo] recording ${SECONDS_LONG} s (${frames} frames) with $GODOT_BIN on $
 t0=$(date +%s)
 timeout $((SECONDS_LONG * 20 + 60)) "$GODOT_BIN" --path "$TOP/demo_project" --rendering-driver opengl3 --audio-driver Dummy \
   --write-movie "$OUT/demo.avi" --fixed-fps 30 --quit-after "$frames" ${SCENE:+"$SCENE"} \
-  -- --mode="$MODE" --screenshot="$OUT/demo.png" --screenshot-frame=$((frames / 2)) > "$OUT/demo.log" 2>&1 || {
+  -- --mode="$MODE" "${EXTRA[@]}" --screenshot="$OUT/demo.png" --screenshot-frame=$((frames / 2)) > "$OUT/demo.log" 2>&1 || {
   echo "[demo] Godot failed; the last lines of $OUT/demo.log:" >&2; tail -20 "$OUT/demo.log" >&2; exit 1; }
 grep -E "ERROR|SCRIPT ERROR" "$OUT/demo.log" >&2 || true
 [ -s "$OUT/demo.avi" ] && [ -s "$OUT/demo.png" ] || { echo "[demo] no video or screenshot was written (see $OUT/demo.log)" >&2; exit 1; }

@@ -5,6 +5,8 @@
 #   --mode=menu|watch|spar   start there (default: menu)
 #   --camera=broadcast|follow|orbit
 #   --screenshot=PATH        save a PNG of frame --screenshot-frame (default 150), keep running
+#   --autoplay               in spar mode, a scripted player drives the blue boxer through the
+#                            same input actions (steps and punches) until a key is pressed
 #   --render-scale=F         draw the 3D view at F times the window's resolution (the HUD stays
 #                            sharp); software rendering records faster with F below 1
 extends Node3D
@@ -12,6 +14,7 @@ extends Node3D
 enum Mode { MENU, WATCH, SPAR }
 const MODE_NAMES := ["menu", "watch", "spar"]
 const Bout := preload("res://scenes/bout.gd")
+const AutoPlay := preload("res://scenes/autoplay.gd")
 const PUPPET := 2
 const POLICY := 1
 
@@ -23,6 +26,8 @@ var mode := Mode.MENU
 var screenshot_path := ""
 var screenshot_frame := 150
 var frame := 0
+var autoplay_requested := false
+var autoplay: AutoPlay = null
 
 @onready var arena: AIPArena = $Arena
 @onready var red: AIPFighter = $Arena/Red
@@ -47,6 +52,8 @@ func _ready() -> void:
 			screenshot_path = arg.trim_prefix("--screenshot=")
 		elif arg.begins_with("--screenshot-frame="):
 			screenshot_frame = int(arg.trim_prefix("--screenshot-frame="))
+		elif arg == "--autoplay":
+			autoplay_requested = true
 		elif arg.begins_with("--render-scale="):
 			get_viewport().scaling_3d_scale = clampf(float(arg.trim_prefix("--render-scale=")), 0.25, 2.0)
 	if not arena.is_loaded():
@@ -57,6 +64,10 @@ func _ready() -> void:
 	if floor_mesh != null:
 		floor_mesh.visible = false
 	_simplify_geom_meshes()
+	autoplay = AutoPlay.new()
+	autoplay.name = "AutoPlay"
+	autoplay.process_mode = Node.PROCESS_MODE_PAUSABLE
+	add_child(autoplay)
 	hud.watch(bout, arena)
 	menu.chosen.connect(func(m: String) -> void: set_mode(MODE_NAMES.find(m) as Mode))
 	if camera_view in camera_rig.VIEW_NAMES:
@@ -90,6 +101,7 @@ func set_mode(p_mode: Mode) -> void:
 	player_input.fighter = blue
 	player_input.opponent = red
 	player_input.enabled = mode == Mode.SPAR
+	autoplay.enabled = autoplay_requested and mode == Mode.SPAR
 	camera_rig.player = blue if mode == Mode.SPAR else null
 	menu.visible = mode == Mode.MENU
 	hud.show_messages = mode != Mode.MENU
@@ -106,6 +118,8 @@ func _process(_delta: float) -> void:
 	hud.camera_text = "camera: %s (C)   ·   controls (H)" % camera_rig.view_name()
 	if mode == Mode.SPAR:
 		hud.camera_text += "\nyou: %s%s" % [blue.get_current_command(), "   auto-face" if player_input.auto_face else ""]
+		if autoplay.enabled:
+			hud.camera_text += "   (autoplay: press any key to take over)"
 	if screenshot_path != "" and frame == screenshot_frame:
 		_save_screenshot()
 

@@ -124,6 +124,21 @@ def test_spar_check_passed(spar_run, check):
         f"no PASS line for {check!r}\n{spar_run.stdout}\n{spar_run.stderr[-3000:]}"
 
 
+def test_autoplay_plays_every_move_of_its_script(tmp_path):
+    if not CLIPS.exists():
+        message = f"{CLIPS} missing: run `make puppet`"
+        if os.environ.get("CI"):
+            pytest.fail(message)
+        pytest.skip(message)
+    project = demo_project(tmp_path, ["test_demo_autoplay.gd"])
+    run = run_godot(project, ["--fixed-fps", "60", "--script", "res://test_demo_autoplay.gd"], timeout_s=120)
+    print(run.stdout)
+    assert_clean(run)
+    for check in ("autoplay drives the blue puppet in spar mode", "the puppet played every move of the script",
+                  "the puppet moved about the ring", "a key of the player's stops the autoplay"):
+        assert any(line.startswith("PASS " + check) for line in run.passes), run.stdout
+
+
 # --- a picture under Xvfb --------------------------------------------------------------------
 
 
