@@ -175,3 +175,20 @@ def test_lowest_point_matches_mujoco_geom_distance():
                 mujoco.mj_geomDistance(env.model, data, floor, int(g), 10.0, fromto) for g in geoms
             ]
             np.testing.assert_allclose(ours[i], ref, atol=1e-6)
+
+
+def test_keyframe_resets_start_on_the_demos_marks():
+    env, _ = make_env("env.rsi_keyframe_frac=1.0", "env.rsi_keyframe_qvel_noise=0.05", n=6)
+    state = env.reset(seed=2)
+    key = env.model.key("stand").id
+    for f, fighter in enumerate(env.layout.fighters):
+        expect = torch.tensor(env.model.key_qpos[key][fighter.qpos_idx], dtype=torch.float32)
+        assert torch.allclose(state.raw.qpos[:, f], expect.expand_as(state.raw.qpos[:, f]), atol=1e-6)
+    qvel = state.raw.qvel
+    assert 0.01 < float(qvel.std()) < 0.1  # the noise, different per copy
+    assert float((qvel[0] - qvel[1]).abs().max()) > 0.0
+    # with the default fraction 0 no reset comes from the keyframe
+    env0, _ = make_env(n=6)
+    raw0 = env0.reset(seed=2).raw
+    key_root = torch.tensor(env0.model.key_qpos[key][env0.layout.fighters[0].qpos_idx][:3])
+    assert float((raw0.qpos[:, 0, :3] - key_root.float()).abs().max()) > 1e-3

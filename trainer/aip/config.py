@@ -57,6 +57,10 @@ class EnvConfig:
     """[min, max] root distance of fighters placed face to face from the single-actor set"""
     rsi_root_height_offset_m: float = 0.0
     """added to the root height of every reference-state reset (to avoid initial floor contact)"""
+    rsi_keyframe_frac: float = 0.0
+    """fraction of resets from the arena's 'stand' keyframe (both in guard on their marks, where the demo starts its bouts)"""
+    rsi_keyframe_qvel_noise: float = 0.05
+    """std of the Gaussian joint-velocity noise of keyframe resets"""
     fall_contact_margin_m: float = 0.01
     """a non-foot geom whose lowest point is below this height touches the floor: the bout ends"""
     task_w_facing: float = 0.0

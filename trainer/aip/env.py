@@ -262,6 +262,11 @@ class ArenaEnv:
         self._geom_size = model.geom_size
         self._geom_rbound = model.geom_rbound
 
+        self._stand_key = (
+            max(mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_KEY, names.STAND_KEY), 0)
+            if model.nkey
+            else -1
+        )
         self._single_cdf = _cdf(pool.single_w)
         self._pair_cdf = _cdf(pool.pair_w)
         self.rng = np.random.default_rng(cfg.run.seed)
@@ -366,6 +371,15 @@ class ArenaEnv:
                 side = -0.5 if f == 0 else 0.5
                 xy = np.stack([np.cos(base_yaw), np.sin(base_yaw)], -1) * (side * dist)[:, None]
                 qpos[~use_pair, f], qvel[~use_pair, f] = place(sq, sv, turn, xy, sq[:, 0:2])
+        if self.cfg.env.rsi_keyframe_frac > 0 and self.model.nkey:
+            # some episodes start where the demo starts its bouts: the stand keyframe
+            use_key = rng.random(n) < self.cfg.env.rsi_keyframe_frac
+            k = int(use_key.sum())
+            key_qpos = self.model.key_qpos[self._stand_key]
+            noise = self.cfg.env.rsi_keyframe_qvel_noise
+            for f in range(F):
+                qpos[use_key, f] = key_qpos[self._qpos_idx[f]]
+                qvel[use_key, f] = rng.normal(0.0, noise, (k, qvel.shape[2]))
         qpos[:, :, 2] += self.cfg.env.rsi_root_height_offset_m
         return qpos, qvel
 
