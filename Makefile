@@ -1,5 +1,6 @@
 # AIP boxers: every target sets up what it needs first (tools/setup.sh is idempotent).
-#   make demo    set up, build, run the Godot demo (no display: record a video + screenshot)
+#   make demo    set up, build, run the Godot demo (no display: record watch and spar videos
+#                + screenshots)
 #   make test    set up, build, run every test (Python, C++ core, headless Godot)
 #   make setup | build | bench | data | train | export | assets | lint | clean
 SHELL := /bin/bash
@@ -28,7 +29,7 @@ demo: setup-pictures build puppet
 	@if [ -n "$$DISPLAY" ] && [ -z "$$CI" ]; then \
 	  source tools/godot_env.sh && "$$GODOT_BIN" --path demo_project; \
 	else \
-	  tools/render_demo.sh out 10; \
+	  tools/render_demo.sh out 10 && tools/render_demo.sh out/spar 10 "" spar; \
 	fi
 
 test: setup-pictures build puppet
