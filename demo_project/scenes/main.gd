@@ -15,6 +15,7 @@ enum Mode { MENU, WATCH, SPAR }
 const MODE_NAMES := ["menu", "watch", "spar"]
 const Bout := preload("res://scenes/bout.gd")
 const AutoPlay := preload("res://scenes/autoplay.gd")
+const ImpactFx := preload("res://scenes/impact_fx.gd")
 const PUPPET := 2
 const POLICY := 1
 
@@ -28,6 +29,7 @@ var screenshot_frame := 150
 var frame := 0
 var autoplay_requested := false
 var autoplay: AutoPlay = null
+var impact_fx: ImpactFx = null
 
 @onready var arena: AIPArena = $Arena
 @onready var red: AIPFighter = $Arena/Red
@@ -68,6 +70,11 @@ func _ready() -> void:
 	autoplay.name = "AutoPlay"
 	autoplay.process_mode = Node.PROCESS_MODE_PAUSABLE
 	add_child(autoplay)
+	impact_fx = ImpactFx.new()
+	impact_fx.name = "ImpactFx"
+	impact_fx.arena = arena
+	add_child(impact_fx)
+	bout.hit_scored.connect(impact_fx.flash)
 	hud.watch(bout, arena)
 	menu.chosen.connect(func(m: String) -> void: set_mode(MODE_NAMES.find(m) as Mode))
 	if camera_view in camera_rig.VIEW_NAMES:

@@ -15,6 +15,7 @@ var pressed: Array[String] = []
 var played := {}  # puppet commands seen as blue's current command
 var start := Vector3.ZERO
 var farthest := 0.0
+var flash: MeshInstance3D = null
 
 
 func check(ok: bool, what: String, detail: String = "") -> void:
@@ -40,6 +41,12 @@ func _physics_process(_delta: float) -> bool:
 		finish_script()
 	if ticks == TICKS + 10:
 		check(not main.autoplay.enabled, "a key of the player's stops the autoplay")
+		var before: int = main.impact_fx.active_count()
+		flash = main.impact_fx.flash("blue", "red", "red/head", 5.0)
+		check(flash != null and main.impact_fx.active_count() == before + 1,
+			"a scored hit flashes on the struck body")
+	if ticks == TICKS + 40:  # half a second later
+		check(not is_instance_valid(flash), "the flash fades out")
 		print("RESULT %d failures" % failures)
 		quit(failures)
 		return true
