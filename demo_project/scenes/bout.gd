@@ -9,6 +9,7 @@ extends Node
 signal hit_scored(attacker: String, target: String, body: String, speed: float)
 signal knocked_down(fighter: String)
 signal round_started(round_number: int)
+signal round_ended(round_number: int)
 signal fight_over(result: String)
 
 enum Phase { FIGHT, COUNT, BREAK, OVER }
@@ -103,6 +104,7 @@ func _physics_process(delta: float) -> void:
 
 
 func _end_round() -> void:
+	round_ended.emit(round_number)
 	if round_number < rounds:
 		phase = Phase.BREAK
 		count_left_s = break_length_s

@@ -16,6 +16,7 @@ const MODE_NAMES := ["menu", "watch", "spar"]
 const Bout := preload("res://scenes/bout.gd")
 const AutoPlay := preload("res://scenes/autoplay.gd")
 const ImpactFx := preload("res://scenes/impact_fx.gd")
+const SoundFx := preload("res://scenes/sound_fx.gd")
 const PUPPET := 2
 const POLICY := 1
 
@@ -30,6 +31,7 @@ var frame := 0
 var autoplay_requested := false
 var autoplay: AutoPlay = null
 var impact_fx: ImpactFx = null
+var sound_fx: SoundFx = null
 
 @onready var arena: AIPArena = $Arena
 @onready var red: AIPFighter = $Arena/Red
@@ -75,6 +77,13 @@ func _ready() -> void:
 	impact_fx.arena = arena
 	add_child(impact_fx)
 	bout.hit_scored.connect(impact_fx.flash)
+	sound_fx = SoundFx.new()
+	sound_fx.name = "SoundFx"
+	sound_fx.arena = arena
+	add_child(sound_fx)
+	bout.hit_scored.connect(sound_fx.hit)
+	bout.round_started.connect(sound_fx.ring_bell)
+	bout.round_ended.connect(sound_fx.ring_bell)
 	hud.watch(bout, arena)
 	menu.chosen.connect(func(m: String) -> void: set_mode(MODE_NAMES.find(m) as Mode))
 	if camera_view in camera_rig.VIEW_NAMES:

@@ -45,6 +45,13 @@ func _physics_process(_delta: float) -> bool:
 		flash = main.impact_fx.flash("blue", "red", "red/head", 5.0)
 		check(flash != null and main.impact_fx.active_count() == before + 1,
 			"a scored hit flashes on the struck body")
+		var sounds: Node = main.sound_fx
+		check(sounds.thud.data.size() > 4000 and sounds.bell.data.size() > 40000,
+			"the thud and the bell are synthesised", "%d and %d bytes" % [sounds.thud.data.size(), sounds.bell.data.size()])
+		check(sounds.played["bell"] >= 1, "the bell rang at the start of the round", str(sounds.played))
+		var thuds: int = sounds.played["thud"]
+		main.bout.hit_scored.emit("blue", "red", "red/head", 5.0)
+		check(sounds.played["thud"] == thuds + 1, "a scored hit plays a thud", str(sounds.played))
 	if ticks == TICKS + 40:  # half a second later
 		check(not is_instance_valid(flash), "the flash fades out")
 		print("RESULT %d failures" % failures)

@@ -136,7 +136,9 @@ def test_autoplay_plays_every_move_of_its_script(tmp_path):
     assert_clean(run)
     for check in ("autoplay drives the blue puppet in spar mode", "the puppet played every move of the script",
                   "the puppet moved about the ring", "a key of the player's stops the autoplay",
-                  "a scored hit flashes on the struck body", "the flash fades out"):
+                  "a scored hit flashes on the struck body", "the flash fades out",
+                  "the thud and the bell are synthesised", "the bell rang at the start of the round",
+                  "a scored hit plays a thud"):
         assert any(line.startswith("PASS " + check) for line in run.passes), run.stdout
 
 
