@@ -276,15 +276,17 @@ def plot_all(out: Path, report: dict, pol: dict, base: dict, demo, rows: list[di
         np.linspace(0, 180, 37),
     )
 
-    fig, axes = plt.subplots(1, 3, figsize=(10, 3.2))
+    fig, axes = plt.subplots(1, 4, figsize=(13, 3.2))
     for ax, key, title in zip(
         axes,
-        ("fall_rate", "mean_time_standing_s", "frechet_style"),
-        ("fall rate", "time standing (s)", "Frechet distance (style)"),
+        ("fall_rate", "mean_time_standing_s", "demo_start", "frechet_style"),
+        ("fall rate", "time standing (s)", "time standing from the demo's start (s)", "Frechet distance (style)"),
     ):
         vals = [report["policy"][key], report["standing_baseline"][key]]
+        if key == "demo_start":
+            vals = [v["mean_time_standing_s"] for v in vals]
         ax.bar(["policy", "standing"], vals, color=["tab:blue", "tab:gray"])
-        ax.set_title(title)
+        ax.set_title(title, fontsize=9)
     fig.tight_layout()
     fig.savefig(out / "summary.png", dpi=100)
     plt.close(fig)

@@ -75,7 +75,8 @@ func _process(delta: float) -> void:
 
 func _pair_center() -> Vector3:
 	var c := (red.global_position + blue.global_position) / 2
-	return Vector3(c.x, clampf(c.y, 0.6, 1.2), c.z)
+	# a boxer down does not pull the view onto the canvas (the other one's head stays in frame)
+	return Vector3(c.x, clampf(c.y, 0.85, 1.2), c.z)
 
 
 ## Moves the camera a fraction `blend` of the way to where the current view wants it.
@@ -89,7 +90,7 @@ func _place(blend: float) -> void:
 		View.BROADCAST:
 			eye = broadcast_position
 			# Zoom with the distance between the boxers so that both stay in frame.
-			camera.fov = lerpf(camera.fov, clampf(28.0 + separation * 9.0, 30.0, 60.0), blend)
+			camera.fov = lerpf(camera.fov, clampf(28.0 + separation * 9.0, 34.0, 60.0), blend)
 		View.FOLLOW:
 			camera.fov = lerpf(camera.fov, 55.0, blend)
 			if player != null:
