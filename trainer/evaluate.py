@@ -1,11 +1,13 @@
 """Evaluate a training run on held-out seeds: JSON figures and PNG plots.
 
-    python trainer/evaluate.py RUN_DIR [--episodes 32] [--num-envs 16] [--seed 100000] [--out DIR]
+    python trainer/evaluate.py RUN_DIR [--episodes 32] [--seed 100000] [--out DIR]
                                [--video SECONDS] [--policy RUN_DIR/policy_<iter>.pt]
 
 Rolls out the run's latest policy.pt (deterministic: the action means) from reference-state
-resets drawn with seeds the training never used, and a standing-still baseline (PD targets held
-at the guard pose of the `stand` keyframe) from the same resets, for scale. Writes to
+resets drawn with seeds the training never used, one arena copy per episode, for one episode
+length (fall rate and time standing from each copy's first episode), and a standing-still
+baseline (PD targets held at the guard pose of the `stand` keyframe) from the same resets, for
+scale. Writes to
 RUN_DIR/eval/ (or --out):
 
     eval.json        fall rate (per fighter), mean time standing, Frechet distance of the style
@@ -109,18 +111,21 @@ def glove_contacts(env, data: mujoco.MjData) -> np.ndarray:
 
 
 @torch.no_grad()
-def rollout(agent: AIPAgent, policy, episodes: int, seed: int, contacts: bool) -> dict:
-    """Run until `episodes` episodes have ended (or 4 episode lengths of steps have passed)."""
+def rollout(agent: AIPAgent, policy, seed: int, contacts: bool) -> dict:
+    """One episode length of steps from a reset of every copy. Fall rate and time standing come
+    from each copy's first episode (a fall, or the full episode): one unbiased sample per copy.
+    The style, distance, facing, attack and contact figures use every step, including those of
+    the episodes that started after a fall."""
     env, spec = agent.env, agent.spec
     raw = env.reset(seed=seed).raw
     data = mujoco.MjData(env.model)
-    ended_len, ended_fell = [], []
+    first_len = np.full(env.num_envs, -1)
+    first_fell = np.zeros((env.num_envs, env.num_fighters), dtype=bool)
     self_feats, dist, facing, contact, attack_onsets, attack_steps = [], [], [], [], 0, 0
     attacking = torch.zeros(env.num_envs, env.num_fighters, 2, dtype=torch.bool)
-    steps = 0
     dt = agent.cfg.derived.policy_dt_s
-    max_steps = 4 * agent.cfg.derived.episode_steps
-    while len(ended_len) < episodes and steps < max_steps:
+    steps = agent.cfg.derived.episode_steps
+    for _ in range(steps):
         obs = observations(spec, raw)
         state = env.step(policy(obs.to(agent.device)))
         nxt = state.next_raw
@@ -136,22 +141,22 @@ def rollout(agent: AIPAgent, policy, episodes: int, seed: int, contacts: bool) -
         attacking = now
         if contacts:
             contact.append(glove_contacts(env, data))
-        for i in state.done.nonzero().flatten().tolist():
-            ended_len.append(int(state.episode_steps[i]) * dt)
-            ended_fell.append(state.terminated[i].numpy().copy())
+        new = state.done.numpy() & (first_len < 0)
+        first_len[new] = state.episode_steps.numpy()[new]
+        first_fell[new] = state.terminated.numpy()[new]
         raw = state.raw
-        steps += 1
+    first_len[first_len < 0] = steps  # still up (the last step truncates every first episode)
+    fell = first_fell
+    ended_len = list(first_len * dt)
     fighter_seconds = steps * env.num_envs * env.num_fighters * dt
-    fell = np.array(ended_fell) if ended_fell else np.zeros((0, env.num_fighters), dtype=bool)
     return {
-        "episodes": len(ended_len),
+        "episodes": int(env.num_envs),
         "steps": steps,
-        "fall_rate": float(fell.any(-1).mean()) if len(fell) else float("nan"),
+        "fall_rate": float(fell.any(-1).mean()),
         "fall_rate_per_fighter": {
-            n: float(fell[:, f].mean()) if len(fell) else float("nan")
-            for f, n in enumerate(agent.fighters)
+            n: float(fell[:, f].mean()) for f, n in enumerate(agent.fighters)
         },
-        "mean_time_standing_s": float(np.mean(ended_len)) if ended_len else steps * dt,
+        "mean_time_standing_s": float(np.mean(ended_len)),
         "attack_rate_per_min": attack_onsets / fighter_seconds * 60.0,
         "attack_time_frac": attack_steps * dt / fighter_seconds,
         "glove_contact_rate": float(np.mean(np.concatenate(contact))) if contact else float("nan"),
@@ -334,7 +339,6 @@ def plot_all(out: Path, report: dict, pol: dict, base: dict, demo, rows: list[di
 def evaluate(
     run_dir: Path,
     episodes: int,
-    num_envs: int,
     seed: int,
     out: Path | None = None,
     contacts: bool = True,
@@ -346,7 +350,7 @@ def evaluate(
     out.mkdir(parents=True, exist_ok=True)
     cfg = load_config(
         run_dir / "config.toml",
-        [f"env.num_envs={num_envs}", "disc.replay_size=1", f"run.seed={seed}"],
+        [f"env.num_envs={episodes}", "disc.replay_size=1", f"run.seed={seed}"],
     )
     torch.set_num_threads(cfg.run.torch_threads)
     policy_path = Path(policy_path) if policy_path else run_dir / "policy.pt"
@@ -359,8 +363,8 @@ def evaluate(
     for actor, state in zip(agent.actors, payload["actors"]):
         actor.load_state_dict(state)
 
-    pol = rollout(agent, policy_fn(agent), episodes, seed, contacts)
-    base = rollout(agent, standing_fn(agent), episodes, seed, contacts)
+    pol = rollout(agent, policy_fn(agent), seed, contacts)
+    base = rollout(agent, standing_fn(agent), seed, contacts)
     pol["demo_start"] = demo_start_rollout(agent, policy_fn(agent), seed + 7)
     base["demo_start"] = demo_start_rollout(agent, standing_fn(agent), seed + 7)
     data_self = agent.demo.single_self.numpy()
@@ -440,8 +444,12 @@ def main() -> None:
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
     ap.add_argument("run_dir", type=Path)
-    ap.add_argument("--episodes", type=int, default=32, help="episodes to finish (per policy)")
-    ap.add_argument("--num-envs", type=int, default=16)
+    ap.add_argument(
+        "--episodes",
+        type=int,
+        default=32,
+        help="arena copies, each rolled out for one episode length (per policy)",
+    )
     ap.add_argument(
         "--seed", type=int, default=100_000, help="reset seed, away from training seeds"
     )
@@ -462,7 +470,6 @@ def main() -> None:
     report = evaluate(
         args.run_dir,
         args.episodes,
-        args.num_envs,
         args.seed,
         args.out,
         not args.no_contacts,

@@ -174,7 +174,7 @@ def test_evaluate_writes_report_and_plots(smoke_run):
     import evaluate
 
     _, run_dir = smoke_run
-    report = evaluate.evaluate(run_dir, episodes=4, num_envs=4, seed=100_000)
+    report = evaluate.evaluate(run_dir, episodes=4, seed=100_000)
     for key in (
         "fall_rate",
         "mean_time_standing_s",
@@ -184,7 +184,10 @@ def test_evaluate_writes_report_and_plots(smoke_run):
     ):
         assert math.isfinite(report["policy"][key]), key
         assert math.isfinite(report["standing_baseline"][key]), key
-    assert report["policy"]["episodes"] >= 4
+    assert report["policy"]["episodes"] == 4
+    # one first episode per copy, each at most one episode length
+    episode_s = report["policy"]["demo_start"]["episode_s"]
+    assert 0 < report["policy"]["mean_time_standing_s"] <= episode_s
     for block in ("policy", "standing_baseline"):
         start = report[block]["demo_start"]
         assert start["copies"] == 4
