@@ -6,6 +6,7 @@ policies, puppet clips and scenes linked) with a GDScript driver from tests/godo
 
 from __future__ import annotations
 
+import json
 import os
 import re
 import shutil
@@ -73,14 +74,20 @@ def test_watch_mode_runs_600_frames_without_errors(watch_run):
 
 
 def test_watch_mode_reports_standing_time(watch_run):
-    # The shipped policies come from a tiny smoke run: they fall fast. The scene must keep going
-    # and reset its bouts; how long they stood is reported, not required.
+    # The scene must keep going and reset its bouts after every knockdown.
     stand = [line for line in watch_run.stdout.splitlines() if line.startswith("STAND ")]
     assert stand, watch_run.stdout
     fields = dict(item.split("=", 1) for item in re.findall(r"\w+=(?:\[[^\]]*\]|\{[^}]*\}|\S+)", stand[0]))
     falls, bouts = int(fields["falls"]), int(fields["bouts"])
     print(f"both boxers stood at most {fields['longest_s']} s; {falls} falls, {bouts} bouts in 10 s")
     assert falls == 0 or bouts >= 2, "a knockdown must reset the bout"
+    # The shipped policies' evaluation from the demo's start (the stand keyframe, the state every
+    # bout starts from): when no evaluated copy fell within its episode, none may fall here.
+    report = json.loads((DEMO / "policies" / "evaluation.json").read_text())
+    start = report["policy"]["demo_start"]
+    if start["fall_frac"] == 0.0 and start["episode_s"] >= 10.0:
+        assert falls == 0, (f"the shipped policies stood {start['episode_s']} s from the demo's start in "
+                            f"evaluation, but fell in the 10 s watch test:\n{watch_run.stdout}")
 
 
 def test_reset_and_pause_actions(watch_run):

@@ -26,3 +26,20 @@ def test_gdextension_names_built_libraries():
     assert 'compatibility_minimum = "4.6"' in text
     for lib in ("libmujoco.so.4.0.1", "libonnxruntime.so.1", "libaip.linux.template_debug.x86_64.so"):
         assert lib in text
+
+
+def test_shipped_policies_come_with_their_evaluation():
+    """demo_project/policies/evaluation.json is trainer/evaluate.py's report of the very
+    snapshot the ONNX models were exported from (the demo's tests rely on its figures)."""
+    import json
+
+    import onnx
+
+    policies = REPO / "demo_project" / "policies"
+    report = json.loads((policies / "evaluation.json").read_text())
+    for fighter in ("red", "blue"):
+        meta = {p.key: p.value for p in onnx.load(str(policies / f"{fighter}.onnx")).metadata_props}
+        assert meta["aip/run_id"] == report["run_id"], fighter
+        assert int(meta["aip/iteration"]) == report["iteration"], fighter
+    start = report["policy"]["demo_start"]
+    assert 0 < start["mean_time_standing_s"] <= start["episode_s"]
