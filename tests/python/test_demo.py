@@ -53,15 +53,36 @@ def assert_clean(run: GodotRun) -> None:
     assert not errors_in(run), "\n".join(errors_in(run)) + detail
 
 
+def assert_passed(run: GodotRun, *checks: str) -> None:
+    """Each check printed a PASS line."""
+    for check in checks:
+        assert any(line.startswith("PASS " + check) for line in run.passes), \
+            f"no PASS line for {check!r}\n{run.stdout}\n{run.stderr[-3000:]}"
+
+
+def run_test_script(root: Path, script: str, timeout_s: float = 90) -> GodotRun:
+    """Run tests/godot/<script> in a fresh copy of the demo project (60 Hz fixed frames)."""
+    project = demo_project(root, [script])
+    run = run_godot(project, ["--fixed-fps", "60", "--script", f"res://{script}"], timeout_s=timeout_s)
+    print(run.stdout)
+    return run
+
+
+def require_puppet_clips() -> None:
+    """Spar mode needs the puppet clips (`make puppet`); CI must have them, elsewhere skip."""
+    if not CLIPS.exists():
+        message = f"{CLIPS} missing: run `make data` and `.venv/bin/python -m aip.motion puppet -o {CLIPS.relative_to(REPO)}`"
+        if os.environ.get("CI"):
+            pytest.fail(message)
+        pytest.skip(message)
+
+
 # --- watch mode ----------------------------------------------------------------------------
 
 
 @pytest.fixture(scope="module")
 def watch_run(tmp_path_factory) -> GodotRun:
-    project = demo_project(tmp_path_factory.mktemp("demo_watch"), ["test_demo_watch.gd"])
-    run = run_godot(project, ["--fixed-fps", "60", "--script", "res://test_demo_watch.gd"], timeout_s=90)
-    print(run.stdout)
-    return run
+    return run_test_script(tmp_path_factory.mktemp("demo_watch"), "test_demo_watch.gd")
 
 
 def test_watch_mode_runs_600_frames_without_errors(watch_run):
@@ -70,7 +91,7 @@ def test_watch_mode_runs_600_frames_without_errors(watch_run):
         if check == "both":
             assert sum(line.startswith("PASS ") and "runs its shipped policy" in line for line in watch_run.passes) == 2
         else:
-            assert any(line.startswith("PASS " + check) for line in watch_run.passes), watch_run.stdout
+            assert_passed(watch_run, check)
 
 
 def test_watch_mode_reports_standing_time(watch_run):
@@ -91,9 +112,8 @@ def test_watch_mode_reports_standing_time(watch_run):
 
 
 def test_reset_and_pause_actions(watch_run):
-    for check in ("the reset_bout action resets the bout", "the pause action stops the simulation",
-                  "pausing again resumes it"):
-        assert any(line.startswith("PASS " + check) for line in watch_run.passes), watch_run.stdout
+    assert_passed(watch_run, "the reset_bout action resets the bout", "the pause action stops the simulation",
+                  "pausing again resumes it")
 
 
 # --- spar mode -----------------------------------------------------------------------------
@@ -101,15 +121,8 @@ def test_reset_and_pause_actions(watch_run):
 
 @pytest.fixture(scope="module")
 def spar_run(tmp_path_factory) -> GodotRun:
-    if not CLIPS.exists():
-        message = f"{CLIPS} missing: run `make data` and `.venv/bin/python -m aip.motion puppet -o {CLIPS.relative_to(REPO)}`"
-        if os.environ.get("CI"):
-            pytest.fail(message)
-        pytest.skip(message)
-    project = demo_project(tmp_path_factory.mktemp("demo_spar"), ["test_demo_spar.gd"])
-    run = run_godot(project, ["--fixed-fps", "60", "--script", "res://test_demo_spar.gd"], timeout_s=90)
-    print(run.stdout)
-    return run
+    require_puppet_clips()
+    return run_test_script(tmp_path_factory.mktemp("demo_spar"), "test_demo_spar.gd")
 
 
 def test_spar_mode_runs_without_errors(spar_run):
@@ -127,26 +140,18 @@ def test_spar_mode_runs_without_errors(spar_run):
     "the red AI moves differently when the puppet steps",
 ])
 def test_spar_check_passed(spar_run, check):
-    assert any(line.startswith("PASS " + check) for line in spar_run.passes), \
-        f"no PASS line for {check!r}\n{spar_run.stdout}\n{spar_run.stderr[-3000:]}"
+    assert_passed(spar_run, check)
 
 
 def test_autoplay_plays_every_move_of_its_script(tmp_path):
-    if not CLIPS.exists():
-        message = f"{CLIPS} missing: run `make puppet`"
-        if os.environ.get("CI"):
-            pytest.fail(message)
-        pytest.skip(message)
-    project = demo_project(tmp_path, ["test_demo_autoplay.gd"])
-    run = run_godot(project, ["--fixed-fps", "60", "--script", "res://test_demo_autoplay.gd"], timeout_s=120)
-    print(run.stdout)
+    require_puppet_clips()
+    run = run_test_script(tmp_path, "test_demo_autoplay.gd", timeout_s=120)
     assert_clean(run)
-    for check in ("autoplay drives the blue puppet in spar mode", "the puppet played every move of the script",
+    assert_passed(run, "autoplay drives the blue puppet in spar mode", "the puppet played every move of the script",
                   "the puppet moved about the ring", "a key of the player's stops the autoplay",
                   "a scored hit flashes on the struck body", "the flash fades out",
                   "the thud and the bell are synthesised", "the bell rang at the start of the round",
-                  "a scored hit plays a thud"):
-        assert any(line.startswith("PASS " + check) for line in run.passes), run.stdout
+                  "a scored hit plays a thud")
 
 
 # --- a picture under Xvfb --------------------------------------------------------------------
@@ -212,8 +217,6 @@ def test_editor_opens_the_project_and_main_scene(tmp_path):
     project = demo_project(tmp_path, [])
     run = run_godot(project, ["--editor", "res://scenes/main.tscn", "--quit-after", "600"],
                     timeout_s=150)
-    detail = f"\n{run.stdout[-3000:]}\n{run.stderr[-3000:]}"
-    assert run.returncode == 0, f"Godot exited {run.returncode}{detail}"
-    assert not errors_in(run), "\n".join(errors_in(run)) + detail
+    assert_clean(run)
     opened = list((project / ".godot" / "editor").glob("main.tscn-folding-*.cfg"))
-    assert opened, "the editor did not open scenes/main.tscn" + detail
+    assert opened, f"the editor did not open scenes/main.tscn\n{run.stdout[-3000:]}"
