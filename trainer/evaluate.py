@@ -110,6 +110,27 @@ def glove_contacts(env, data: mujoco.MjData) -> np.ndarray:
 # ---------------------------------------------------------------------------------------------
 
 
+class FirstEpisodes:
+    """Each copy's first episode: its length in policy steps and which fighters fell in it.
+    A copy still up after `steps` counts as lasting the full episode."""
+
+    def __init__(self, copies: int, fighters: int, steps: int):
+        self.steps = steps
+        self.length = np.full(copies, -1)
+        self.fell = np.zeros((copies, fighters), dtype=bool)
+
+    def record(self, state) -> None:
+        new = state.done.numpy() & (self.length < 0)
+        self.length[new] = state.episode_steps.numpy()[new]
+        self.fell[new] = state.terminated.numpy()[new]
+
+    def all_ended(self) -> bool:
+        return bool((self.length >= 0).all())
+
+    def lengths(self) -> np.ndarray:
+        return np.where(self.length < 0, self.steps, self.length)
+
+
 @torch.no_grad()
 def rollout(agent: AIPAgent, policy, seed: int, contacts: bool) -> dict:
     """One episode length of steps from a reset of every copy. Fall rate and time standing come
@@ -119,12 +140,11 @@ def rollout(agent: AIPAgent, policy, seed: int, contacts: bool) -> dict:
     env, spec = agent.env, agent.spec
     raw = env.reset(seed=seed).raw
     data = mujoco.MjData(env.model)
-    first_len = np.full(env.num_envs, -1)
-    first_fell = np.zeros((env.num_envs, env.num_fighters), dtype=bool)
     self_feats, dist, facing, contact, attack_onsets, attack_steps = [], [], [], [], 0, 0
     attacking = torch.zeros(env.num_envs, env.num_fighters, 2, dtype=torch.bool)
     dt = agent.cfg.derived.policy_dt_s
     steps = agent.cfg.derived.episode_steps
+    first = FirstEpisodes(env.num_envs, env.num_fighters, steps)
     for _ in range(steps):
         obs = observations(spec, raw)
         state = env.step(policy(obs.to(agent.device)))
@@ -141,13 +161,9 @@ def rollout(agent: AIPAgent, policy, seed: int, contacts: bool) -> dict:
         attacking = now
         if contacts:
             contact.append(glove_contacts(env, data))
-        new = state.done.numpy() & (first_len < 0)
-        first_len[new] = state.episode_steps.numpy()[new]
-        first_fell[new] = state.terminated.numpy()[new]
+        first.record(state)
         raw = state.raw
-    first_len[first_len < 0] = steps  # still up (the last step truncates every first episode)
-    fell = first_fell
-    ended_len = list(first_len * dt)
+    fell = first.fell
     fighter_seconds = steps * env.num_envs * env.num_fighters * dt
     return {
         "episodes": int(env.num_envs),
@@ -156,7 +172,7 @@ def rollout(agent: AIPAgent, policy, seed: int, contacts: bool) -> dict:
         "fall_rate_per_fighter": {
             n: float(fell[:, f].mean()) for f, n in enumerate(agent.fighters)
         },
-        "mean_time_standing_s": float(np.mean(ended_len)),
+        "mean_time_standing_s": float(first.lengths().mean() * dt),
         "attack_rate_per_min": attack_onsets / fighter_seconds * 60.0,
         "attack_time_frac": attack_steps * dt / fighter_seconds,
         "glove_contact_rate": float(np.mean(np.concatenate(contact))) if contact else float("nan"),
@@ -173,21 +189,17 @@ def demo_start_rollout(agent: AIPAgent, policy, seed: int, qvel_noise: float = 0
     env = agent.env
     dt = agent.cfg.derived.policy_dt_s
     raw = env.reset_to_keyframe("stand", qvel_noise, seed)
-    first_end = np.full(env.num_envs, -1)
-    fell = np.zeros(env.num_envs, dtype=bool)
-    for step in range(agent.cfg.derived.episode_steps):
+    first = FirstEpisodes(env.num_envs, env.num_fighters, agent.cfg.derived.episode_steps)
+    for _ in range(first.steps):
         state = env.step(policy(observations(agent.spec, raw).to(agent.device)))
-        new = state.done.numpy() & (first_end < 0)
-        first_end[new] = step + 1
-        fell[new] = state.terminated.numpy()[new].any(-1)
+        first.record(state)
         raw = state.raw
-        if (first_end >= 0).all():
+        if first.all_ended():
             break
-    first_end[first_end < 0] = agent.cfg.derived.episode_steps
     return {
         "copies": env.num_envs,
-        "mean_time_standing_s": float(first_end.mean() * dt),
-        "fall_frac": float(fell.mean()),
+        "mean_time_standing_s": float(first.lengths().mean() * dt),
+        "fall_frac": float(first.fell.any(-1).mean()),
         "episode_s": agent.cfg.env.episode_s,
     }
 
