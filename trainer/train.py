@@ -2,6 +2,7 @@
 
     python trainer/train.py --config trainer/configs/<name>.toml [--set key=value ...]
     python trainer/train.py --resume runs/<name>-<timestamp> [--set run.iterations=N]
+    python trainer/train.py --config trainer/configs/<name>.toml --init-from runs/<run>/checkpoint.pt
 
 A run folder runs/<name>-<timestamp>/ holds:
     config.toml      the resolved config (every field, with its doc)
@@ -15,6 +16,11 @@ A run folder runs/<name>-<timestamp>/ holds:
 A resumed run continues from its last checkpoint with the RNG states, optimisers, replay
 buffers, normalisers and simulator state it had: N iterations straight and N/2 + resume + N/2
 give the same weights. On resume only `run.*` fields may be changed with --set.
+
+--init-from starts a new run from another run's networks, normalisers, discriminators and
+replay buffers (fine-tuning: the config may add task terms or change step sizes, not network
+sizes or the arena); optimisers, simulator state and counters start fresh, and run.json records
+which checkpoint it came from.
 """
 
 from __future__ import annotations
@@ -47,9 +53,18 @@ def parse_args(argv=None) -> argparse.Namespace:
     ap.add_argument(
         "--resume", metavar="RUN_DIR", help="continue the run in RUN_DIR from its checkpoint"
     )
+    ap.add_argument(
+        "--init-from",
+        metavar="CHECKPOINT",
+        help="new run (--config) starting from the networks of another run's checkpoint.pt",
+    )
     args = ap.parse_args(argv)
     if bool(args.config) == bool(args.resume):
         ap.error("give exactly one of --config or --resume")
+    if args.init_from and not args.config:
+        ap.error("--init-from starts a new run: give it with --config, not --resume")
+    if args.init_from and not Path(args.init_from).is_file():
+        ap.error(f"--init-from {args.init_from}: no such file")
     return args
 
 
@@ -77,7 +92,9 @@ def save_checkpoint(agent: AIPAgent, run_dir: Path) -> None:
     atomic_save(state, run_dir / "checkpoint.pt")
 
 
-def train(cfg: TrainConfig, run_dir: Path, resume: bool) -> AIPAgent:
+def train(
+    cfg: TrainConfig, run_dir: Path, resume: bool, init_from: str | None = None
+) -> AIPAgent:
     torch.set_num_threads(cfg.run.torch_threads)
     agent = AIPAgent(cfg)
     agent.run_id = run_dir.name
@@ -102,7 +119,16 @@ def train(cfg: TrainConfig, run_dir: Path, resume: bool) -> AIPAgent:
             "started_at": time.strftime("%Y-%m-%dT%H:%M:%S"),
             "command": sys.argv,
         }
-        if cfg.ppo.bc_pretrain_iters:
+        if init_from:
+            source = torch.load(init_from, map_location="cpu", weights_only=False)
+            info["init_from"] = {"checkpoint": str(init_from), **agent.load_weights(source)}
+            del source
+            print(
+                f"networks from {init_from} (run {info['init_from']['run_id']}, "
+                f"iteration {info['init_from']['iteration']})",
+                flush=True,
+            )
+        elif cfg.ppo.bc_pretrain_iters:
             print(f"behaviour-cloning warm start: {cfg.ppo.bc_pretrain_iters} steps", flush=True)
             info["bc_pretrain"] = agent.pretrain_actors()
             print(f"  final loss {info['bc_pretrain']}", flush=True)
@@ -130,7 +156,7 @@ def main(argv=None) -> None:
     args = parse_args(argv)
     cfg, run_dir, resume = resolve(args)
     print(f"run dir: {run_dir}", flush=True)
-    train(cfg, run_dir, resume)
+    train(cfg, run_dir, resume, args.init_from)
 
 
 if __name__ == "__main__":

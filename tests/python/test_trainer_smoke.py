@@ -170,6 +170,46 @@ def test_resume_refuses_changed_method(tmp_path):
         train.main(["--resume", str(run_dir), "--set", "ppo.gamma=0.5"])
 
 
+def test_init_from_starts_a_new_run_from_another_runs_networks(smoke_run, tmp_path):
+    """Fine-tuning: a new config (task terms added) starts from the smoke run's weights, with
+    fresh counters and its origin in run.json."""
+    from aip.agent import AIPAgent
+
+    agent, src_dir = smoke_run
+    source = torch.load(src_dir / "checkpoint.pt", weights_only=False)
+    over = smoke_overrides(tmp_path, 2) + ["env.task_w_strike=0.5", "env.task_w_hit=1.0"]
+    cfg = load_config(SMOKE, over)
+    fresh = AIPAgent(cfg)
+    origin = fresh.load_weights(source)
+    assert origin["iteration"] == agent.iteration == 40 and origin["run_id"] == agent.run_id
+    obs = torch.randn(5, agent.spec.obs_size)
+    for a, b in zip(agent.actors, fresh.actors):
+        assert torch.equal(a.dist(obs).mean, b.dist(obs).mean)
+    for name, value in fresh.critic.state_dict().items():
+        assert torch.equal(value, source["critic"][name]), f"critic.{name} not loaded"
+    assert len(fresh.replay_common) == len(agent.replay_common) > 0
+
+    run_dir = tmp_path / "tuned"
+    run_dir.mkdir()
+    tuned = train.train(cfg, run_dir, resume=False, init_from=str(src_dir / "checkpoint.pt"))
+    info = json.loads((run_dir / "run.json").read_text())
+    assert info["init_from"]["iteration"] == 40
+    assert info["init_from"]["checkpoint"] == str(src_dir / "checkpoint.pt")
+    assert tuned.iteration == 2 and tuned.env_steps == 2 * cfg.env.num_envs * cfg.ppo.horizon_steps
+    rows = read_metrics(run_dir)
+    assert len(rows) == 2 and all(math.isfinite(r["reward/total/red"]) for r in rows)
+    assert any(r["reward/task/red"] > 0 for r in rows), "the strike term must reach the reward"
+
+
+def test_init_from_refuses_other_network_sizes(smoke_run, tmp_path):
+    _, src_dir = smoke_run
+    cfg = load_config(SMOKE, smoke_overrides(tmp_path, 1) + ["ppo.actor_hidden=[16]"])
+    run_dir = tmp_path / "other"
+    run_dir.mkdir()
+    with pytest.raises(ValueError, match="actor red does not fit"):
+        train.train(cfg, run_dir, resume=False, init_from=str(src_dir / "checkpoint.pt"))
+
+
 def test_evaluate_writes_report_and_plots(smoke_run):
     import evaluate
 

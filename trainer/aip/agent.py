@@ -516,6 +516,49 @@ class AIPAgent:
         torch.set_rng_state(state["rng"]["torch"])
         np.random.set_state(state["rng"]["numpy"])
 
+    def load_weights(self, state: dict) -> dict:
+        """Start from another run's networks: actors (with their observation normalisers),
+        critic, value normaliser, discriminators and their replay buffers, from a checkpoint of
+        the same arena and network sizes. Optimisers, simulator, RNG and counters stay fresh, so
+        the config may differ in anything else (e.g. task terms added for fine-tuning). Returns
+        where the weights came from (for run.json)."""
+        if state.get("format") != CHECKPOINT_FORMAT:
+            raise ValueError(
+                f"not an AIP checkpoint: format {state.get('format')!r}, expected {CHECKPOINT_FORMAT!r}"
+            )
+        if state["arena_sha256"] != self.arena_sha256:
+            raise ValueError(
+                f"the checkpoint was trained on arena {state['arena_sha256'][:12]}, this arena is {self.arena_sha256[:12]}"
+            )
+        parts = [
+            *(("actor " + n, m, s) for n, m, s in zip(self.fighters, self.actors, state["actors"])),
+            ("critic", self.critic, state["critic"]),
+            ("value normaliser", self.value_norm, state["value_norm"]),
+            *(
+                ("interaction discriminator " + n, m, s)
+                for n, m, s in zip(self.fighters, self.disc_int, state["disc_int"])
+            ),
+            ("motion prior", self.disc_common, state["disc_common"]),
+        ]
+        for what, module, s in parts:
+            try:
+                module.load_state_dict(s)
+            except RuntimeError as err:
+                first = str(err).strip().splitlines()
+                raise ValueError(
+                    f"the checkpoint's {what} does not fit this config's "
+                    f"(network sizes must match): {' '.join(first[:3])}"
+                ) from None
+        for r, s in zip([*self.replay_int, self.replay_common], [*state["replay_int"], state["replay_common"]]):
+            if s["count"] <= r.capacity:
+                r.load_state_dict(s)
+        return {
+            "run_id": state.get("run_id"),
+            "iteration": int(state["iteration"]),
+            "env_steps": int(state["env_steps"]),
+            "config_hash": state.get("config_hash"),
+        }
+
     def policy_payload(self) -> dict:
         """Everything the exporter needs, and nothing to train with (small)."""
         L = self.env.layout

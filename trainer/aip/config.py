@@ -69,6 +69,18 @@ class EnvConfig:
     """weight of the optional task term: exp(-(d - task_distance_m)^2 / 0.25) of root distance"""
     task_distance_m: float = 1.2
     """preferred root distance of the distance task term"""
+    task_w_strike: float = 0.0
+    """weight of the optional strike term: a glove's speed toward the opponent's head relative to the own root, over task_strike_speed_m_s (at most 1), faded beyond task_strike_reach_m (aip.strikes)"""
+    task_strike_speed_m_s: float = 4.0
+    """glove speed at which the strike term saturates"""
+    task_strike_reach_m: float = 0.8
+    """glove-to-head distance beyond which the strike term fades (Gaussian, 0.3 m)"""
+    task_w_hit: float = 0.0
+    """weight of the optional hit term: 1 in a step where a glove of the fighter lands on the opponent's head or torso (aip.strikes)"""
+    task_w_hit_taken: float = 0.0
+    """weight of the optional penalty for a hit taken"""
+    hit_speed_m_s: float = 2.0
+    """closing speed above which a glove touching head or torso is a hit (the demo's Bout.hit_speed_mps)"""
     data_source: str = "dataset"
     """'dataset': aip.motion.dataset sets (built if the cache is empty); 'synthetic': made-up clips"""
 

@@ -40,6 +40,7 @@ import numpy as np
 import torch
 
 from aip import features as feat
+from aip import strikes
 from aip.config import TrainConfig
 from aip.features import FeatureSpec, RawState
 from aip.motion import rotations as rot
@@ -71,6 +72,7 @@ class FighterIds:
     ctrl_high: np.ndarray  # (A,)
     fall_geom_ids: np.ndarray  # geoms of the non-foot bodies
     glove_geom_ids: np.ndarray  # geoms named in names.GLOVE_GEOMS (may be empty)
+    target_geom_ids: np.ndarray  # geoms named in names.TARGET_GEOMS (may be empty)
 
 
 @dataclass(frozen=True)
@@ -107,6 +109,8 @@ class ArenaLayout:
             )
             gloves = [names.prefixed(f, g) for g in getattr(names, "GLOVE_GEOMS", ())]
             glove_ids = np.array([lookup("geom", g) for g in gloves], dtype=int)
+            targets = [names.prefixed(f, g) for g in getattr(names, "TARGET_GEOMS", ())]
+            target_ids = np.array([lookup("geom", g) for g in targets], dtype=int)
             lo, hi = model.actuator_ctrlrange[act_ids].T
             fighters.append(
                 FighterIds(
@@ -119,6 +123,7 @@ class ArenaLayout:
                     hi.copy(),
                     fall_geoms,
                     glove_ids,
+                    target_ids,
                 )
             )
         spec = FeatureSpec(
@@ -215,6 +220,7 @@ class EnvState:
     truncated: torch.Tensor
     episode_steps: torch.Tensor
     sim_failed: torch.Tensor
+    hits: torch.Tensor | None = None  # (n, F) bool: fighter f landed a hit (aip.strikes) this step
 
 
 class ArenaEnv:
@@ -262,6 +268,7 @@ class ArenaEnv:
         self._geom_size = model.geom_size
         self._geom_rbound = model.geom_rbound
 
+        self._init_strikes(model)
         self._stand_key = (
             max(mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_KEY, names.STAND_KEY), 0)
             if model.nkey
@@ -431,11 +438,79 @@ class ArenaEnv:
         N, F = self.num_envs, self.num_fighters
         zeros = torch.zeros(N, F)
         no = torch.zeros(N, dtype=torch.bool)
-        return EnvState(raw, raw, zeros, zeros.bool(), no, no, torch.zeros(N, dtype=torch.long), no)
+        return EnvState(
+            raw, raw, zeros, zeros.bool(), no, no, torch.zeros(N, dtype=torch.long), no, zeros.bool()
+        )
+
+    # --- strikes and hits (aip.strikes) ----------------------------------------------------
+
+    def _init_strikes(self, model: mujoco.MjModel) -> None:
+        L = self.layout.fighters
+        self._glove_geoms = np.stack([f.glove_geom_ids for f in L])  # (F, G)
+        self._target_geoms = np.stack([f.target_geom_ids for f in L])  # (F, T)
+        self._root_rows = np.array([f.body_ids[0] for f in L])
+        self.strikes_known = self._glove_geoms.size > 0 and self._target_geoms.size > 0
+        if not self.strikes_known:
+            return
+        G = mujoco.mjtGeom
+        t = self._target_geoms[0]
+        sphere, capsule = int(G.mjGEOM_SPHERE), int(G.mjGEOM_CAPSULE)
+        bad = [int(g) for g in t if int(model.geom_type[g]) not in (sphere, capsule)]
+        if bad:
+            raise ValueError(f"target geoms must be spheres or capsules, not geom(s) {bad}")
+        self.strike_geometry = strikes.StrikeGeometry(
+            glove_radius=model.geom_size[self._glove_geoms[0], 0].copy(),
+            target_radius=model.geom_size[t, 0].copy(),
+            target_half_length=np.where(
+                model.geom_type[t] == capsule, model.geom_size[t, 1], 0.0
+            ),
+        )
+        self._poses_before: strikes.GeomPoses | None = None
+
+    def geom_poses(self, ids: np.ndarray) -> strikes.GeomPoses:
+        """Glove and target poses of copies ids as they are now."""
+        gx = self.geom_xpos[ids]
+        return strikes.GeomPoses(
+            root=self.xpos[ids][:, self._root_rows],
+            glove=gx[:, self._glove_geoms],
+            target=gx[:, self._target_geoms],
+            # row-major geom_xmat: the local z axis in world is column 2 (entries 2, 5, 8)
+            target_axis=self.geom_xmat[ids][:, self._target_geoms][..., 2::3],
+        )
+
+    def _remember_poses(self, ids: np.ndarray) -> None:
+        if not self.strikes_known:
+            return
+        if self._poses_before is None:
+            self._poses_before = self.geom_poses(np.arange(self.num_envs))
+        now = self.geom_poses(ids)
+        for k in ("root", "glove", "target", "target_axis"):
+            getattr(self._poses_before, k)[ids] = getattr(now, k)
+
+    def _strike_terms(self, ids: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(strike term, hit landed, hit taken), each (n, F), for copies ids after their step."""
+        n, F = len(ids), self.num_fighters
+        if not self.strikes_known:
+            zeros = np.zeros((n, F))
+            return zeros, zeros.astype(bool), zeros.astype(bool)
+        e, dt = self.cfg.env, self.cfg.derived.policy_dt_s
+        b = self._poses_before
+        before = strikes.GeomPoses(b.root[ids], b.glove[ids], b.target[ids], b.target_axis[ids])
+        after = self.geom_poses(ids)
+        strike = (
+            strikes.strike_speed(before, after, dt, e.task_strike_speed_m_s, e.task_strike_reach_m)
+            if e.task_w_strike
+            else np.zeros((n, F))
+        )
+        landed, _ = strikes.hits(before, after, self.strike_geometry, dt, e.hit_speed_m_s)
+        return strike, landed, strikes.opponent(landed).copy()
 
     # --- task terms (default weight 0) ------------------------------------------------------
 
-    def task_reward(self, raw: RawState) -> torch.Tensor:
+    def task_reward(
+        self, raw: RawState, strike=None, landed=None, taken=None
+    ) -> torch.Tensor:
+        """(n, F) the weighted task terms; strike, landed, taken: (n, F) from _strike_terms."""
         e = self.cfg.env
         opp = swap_fighters(raw)
         r = torch.zeros(raw.qpos.shape[:2])
@@ -444,6 +519,12 @@ class ArenaEnv:
         if e.task_w_distance:
             d = feat.root_distance(raw, opp)
             r = r + e.task_w_distance * torch.exp(-((d - e.task_distance_m) ** 2) / 0.25)
+        if e.task_w_strike and strike is not None:
+            r = r + e.task_w_strike * torch.from_numpy(strike).float()
+        if e.task_w_hit and landed is not None:
+            r = r + e.task_w_hit * torch.from_numpy(landed).float()
+        if e.task_w_hit_taken and taken is not None:
+            r = r - e.task_w_hit_taken * torch.from_numpy(taken).float()
         return r
 
     # --- step -----------------------------------------------------------------------------
@@ -471,6 +552,7 @@ class ArenaEnv:
             rows[:, self._act_idx[f]] = ctrl[:, f]
         self.ctrl[ids] = rows
         warnings_before = self.batch.warning[ids][:, BAD_STATE_WARNINGS, 1].copy()
+        self._remember_poses(ids)
         if inline:
             future = Future()
             future.set_result(self._physics(ids))
@@ -514,7 +596,10 @@ class ArenaEnv:
         fell = self.fallen(ids) | failed[:, None]
         truncated = (steps >= self.episode_steps_max) & ~fell.any(-1)
         done = fell.any(-1) | truncated
-        task = self.task_reward(next_raw)
+        strike, landed, taken = self._strike_terms(ids)
+        landed &= ~failed[:, None]
+        taken &= ~failed[:, None]
+        task = self.task_reward(next_raw, strike, landed, taken)
         episode_steps = np.where(done, steps, 0)
 
         ended = ids[done]
@@ -536,6 +621,7 @@ class ArenaEnv:
             truncated=torch.from_numpy(truncated),
             episode_steps=torch.from_numpy(episode_steps),
             sim_failed=torch.from_numpy(failed),
+            hits=torch.from_numpy(landed),
         )
 
     # --- resume ---------------------------------------------------------------------------

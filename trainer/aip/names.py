@@ -63,6 +63,8 @@ KEY_BODIES: tuple[str, ...] = (HEAD_BODY, *HAND_BODIES, *FOOT_BODIES)
 
 # Geoms the other code may need by name (the glove is the striking surface).
 GLOVE_GEOMS: tuple[str, str] = ("right_glove", "left_glove")
+# What a glove may score on (the demo's bout logic and the trainer's hit term): head and torso.
+TARGET_GEOMS: tuple[str, str] = ("head", "torso")
 FOOT_GEOMS: tuple[str, str] = ("right_foot", "left_foot")
 FLOOR_GEOM = "floor"
 
