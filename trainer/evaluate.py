@@ -20,7 +20,7 @@ RUN_DIR/eval/ (or --out):
                      discriminator accuracies)
     distance.png     root distance histogram, policy vs interaction set
     facing.png       facing-angle histogram, policy vs interaction set
-    summary.png      fall rate, time standing and Frechet distance, policy vs baseline
+    summary.png      fall rate, time standing, Frechet distance, punching and hits, policy vs baseline
     bout.gif         with --video SECONDS: copy 0 rendered offscreen (MuJoCo, EGL), and
     bout_frames.png  four of its frames side by side
 """
@@ -141,6 +141,7 @@ def rollout(agent: AIPAgent, policy, seed: int, contacts: bool) -> dict:
     raw = env.reset(seed=seed).raw
     data = mujoco.MjData(env.model)
     self_feats, dist, facing, contact, attack_onsets, attack_steps = [], [], [], [], 0, 0
+    hits, hitting = 0, torch.zeros(env.num_envs, env.num_fighters, dtype=torch.bool)
     attacking = torch.zeros(env.num_envs, env.num_fighters, 2, dtype=torch.bool)
     dt = agent.cfg.derived.policy_dt_s
     steps = agent.cfg.derived.episode_steps
@@ -159,6 +160,9 @@ def rollout(agent: AIPAgent, policy, seed: int, contacts: bool) -> dict:
         attack_onsets += int((now & ~attacking).sum())
         attack_steps += int(now.any(-1).sum())
         attacking = now
+        # hits (aip.strikes, the demo's rule): rising edges of "a glove lands on head or torso"
+        hits += int((state.hits & ~hitting).sum())
+        hitting = state.hits & ~state.done[:, None]
         if contacts:
             contact.append(glove_contacts(env, data))
         first.record(state)
@@ -175,6 +179,7 @@ def rollout(agent: AIPAgent, policy, seed: int, contacts: bool) -> dict:
         "mean_time_standing_s": float(first.lengths().mean() * dt),
         "attack_rate_per_min": attack_onsets / fighter_seconds * 60.0,
         "attack_time_frac": attack_steps * dt / fighter_seconds,
+        "hit_rate_per_min": hits / fighter_seconds * 60.0,
         "glove_contact_rate": float(np.mean(np.concatenate(contact))) if contact else float("nan"),
         "_self": torch.cat(self_feats).numpy(),
         "_distance": torch.cat(dist).numpy(),
@@ -190,8 +195,12 @@ def demo_start_rollout(agent: AIPAgent, policy, seed: int, qvel_noise: float = 0
     dt = agent.cfg.derived.policy_dt_s
     raw = env.reset_to_keyframe("stand", qvel_noise, seed)
     first = FirstEpisodes(env.num_envs, env.num_fighters, agent.cfg.derived.episode_steps)
+    hits, hitting = 0, torch.zeros(env.num_envs, env.num_fighters, dtype=torch.bool)
     for _ in range(first.steps):
         state = env.step(policy(observations(agent.spec, raw).to(agent.device)))
+        in_first = torch.from_numpy(first.length < 0)
+        hits += int((state.hits & ~hitting & in_first[:, None]).sum())
+        hitting = state.hits
         first.record(state)
         raw = state.raw
         if first.all_ended():
@@ -200,6 +209,7 @@ def demo_start_rollout(agent: AIPAgent, policy, seed: int, qvel_noise: float = 0
         "copies": env.num_envs,
         "mean_time_standing_s": float(first.lengths().mean() * dt),
         "fall_frac": float(first.fell.any(-1).mean()),
+        "hit_rate_per_min": hits / (first.lengths().sum() * env.num_fighters * dt) * 60.0,
         "episode_s": agent.cfg.env.episode_s,
     }
 
@@ -293,16 +303,28 @@ def plot_all(out: Path, report: dict, pol: dict, base: dict, demo, rows: list[di
         np.linspace(0, 180, 37),
     )
 
-    fig, axes = plt.subplots(1, 4, figsize=(13, 3.2))
+    fig, axes = plt.subplots(1, 6, figsize=(19, 3.2))
     for ax, key, title in zip(
         axes,
-        ("fall_rate", "mean_time_standing_s", "demo_start", "frechet_style"),
-        ("fall rate", "time standing (s)", "time standing from the demo's start (s)", "Frechet distance (style)"),
+        ("fall_rate", "mean_time_standing_s", "demo_start", "frechet_style", "attack_time_frac", "hit_rate_per_min"),
+        (
+            "fall rate",
+            "time standing (s)",
+            "time standing from the demo's start (s)",
+            "Frechet distance (style)",
+            "fraction of time punching",
+            "hits per fighter-minute",
+        ),
     ):
         vals = [report["policy"][key], report["standing_baseline"][key]]
+        labels, colors = ["policy", "standing"], ["tab:blue", "tab:gray"]
         if key == "demo_start":
             vals = [v["mean_time_standing_s"] for v in vals]
-        ax.bar(["policy", "standing"], vals, color=["tab:blue", "tab:gray"])
+        if key == "attack_time_frac":
+            vals.append(report["interaction_set"]["attack_time_frac"])
+            labels.append("data")
+            colors.append("tab:green")
+        ax.bar(labels, vals, color=colors)
         ax.set_title(title, fontsize=9)
     fig.tight_layout()
     fig.savefig(out / "summary.png", dpi=100)
@@ -314,6 +336,7 @@ def plot_all(out: Path, report: dict, pol: dict, base: dict, demo, rows: list[di
                 "reward",
                 ["reward/int/red", "reward/int/blue", "reward/style/red", "reward/style/blue"],
             ),
+            ("task reward", ["reward/task/red", "reward/task/blue"]),
             ("episode length (s)", ["episode/length_s"]),
             ("fall rate", ["episode/fall_rate"]),
             (
@@ -498,6 +521,7 @@ def main() -> None:
         "frechet_style",
         "attack_rate_per_min",
         "attack_time_frac",
+        "hit_rate_per_min",
         "glove_contact_rate",
         "mean_distance_m",
         "mean_facing_deg",
@@ -506,7 +530,8 @@ def main() -> None:
     pd, bd = p["demo_start"], b["demo_start"]
     print(
         f"from the demo's start ({pd['copies']} copies, {pd['episode_s']:.0f} s): time standing "
-        f"policy {pd['mean_time_standing_s']:.2f} s  standing {bd['mean_time_standing_s']:.2f} s"
+        f"policy {pd['mean_time_standing_s']:.2f} s  standing {bd['mean_time_standing_s']:.2f} s; "
+        f"hits per fighter-minute policy {pd['hit_rate_per_min']:.2f}"
     )
     print(f"interaction set: attack_time_frac {report['interaction_set']['attack_time_frac']:.3f}")
     print(f"written to {args.out or args.run_dir / 'eval'}")
