@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Records the demo without a display: Xvfb + Godot's Movie Maker with the opengl3 (Mesa
-# software) renderer. Writes a video and a screenshot and prints their paths.
+# software) renderer. Writes a video, a screenshot and a contact sheet of the video (twelve
+# frames) and prints their paths.
 #
 #   tools/render_demo.sh [OUT_DIR] [SECONDS] [SCENE] [MODE]
 #
@@ -40,3 +41,7 @@ grep -E "ERROR|SCRIPT ERROR" "$OUT/demo.log" >&2 || true
 echo "[demo] recorded in $(( $(date +%s) - t0 )) s"
 echo "video: $OUT/demo.avi"
 echo "screenshot: $OUT/demo.png"
+# twelve frames of the video side by side, to see the bout at a glance
+if [ -x "$TOP/.venv/bin/python" ]; then
+  "$TOP/.venv/bin/python" "$TOP/tools/avi_sheet.py" "$OUT/demo.avi" "$OUT/demo_sheet.png" --frames 12 --width 360
+fi

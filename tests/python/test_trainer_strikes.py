@@ -5,11 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import torch
+from test_trainer_env import make_env
 
 from aip import strikes
 from aip.strikes import GeomPoses, StrikeGeometry
-
-from test_trainer_env import make_env
 
 DT = 1 / 30
 # gloves of radius 6 cm; a head sphere of 10 cm and a torso capsule of 11 cm, 12 cm half length
