@@ -484,7 +484,8 @@ class AIPAgent:
             "policy": self.policy_payload(),
         }
 
-    def load_state_dict(self, state: dict) -> None:
+    def _check_checkpoint(self, state: dict) -> None:
+        """Refuse what is not a checkpoint of this project, or one trained on another arena."""
         if state.get("format") != CHECKPOINT_FORMAT:
             raise ValueError(
                 f"not an AIP checkpoint: format {state.get('format')!r}, expected {CHECKPOINT_FORMAT!r}"
@@ -493,6 +494,9 @@ class AIPAgent:
             raise ValueError(
                 f"the checkpoint was trained on arena {state['arena_sha256'][:12]}, this arena is {self.arena_sha256[:12]}"
             )
+
+    def load_state_dict(self, state: dict) -> None:
+        self._check_checkpoint(state)
         self.iteration = state["iteration"]
         self.env_steps = state["env_steps"]
         for a, s in zip(self.actors, state["actors"]):
@@ -522,14 +526,7 @@ class AIPAgent:
         the same arena and network sizes. Optimisers, simulator, RNG and counters stay fresh, so
         the config may differ in anything else (e.g. task terms added for fine-tuning). Returns
         where the weights came from (for run.json)."""
-        if state.get("format") != CHECKPOINT_FORMAT:
-            raise ValueError(
-                f"not an AIP checkpoint: format {state.get('format')!r}, expected {CHECKPOINT_FORMAT!r}"
-            )
-        if state["arena_sha256"] != self.arena_sha256:
-            raise ValueError(
-                f"the checkpoint was trained on arena {state['arena_sha256'][:12]}, this arena is {self.arena_sha256[:12]}"
-            )
+        self._check_checkpoint(state)
         parts = [
             *(("actor " + n, m, s) for n, m, s in zip(self.fighters, self.actors, state["actors"])),
             ("critic", self.critic, state["critic"]),
