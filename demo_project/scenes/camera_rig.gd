@@ -79,6 +79,22 @@ func _pair_center() -> Vector3:
 	return Vector3(c.x, clampf(c.y, 0.85, 1.2), c.z)
 
 
+## The vertical field of view (degrees) that keeps both boxers in frame from `eye`: their full
+## height and their separation plus a margin, at their distance from the camera (so the view
+## widens when they come close to the camera, not only when they part).
+func _broadcast_fov(eye: Vector3, separation: float) -> float:
+	var d := maxf(eye.distance_to(_focus), 1.0)
+	var aspect := 16.0 / 9.0
+	var viewport := get_viewport()
+	if viewport != null and viewport.get_visible_rect().size.y > 0:
+		var size := viewport.get_visible_rect().size
+		aspect = size.x / size.y
+	var half_height := 1.25  # head to feet of a standing boxer about the focus, with a margin
+	var half_width := separation * 0.5 + 0.9
+	var tan_half := maxf(half_height / d, half_width / (aspect * d))
+	return clampf(rad_to_deg(2.0 * atan(tan_half)), 30.0, 70.0)
+
+
 ## Moves the camera a fraction `blend` of the way to where the current view wants it.
 func _place(blend: float) -> void:
 	_focus = _focus.lerp(_pair_center(), blend)
@@ -88,9 +104,10 @@ func _place(blend: float) -> void:
 	var look := _focus
 	match view:
 		View.BROADCAST:
-			eye = broadcast_position
-			# Zoom with the distance between the boxers so that both stay in frame.
-			camera.fov = lerpf(camera.fov, clampf(28.0 + separation * 9.0, 34.0, 60.0), blend)
+			# dolly with the pair toward and away from the camera side (and half of their sideways
+			# moves), so that a bout near the ropes does not fill the picture
+			eye = broadcast_position + Vector3(_focus.x * 0.5, 0.0, _focus.z)
+			camera.fov = lerpf(camera.fov, _broadcast_fov(eye, separation), blend)
 		View.FOLLOW:
 			camera.fov = lerpf(camera.fov, 55.0, blend)
 			if player != null:
