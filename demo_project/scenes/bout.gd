@@ -34,7 +34,7 @@ var hits := {"red": 0, "blue": 0}  # hits landed, by attacker
 var knockdowns := {"red": 0, "blue": 0}  # times knocked down, by boxer
 var result := ""
 var ticks := 0  # physics ticks since the scene started (not paused)
-var bouts := 0  # bouts started (each reset starts one)
+var bouts := 0  # bouts started in this fight (each reset starts one)
 var standing_s := 0.0  # how long both boxers have been up in this bout
 var stand_times: Array[float] = []  # per finished bout: seconds until the first fall
 var _silent_reset_s := -1.0  # a fall outside the fight (break, result) resets without a count
@@ -57,6 +57,7 @@ func new_fight() -> void:
 	knockdowns = {"red": 0, "blue": 0}
 	result = ""
 	round_number = 1
+	bouts = 0  # the HUD's "bout N" counts the bouts of this fight
 	_start_round()
 
 
