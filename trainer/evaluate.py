@@ -131,6 +131,12 @@ class FirstEpisodes:
         return np.where(self.length < 0, self.steps, self.length)
 
 
+def hit_onsets(state, touching: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    """(N, F) hits that start in this step (rising edges of state.hits, aip.strikes' rule, as the
+    demo counts them), and what counts as touching at the next step (a reset copy starts free)."""
+    return state.hits & ~touching, state.hits & ~state.done[:, None]
+
+
 @torch.no_grad()
 def rollout(agent: AIPAgent, policy, seed: int, contacts: bool) -> dict:
     """One episode length of steps from a reset of every copy. Fall rate and time standing come
@@ -160,9 +166,8 @@ def rollout(agent: AIPAgent, policy, seed: int, contacts: bool) -> dict:
         attack_onsets += int((now & ~attacking).sum())
         attack_steps += int(now.any(-1).sum())
         attacking = now
-        # hits (aip.strikes, the demo's rule): rising edges of "a glove lands on head or torso"
-        hits += int((state.hits & ~hitting).sum())
-        hitting = state.hits & ~state.done[:, None]
+        new, hitting = hit_onsets(state, hitting)
+        hits += int(new.sum())
         if contacts:
             contact.append(glove_contacts(env, data))
         first.record(state)
@@ -198,9 +203,8 @@ def demo_start_rollout(agent: AIPAgent, policy, seed: int, qvel_noise: float = 0
     hits, hitting = 0, torch.zeros(env.num_envs, env.num_fighters, dtype=torch.bool)
     for _ in range(first.steps):
         state = env.step(policy(observations(agent.spec, raw).to(agent.device)))
-        in_first = torch.from_numpy(first.length < 0)
-        hits += int((state.hits & ~hitting & in_first[:, None]).sum())
-        hitting = state.hits
+        new, hitting = hit_onsets(state, hitting)
+        hits += int((new & torch.from_numpy(first.length < 0)[:, None]).sum())
         first.record(state)
         raw = state.raw
         if first.all_ended():

@@ -546,9 +546,9 @@ class AIPAgent:
                     f"the checkpoint's {what} does not fit this config's "
                     f"(network sizes must match): {' '.join(first[:3])}"
                 ) from None
+        # the source's agent transitions seed the replay buffers (the newest rows if they are smaller)
         for r, s in zip([*self.replay_int, self.replay_common], [*state["replay_int"], state["replay_common"]]):
-            if s["count"] <= r.capacity:
-                r.load_state_dict(s)
+            r.add(s["data"])
         return {
             "run_id": state.get("run_id"),
             "iteration": int(state["iteration"]),
