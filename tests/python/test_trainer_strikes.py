@@ -110,3 +110,27 @@ def test_step_reports_hits_and_strike_terms():
         assert state.hits.shape == (4, 2)
         assert torch.isfinite(state.task).all()
         assert (state.task >= 0).all() and (state.task <= 0.5 + 1e-6).all()
+
+
+@pytest.mark.parametrize("onset_only", [False, True])
+def test_hit_terms_pay_every_touching_step_or_only_its_first(onset_only):
+    env, _ = make_env(
+        "env.task_w_hit=1.0", "env.task_w_hit_taken=0.5",
+        f"env.task_hit_onset_only={'true' if onset_only else 'false'}", n=2,
+    )
+    env.reset(seed=0)
+    # red's glove lands on blue in copy 0 for two steps, lets go, and lands again
+    touching = [True, True, False, True]
+    paid = []
+    for now in touching:
+        landed = np.array([[now, False], [False, False]])
+        env._strike_terms = lambda ids, landed=landed: (
+            np.zeros((2, 2)), landed.copy(), strikes.opponent(landed).copy()
+        )
+        state = env.step(torch.zeros(2, 2, env.act_size))
+        assert state.hits[0].tolist() == [now, False]  # the evaluation's hits are the touches
+        paid.append(state.task[0].tolist())
+    if onset_only:
+        assert paid == [[1.0, -0.5], [0.0, 0.0], [0.0, 0.0], [1.0, -0.5]]
+    else:
+        assert paid == [[1.0, -0.5], [1.0, -0.5], [0.0, 0.0], [1.0, -0.5]]

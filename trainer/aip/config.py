@@ -79,6 +79,8 @@ class EnvConfig:
     """weight of the optional hit term: 1 in a step where a glove of the fighter lands on the opponent's head or torso (aip.strikes)"""
     task_w_hit_taken: float = 0.0
     """weight of the optional penalty for a hit taken"""
+    task_hit_onset_only: bool = False
+    """pay the hit terms only in the first step of a touch, as the demo counts hits (else in every touching step)"""
     hit_speed_m_s: float = 2.0
     """closing speed above which a glove touching head or torso is a hit (the demo's Bout.hit_speed_mps)"""
     data_source: str = "dataset"

@@ -279,6 +279,8 @@ class ArenaEnv:
         self.rng = np.random.default_rng(cfg.run.seed)
         self.steps = np.zeros(self.num_envs, dtype=np.int64)
         self.sim_failures = 0
+        # whether each fighter's glove was landing in the copy's last step (hit onsets)
+        self.landing = np.zeros((self.num_envs, self.num_fighters), dtype=bool)
 
     # --- raw state ------------------------------------------------------------------------
 
@@ -410,6 +412,7 @@ class ArenaEnv:
         self.ctrl[ids] = rows_c
         self.batch.forward(ids, stage=STAGE)
         self.steps[ids] = 0
+        self.landing[ids] = False
 
     def reset_to_keyframe(
         self, key: str, qvel_noise: float = 0.0, seed: int | None = None
@@ -428,6 +431,7 @@ class ArenaEnv:
         self.ctrl[ids] = np.tile(model.key_ctrl[k], (n, 1))
         self.batch.forward(ids, stage=STAGE)
         self.steps[ids] = 0
+        self.landing[ids] = False
         return self.gather()
 
     def reset(self, seed: int | None = None) -> EnvState:
@@ -599,7 +603,12 @@ class ArenaEnv:
         strike, landed, taken = self._strike_terms(ids)
         landed &= ~failed[:, None]
         taken &= ~failed[:, None]
-        task = self.task_reward(next_raw, strike, landed, taken)
+        paid_landed, paid_taken = landed, taken
+        if self.cfg.env.task_hit_onset_only:
+            onset = landed & ~self.landing[ids]
+            paid_landed, paid_taken = onset, strikes.opponent(onset).copy()
+        self.landing[ids] = landed & ~done[:, None]
+        task = self.task_reward(next_raw, strike, paid_landed, paid_taken)
         episode_steps = np.where(done, steps, 0)
 
         ended = ids[done]
@@ -630,6 +639,7 @@ class ArenaEnv:
         return {
             "sim_state": self.batch.state.copy(),
             "steps": self.steps.copy(),
+            "landing": self.landing.copy(),
             "rng": self.rng.bit_generator.state,
             "sim_failures": self.sim_failures,
         }
@@ -643,6 +653,7 @@ class ArenaEnv:
         self.batch.state[:] = state["sim_state"]
         self.batch.forward(stage=STAGE)
         self.steps[:] = state["steps"]
+        self.landing[:] = state.get("landing", False)  # absent in checkpoints before it existed
         self.rng.bit_generator.state = state["rng"]
         self.sim_failures = state["sim_failures"]
 
