@@ -35,9 +35,10 @@ demo: setup-pictures build puppet
 test: setup-pictures build puppet
 	@$(PY) -m pytest tests/python -q
 
-bench: build
+bench: build puppet
 	@$(PY) trainer/bench.py
 	@build/$(TARGET)/runtime_bench trainer/aip/assets/arena.xml demo_project/policies
+	@build/$(TARGET)/spar_bench trainer/aip/assets/arena.xml demo_project/policies demo_project/puppet/clips.txt
 
 data: setup
 	@$(PY) -m aip.motion build

@@ -9,6 +9,7 @@
 #   libaip_core.a      the plain C++ core (MuJoCo world, ONNX model; no Godot headers)
 #   core_tests         GoogleTest executable for the core (tests=yes, the default)
 #   runtime_bench      per-tick cost of physics and policies (make bench)
+#   spar_bench         the red AI against the scripted puppet, per puppet drive (make bench)
 #
 # Dependencies come from .deps/ (made by tools/setup.sh): MuJoCo and ONNX Runtime headers and
 # libraries, and gdextension_interface.h + extension_api.json dumped from the Godot binary.
@@ -152,3 +153,7 @@ runtime_bench = bench_env.Program(os.path.join(build, "runtime_bench"),
                                   [bench_env.Object(os.path.join(build, "bench", "runtime_bench.o"), "#godot_plugin/bench/runtime_bench.cpp")])
 bench_env.Depends(runtime_bench, libs)
 Default(runtime_bench)
+spar_bench = bench_env.Program(os.path.join(build, "spar_bench"),
+                               [bench_env.Object(os.path.join(build, "bench", "spar_bench.o"), "#godot_plugin/bench/spar_bench.cpp")])
+bench_env.Depends(spar_bench, libs)
+Default(spar_bench)

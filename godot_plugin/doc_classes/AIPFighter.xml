@@ -74,6 +74,9 @@
 		<member name="puppet_clips_path" type="String" setter="set_puppet_clips_path" getter="get_puppet_clips_path" default="&quot;&quot;">
 			Puppet clip library written by [code]python -m aip.motion puppet[/code].
 		</member>
+		<member name="puppet_drive" type="int" setter="set_puppet_drive" getter="get_puppet_drive" default="1">
+			How the puppet moves the boxer. [code]0[/code] kinematic: the clip's pose is written into the simulation every physics step, exact but of unbounded strength (an opponent in its way is shoved aside however hard it takes). [code]1[/code] physical (default): the boxer stays a simulated body of its own mass; its actuators track the clip's joint angles, gravity is cancelled on its bodies and a spring-damper of bounded force ([code]AIPArena[/code]'s core gains: 3 Hz, at most its own weight) pulls its pelvis toward the clip, so it pushes and is pushed like a boxer.
+		</member>
 		<member name="team_color" type="Color" setter="set_team_color" getter="get_team_color" default="Color(0.8, 0.1, 0.1, 1)">
 			The team's colour, for HUD elements.
 		</member>

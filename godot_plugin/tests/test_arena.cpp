@@ -211,3 +211,42 @@ TEST(Puppet, DrivesAFighterInsideTheArena) {
 }
 
 }  // namespace
+
+namespace {
+
+// Red as a puppet in guard, pushed backwards for 0.5 s by 1.5 times its weight.
+double pushed_root_x(aip::PuppetDrive p_drive, double* r_clip_gap) {
+  std::string error;
+  auto arena = aip::Arena::load_string(arena_xml(), &error);
+  auto clips = aip::load_puppet_clips(write_file("clips3.txt", clip_library()), &error);
+  arena->set_puppet(0, std::make_unique<aip::Puppet>(*clips, 9));
+  arena->set_puppet_drive(0, p_drive);
+  EXPECT_TRUE(arena->set_mode(0, aip::ControlMode::kPuppet, &error)) << error;
+  const mjModel* m = arena->world().model();
+  mjData* d = arena->world().data();
+  const auto& L = arena->layout(0);
+  const double weight = m->body_subtreemass[L.body_ids[0]] * std::fabs(m->opt.gravity[2]);
+  for (int i = 0; i < 10; ++i) {
+    d->qfrc_applied[L.qvel_index[0]] = -1.5 * weight;
+    arena->tick(10, &error);
+  }
+  const double x = d->qpos[L.qpos_index[0]];
+  *r_clip_gap = std::fabs(arena->puppet(0)->pose()[0] - x);
+  return x;
+}
+
+TEST(Puppet, KinematicDriveIgnoresAPushThePhysicalDriveYieldsToIt) {
+  double gap = 0;
+  // The clip stands at x = -0.5; written into the simulation before every step, the push moves
+  // it by one step's worth (under a millimetre) only.
+  EXPECT_NEAR(pushed_root_x(aip::PuppetDrive::kKinematic, &gap), -0.5, 1e-3);
+  EXPECT_LT(gap, 1e-3);
+  // Driven, its spring gives at most its weight: half a g backwards, about 0.6 m in 0.5 s; the
+  // clip waits for the body at max_lag_m instead of pulling ever harder from where it was.
+  const double x = pushed_root_x(aip::PuppetDrive::kPhysical, &gap);
+  EXPECT_LT(x, -0.5 - 0.4);
+  EXPECT_LE(gap, aip::PuppetDriveGains().max_lag_m + 0.03);  // plus the last step's motion
+  EXPECT_GT(gap, 0.1);
+}
+
+}  // namespace

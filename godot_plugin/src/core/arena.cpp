@@ -22,6 +22,10 @@ const char* control_mode_name(ControlMode p_mode) {
   return "?";
 }
 
+const char* puppet_drive_name(PuppetDrive p_drive) {
+  return p_drive == PuppetDrive::kKinematic ? "kinematic" : "physical";
+}
+
 Arena::~Arena() = default;
 
 std::unique_ptr<Arena> Arena::load_file(const std::string& p_path, std::string* r_error) {
@@ -131,6 +135,9 @@ bool Arena::build_layouts(std::string* r_error) {
       int id;
       if (id_of(mjOBJ_GEOM, f + "/" + g, &id)) L.glove_geom_ids.push_back(id);
     }
+    for (int b = 1; b < m->nbody; ++b)
+      if (m->body_rootid[b] == root) fighter.subtree_bodies.push_back(b);
+    fighter.mass = m->body_subtreemass[root];
     fighter.passive_ctrl.assign(L.actuator_ids.size(), 0.0);
     if (stand_key_ >= 0)
       for (size_t i = 0; i < L.actuator_ids.size(); ++i)
@@ -178,8 +185,20 @@ void Arena::set_puppet(int p_fighter, std::unique_ptr<Puppet> p_puppet) {
   }
 }
 
+void Arena::set_puppet_drive(int p_fighter, PuppetDrive p_drive) {
+  Fighter& f = fighters_[size_t(p_fighter)];
+  f.drive = p_drive;
+  clear_applied_forces(f);
+}
+
+void Arena::clear_applied_forces(const Fighter& p_fighter) {
+  mjData* d = world_->data();
+  for (int b : p_fighter.subtree_bodies) std::fill(d->xfrc_applied + 6 * b, d->xfrc_applied + 6 * b + 6, 0.0);
+}
+
 bool Arena::set_mode(int p_fighter, ControlMode p_mode, std::string* r_error) {
   Fighter& f = fighters_[size_t(p_fighter)];
+  clear_applied_forces(f);  // a physical puppet's forces end with the puppet
   if ((p_mode == ControlMode::kPolicy && !f.policy) || (p_mode == ControlMode::kPuppet && !f.puppet)) {
     if (r_error)
       *r_error = "fighter '" + f.layout.name + "' has no " + (p_mode == ControlMode::kPolicy ? "policy" : "puppet clips") +
@@ -239,6 +258,51 @@ void Arena::run_controllers(TickStats* r_stats) {
   }
 }
 
+void Arena::drive_puppet(Fighter& p_f, const double* p_qpos, const double* p_qvel) {
+  const mjModel* m = world_->model();
+  mjData* d = world_->data();
+  const FighterLayout& L = p_f.layout;
+  // Joints: the actuators hold the clip's angles.
+  for (size_t i = 0; i < L.actuator_ids.size() && 7 + i < L.qpos_index.size(); ++i)
+    d->ctrl[L.actuator_ids[i]] = std::clamp(p_qpos[7 + i], L.ctrl_low[i], L.ctrl_high[i]);
+  // Gravity cancelled body by body (xfrc_applied acts at each body's centre of mass).
+  for (int b : p_f.subtree_bodies) {
+    double* f = d->xfrc_applied + 6 * b;
+    std::fill(f, f + 6, 0.0);
+    for (int k = 0; k < 3; ++k) f[k] = -m->body_mass[b] * m->opt.gravity[k];
+  }
+  // Root: a bounded spring-damper toward the clip's root position and orientation.
+  double x[3], v[3], quat[4], w_local[3];
+  for (int k = 0; k < 3; ++k) x[k] = d->qpos[L.qpos_index[size_t(k)]];
+  for (int k = 0; k < 4; ++k) quat[k] = d->qpos[L.qpos_index[size_t(3 + k)]];
+  for (int k = 0; k < 3; ++k) v[k] = d->qvel[L.qvel_index[size_t(k)]];
+  for (int k = 0; k < 3; ++k) w_local[k] = d->qvel[L.qvel_index[size_t(3 + k)]];
+  const PuppetDriveGains& g = puppet_gains;
+  const double omega = 2 * M_PI * g.root_hz;
+  const double kp = p_f.mass * omega * omega, kd = 2 * g.damping_ratio * p_f.mass * omega;
+  const double r2 = g.turn_radius_m * g.turn_radius_m;
+  const double max_force = g.max_force_g * p_f.mass * std::fabs(m->opt.gravity[2]);
+  double force[3], torque[3], err_local[3], err[3], w[3], w_target[3];
+  for (int k = 0; k < 3; ++k) force[k] = kp * (p_qpos[k] - x[k]) + kd * (p_qvel[k] - v[k]);
+  mju_subQuat(err_local, p_qpos + 3, quat);  // the turn from the body to the clip, body frame
+  mju_rotVecQuat(err, err_local, quat);
+  mju_rotVecQuat(w, w_local, quat);
+  mju_rotVecQuat(w_target, p_qvel + 3, p_qpos + 3);
+  for (int k = 0; k < 3; ++k) torque[k] = r2 * (kp * err[k] + kd * (w_target[k] - w[k]));
+  const auto cap = [](double* p_vec, double p_max) {
+    const double n = mju_norm3(p_vec);
+    if (n > p_max) mju_scl3(p_vec, p_vec, p_max / n);
+  };
+  cap(force, max_force);
+  cap(torque, max_force * g.turn_radius_m);
+  double* root = d->xfrc_applied + 6 * L.body_ids[0];
+  for (int k = 0; k < 3; ++k) root[k] += force[k];
+  for (int k = 0; k < 3; ++k) root[3 + k] += torque[k];
+  // A clip held back (the opponent stands in the way) waits for the body instead of walking
+  // on through the opponent and pulling ever harder.
+  p_f.puppet->hold_within(x, g.max_lag_m);
+}
+
 TickStats Arena::tick(int p_substeps, std::string* r_error) {
   TickStats stats;
   hits_.clear();
@@ -258,6 +322,10 @@ TickStats Arena::tick(int p_substeps, std::string* r_error) {
         q.resize(f.layout.qpos_index.size());
         v.resize(f.layout.qvel_index.size());
         f.puppet->advance(dt, q.data(), v.data());
+        if (f.drive == PuppetDrive::kPhysical) {
+          drive_puppet(f, q.data(), v.data());
+          continue;
+        }
         for (size_t i = 0; i < q.size(); ++i) d->qpos[f.layout.qpos_index[i]] = q[i];
         for (size_t i = 0; i < v.size(); ++i) d->qvel[f.layout.qvel_index[i]] = v[i];
       }

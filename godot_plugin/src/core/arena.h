@@ -44,6 +44,24 @@ struct RawState {
 enum class ControlMode { kPassive, kPolicy, kPuppet };
 const char* control_mode_name(ControlMode p_mode);
 
+// How a puppet moves its fighter.
+//  kKinematic: the clip's pose is written into MuJoCo before every physics step. Exact, but of
+//    unbounded strength: an opponent in its way is shoved aside by whatever force it takes.
+//  kPhysical: the fighter stays a simulated body of its own mass. Its actuators track the clip's
+//    joint angles, gravity is cancelled on its bodies, and a spring-damper of bounded force pulls
+//    its root body toward the clip's root, so it pushes and is pushed like a boxer.
+enum class PuppetDrive { kKinematic, kPhysical };
+const char* puppet_drive_name(PuppetDrive p_drive);
+
+// The physical drive's root spring-damper, in terms of the fighter's own mass M.
+struct PuppetDriveGains {
+  double root_hz = 3.0;          // natural frequency of the root spring (stiffness M (2 pi f)^2)
+  double damping_ratio = 1.0;    // 1: critically damped
+  double max_force_g = 1.0;      // the spring's force is at most this many times M g
+  double turn_radius_m = 0.2;    // rotation gains and torque cap are the linear ones times r^2, r
+  double max_lag_m = 0.25;       // a clip pulled farther than this from the body waits for it
+};
+
 struct HitEvent {
   int attacker = -1;
   int target = -1;
@@ -81,6 +99,9 @@ class Arena {
   // Puts a policy (already checked against contract()) in charge of a fighter.
   void set_policy(int p_fighter, std::unique_ptr<Policy> p_policy);
   void set_puppet(int p_fighter, std::unique_ptr<Puppet> p_puppet);
+  void set_puppet_drive(int p_fighter, PuppetDrive p_drive);
+  PuppetDrive puppet_drive(int p_fighter) const { return fighters_[p_fighter].drive; }
+  PuppetDriveGains puppet_gains;
   // Switching to kPolicy or kPuppet without one falls back to kPassive and says why.
   bool set_mode(int p_fighter, ControlMode p_mode, std::string* r_error);
 
@@ -115,6 +136,9 @@ class Arena {
     ControlMode mode = ControlMode::kPassive;
     std::unique_ptr<Policy> policy;
     std::unique_ptr<Puppet> puppet;
+    PuppetDrive drive = PuppetDrive::kPhysical;
+    std::vector<int> subtree_bodies;   // every body under the root (gravity is cancelled on these)
+    double mass = 0;                   // of the whole subtree
     std::vector<double> passive_ctrl;  // the stand keyframe's ctrl (or zeros)
     std::string error;                 // set when the controller gave up during a tick
   };
@@ -122,6 +146,9 @@ class Arena {
   static std::unique_ptr<Arena> from_world(std::unique_ptr<World> p_world, const std::string& p_bytes, std::string* r_error);
   bool build_layouts(std::string* r_error);
   void run_controllers(TickStats* r_stats);
+  // One physics step of a physical puppet toward the clip's pose p_qpos (velocity p_qvel).
+  void drive_puppet(Fighter& p_fighter, const double* p_qpos, const double* p_qvel);
+  void clear_applied_forces(const Fighter& p_fighter);
   void detect_hits();
 
   std::unique_ptr<World> world_;

@@ -221,4 +221,20 @@ void Puppet::advance(double p_dt, double* r_qpos, double* r_qvel) {
   for (int k = 7; k < nq_; ++k) r_qvel[k - 1] = (pose_[size_t(k)] - last_pose_[size_t(k)]) * inv;
 }
 
+bool Puppet::hold_within(const double* p_xy, double p_max_m) {
+  const double dx = pose_[0] - p_xy[0], dy = pose_[1] - p_xy[1];
+  const double gap = std::hypot(dx, dy);
+  if (gap <= p_max_m) return false;
+  const double sx = dx * (gap - p_max_m) / gap, sy = dy * (gap - p_max_m) / gap;
+  for (Playing* p : {&now_, &before_}) {
+    p->anchor_xy[0] -= sx;
+    p->anchor_xy[1] -= sy;
+  }
+  for (std::vector<double>* pose : {&pose_, &last_pose_}) {
+    (*pose)[0] -= sx;
+    (*pose)[1] -= sy;
+  }
+  return true;
+}
+
 }  // namespace aip

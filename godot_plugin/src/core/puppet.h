@@ -49,6 +49,11 @@ class Puppet {
   void reset(const double* p_qpos);
   // Advances p_dt seconds; writes qpos and qvel (nq and nq - 1 values) of the pose reached.
   void advance(double p_dt, double* r_qpos, double* r_qvel);
+  // The pose last reached (nq values): where the clips want the fighter.
+  const double* pose() const { return pose_.data(); }
+  // Moves the clips along the floor, if need be, so that the pose's root stands at most p_max_m
+  // from p_xy (where a physically driven body actually is). Returns whether it moved them.
+  bool hold_within(const double* p_xy, double p_max_m);
 
  private:
   struct Playing {

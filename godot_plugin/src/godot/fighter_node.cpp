@@ -22,6 +22,8 @@ void AIPFighter::bind() {
   gdx::bind_method<&F::get_policy_path>(c, "get_policy_path");
   gdx::bind_method<&F::set_puppet_clips_path>(c, "set_puppet_clips_path", {"path"});
   gdx::bind_method<&F::get_puppet_clips_path>(c, "get_puppet_clips_path");
+  gdx::bind_method<&F::set_puppet_drive>(c, "set_puppet_drive", {"drive"});
+  gdx::bind_method<&F::get_puppet_drive>(c, "get_puppet_drive");
   gdx::bind_method<&F::set_team_color>(c, "set_team_color", {"color"});
   gdx::bind_method<&F::get_team_color>(c, "get_team_color");
   gdx::bind_method<&F::command>(c, "command", {"move"});
@@ -44,6 +46,8 @@ void AIPFighter::bind() {
                      gdx::kHintFile, "*.onnx");
   gdx::bind_property(c, "puppet_clips_path", GDEXTENSION_VARIANT_TYPE_STRING, "set_puppet_clips_path",
                      "get_puppet_clips_path", gdx::kHintFile, "*.txt");
+  gdx::bind_property(c, "puppet_drive", GDEXTENSION_VARIANT_TYPE_INT, "set_puppet_drive", "get_puppet_drive",
+                     gdx::kHintEnum, "kinematic,physical");
   gdx::bind_property(c, "team_color", GDEXTENSION_VARIANT_TYPE_COLOR, "set_team_color", "get_team_color");
 
   gdx::bind_signal(c, "mode_changed", {{"mode", GDEXTENSION_VARIANT_TYPE_INT}});
@@ -76,6 +80,12 @@ void AIPFighter::set_policy_path(const std::string& p_path) {
 void AIPFighter::set_puppet_clips_path(const std::string& p_path) {
   puppet_clips_path_ = p_path;
   apply();
+}
+
+void AIPFighter::set_puppet_drive(int64_t p_drive) {
+  drive_ = p_drive == 0 ? 0 : 1;
+  AIPArena* a = arena();
+  if (a && a->core() && index_ >= 0) a->core()->set_puppet_drive(index_, PuppetDrive(drive_));
 }
 
 void AIPFighter::_ready() {
@@ -121,6 +131,7 @@ void AIPFighter::apply() {
     }
   }
   core->set_puppet(index_, std::move(puppet));
+  core->set_puppet_drive(index_, PuppetDrive(drive_));
 
   if (!core->set_mode(index_, ControlMode(mode_), &error)) refuse(error);
   Variant mode(int64_t(core->mode(index_)));

@@ -1,0 +1,162 @@
+// Spar benchmark: the red boxer on its ONNX policy against the blue boxer as the player's puppet,
+// played by a fixed script of steps and punches (the demo's `--autoplay` script, turning toward
+// the opponent as the demo's auto-face does), once for each puppet drive. Prints `name: value`
+// lines per drive: knockdowns and hits landed per minute for each boxer, how far apart they stand
+// and, for the physical drive, how far the puppet's body trails its clip.
+//
+//   spar_bench ARENA_XML POLICY_DIR PUPPET_CLIPS [SECONDS] [SEEDS]
+//
+// A knockdown (a fall, the training's rule) resets the bout, as the demo does after its count.
+// Each seed starts the script at another entry, so that the bouts differ.
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <string>
+#include <vector>
+
+#include "core/arena.h"
+#include "core/policy.h"
+#include "core/puppet.h"
+
+namespace {
+
+struct Entry {
+  const char* command;
+  double hold_s;  // a step is repeated while held; 0: one tap
+  double next_s;  // until the next entry starts
+};
+
+// The demo's autoplay script (demo_project/scenes/autoplay.gd), as puppet commands.
+const Entry kScript[] = {
+    {"step_forward", 0.7, 0.8}, {"jab", 0, 0.5},         {"cross", 0, 0.8}, {"step_back", 0.5, 0.6},
+    {"hook", 0, 0.9},           {"step_left", 0.6, 0.7}, {"jab", 0, 0.45},  {"jab", 0, 0.7},
+    {"dodge", 0, 0.9},          {"step_right", 0.6, 0.7}, {"step_forward", 0.4, 0.5}, {"cross", 0, 1.0},
+};
+constexpr int kScriptSize = int(sizeof(kScript) / sizeof(kScript[0]));
+
+bool is_strike(const std::string& p_command) {
+  return p_command == "jab" || p_command == "cross" || p_command == "hook" || p_command == "dodge";
+}
+
+double heading(const double* p_quat) {
+  const double w = p_quat[0], x = p_quat[1], y = p_quat[2], z = p_quat[3];
+  return std::atan2(2 * (x * y + w * z), 1 - 2 * (y * y + z * z));
+}
+
+struct Figures {
+  double seconds = 0;
+  int falls[2] = {0, 0};
+  int hits[2] = {0, 0};
+  double distance_sum = 0;
+  double lag_sum = 0, lag_max = 0;
+  long samples = 0;
+};
+
+// One spar of p_seconds; red (0) on its policy, blue (1) the puppet.
+void spar(aip::Arena& p_arena, aip::PuppetDrive p_drive, bool p_scripted, double p_seconds, int p_seed, Figures* r_out) {
+  std::string error;
+  const int puppet = 1, ai = 0;
+  p_arena.set_puppet_drive(puppet, p_drive);
+  p_arena.set_mode(ai, aip::ControlMode::kPolicy, &error);
+  p_arena.set_mode(puppet, aip::ControlMode::kPuppet, &error);
+  p_arena.reset_bout();
+  aip::Puppet& P = *p_arena.puppet(puppet);
+  const mjData* d = p_arena.world().data();
+  const auto& Lp = p_arena.layout(puppet);
+  const auto& La = p_arena.layout(ai);
+  const int substeps = 2;  // a 60 Hz game tick of 120 Hz physics
+  const double tick_s = substeps * p_arena.world().timestep();
+  int index = p_seed % kScriptSize;
+  double t = 0, next = 0.5, release = -1;
+  std::string held;
+  while (t < p_seconds) {
+    // The player's input, as PlayerInput turns it into commands.
+    if (t >= release) held.clear();
+    if (p_scripted && t >= next) {
+      const Entry& e = kScript[index];
+      index = (index + 1) % kScriptSize;
+      if (is_strike(e.command)) {
+        P.command(e.command, &error);
+      } else {
+        held = e.command;
+      }
+      release = t + std::max(e.hold_s, tick_s * 0.5);
+      next = t + e.next_s;
+    }
+    if (!held.empty() && !is_strike(P.current_command()) && P.current_command() != held) P.command(held, &error);
+    const double* qp = d->qpos + Lp.qpos_index[0];
+    const double* qa = d->qpos + La.qpos_index[0];
+    const double wanted = std::atan2(qa[1] - qp[1], qa[0] - qp[0]);
+    const double err = std::remainder(wanted - heading(d->qpos + Lp.qpos_index[3]), 2 * M_PI);
+    P.turn_rate = std::clamp(err * 3.0, -2.5, 2.5);
+
+    p_arena.tick(substeps, &error);
+    t += tick_s;
+    for (const aip::HitEvent& h : p_arena.hits()) r_out->hits[h.attacker] += 1;
+    const double* rp = d->qpos + Lp.qpos_index[0];
+    const double* ra = d->qpos + La.qpos_index[0];
+    r_out->distance_sum += std::hypot(rp[0] - ra[0], rp[1] - ra[1]);
+    const double lag = std::hypot(P.pose()[0] - rp[0], P.pose()[1] - rp[1]);
+    r_out->lag_sum += lag;
+    r_out->lag_max = std::max(r_out->lag_max, lag);
+    r_out->samples += 1;
+    bool down = false;
+    for (int f = 0; f < 2; ++f)
+      if (p_arena.fallen(f)) {
+        r_out->falls[f] += 1;
+        down = true;
+      }
+    if (down) p_arena.reset_bout();
+  }
+  r_out->seconds += t;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  if (argc < 4) {
+    std::fprintf(stderr, "usage: %s ARENA_XML POLICY_DIR PUPPET_CLIPS [SECONDS] [SEEDS]\n", argv[0]);
+    return 2;
+  }
+  const double seconds = argc > 4 ? std::atof(argv[4]) : 60.0;
+  const int seeds = argc > 5 ? std::atoi(argv[5]) : 4;
+  std::string error;
+  auto arena = aip::Arena::load_file(argv[1], &error);
+  if (!arena) {
+    std::fprintf(stderr, "spar_bench: %s\n", error.c_str());
+    return 1;
+  }
+  auto policy = aip::Policy::load(std::string(argv[2]) + "/red.onnx", arena->contract(), &error);
+  if (!policy) {
+    std::fprintf(stderr, "spar_bench: %s\n", error.c_str());
+    return 1;
+  }
+  arena->set_policy(0, std::move(policy));
+  auto clips = aip::load_puppet_clips(argv[3], &error);
+  if (!clips) {
+    std::fprintf(stderr, "spar_bench: %s\n", error.c_str());
+    return 1;
+  }
+  arena->set_puppet(1, std::make_unique<aip::Puppet>(std::move(*clips), int(arena->layout(1).qpos_index.size())));
+  std::printf("spar_seconds_per_drive: %.0f (%d spars of %.0f s)\n", seconds * seeds, seeds, seconds);
+  for (int run = 0; run < 3; ++run) {
+    // a puppet standing in guard (turning to face the AI), then the script on each drive
+    const bool scripted = run > 0;
+    const aip::PuppetDrive drive = run == 1 ? aip::PuppetDrive::kKinematic : aip::PuppetDrive::kPhysical;
+    Figures fig;
+    for (int s = 0; s < seeds; ++s) spar(*arena, drive, scripted, seconds, s * 5, &fig);
+    const double minutes = fig.seconds / 60.0;
+    const std::string label = scripted ? aip::puppet_drive_name(drive) : "standing_physical";
+    const char* name = label.c_str();
+    std::printf("%s_ai_knockdowns_per_min: %.2f\n", name, fig.falls[0] / minutes);
+    std::printf("%s_puppet_knockdowns_per_min: %.2f\n", name, fig.falls[1] / minutes);
+    std::printf("%s_ai_hits_per_min: %.1f\n", name, fig.hits[0] / minutes);
+    std::printf("%s_puppet_hits_per_min: %.1f\n", name, fig.hits[1] / minutes);
+    std::printf("%s_mean_distance_m: %.2f\n", name, fig.distance_sum / double(fig.samples));
+    if (drive == aip::PuppetDrive::kPhysical && scripted)
+      std::printf("%s_puppet_lag_cm: mean %.1f, max %.1f\n", name, 100 * fig.lag_sum / double(fig.samples),
+                  100 * fig.lag_max);
+  }
+  return 0;
+}
