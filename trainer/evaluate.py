@@ -389,7 +389,8 @@ def evaluate(
     out.mkdir(parents=True, exist_ok=True)
     cfg = load_config(
         run_dir / "config.toml",
-        [f"env.num_envs={episodes}", "disc.replay_size=1", f"run.seed={seed}"],
+        # the two policies against each other (watch mode): no partners
+        [f"env.num_envs={episodes}", "disc.replay_size=1", f"run.seed={seed}", "env.partner_frac=0"],
     )
     torch.set_num_threads(cfg.run.torch_threads)
     policy_path = Path(policy_path) if policy_path else run_dir / "policy.pt"

@@ -28,7 +28,7 @@ def test_every_field_has_a_doc():
         assert not missing, f"[{name}] fields without a doc line: {missing}"
 
 
-@pytest.mark.parametrize("name", ["smoke.toml", "shadowbox.toml", "spar.toml", "spar_onset.toml"])
+@pytest.mark.parametrize("name", ["smoke.toml", "shadowbox.toml", "spar.toml", "spar_onset.toml", "spar_partner.toml"])
 def test_shipped_configs_load(name):
     cfg = load_config(CONFIGS / name)
     assert cfg.run.name == name.removesuffix(".toml")

@@ -3,6 +3,7 @@ forms, discriminator loss, replay buffer, normalisers, one PPO update."""
 
 from __future__ import annotations
 
+import copy
 import math
 
 import pytest
@@ -241,3 +242,47 @@ def sys_path_trainer():
     path = str(Path(__file__).resolve().parents[2] / "trainer")
     if path not in sys.path:
         sys.path.insert(0, path)
+
+
+def test_ppo_update_leaves_out_the_steps_a_fighter_did_not_act():
+    """Blue did not act in half the rows (a partner): whatever stands there changes nothing."""
+    torch.manual_seed(1)
+    obs_size, A, B = 4, 2, 64
+    start = [Actor(obs_size, A, [16], action_std=0.5) for _ in range(2)]
+    obs = torch.randn(B, 2, obs_size)
+    with torch.no_grad():
+        means = torch.stack([a(obs[:, f]) for f, a in enumerate(start)], 1)
+    actions = means + 0.5 * torch.randn(B, 2, A)
+    logp = torch.stack(
+        [start[f].dist(obs[:, f]).log_prob(actions[:, f]).sum(-1) for f in range(2)], 1
+    ).detach()
+    acting = torch.ones(B, 2, dtype=torch.bool)
+    acting[::2, 1] = False
+
+    def update(adv, acts, lp):
+        actors = copy.deepcopy(start)
+        critic = CentralCritic(obs_size, [16], 2)
+        torch.manual_seed(5)
+        critic.load_state_dict(CentralCritic(obs_size, [16], 2).state_dict())
+        batch = {"obs": obs, "actions": acts, "logp": lp, "advantages": adv,
+                 "returns": torch.zeros(B, 2), "acting": acting}
+        ppo_update(
+            actors, critic, [torch.optim.Adam(a.parameters(), lr=1e-2) for a in actors],
+            torch.optim.Adam(critic.parameters(), 1e-3), ValueNorm(2), batch,
+            PPOHyper(0.2, 2, 2, 10.0, 1.0, 1.0), ("red", "blue"), torch.Generator().manual_seed(0),
+        )
+        return actors
+
+    adv = actions.sum(-1)
+    clean = update(adv, actions, logp)
+    junk_adv, junk_act, junk_lp = adv.clone(), actions.clone(), logp.clone()
+    junk_adv[~acting] = -1e6
+    junk_act[~acting] = 50.0
+    junk_lp[~acting] = -1e4
+    junk = update(junk_adv, junk_act, junk_lp)
+    for a, b in zip(clean, junk):
+        for p, q in zip(a.parameters(), b.parameters()):
+            assert torch.equal(p, q)
+    # and the rows it did act in still count: blue moved
+    moved = [not torch.equal(p, q) for p, q in zip(start[1].parameters(), clean[1].parameters())]
+    assert any(moved)

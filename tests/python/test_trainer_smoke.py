@@ -129,11 +129,12 @@ def test_each_discriminator_separates_data_from_random_policy(smoke_run):
 
 def test_resume_continues_exactly(tmp_path):
     """6 iterations straight == 3 iterations, resume, 3 more (every weight bit for bit)."""
-    # with the pipelined rollout (two groups of copies, physics on the worker thread)
+    # with the pipelined rollout (two groups of copies, physics on the worker thread) and partners
     over = smoke_overrides(tmp_path, 6) + [
         "run.checkpoint_every_iters=3",
         "disc.replay_size=600",
         "sim.pipeline_groups=2",
+        "env.partner_frac=0.3",  # partners' poses and draws resume too
     ]
     straight_dir = tmp_path / "straight"
     straight_dir.mkdir()

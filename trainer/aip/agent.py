@@ -66,6 +66,7 @@ class Rollout:
     terminated: torch.Tensor  # (T, N, F)
     done: torch.Tensor  # (T, N)
     valid: torch.Tensor  # (T, N) False where the simulation failed (not used as data)
+    acting: torch.Tensor  # (T, N, F) False for partners (aip.partner): not the fighter's own data
     disc_int: list[torch.Tensor]  # per fighter (T, N, disc_int_size)
     disc_common: torch.Tensor  # (T, N, F, disc_common_size)
 
@@ -204,10 +205,11 @@ class AIPAgent:
         T, N, F = cfg.ppo.horizon_steps, env.num_envs, env.num_fighters
         G = cfg.sim.pipeline_groups
         groups = np.array_split(np.arange(N), G)
-        keys = ("obs", "act", "logp", "task", "term", "done", "valid", "di", "dc")
+        keys = ("obs", "act", "logp", "task", "term", "done", "valid", "acting", "di", "dc")
         buf = [{k: [] for k in keys} for _ in range(G)]  # per group, per step
         final_obs, final_at = [], []  # pre-reset observations of ended episodes, (t, env ids)
         ep_len, ep_fell, ep_fell_f, ep_trunc = [], 0, torch.zeros(F), 0
+        ep_partnered, ep_partnered_fell = 0, 0  # episodes with a partner; those its opponent fell in
         t0 = time.perf_counter()
         obs = [observations(spec, RawState(*(x[ids] for x in self.raw))).to(dev) for ids in groups]
         raws = [RawState(*(x[ids] for x in self.raw)) for ids in groups]
@@ -241,6 +243,10 @@ class AIPAgent:
                 b["term"].append(state.terminated.to(dev))
                 b["done"].append(state.done.to(dev))
                 b["valid"].append(~state.sim_failed.to(dev))
+                acting = state.acting
+                if acting is None:
+                    acting = torch.ones(len(state.done), F, dtype=torch.bool)
+                b["acting"].append(acting.to(dev))
                 b["di"].append(
                     [feat.disc_int_input(spec, o[:, f], next_obs[:, f]) for f in range(F)]
                 )
@@ -254,6 +260,10 @@ class AIPAgent:
                     ep_fell += int(state.terminated[finished].any(-1).sum())
                     ep_fell_f += state.terminated[finished].float().sum(0)
                     ep_trunc += int(state.truncated[finished].sum())
+                    partnered = ~acting[finished].all(-1)
+                    ep_partnered += int(partnered.sum())
+                    fell_acting = (state.terminated[finished] & acting[finished]).any(-1)
+                    ep_partnered_fell += int((fell_acting & partnered).sum())
                     next_obs = next_obs.clone()
                     reset_raw = RawState(*(x[finished] for x in state.raw))
                     next_obs[finished.to(dev)] = observations(spec, reset_raw).to(dev)
@@ -297,6 +307,7 @@ class AIPAgent:
             terminated=cat("term"),
             done=cat("done"),
             valid=cat("valid"),
+            acting=cat("acting"),
             disc_int=di,
             disc_common=cat("dc"),
         )
@@ -315,6 +326,8 @@ class AIPAgent:
             metrics["episode/truncated_rate"] = ep_trunc / n_ep
             for f, name in enumerate(self.fighters):
                 metrics[f"episode/fall_rate/{name}"] = float(ep_fell_f[f]) / n_ep
+        if ep_partnered:
+            metrics["episode/partnered_fall_rate"] = ep_partnered_fell / ep_partnered
         return roll, metrics
 
     # =========================================================================================
@@ -348,11 +361,12 @@ class AIPAgent:
 
     def update_discriminators(self, roll: Rollout) -> dict[str, float]:
         d, dev = self.cfg.disc, self.device
-        valid = roll.valid.reshape(-1)
-        for f in range(len(self.fighters)):
-            self.replay_int[f].add(roll.disc_int[f].reshape(-1, self.spec.disc_int_size)[valid])
-        common = roll.disc_common.reshape(-1, len(self.fighters), self.spec.disc_common_size)[valid]
-        self.replay_common.add(common.reshape(-1, self.spec.disc_common_size))
+        F = len(self.fighters)
+        own = (roll.valid[..., None] & roll.acting).reshape(-1, F)  # the fighters' own steps
+        for f in range(F):
+            self.replay_int[f].add(roll.disc_int[f].reshape(-1, self.spec.disc_int_size)[own[:, f]])
+        common = roll.disc_common.reshape(-1, F, self.spec.disc_common_size)
+        self.replay_common.add(common[own])
 
         discs = self.disc_int + [self.disc_common]
         replays = self.replay_int + [self.replay_common]
@@ -408,6 +422,7 @@ class AIPAgent:
             "logp": flat(roll.logp),
             "advantages": flat(adv),
             "returns": flat(ret),
+            "acting": flat(roll.acting),
         }
         if batch["obs"].shape[0] < p.minibatches:
             return {}
@@ -424,9 +439,11 @@ class AIPAgent:
         )
 
     def update_normalizers(self, roll: Rollout) -> None:
-        obs = roll.obs.reshape(-1, len(self.fighters), self.spec.obs_size)[roll.valid.reshape(-1)]
+        valid = roll.valid.reshape(-1)
+        obs = roll.obs.reshape(-1, len(self.fighters), self.spec.obs_size)[valid]
+        acting = roll.acting.reshape(-1, len(self.fighters))[valid]
         for f, actor in enumerate(self.actors):
-            actor.obs_norm.update(obs[:, f])
+            actor.obs_norm.update(obs[acting[:, f], f])
         self.critic.obs_norm.update(obs.reshape(-1, self.spec.obs_size))
 
     # =========================================================================================

@@ -83,6 +83,8 @@ class EnvConfig:
     """pay the hit terms only in the first step of a touch, as the demo counts hits (else in every touching step)"""
     hit_speed_m_s: float = 2.0
     """closing speed above which a glove touching head or torso is a hit (the demo's Bout.hit_speed_mps)"""
+    partner_frac: float = 0.0
+    """fraction of episodes in which one fighter, drawn at random, does not act but is held in its starting pose like the demo's physical puppet, turning to face the opponent (aip.partner)"""
     data_source: str = "dataset"
     """'dataset': aip.motion.dataset sets (built if the cache is empty); 'synthetic': made-up clips"""
 
@@ -271,6 +273,8 @@ def validate(cfg: TrainConfig) -> None:
         raise ConfigError(
             f"env.rsi_interaction_frac must be in [0, 1], got {cfg.env.rsi_interaction_frac}"
         )
+    if not 0.0 <= cfg.env.partner_frac < 1.0:
+        raise ConfigError(f"env.partner_frac must be in [0, 1), got {cfg.env.partner_frac}")
     if not 1 <= cfg.sim.pipeline_groups <= cfg.env.num_envs:
         raise ConfigError(
             f"sim.pipeline_groups must be in [1, env.num_envs = {cfg.env.num_envs}], got {cfg.sim.pipeline_groups}"

@@ -40,7 +40,7 @@ import numpy as np
 import torch
 
 from aip import features as feat
-from aip import strikes
+from aip import partner, strikes
 from aip.config import TrainConfig
 from aip.features import FeatureSpec, RawState
 from aip.motion import rotations as rot
@@ -221,6 +221,7 @@ class EnvState:
     episode_steps: torch.Tensor
     sim_failed: torch.Tensor
     hits: torch.Tensor | None = None  # (n, F) bool: fighter f landed a hit (aip.strikes) this step
+    acting: torch.Tensor | None = None  # (n, F) bool: fighter f acted (False: a partner, aip.partner)
 
 
 class ArenaEnv:
@@ -254,6 +255,7 @@ class ArenaEnv:
         self.xpos = self.batch.bind("xpos")
         self.geom_xpos = self.batch.bind("geom_xpos")
         self.geom_xmat = self.batch.bind("geom_xmat")
+        self.xfrc = self.batch.bind("xfrc_applied")  # (N, nbody, 6)
 
         # gathered index arrays, fighter axis first
         L = self.layout.fighters
@@ -269,6 +271,14 @@ class ArenaEnv:
         self._geom_rbound = model.geom_rbound
 
         self._init_strikes(model)
+        # partners (aip.partner): the fighter of each copy that is held up instead of acting
+        # (-1: none), and the pose it is held in (its root target turns to face the opponent)
+        self.partner = np.full(self.num_envs, -1, dtype=np.int64)
+        self.partner_pose = np.zeros((self.num_envs, self._qpos_idx.shape[1]))
+        roots = self._body_idx[:, 0]
+        self._subtree = [np.flatnonzero(model.body_rootid == r) for r in roots]
+        self._fighter_mass = [float(model.body_subtreemass[r]) for r in roots]
+        self._gravity = float(-model.opt.gravity[2])
         self._stand_key = (
             max(mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_KEY, names.STAND_KEY), 0)
             if model.nkey
@@ -396,7 +406,9 @@ class ArenaEnv:
         if len(ids) == 0:
             return
         qpos, qvel = self._sample_reset(len(ids))
+        self._draw_partners(ids, qpos)
         self.batch.reset(ids, stage=mujoco.mjtStage.mjSTAGE_NONE)
+        self.xfrc[ids] = 0.0
         rows_q = self.qpos[ids]
         rows_v = self.qvel[ids]
         rows_c = self.ctrl[ids]
@@ -414,6 +426,51 @@ class ArenaEnv:
         self.steps[ids] = 0
         self.landing[ids] = False
 
+    def _draw_partners(self, ids: np.ndarray, qpos: np.ndarray) -> None:
+        """Whether each fresh episode of copies ids has a partner, and which fighter it is."""
+        frac = self.cfg.env.partner_frac
+        if frac <= 0:
+            self.partner[ids] = -1
+            return
+        n = len(ids)
+        who = np.where(self.rng.random(n) < frac, self.rng.integers(0, self.num_fighters, n), -1)
+        self.partner[ids] = who
+        held = who >= 0
+        self.partner_pose[ids[held]] = qpos[held, who[held]]
+
+    def _drive_partners(self, ids: np.ndarray) -> None:
+        """Write the partners' actuator targets and applied forces for the coming step."""
+        who = self.partner[ids]
+        if (who < 0).all():
+            return
+        dt = self.cfg.derived.policy_dt_s
+        for f in range(self.num_fighters):
+            c = ids[who == f]
+            if not len(c):
+                continue
+            q, v = self.qpos[c], self.qvel[c]
+            me, opp = q[:, self._qpos_idx[f]], q[:, self._qpos_idx[1 - f]]
+            vel = v[:, self._qvel_idx[f]]
+            pose = self.partner_pose[c]
+            pose[:, 0:2] = partner.hold_within(pose[:, 0:2], me[:, 0:2])
+            pose[:, 3:7] = partner.face(pose[:, 3:7], me[:, 0:3], opp[:, 0:3], dt)
+            self.partner_pose[c] = pose
+            force, torque = partner.root_wrench(
+                me[:, 0:3], me[:, 3:7], vel[:, 0:3], vel[:, 3:6], pose[:, 0:3], pose[:, 3:7],
+                self._fighter_mass[f], self._gravity,
+            )
+            x = self.xfrc[c]
+            x[:] = 0.0
+            x[:, self._subtree[f], 2] = self._gravity * self.model.body_mass[self._subtree[f]]
+            root = self._body_idx[f, 0]
+            x[:, root, 0:3] += force
+            x[:, root, 3:6] += torque
+            self.xfrc[c] = x
+            lo, hi = self.layout.fighters[f].ctrl_low, self.layout.fighters[f].ctrl_high
+            rows = self.ctrl[c]
+            rows[:, self._act_idx[f]] = np.clip(pose[:, feat.QPOS_JOINTS_START :], lo, hi)
+            self.ctrl[c] = rows
+
     def reset_to_keyframe(
         self, key: str, qvel_noise: float = 0.0, seed: int | None = None
     ) -> RawState:
@@ -429,6 +486,8 @@ class ArenaEnv:
         self.qpos[ids] = np.tile(model.key_qpos[k], (n, 1))
         self.qvel[ids] = rng.normal(0.0, qvel_noise, (n, model.nv)) if qvel_noise else 0.0
         self.ctrl[ids] = np.tile(model.key_ctrl[k], (n, 1))
+        self.xfrc[ids] = 0.0
+        self.partner[ids] = -1
         self.batch.forward(ids, stage=STAGE)
         self.steps[ids] = 0
         self.landing[ids] = False
@@ -555,6 +614,7 @@ class ArenaEnv:
         for f in range(self.num_fighters):
             rows[:, self._act_idx[f]] = ctrl[:, f]
         self.ctrl[ids] = rows
+        self._drive_partners(ids)
         warnings_before = self.batch.warning[ids][:, BAD_STATE_WARNINGS, 1].copy()
         self._remember_poses(ids)
         if inline:
@@ -611,6 +671,7 @@ class ArenaEnv:
         task = self.task_reward(next_raw, strike, paid_landed, paid_taken)
         episode_steps = np.where(done, steps, 0)
 
+        acting = self.partner[ids][:, None] != np.arange(self.num_fighters)[None]
         ended = ids[done]
         self._reset_ids(ended)
         raw = self.gather(ids) if len(ended) else next_raw
@@ -631,6 +692,7 @@ class ArenaEnv:
             episode_steps=torch.from_numpy(episode_steps),
             sim_failed=torch.from_numpy(failed),
             hits=torch.from_numpy(landed),
+            acting=torch.from_numpy(acting),
         )
 
     # --- resume ---------------------------------------------------------------------------
@@ -640,6 +702,8 @@ class ArenaEnv:
             "sim_state": self.batch.state.copy(),
             "steps": self.steps.copy(),
             "landing": self.landing.copy(),
+            "partner": self.partner.copy(),
+            "partner_pose": self.partner_pose.copy(),
             "rng": self.rng.bit_generator.state,
             "sim_failures": self.sim_failures,
         }
@@ -653,7 +717,10 @@ class ArenaEnv:
         self.batch.state[:] = state["sim_state"]
         self.batch.forward(stage=STAGE)
         self.steps[:] = state["steps"]
-        self.landing[:] = state.get("landing", False)  # absent in checkpoints before it existed
+        # absent in checkpoints written before they existed
+        self.landing[:] = state.get("landing", False)
+        self.partner[:] = state.get("partner", -1)
+        self.partner_pose[:] = state.get("partner_pose", 0.0)
         self.rng.bit_generator.state = state["rng"]
         self.sim_failures = state["sim_failures"]
 

@@ -85,13 +85,20 @@ def ppo_update(
 ) -> dict[str, float]:
     """Epochs of minibatch updates on a flattened rollout.
 
-    batch holds (B, F, ...) tensors: obs, actions, logp, advantages, returns (denormalised).
+    batch holds (B, F, ...) tensors: obs, actions, logp, advantages, returns (denormalised),
+    and optionally acting (B, F) bool: rows where fighter f did not act (a partner, aip.partner)
+    are left out of f's policy and value losses.
     Returns metrics keyed `ppo/<fighter>/<name>` and `ppo/critic/<name>`, averaged over steps.
     """
     B = batch["obs"].shape[0]
     mb = B // hp.minibatches
-    adv = batch["advantages"]
-    adv = (adv - adv.mean(0)) / (adv.std(0) + 1e-8)  # per fighter
+    acting = batch.get("acting")
+    acting = torch.ones_like(batch["logp"], dtype=torch.bool) if acting is None else acting
+    n = acting.sum(0).clamp(min=1).float()
+    adv = torch.where(acting, batch["advantages"], 0.0)
+    mean = adv.sum(0) / n
+    std = (torch.where(acting, adv - mean, 0.0) ** 2).sum(0).div((n - 1).clamp(min=1.0)).sqrt()
+    adv = (adv - mean) / (std + 1e-8)  # per fighter, over its own steps
     value_norm.update(batch["returns"])
     returns_n = value_norm.normalize(batch["returns"])
 
@@ -102,21 +109,25 @@ def ppo_update(
         for k in range(hp.minibatches):
             idx = perm[k * mb : (k + 1) * mb]
             obs = batch["obs"][idx]
+            own = acting[idx]
             for f, (actor, opt) in enumerate(zip(actors, actor_opts)):
                 dist = actor.dist(obs[:, f])
                 logp = dist.log_prob(batch["actions"][idx, f]).sum(-1)
-                ratio = torch.exp(logp - batch["logp"][idx, f])
+                # rows f did not act in: ratio 1 and no weight (masked before exp, so that
+                # nothing there can reach the gradient as 0 * inf)
+                ratio = torch.exp(torch.where(own[:, f], logp - batch["logp"][idx, f], 0.0))
                 a = adv[idx, f]
                 surrogate = torch.min(ratio * a, torch.clamp(ratio, 1 - hp.clip, 1 + hp.clip) * a)
-                policy_loss = -surrogate.mean()
-                bound = action_bound_loss(dist.mean).mean()
+                nf = own[:, f].sum().clamp(min=1)
+                policy_loss = -torch.where(own[:, f], surrogate, 0.0).sum() / nf
+                bound = torch.where(own[:, f], action_bound_loss(dist.mean), 0.0).sum() / nf
                 loss = policy_loss + hp.bound_coef * bound
                 opt.zero_grad(set_to_none=True)
                 loss.backward()
                 grad_norm = nn.utils.clip_grad_norm_(actor.parameters(), hp.max_grad_norm)
                 opt.step()
                 with torch.no_grad():
-                    log_ratio = logp - batch["logp"][idx, f]
+                    log_ratio = ratio.log()
                     stats = {
                         f"ppo/{fighters[f]}/policy_loss": policy_loss.item(),
                         f"ppo/{fighters[f]}/bound_loss": bound.item(),
@@ -131,7 +142,8 @@ def ppo_update(
                     sums[key] = sums.get(key, 0.0) + v
 
             v_pred = critic(obs)
-            value_loss = 0.5 * ((v_pred - returns_n[idx]) ** 2).mean()
+            v_err = torch.where(own, v_pred - returns_n[idx], 0.0)
+            value_loss = 0.5 * (v_err**2).sum() / own.sum().clamp(min=1)
             critic_opt.zero_grad(set_to_none=True)
             (hp.value_coef * value_loss).backward()
             grad_norm = nn.utils.clip_grad_norm_(critic.parameters(), hp.max_grad_norm)

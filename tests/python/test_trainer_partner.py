@@ -1,0 +1,107 @@
+"""Partners (aip.partner): the held fighter's spring-damper, and the arena's episodes with one."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+from test_trainer_env import make_env
+
+from aip import partner
+from aip.motion import rotations as rot
+
+M, G = 70.0, 9.81
+AT_REST = (np.zeros((1, 3)), np.zeros((1, 3)))
+UPRIGHT = np.array([[1.0, 0.0, 0.0, 0.0]])
+
+
+def wrench(pos, target, quat=UPRIGHT, target_quat=UPRIGHT, vel=AT_REST):
+    return partner.root_wrench(
+        np.array([pos], float), quat, vel[0], vel[1], np.array([target], float), target_quat, M, G
+    )
+
+
+def test_root_spring_pulls_toward_the_target_and_is_bounded():
+    force, torque = wrench((0, 0, 1), (0, 0, 1))
+    assert np.allclose(force, 0) and np.allclose(torque, 0)
+    kp = M * (2 * np.pi * partner.ROOT_HZ) ** 2
+    force, _ = wrench((0, 0, 1), (0.01, 0, 1))  # 1 cm behind its target
+    assert force[0].tolist() == pytest.approx([kp * 0.01, 0, 0])
+    force, _ = wrench((0, 0, 1), (0, -2.0, 1))  # far off: at most its weight
+    assert np.linalg.norm(force) == pytest.approx(partner.MAX_FORCE_G * M * G)
+    assert force[0, 1] < 0
+    # moving toward the target at speed: the damper brakes
+    force, _ = wrench((0, 0, 1), (0.01, 0, 1), vel=(np.array([[1.0, 0, 0]]), np.zeros((1, 3))))
+    assert force[0, 0] < 0
+
+
+def test_root_spring_turns_toward_the_target_heading():
+    _, torque = wrench((0, 0, 1), (0, 0, 1), target_quat=rot.yaw_quat(np.array([0.1])))
+    assert torque[0, 2] > 0 and abs(torque[0, 0]) < 1e-9 and abs(torque[0, 1]) < 1e-9
+    # a turned body: the torque is in the world frame
+    q = rot.yaw_quat(np.array([np.pi / 2]))
+    target = rot.quat_mul(q, rot.quat_from_axis_angle(np.array([1.0, 0, 0]), np.array([0.1])))
+    _, torque = wrench((0, 0, 1), (0, 0, 1), quat=q, target_quat=target)
+    assert torque[0, 1] > 0 and abs(torque[0, 0]) < 1e-9  # about world y = the body's x
+
+
+def test_face_turns_at_most_the_auto_face_rate_and_hold_within_keeps_the_lag():
+    q = partner.face(UPRIGHT, np.zeros((1, 3)), np.array([[0.0, 1.0, 0.0]]), dt=0.1)
+    assert rot.heading_yaw(q)[0] == pytest.approx(partner.MAX_TURN_RAD_S * 0.1)
+    near = partner.face(UPRIGHT, np.zeros((1, 3)), np.array([[1.0, 0.01, 0.0]]), dt=0.1)
+    assert rot.heading_yaw(near)[0] == pytest.approx(partner.TURN_GAIN * 0.01 * 0.1, rel=1e-3)
+    held = partner.hold_within(np.array([[1.0, 0.0]]), np.zeros((1, 2)))
+    assert held[0].tolist() == pytest.approx([partner.MAX_LAG_M, 0.0])
+    assert partner.hold_within(np.array([[0.1, 0.0]]), np.zeros((1, 2))).tolist() == [[0.1, 0.0]]
+
+
+def test_a_partner_holds_its_pose_whatever_its_policy_asks_and_does_not_act():
+    # falls do not end episodes here: the acting fighters, at their limits, go down
+    env, _ = make_env("env.partner_frac=0.99", "env.episode_s=2.0", "env.fall_contact_margin_m=-1", n=8)
+    state = env.reset(seed=0)
+    who = env.partner.copy()
+    assert (who >= 0).sum() >= 6  # nearly every copy has one
+    start = env.partner_pose.copy()
+    acts = torch.ones(8, 2, env.act_size)  # every actuator to its limit
+    lasted = who >= 0  # copies whose first episode (with its partner) is still on
+    for _ in range(20):  # 0.67 s
+        state = env.step(acts)
+        for c in np.flatnonzero(lasted):
+            assert state.acting[c].tolist() == [who[c] != 0, who[c] != 1]
+        lasted &= ~state.done.numpy()
+    assert lasted.sum() == (who >= 0).sum()
+    for c in np.flatnonzero(lasted):
+        f = who[c]
+        q = env.qpos[c, env._qpos_idx[f]]
+        assert np.linalg.norm(q[0:2] - start[c, 0:2]) < 0.1  # where it started
+        assert abs(q[2] - start[c, 2]) < 0.1  # held up
+        lo, hi = env.layout.fighters[f].ctrl_low, env.layout.fighters[f].ctrl_high
+        assert np.abs(q[7:] - np.clip(start[c, 7:], lo, hi)).mean() < 0.15  # its pose, not the limits
+    assert state.acting[torch.from_numpy(env.partner < 0)].all()
+
+
+def test_partner_turns_to_face_the_opponent():
+    env, _ = make_env("env.partner_frac=0.99", "env.episode_s=3.0", n=4)
+    env.reset(seed=2)
+    ids = np.flatnonzero(env.partner >= 0)
+
+    def facing_error():
+        out = []
+        for c in ids:
+            f = env.partner[c]
+            me, opp = env.qpos[c, env._qpos_idx[f]], env.qpos[c, env._qpos_idx[1 - f]]
+            wanted = np.arctan2(opp[1] - me[1], opp[0] - me[0])
+            out.append(abs(rot.wrap_angle(wanted - rot.heading_yaw(me[3:7]))))
+        return np.array(out)
+
+    # turn every partner 90 degrees away first
+    for c in ids:
+        f = env.partner[c]
+        idx = env._qpos_idx[f][3:7]
+        env.qpos[c, idx] = rot.quat_mul(rot.yaw_quat(np.array(np.pi / 2)), env.qpos[c, idx])
+        env.partner_pose[c, 3:7] = env.qpos[c, idx]
+    env.batch.forward()
+    before = facing_error()
+    for _ in range(45):
+        env.step(torch.zeros(4, 2, env.act_size))
+    assert (before > 1.0).all() and (facing_error() < 0.35).all()
