@@ -1,13 +1,14 @@
 // Spar benchmark: the red boxer on its ONNX policy against the blue boxer as the player's puppet,
 // played by a fixed script of steps and punches (the demo's `--autoplay` script, turning toward
-// the opponent as the demo's auto-face does), once for each puppet drive. Prints `name: value`
-// lines per drive: knockdowns and hits landed per minute for each boxer, how far apart they stand
-// and, for the physical drive, how far the puppet's body trails its clip.
+// the opponent as the demo's auto-face does), once for each puppet drive; and, for comparison,
+// against blue on its own policy (watch mode) and against a puppet that only stands in guard.
+// Prints `name: value` lines per case: knockdowns and hits landed per minute for each boxer, how
+// far apart they stand and, for the physical drive, how far the puppet's body trails its clip.
 //
 //   spar_bench ARENA_XML POLICY_DIR PUPPET_CLIPS [SECONDS] [SEEDS]
 //
-// A knockdown (a fall, the training's rule) resets the bout, as the demo does after its count.
-// Each seed starts the script at another entry, so that the bouts differ.
+// POLICY_DIR holds red.onnx and blue.onnx. A knockdown (a fall, the training's rule) resets the
+// bout, as the demo does after its count. Each seed starts the script at another entry.
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -53,13 +54,17 @@ struct Figures {
   long samples = 0;
 };
 
-// One spar of p_seconds; red (0) on its policy, blue (1) the puppet.
-void spar(aip::Arena& p_arena, aip::PuppetDrive p_drive, bool p_scripted, double p_seconds, int p_seed, Figures* r_out) {
+// What blue (1) is against red (0) on its policy.
+enum class Opponent { kPolicy, kStanding, kScripted };
+
+// One bout sequence of p_seconds.
+void spar(aip::Arena& p_arena, Opponent p_opponent, aip::PuppetDrive p_drive, double p_seconds, int p_seed, Figures* r_out) {
   std::string error;
   const int puppet = 1, ai = 0;
+  const bool p_scripted = p_opponent == Opponent::kScripted;
   p_arena.set_puppet_drive(puppet, p_drive);
   p_arena.set_mode(ai, aip::ControlMode::kPolicy, &error);
-  p_arena.set_mode(puppet, aip::ControlMode::kPuppet, &error);
+  p_arena.set_mode(puppet, p_opponent == Opponent::kPolicy ? aip::ControlMode::kPolicy : aip::ControlMode::kPuppet, &error);
   p_arena.reset_bout();
   aip::Puppet& P = *p_arena.puppet(puppet);
   const mjData* d = p_arena.world().data();
@@ -127,12 +132,14 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "spar_bench: %s\n", error.c_str());
     return 1;
   }
-  auto policy = aip::Policy::load(std::string(argv[2]) + "/red.onnx", arena->contract(), &error);
-  if (!policy) {
-    std::fprintf(stderr, "spar_bench: %s\n", error.c_str());
-    return 1;
+  for (int f = 0; f < 2; ++f) {
+    auto policy = aip::Policy::load(std::string(argv[2]) + "/" + arena->layout(f).name + ".onnx", arena->contract(), &error);
+    if (!policy) {
+      std::fprintf(stderr, "spar_bench: %s\n", error.c_str());
+      return 1;
+    }
+    arena->set_policy(f, std::move(policy));
   }
-  arena->set_policy(0, std::move(policy));
   auto clips = aip::load_puppet_clips(argv[3], &error);
   if (!clips) {
     std::fprintf(stderr, "spar_bench: %s\n", error.c_str());
@@ -140,19 +147,29 @@ int main(int argc, char** argv) {
   }
   arena->set_puppet(1, std::make_unique<aip::Puppet>(std::move(*clips), int(arena->layout(1).qpos_index.size())));
   std::printf("spar_seconds_per_drive: %.0f (%d spars of %.0f s)\n", seconds * seeds, seeds, seconds);
-  for (int run = 0; run < 3; ++run) {
-    // a puppet standing in guard (turning to face the AI), then the script on each drive
-    const bool scripted = run > 0;
-    const aip::PuppetDrive drive = run == 1 ? aip::PuppetDrive::kKinematic : aip::PuppetDrive::kPhysical;
+  // Blue on its own policy (watch mode, the pair the policies were trained as), a puppet that
+  // stands in guard (turning to face the AI), then the script on each drive.
+  struct Case {
+    const char* label;
+    Opponent opponent;
+    aip::PuppetDrive drive;
+  };
+  const Case cases[] = {{"watch", Opponent::kPolicy, aip::PuppetDrive::kPhysical},
+                        {"standing_physical", Opponent::kStanding, aip::PuppetDrive::kPhysical},
+                        {"kinematic", Opponent::kScripted, aip::PuppetDrive::kKinematic},
+                        {"physical", Opponent::kScripted, aip::PuppetDrive::kPhysical}};
+  for (const Case& c : cases) {
+    const aip::PuppetDrive drive = c.drive;
+    const bool scripted = c.opponent == Opponent::kScripted;
     Figures fig;
-    for (int s = 0; s < seeds; ++s) spar(*arena, drive, scripted, seconds, s * 5, &fig);
+    for (int s = 0; s < seeds; ++s) spar(*arena, c.opponent, drive, seconds, s * 5, &fig);
     const double minutes = fig.seconds / 60.0;
-    const std::string label = scripted ? aip::puppet_drive_name(drive) : "standing_physical";
+    const std::string label = c.label;
     const char* name = label.c_str();
-    std::printf("%s_ai_knockdowns_per_min: %.2f\n", name, fig.falls[0] / minutes);
-    std::printf("%s_puppet_knockdowns_per_min: %.2f\n", name, fig.falls[1] / minutes);
-    std::printf("%s_ai_hits_per_min: %.1f\n", name, fig.hits[0] / minutes);
-    std::printf("%s_puppet_hits_per_min: %.1f\n", name, fig.hits[1] / minutes);
+    std::printf("%s_red_knockdowns_per_min: %.2f\n", name, fig.falls[0] / minutes);
+    std::printf("%s_blue_knockdowns_per_min: %.2f\n", name, fig.falls[1] / minutes);
+    std::printf("%s_red_hits_per_min: %.1f\n", name, fig.hits[0] / minutes);
+    std::printf("%s_blue_hits_per_min: %.1f\n", name, fig.hits[1] / minutes);
     std::printf("%s_mean_distance_m: %.2f\n", name, fig.distance_sum / double(fig.samples));
     if (drive == aip::PuppetDrive::kPhysical && scripted)
       std::printf("%s_puppet_lag_cm: mean %.1f, max %.1f\n", name, 100 * fig.lag_sum / double(fig.samples),
