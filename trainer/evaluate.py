@@ -15,7 +15,9 @@ RUN_DIR/eval/ (or --out):
                      distance / facing-angle histograms against the interaction set, attack
                      rate, glove-contact rate, the run's last training figures, and time
                      standing from the demo's start (`demo_start`: every copy at the `stand`
-                     keyframe, as the demo starts its bouts)
+                     keyframe, as the demo starts its bouts), and the same against a held
+                     partner (`against_partner`, per acting fighter: the other held in guard as
+                     the demo's physical puppet holds the player's boxer, aip.partner)
     curves.png       learning curves from metrics.jsonl (rewards, episode length, fall rate,
                      discriminator accuracies)
     distance.png     root distance histogram, policy vs interaction set
@@ -192,13 +194,18 @@ def rollout(agent: AIPAgent, policy, seed: int, contacts: bool) -> dict:
     }
 
 
-def demo_start_rollout(agent: AIPAgent, policy, seed: int, qvel_noise: float = 0.05) -> dict:
+def demo_start_rollout(
+    agent: AIPAgent, policy, seed: int, qvel_noise: float = 0.05, partner: int | None = None
+) -> dict:
     """Every copy starts from the `stand` keyframe (where the demo starts its bouts: both in
     guard, on their marks) with a little velocity noise; time until the first episode end of
-    each copy (a fall, or the full episode)."""
+    each copy (a fall, or the full episode). With partner = f, fighter f does not act but is
+    held in its guard and turned to face the other (aip.partner)."""
     env = agent.env
     dt = agent.cfg.derived.policy_dt_s
     raw = env.reset_to_keyframe("stand", qvel_noise, seed)
+    if partner is not None:
+        env.hold_as_partner(partner)
     first = FirstEpisodes(env.num_envs, env.num_fighters, agent.cfg.derived.episode_steps)
     hits, hitting = 0, torch.zeros(env.num_envs, env.num_fighters, dtype=torch.bool)
     for _ in range(first.steps):
@@ -307,7 +314,7 @@ def plot_all(out: Path, report: dict, pol: dict, base: dict, demo, rows: list[di
         np.linspace(0, 180, 37),
     )
 
-    fig, axes = plt.subplots(1, 6, figsize=(19, 3.2))
+    fig, axes = plt.subplots(1, 7, figsize=(22, 3.2))
     for ax, key, title in zip(
         axes,
         ("fall_rate", "mean_time_standing_s", "demo_start", "frechet_style", "attack_time_frac", "hit_rate_per_min"),
@@ -330,6 +337,13 @@ def plot_all(out: Path, report: dict, pol: dict, base: dict, demo, rows: list[di
             colors.append("tab:green")
         ax.bar(labels, vals, color=colors)
         ax.set_title(title, fontsize=9)
+    partnered = report["policy"]["against_partner"]
+    axes[-1].bar(
+        list(partnered),
+        [r["mean_time_standing_s"] for r in partnered.values()],
+        color=["tab:red", "tab:blue"][: len(partnered)],
+    )
+    axes[-1].set_title("time standing from the demo's start,\nagainst a held partner (s)", fontsize=9)
     fig.tight_layout()
     fig.savefig(out / "summary.png", dpi=100)
     plt.close(fig)
@@ -407,6 +421,10 @@ def evaluate(
     base = rollout(agent, standing_fn(agent), seed, contacts)
     pol["demo_start"] = demo_start_rollout(agent, policy_fn(agent), seed + 7)
     base["demo_start"] = demo_start_rollout(agent, standing_fn(agent), seed + 7)
+    pol["against_partner"] = {
+        name: demo_start_rollout(agent, policy_fn(agent), seed + 11, partner=1 - f)
+        for f, name in enumerate(agent.fighters)
+    }
     data_self = agent.demo.single_self.numpy()
     if len(data_self) < 2:  # no single-actor clips: the pair actors' self blocks
         data_self = agent.demo.common[:, : agent.spec.self_size].numpy()
@@ -538,6 +556,12 @@ def main() -> None:
         f"policy {pd['mean_time_standing_s']:.2f} s  standing {bd['mean_time_standing_s']:.2f} s; "
         f"hits per fighter-minute policy {pd['hit_rate_per_min']:.2f}"
     )
+    for name, r in p["against_partner"].items():
+        print(
+            f"from the demo's start against a held partner: {name} stands "
+            f"{r['mean_time_standing_s']:.2f} s (falls in {r['fall_frac']:.2f} of the copies), "
+            f"hits per fighter-minute {r['hit_rate_per_min']:.2f}"
+        )
     print(f"interaction set: attack_time_frac {report['interaction_set']['attack_time_frac']:.3f}")
     print(f"written to {args.out or args.run_dir / 'eval'}")
 

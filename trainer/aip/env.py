@@ -438,6 +438,12 @@ class ArenaEnv:
         held = who >= 0
         self.partner_pose[ids[held]] = qpos[held, who[held]]
 
+    def hold_as_partner(self, fighter: int) -> None:
+        """Make fighter a partner in every copy, held in the pose it has now (for evaluation;
+        the episodes after the next resets draw partners as configured)."""
+        self.partner[:] = fighter
+        self.partner_pose[:] = self.qpos[:, self._qpos_idx[fighter]]
+
     def _drive_partners(self, ids: np.ndarray) -> None:
         """Write the partners' actuator targets and applied forces for the coming step."""
         who = self.partner[ids]
