@@ -55,29 +55,46 @@ def test_face_turns_at_most_the_auto_face_rate_and_hold_within_keeps_the_lag():
     assert partner.hold_within(np.array([[0.1, 0.0]]), np.zeros((1, 2))).tolist() == [[0.1, 0.0]]
 
 
-def test_a_partner_holds_its_pose_whatever_its_policy_asks_and_does_not_act():
+def test_a_partner_plays_single_actor_clips_whatever_its_policy_asks_and_does_not_act():
     # falls do not end episodes here: the acting fighters, at their limits, go down
     env, _ = make_env("env.partner_frac=0.99", "env.episode_s=2.0", "env.fall_contact_margin_m=-1", n=8)
     state = env.reset(seed=0)
     who = env.partner.copy()
-    assert (who >= 0).sum() >= 6  # nearly every copy has one
-    start = env.partner_pose.copy()
+    ids = np.flatnonzero(who >= 0)
+    assert len(ids) >= 6  # nearly every copy has one
+    assert (env.partner_frame[ids] >= 0).all()
     acts = torch.ones(8, 2, env.act_size)  # every actuator to its limit
-    lasted = who >= 0  # copies whose first episode (with its partner) is still on
     for _ in range(20):  # 0.67 s
+        before = env.partner_frame.copy()
         state = env.step(acts)
-        for c in np.flatnonzero(lasted):
+        for c in ids:
             assert state.acting[c].tolist() == [who[c] != 0, who[c] != 1]
-        lasted &= ~state.done.numpy()
-    assert lasted.sum() == (who >= 0).sum()
-    for c in np.flatnonzero(lasted):
+            nxt = env.pool.single_next[before[c]]
+            # on to the clip's next frame, or (at its end) a fresh clip
+            assert env.partner_frame[c] == nxt or nxt < 0
+        assert (env.partner[ids] == who[ids]).all()  # no episode ended
+    for c in ids:
         f = who[c]
-        q = env.qpos[c, env._qpos_idx[f]]
-        assert np.linalg.norm(q[0:2] - start[c, 0:2]) < 0.1  # where it started
-        assert abs(q[2] - start[c, 2]) < 0.1  # held up
+        q, target = env.qpos[c, env._qpos_idx[f]], env.partner_pose[c]
+        assert np.linalg.norm(q[0:2] - target[0:2]) < 0.1  # the body follows its clip
+        assert abs(q[2] - target[2]) < 0.1  # held up
         lo, hi = env.layout.fighters[f].ctrl_low, env.layout.fighters[f].ctrl_high
-        assert np.abs(q[7:] - np.clip(start[c, 7:], lo, hi)).mean() < 0.15  # its pose, not the limits
+        assert np.abs(q[7:] - np.clip(target[7:], lo, hi)).mean() < 0.15  # its clip's pose
     assert state.acting[torch.from_numpy(env.partner < 0)].all()
+
+
+def test_a_partner_without_clips_holds_its_starting_pose():
+    env, _ = make_env("env.partner_frac=0.99", "env.episode_s=2.0", "env.fall_contact_margin_m=-1", n=4)
+    env._single_next[:] = -1  # a pool whose frames have no next frame
+    env.reset(seed=1)
+    ids = np.flatnonzero(env.partner >= 0)
+    start = env.partner_pose.copy()
+    for _ in range(20):
+        env.step(torch.zeros(4, 2, env.act_size))
+    assert (env.partner_frame[ids] == -1).all()
+    for c in ids:
+        q = env.qpos[c, env._qpos_idx[env.partner[c]]]
+        assert np.linalg.norm(q[0:2] - start[c, 0:2]) < 0.1
 
 
 def test_partner_turns_to_face_the_opponent():

@@ -118,7 +118,7 @@ def build_demo_data(
 
     common, common_w, single_self = [], [], []
     bc_obs, bc_target = [], []
-    pool_sq, pool_sv, pool_sw = [], [], []
+    pool_sq, pool_sv, pool_sw, pool_sn = [], [], [], []
     for clip, weight in single_set:
         qpos, qvel = _resampled(clip, policy_hz)
         if len(qpos) < 2:
@@ -131,6 +131,8 @@ def build_demo_data(
         pool_sq.append(qpos)
         pool_sv.append(qvel)
         pool_sw.append(np.full(len(qpos), weight / len(qpos)))
+        start = sum(len(x) for x in pool_sn)
+        pool_sn.append(np.append(np.arange(start + 1, start + len(qpos)), -1))
         two_q, two_v = _facing_copy(qpos, qvel, BC_SINGLE_DISTANCE_M)
         two = kin.raw(two_q, two_v)
         bc_obs.append(
@@ -175,11 +177,13 @@ def build_demo_data(
         pair_qpos=cat_np(pool_pq, (0, F, spec.qpos_size)),
         pair_qvel=cat_np(pool_pv, (0, F, spec.qvel_size)),
         pair_w=cat_np(pool_pw, (0,)),
+        single_next=cat_np(pool_sn, (0,)).astype(np.int64),
     )
     if len(pool.single_w) == 0:  # no single-actor clips: single resets come from the pair actors
         pool.single_qpos = pool.pair_qpos.reshape(-1, spec.qpos_size)
         pool.single_qvel = pool.pair_qvel.reshape(-1, spec.qvel_size)
         pool.single_w = np.repeat(pool.pair_w, F)
+        pool.single_next = None
     if not interaction[0]:
         raise ValueError(
             "the interaction set is empty: the interaction discriminators have no data"

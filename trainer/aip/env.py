@@ -164,6 +164,8 @@ class ResetPool:
 
     single_qpos (M, 35), single_qvel (M, 34), single_w (M,) sampling weights;
     pair_qpos (P, F, 35), pair_qvel (P, F, 34), pair_w (P,): both fighters from one frame.
+    single_next (M,): the index of the next frame of the same clip, -1 at a clip's end (partners
+    play the single-actor clips on from a frame, aip.partner); None: no frame has a next one.
     """
 
     single_qpos: np.ndarray
@@ -172,6 +174,7 @@ class ResetPool:
     pair_qpos: np.ndarray
     pair_qvel: np.ndarray
     pair_w: np.ndarray
+    single_next: np.ndarray | None = None
 
 
 def yaw_quat(yaw: np.ndarray) -> np.ndarray:
@@ -275,6 +278,12 @@ class ArenaEnv:
         # (-1: none), and the pose it is held in (its root target turns to face the opponent)
         self.partner = np.full(self.num_envs, -1, dtype=np.int64)
         self.partner_pose = np.zeros((self.num_envs, self._qpos_idx.shape[1]))
+        # the single-actor frame each partner plays (-1: it holds partner_pose) and where the
+        # clip is placed: turned by yaw about the clip's pivot xy, the pivot moved to anchor xy
+        self.partner_frame = np.full(self.num_envs, -1, dtype=np.int64)
+        self.partner_place = np.zeros((self.num_envs, 5))  # yaw, anchor x y, pivot x y
+        nxt = pool.single_next
+        self._single_next = nxt if nxt is not None else np.full(len(pool.single_w), -1)
         roots = self._body_idx[:, 0]
         self._subtree = [np.flatnonzero(model.body_rootid == r) for r in roots]
         self._fighter_mass = [float(model.body_subtreemass[r]) for r in roots]
@@ -437,12 +446,45 @@ class ArenaEnv:
         self.partner[ids] = who
         held = who >= 0
         self.partner_pose[ids[held]] = qpos[held, who[held]]
+        self.partner_frame[ids] = -1
+        if (self._single_next >= 0).any():
+            self._start_partner_clips(ids[held])
+
+    def _start_partner_clips(self, c: np.ndarray) -> None:
+        """Partners of copies c start a single-actor clip at a drawn frame, placed where their
+        pose target stands and facing where it faces (as the runtime's puppet starts a clip)."""
+        if not len(c):
+            return
+        frame = self._draw(self._single_cdf, len(c))
+        clip = self.pool.single_qpos[frame]
+        pose = self.partner_pose[c]
+        self.partner_frame[c] = frame
+        self.partner_place[c, 0] = heading_np(pose[:, 3:7]) - heading_np(clip[:, 3:7])
+        self.partner_place[c, 1:3] = pose[:, 0:2]
+        self.partner_place[c, 3:5] = clip[:, 0:2]
+
+    def _advance_partner_clips(self, c: np.ndarray) -> None:
+        """One policy step of the partners' clips of copies c: their pose targets move on."""
+        playing = c[self.partner_frame[c] >= 0]
+        if not len(playing):
+            return
+        nxt = self._single_next[self.partner_frame[playing]]
+        self._start_partner_clips(playing[nxt < 0])  # at a clip's end, the next one
+        self.partner_frame[playing[nxt >= 0]] = nxt[nxt >= 0]
+        at = self.partner_place[playing]
+        still = np.zeros((len(playing), self._qvel_idx.shape[1]))
+        frames = self.pool.single_qpos[self.partner_frame[playing]]
+        target, _ = place(frames, still, at[:, 0], at[:, 1:3], at[:, 3:5])
+        self.partner_pose[playing] = target
 
     def hold_as_partner(self, fighter: int) -> None:
         """Make fighter a partner in every copy, held in the pose it has now (for evaluation;
         the episodes after the next resets draw partners as configured)."""
         self.partner[:] = fighter
         self.partner_pose[:] = self.qpos[:, self._qpos_idx[fighter]]
+        self.partner_frame[:] = -1
+        if (self._single_next >= 0).any():
+            self._start_partner_clips(np.arange(self.num_envs))
 
     def _drive_partners(self, ids: np.ndarray) -> None:
         """Write the partners' actuator targets and applied forces for the coming step."""
@@ -457,9 +499,19 @@ class ArenaEnv:
             q, v = self.qpos[c], self.qvel[c]
             me, opp = q[:, self._qpos_idx[f]], q[:, self._qpos_idx[1 - f]]
             vel = v[:, self._qvel_idx[f]]
+            self._advance_partner_clips(c)
             pose = self.partner_pose[c]
-            pose[:, 0:2] = partner.hold_within(pose[:, 0:2], me[:, 0:2])
-            pose[:, 3:7] = partner.face(pose[:, 3:7], me[:, 0:3], opp[:, 0:3], dt)
+            held = partner.hold_within(pose[:, 0:2], me[:, 0:2])
+            turned = partner.face(pose[:, 3:7], me[:, 0:3], opp[:, 0:3], dt)
+            # the clip's placement follows: shifted with the target, turned about it
+            turn = heading_np(turned) - heading_np(pose[:, 3:7])
+            at = self.partner_place[c]
+            at[:, 1:3] += held - pose[:, 0:2]
+            offset = np.concatenate([at[:, 1:3] - held, np.zeros((len(c), 1))], -1)
+            at[:, 1:3] = held + rotate_z(offset, turn)[:, 0:2]
+            at[:, 0] += turn
+            self.partner_place[c] = at
+            pose[:, 0:2], pose[:, 3:7] = held, turned
             self.partner_pose[c] = pose
             force, torque = partner.root_wrench(
                 me[:, 0:3], me[:, 3:7], vel[:, 0:3], vel[:, 3:6], pose[:, 0:3], pose[:, 3:7],
@@ -494,6 +546,7 @@ class ArenaEnv:
         self.ctrl[ids] = np.tile(model.key_ctrl[k], (n, 1))
         self.xfrc[ids] = 0.0
         self.partner[ids] = -1
+        self.partner_frame[ids] = -1
         self.batch.forward(ids, stage=STAGE)
         self.steps[ids] = 0
         self.landing[ids] = False
@@ -710,6 +763,8 @@ class ArenaEnv:
             "landing": self.landing.copy(),
             "partner": self.partner.copy(),
             "partner_pose": self.partner_pose.copy(),
+            "partner_frame": self.partner_frame.copy(),
+            "partner_place": self.partner_place.copy(),
             "rng": self.rng.bit_generator.state,
             "sim_failures": self.sim_failures,
         }
@@ -727,6 +782,8 @@ class ArenaEnv:
         self.landing[:] = state.get("landing", False)
         self.partner[:] = state.get("partner", -1)
         self.partner_pose[:] = state.get("partner_pose", 0.0)
+        self.partner_frame[:] = state.get("partner_frame", -1)
+        self.partner_place[:] = state.get("partner_place", 0.0)
         self.rng.bit_generator.state = state["rng"]
         self.sim_failures = state["sim_failures"]
 
