@@ -15,9 +15,9 @@ RUN_DIR/eval/ (or --out):
                      distance / facing-angle histograms against the interaction set, attack
                      rate, glove-contact rate, the run's last training figures, and time
                      standing from the demo's start (`demo_start`: every copy at the `stand`
-                     keyframe, as the demo starts its bouts), and the same against a held
-                     partner (`against_partner`, per acting fighter: the other held in guard as
-                     the demo's physical puppet holds the player's boxer, aip.partner)
+                     keyframe, as the demo starts its bouts), and the same against a partner
+                     (`against_partner`, per acting fighter: the other does not act but plays
+                     single-actor clips, held up as the demo's physical puppet is, aip.partner)
     curves.png       learning curves from metrics.jsonl (rewards, episode length, fall rate,
                      discriminator accuracies)
     distance.png     root distance histogram, policy vs interaction set
@@ -199,8 +199,8 @@ def demo_start_rollout(
 ) -> dict:
     """Every copy starts from the `stand` keyframe (where the demo starts its bouts: both in
     guard, on their marks) with a little velocity noise; time until the first episode end of
-    each copy (a fall, or the full episode). With partner = f, fighter f does not act but is
-    held in its guard and turned to face the other (aip.partner)."""
+    each copy (a fall, or the full episode). With partner = f, fighter f does not act but plays
+    single-actor clips from its guard on, turned to face the other (aip.partner)."""
     env = agent.env
     dt = agent.cfg.derived.policy_dt_s
     raw = env.reset_to_keyframe("stand", qvel_noise, seed)
@@ -343,7 +343,7 @@ def plot_all(out: Path, report: dict, pol: dict, base: dict, demo, rows: list[di
         [r["mean_time_standing_s"] for r in partnered.values()],
         color=["tab:red", "tab:blue"][: len(partnered)],
     )
-    axes[-1].set_title("time standing from the demo's start,\nagainst a held partner (s)", fontsize=9)
+    axes[-1].set_title("time standing from the demo's start,\nagainst a partner playing clips (s)", fontsize=9)
     fig.tight_layout()
     fig.savefig(out / "summary.png", dpi=100)
     plt.close(fig)
@@ -558,7 +558,7 @@ def main() -> None:
     )
     for name, r in p["against_partner"].items():
         print(
-            f"from the demo's start against a held partner: {name} stands "
+            f"from the demo's start against a partner playing clips: {name} stands "
             f"{r['mean_time_standing_s']:.2f} s (falls in {r['fall_frac']:.2f} of the copies), "
             f"hits per fighter-minute {r['hit_rate_per_min']:.2f}"
         )

@@ -84,7 +84,7 @@ class EnvConfig:
     hit_speed_m_s: float = 2.0
     """closing speed above which a glove touching head or torso is a hit (the demo's Bout.hit_speed_mps)"""
     partner_frac: float = 0.0
-    """fraction of episodes in which one fighter, drawn at random, does not act but is held in its starting pose like the demo's physical puppet, turning to face the opponent (aip.partner)"""
+    """fraction of episodes in which one fighter, drawn at random, does not act but plays single-actor clips, held up like the demo's physical puppet and turned to face the opponent (aip.partner)"""
     data_source: str = "dataset"
     """'dataset': aip.motion.dataset sets (built if the cache is empty); 'synthetic': made-up clips"""
 

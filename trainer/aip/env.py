@@ -478,8 +478,8 @@ class ArenaEnv:
         self.partner_pose[playing] = target
 
     def hold_as_partner(self, fighter: int) -> None:
-        """Make fighter a partner in every copy, held in the pose it has now (for evaluation;
-        the episodes after the next resets draw partners as configured)."""
+        """Make fighter a partner in every copy, starting from the pose it has now (for
+        evaluation; the episodes after the next resets draw partners as configured)."""
         self.partner[:] = fighter
         self.partner_pose[:] = self.qpos[:, self._qpos_idx[fighter]]
         self.partner_frame[:] = -1

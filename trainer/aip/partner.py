@@ -1,15 +1,19 @@
-"""Partners: training episodes in which one fighter does not act but is held up like the demo's
+"""Partners: training episodes in which one fighter does not act but is moved like the demo's
 puppet.
 
-Trained only against each other, two policies can learn an exchange in which each stands because
-the other leans back on it. The player's puppet in the demo does not lean back, and such a policy
-falls there (the runtime's `spar_bench` counts it: about 20 knockdowns a minute against a puppet
-that only stands in guard). So in a fraction `env.partner_frac` of the episodes one fighter,
-drawn at random, is a partner: its actuators hold its starting pose, gravity is cancelled on its
-bodies, and a bounded spring-damper pulls its pelvis toward its starting place while it turns to
-face the opponent. This is the runtime's physical puppet drive (`PuppetDrive::kPhysical` in
-godot_plugin/src/core/arena.cpp, the same gains) holding a pose, applied once per policy step
-here instead of once per physics step.
+Trained only against each other, two policies can learn an exchange that works only against
+each other: in ours each leaned toward the other, expecting it to come in. The player's puppet
+does not, and such a policy falls there (the runtime's `spar_bench` counts it: about 20
+knockdowns a minute against a puppet that only stands in guard, none in watch mode). So in a
+fraction `env.partner_frac` of the episodes one fighter, drawn at random, is a partner: it plays
+the single-actor clips (the material the puppet's clips are cut from) on from a drawn frame,
+placed where it stands, turned to face the opponent as the demo's auto-face turns the player,
+with the next clip starting where the last one ended. It follows its clip as the runtime's
+physical puppet drive does (`PuppetDrive::kPhysical` in godot_plugin/src/core/arena.cpp, the same
+gains): its actuators track the clip's joint angles, gravity is cancelled on its bodies and a
+bounded spring-damper pulls its pelvis toward the clip's root. Here that happens once per policy
+step (forces held over the physics steps between), at runtime once per physics step. Without
+single-actor clips (`ResetPool.single_next` None) a partner holds its starting pose.
 
 A partner's steps are not data for its own policy or discriminators: `EnvState.acting` says
 which fighters acted, and the agent leaves the others out of its PPO batch, its replay buffers and
