@@ -17,7 +17,9 @@ RUN_DIR/eval/ (or --out):
                      standing from the demo's start (`demo_start`: every copy at the `stand`
                      keyframe, as the demo starts its bouts), and the same against a partner
                      (`against_partner`, per acting fighter: the other does not act but plays
-                     single-actor clips, held up as the demo's physical puppet is, aip.partner)
+                     single-actor clips, held up as the demo's physical puppet is, aip.partner),
+                     and against a ghost partner that collides with nothing
+                     (`against_ghost_partner`: what the sight of a moving opponent does alone)
     curves.png       learning curves from metrics.jsonl (rewards, episode length, fall rate,
                      discriminator accuracies)
     distance.png     root distance histogram, policy vs interaction set
@@ -30,6 +32,7 @@ RUN_DIR/eval/ (or --out):
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import math
 import os
@@ -195,13 +198,23 @@ def rollout(agent: AIPAgent, policy, seed: int, contacts: bool) -> dict:
 
 
 def demo_start_rollout(
-    agent: AIPAgent, policy, seed: int, qvel_noise: float = 0.05, partner: int | None = None
+    agent: AIPAgent,
+    policy,
+    seed: int,
+    qvel_noise: float = 0.05,
+    partner: int | None = None,
+    ghost: bool = False,
 ) -> dict:
     """Every copy starts from the `stand` keyframe (where the demo starts its bouts: both in
     guard, on their marks) with a little velocity noise; time until the first episode end of
     each copy (a fall, or the full episode). With partner = f, fighter f does not act but plays
-    single-actor clips from its guard on, turned to face the other (aip.partner)."""
+    single-actor clips from its guard on, turned to face the other (aip.partner); a ghost
+    partner collides with nothing (its drive holds it up), so that only the sight of it acts
+    on the other fighter."""
     env = agent.env
+    if ghost:
+        with _ghost(env, partner):
+            return demo_start_rollout(agent, policy, seed, qvel_noise, partner)
     dt = agent.cfg.derived.policy_dt_s
     raw = env.reset_to_keyframe("stand", qvel_noise, seed)
     if partner is not None:
@@ -223,6 +236,19 @@ def demo_start_rollout(
         "hit_rate_per_min": hits / (first.lengths().sum() * env.num_fighters * dt) * 60.0,
         "episode_s": agent.cfg.env.episode_s,
     }
+
+
+@contextlib.contextmanager
+def _ghost(env, fighter: int):
+    """Fighter's geoms collide with nothing while inside (the model is shared by all copies)."""
+    m = env.model
+    geoms = np.flatnonzero(np.isin(m.geom_bodyid, env._subtree[fighter]))
+    saved = m.geom_contype[geoms].copy(), m.geom_conaffinity[geoms].copy()
+    m.geom_contype[geoms], m.geom_conaffinity[geoms] = 0, 0
+    try:
+        yield
+    finally:
+        m.geom_contype[geoms], m.geom_conaffinity[geoms] = saved
 
 
 def policy_fn(agent: AIPAgent):
@@ -425,6 +451,10 @@ def evaluate(
         name: demo_start_rollout(agent, policy_fn(agent), seed + 11, partner=1 - f)
         for f, name in enumerate(agent.fighters)
     }
+    pol["against_ghost_partner"] = {
+        name: demo_start_rollout(agent, policy_fn(agent), seed + 11, partner=1 - f, ghost=True)
+        for f, name in enumerate(agent.fighters)
+    }
     data_self = agent.demo.single_self.numpy()
     if len(data_self) < 2:  # no single-actor clips: the pair actors' self blocks
         data_self = agent.demo.common[:, : agent.spec.self_size].numpy()
@@ -557,10 +587,12 @@ def main() -> None:
         f"hits per fighter-minute policy {pd['hit_rate_per_min']:.2f}"
     )
     for name, r in p["against_partner"].items():
+        ghost = p["against_ghost_partner"][name]
         print(
             f"from the demo's start against a partner playing clips: {name} stands "
             f"{r['mean_time_standing_s']:.2f} s (falls in {r['fall_frac']:.2f} of the copies), "
-            f"hits per fighter-minute {r['hit_rate_per_min']:.2f}"
+            f"hits per fighter-minute {r['hit_rate_per_min']:.2f}; against a ghost partner "
+            f"(no contact) {ghost['mean_time_standing_s']:.2f} s"
         )
     print(f"interaction set: attack_time_frac {report['interaction_set']['attack_time_frac']:.3f}")
     print(f"written to {args.out or args.run_dir / 'eval'}")

@@ -122,3 +122,17 @@ def test_partner_turns_to_face_the_opponent():
     for _ in range(45):
         env.step(torch.zeros(4, 2, env.act_size))
     assert (before > 1.0).all() and (facing_error() < 0.35).all()
+
+
+def test_a_ghost_partner_collides_with_nothing_and_the_model_is_restored():
+    import evaluate
+
+    env, _ = make_env(n=2)
+    blue = np.isin(env.model.geom_bodyid, env._subtree[1])
+    before = env.model.geom_contype.copy(), env.model.geom_conaffinity.copy()
+    with evaluate._ghost(env, 1):
+        assert (env.model.geom_contype[blue] == 0).all()
+        assert (env.model.geom_conaffinity[blue] == 0).all()
+        assert (env.model.geom_contype[~blue] == before[0][~blue]).all()
+    assert (env.model.geom_contype == before[0]).all()
+    assert (env.model.geom_conaffinity == before[1]).all()

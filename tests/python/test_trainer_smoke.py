@@ -233,10 +233,11 @@ def test_evaluate_writes_report_and_plots(smoke_run):
         start = report[block]["demo_start"]
         assert start["copies"] == 4
         assert 0 < start["mean_time_standing_s"] <= start["episode_s"]
-    partnered = report["policy"]["against_partner"]
-    assert list(partnered) == ["red", "blue"]
-    for r in partnered.values():
-        assert r["copies"] == 4 and 0 < r["mean_time_standing_s"] <= r["episode_s"]
+    for key in ("against_partner", "against_ghost_partner"):
+        partnered = report["policy"][key]
+        assert list(partnered) == ["red", "blue"]
+        for r in partnered.values():
+            assert r["copies"] == 4 and 0 < r["mean_time_standing_s"] <= r["episode_s"]
     for name in ("eval.json", "curves.png", "distance.png", "facing.png", "summary.png"):
         assert (run_dir / "eval" / name).stat().st_size > 0, name
 
