@@ -8,11 +8,13 @@
 //   spar_bench ARENA_XML POLICY_DIR PUPPET_CLIPS [SECONDS] [SEEDS]
 //
 // POLICY_DIR holds red.onnx and blue.onnx. A knockdown (a fall, the training's rule) resets the
-// bout, as the demo does after its count. Each seed starts the script at another entry.
+// bout, as the demo does after its count. Bouts start from the stand keyframe with joint-velocity
+// noise of 0.05 (seeded); each seed also starts the script at another entry.
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <random>
 #include <string>
 #include <vector>
 
@@ -57,6 +59,16 @@ struct Figures {
 // What blue (1) is against red (0) on its policy.
 enum class Opponent { kPolicy, kStanding, kScripted };
 
+// A bout from the stand keyframe with a little joint-velocity noise (as the trainer's evaluation
+// starts its bouts), so that each seed's bouts differ.
+void new_bout(aip::Arena& p_arena, std::mt19937* p_rng) {
+  p_arena.reset_bout();
+  std::normal_distribution<double> noise(0.0, 0.05);
+  mjData* d = p_arena.world().data();
+  for (int f = 0; f < p_arena.fighter_count(); ++f)
+    for (int i : p_arena.layout(f).qvel_index) d->qvel[i] += noise(*p_rng);
+}
+
 // One bout sequence of p_seconds.
 void spar(aip::Arena& p_arena, Opponent p_opponent, aip::PuppetDrive p_drive, double p_seconds, int p_seed, Figures* r_out) {
   std::string error;
@@ -65,7 +77,8 @@ void spar(aip::Arena& p_arena, Opponent p_opponent, aip::PuppetDrive p_drive, do
   p_arena.set_puppet_drive(puppet, p_drive);
   p_arena.set_mode(ai, aip::ControlMode::kPolicy, &error);
   p_arena.set_mode(puppet, p_opponent == Opponent::kPolicy ? aip::ControlMode::kPolicy : aip::ControlMode::kPuppet, &error);
-  p_arena.reset_bout();
+  std::mt19937 rng(unsigned(p_seed) + 1);
+  new_bout(p_arena, &rng);
   aip::Puppet& P = *p_arena.puppet(puppet);
   const mjData* d = p_arena.world().data();
   const auto& Lp = p_arena.layout(puppet);
@@ -112,7 +125,7 @@ void spar(aip::Arena& p_arena, Opponent p_opponent, aip::PuppetDrive p_drive, do
         r_out->falls[f] += 1;
         down = true;
       }
-    if (down) p_arena.reset_bout();
+    if (down) new_bout(p_arena, &rng);
   }
   r_out->seconds += t;
 }
