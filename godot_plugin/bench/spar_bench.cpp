@@ -73,7 +73,7 @@ void new_bout(aip::Arena& p_arena, std::mt19937* p_rng) {
 void spar(aip::Arena& p_arena, Opponent p_opponent, aip::PuppetDrive p_drive, double p_seconds, int p_seed, Figures* r_out) {
   std::string error;
   const int puppet = 1, ai = 0;
-  const bool p_scripted = p_opponent == Opponent::kScripted;
+  const bool scripted = p_opponent == Opponent::kScripted;
   p_arena.set_puppet_drive(puppet, p_drive);
   p_arena.set_mode(ai, aip::ControlMode::kPolicy, &error);
   p_arena.set_mode(puppet, p_opponent == Opponent::kPolicy ? aip::ControlMode::kPolicy : aip::ControlMode::kPuppet, &error);
@@ -91,7 +91,7 @@ void spar(aip::Arena& p_arena, Opponent p_opponent, aip::PuppetDrive p_drive, do
   while (t < p_seconds) {
     // The player's input, as PlayerInput turns it into commands.
     if (t >= release) held.clear();
-    if (p_scripted && t >= next) {
+    if (scripted && t >= next) {
       const Entry& e = kScript[index];
       index = (index + 1) % kScriptSize;
       if (is_strike(e.command)) {

@@ -86,6 +86,7 @@ def test_a_partner_plays_single_actor_clips_whatever_its_policy_asks_and_does_no
 def test_a_partner_without_clips_holds_its_starting_pose():
     env, _ = make_env("env.partner_frac=0.99", "env.episode_s=2.0", "env.fall_contact_margin_m=-1", n=4)
     env._single_next[:] = -1  # a pool whose frames have no next frame
+    env._partners_play_clips = False
     env.reset(seed=1)
     ids = np.flatnonzero(env.partner >= 0)
     start = env.partner_pose.copy()

@@ -284,6 +284,7 @@ class ArenaEnv:
         self.partner_place = np.zeros((self.num_envs, 5))  # yaw, anchor x y, pivot x y
         nxt = pool.single_next
         self._single_next = nxt if nxt is not None else np.full(len(pool.single_w), -1)
+        self._partners_play_clips = bool((self._single_next >= 0).any())
         roots = self._body_idx[:, 0]
         self._subtree = [np.flatnonzero(model.body_rootid == r) for r in roots]
         self._fighter_mass = [float(model.body_subtreemass[r]) for r in roots]
@@ -447,7 +448,7 @@ class ArenaEnv:
         held = who >= 0
         self.partner_pose[ids[held]] = qpos[held, who[held]]
         self.partner_frame[ids] = -1
-        if (self._single_next >= 0).any():
+        if self._partners_play_clips:
             self._start_partner_clips(ids[held])
 
     def _start_partner_clips(self, c: np.ndarray) -> None:
@@ -483,7 +484,7 @@ class ArenaEnv:
         self.partner[:] = fighter
         self.partner_pose[:] = self.qpos[:, self._qpos_idx[fighter]]
         self.partner_frame[:] = -1
-        if (self._single_next >= 0).any():
+        if self._partners_play_clips:
             self._start_partner_clips(np.arange(self.num_envs))
 
     def _drive_partners(self, ids: np.ndarray) -> None:
