@@ -12,6 +12,7 @@ const ROWS := [
 	["K  /  Y", "cross"],
 	["L  /  B", "hook"],
 	["Space  /  A", "dodge"],
+	["B  /  left stick press", "the AI's balance help on / off"],
 	["", "ALWAYS"],
 	["Tab or M  /  Back", "switch watch / spar"],
 	["R  /  d-pad down", "reset the bout"],

@@ -23,6 +23,11 @@ const POLICY := 1
 ## Where the demo starts; the --mode= option overrides it.
 @export var start_mode := "menu"
 @export var puppet_clips_path := "res://puppet/clips.txt"
+## Balance help for the red AI in spar mode (AIPFighter.balance_assist; B toggles it). Its
+## policies learned to box against each other and lean on the opponent they expect: against the
+## player's puppet, unhelped, it goes down every few seconds. The --spar-assist= option sets it.
+@export_range(0.0, 1.0, 0.05) var spar_assist := 0.6
+var assist_on := true
 
 var mode := Mode.MENU
 var screenshot_path := ""
@@ -56,6 +61,8 @@ func _ready() -> void:
 			screenshot_path = arg.trim_prefix("--screenshot=")
 		elif arg.begins_with("--screenshot-frame="):
 			screenshot_frame = int(arg.trim_prefix("--screenshot-frame="))
+		elif arg.begins_with("--spar-assist="):
+			spar_assist = clampf(float(arg.trim_prefix("--spar-assist=")), 0.0, 1.0)
 		elif arg == "--autoplay":
 			autoplay_requested = true
 		elif arg.begins_with("--render-scale="):
@@ -114,6 +121,7 @@ func set_mode(p_mode: Mode) -> void:
 	for f: AIPFighter in [red, blue]:
 		if f.get_active_mode() == 0:
 			warnings.append("%s is passive: %s" % [f.fighter, f.get_last_error()])
+	_apply_assist()
 	player_input.fighter = blue
 	player_input.opponent = red
 	player_input.enabled = mode == Mode.SPAR
@@ -134,6 +142,7 @@ func _process(_delta: float) -> void:
 	hud.camera_text = "camera: %s (C)   ·   controls (H)" % camera_rig.view_name()
 	if mode == Mode.SPAR:
 		hud.camera_text += "\nyou: %s%s" % [blue.get_current_command(), "   auto-face" if player_input.auto_face else ""]
+		hud.camera_text += "\nAI balance help: %s (B)" % ("%d%%" % roundi(100 * red.balance_assist) if red.balance_assist > 0 else "off")
 		if autoplay.enabled:
 			hud.camera_text += "   (autoplay: press any key to take over)"
 	if screenshot_path != "" and frame == screenshot_frame:
@@ -159,6 +168,15 @@ func _handle_actions() -> void:
 		controls_card.visible = not controls_card.visible
 	if Input.is_action_just_pressed("cycle_camera"):
 		camera_rig.cycle()
+	if Input.is_action_just_pressed("toggle_assist") and mode == Mode.SPAR:
+		assist_on = not assist_on
+		_apply_assist()
+
+
+## The red AI gets its balance help in spar mode only (watch mode is the pair as trained).
+func _apply_assist() -> void:
+	red.balance_assist = spar_assist if mode == Mode.SPAR and assist_on else 0.0
+	blue.balance_assist = 0.0
 
 
 func _set_paused(p_paused: bool) -> void:

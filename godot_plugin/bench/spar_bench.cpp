@@ -5,7 +5,10 @@
 // Prints `name: value` lines per case: knockdowns and hits landed per minute for each boxer, how
 // far apart they stand and, for the physical drive, how far the puppet's body trails its clip.
 //
-//   spar_bench ARENA_XML POLICY_DIR PUPPET_CLIPS [SECONDS] [SEEDS]
+//   spar_bench ARENA_XML POLICY_DIR PUPPET_CLIPS [SECONDS] [SEEDS] [--assist S,S,...]
+//
+// --assist repeats the spar cases (not watch mode) with the red AI's balance assist at each
+// strength S (Arena::set_balance_assist); the demo's spar mode uses one of them.
 //
 // POLICY_DIR holds red.onnx and blue.onnx. A knockdown (a fall, the training's rule) resets the
 // bout, as the demo does after its count. Bouts start from the stand keyframe with joint-velocity
@@ -133,27 +136,42 @@ void spar(aip::Arena& p_arena, Opponent p_opponent, aip::PuppetDrive p_drive, do
 }  // namespace
 
 int main(int argc, char** argv) {
-  if (argc < 4) {
-    std::fprintf(stderr, "usage: %s ARENA_XML POLICY_DIR PUPPET_CLIPS [SECONDS] [SEEDS]\n", argv[0]);
+  std::vector<std::string> args;
+  std::vector<double> assists;
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    if (a == "--assist" && i + 1 < argc) {
+      for (char* p = argv[++i]; *p;) {
+        char* end = p;
+        assists.push_back(std::strtod(p, &end));
+        if (end == p) break;
+        p = *end == ',' ? end + 1 : end;
+      }
+    } else {
+      args.push_back(a);
+    }
+  }
+  if (args.size() < 3) {
+    std::fprintf(stderr, "usage: %s ARENA_XML POLICY_DIR PUPPET_CLIPS [SECONDS] [SEEDS] [--assist S,S,...]\n", argv[0]);
     return 2;
   }
-  const double seconds = argc > 4 ? std::atof(argv[4]) : 60.0;
-  const int seeds = argc > 5 ? std::atoi(argv[5]) : 4;
+  const double seconds = args.size() > 3 ? std::atof(args[3].c_str()) : 60.0;
+  const int seeds = args.size() > 4 ? std::atoi(args[4].c_str()) : 4;
   std::string error;
-  auto arena = aip::Arena::load_file(argv[1], &error);
+  auto arena = aip::Arena::load_file(args[0], &error);
   if (!arena) {
     std::fprintf(stderr, "spar_bench: %s\n", error.c_str());
     return 1;
   }
   for (int f = 0; f < 2; ++f) {
-    auto policy = aip::Policy::load(std::string(argv[2]) + "/" + arena->layout(f).name + ".onnx", arena->contract(), &error);
+    auto policy = aip::Policy::load(args[1] + "/" + arena->layout(f).name + ".onnx", arena->contract(), &error);
     if (!policy) {
       std::fprintf(stderr, "spar_bench: %s\n", error.c_str());
       return 1;
     }
     arena->set_policy(f, std::move(policy));
   }
-  auto clips = aip::load_puppet_clips(argv[3], &error);
+  auto clips = aip::load_puppet_clips(args[2], &error);
   if (!clips) {
     std::fprintf(stderr, "spar_bench: %s\n", error.c_str());
     return 1;
@@ -163,17 +181,25 @@ int main(int argc, char** argv) {
   // Blue on its own policy (watch mode, the pair the policies were trained as), a puppet that
   // stands in guard (turning to face the AI), then the script on each drive.
   struct Case {
-    const char* label;
+    std::string label;
     Opponent opponent;
     aip::PuppetDrive drive;
+    double assist;
   };
-  const Case cases[] = {{"watch", Opponent::kPolicy, aip::PuppetDrive::kPhysical},
-                        {"standing_physical", Opponent::kStanding, aip::PuppetDrive::kPhysical},
-                        {"kinematic", Opponent::kScripted, aip::PuppetDrive::kKinematic},
-                        {"physical", Opponent::kScripted, aip::PuppetDrive::kPhysical}};
+  std::vector<Case> cases = {{"watch", Opponent::kPolicy, aip::PuppetDrive::kPhysical, 0.0},
+                             {"standing_physical", Opponent::kStanding, aip::PuppetDrive::kPhysical, 0.0},
+                             {"kinematic", Opponent::kScripted, aip::PuppetDrive::kKinematic, 0.0},
+                             {"physical", Opponent::kScripted, aip::PuppetDrive::kPhysical, 0.0}};
+  for (double a : assists) {
+    char tag[32];
+    std::snprintf(tag, sizeof(tag), "_assist%02d", int(std::lround(100 * a)));
+    cases.push_back({std::string("standing_physical") + tag, Opponent::kStanding, aip::PuppetDrive::kPhysical, a});
+    cases.push_back({std::string("physical") + tag, Opponent::kScripted, aip::PuppetDrive::kPhysical, a});
+  }
   for (const Case& c : cases) {
     const aip::PuppetDrive drive = c.drive;
     const bool scripted = c.opponent == Opponent::kScripted;
+    arena->set_balance_assist(0, aip::BalanceAssist{c.assist});
     Figures fig;
     for (int s = 0; s < seeds; ++s) spar(*arena, c.opponent, drive, seconds, s * 5, &fig);
     const double minutes = fig.seconds / 60.0;

@@ -250,3 +250,52 @@ TEST(Puppet, KinematicDriveIgnoresAPushThePhysicalDriveYieldsToIt) {
 }
 
 }  // namespace
+
+namespace {
+
+// Steps until red has fallen (or p_limit steps), red tipped forward at p_tip rad/s from the stand
+// keyframe with the given assist strength; blue stays passive, unassisted.
+int steps_to_fall(double p_strength, double p_tip, int p_limit, double* r_blue_torque) {
+  std::string error;
+  auto arena = aip::Arena::load_string(arena_xml(), &error);
+  EXPECT_NE(arena, nullptr) << error;
+  arena->set_balance_assist(0, aip::BalanceAssist{p_strength});
+  mjData* d = arena->world().data();
+  d->qvel[arena->layout(0).qvel_index[4]] = p_tip;  // about the root's y: the torso tips toward +x
+  *r_blue_torque = 0;
+  for (int i = 0; i < p_limit; ++i) {
+    arena->tick(1, &error);
+    const double* blue = d->xfrc_applied + 6 * arena->layout(1).body_ids[0];
+    for (int k = 0; k < 6; ++k) *r_blue_torque = std::max(*r_blue_torque, std::fabs(blue[k]));
+    if (arena->fallen(0)) return i + 1;
+  }
+  return p_limit;
+}
+
+}  // namespace
+
+TEST(Arena, BalanceAssistSlowsAFallWithoutStoppingIt) {
+  double blue = 0;
+  const int unassisted = steps_to_fall(0.0, 1.0, 2000, &blue);
+  ASSERT_LT(unassisted, 2000);  // a torso on one foot, tipped: it goes down
+  const int half = steps_to_fall(0.5, 1.0, 2000, &blue);
+  const int most = steps_to_fall(0.9, 1.0, 2000, &blue);
+  EXPECT_GT(half, unassisted + 20);
+  EXPECT_GT(most, half);
+  std::printf("steps to fall: assist 0 %d, 0.5 %d, 0.9 %d\n", unassisted, half, most);
+  EXPECT_LT(most, 2000);  // below full strength the free lean's moment still brings it down
+  EXPECT_EQ(blue, 0.0);   // no help asked for blue: none given
+}
+
+TEST(Arena, BalanceAssistLeavesAnUprightFighterAlone) {
+  std::string error;
+  auto arena = aip::Arena::load_string(arena_xml(), &error);
+  ASSERT_NE(arena, nullptr) << error;
+  arena->set_balance_assist(0, aip::BalanceAssist{1.0});
+  arena->set_balance_assist(1, aip::BalanceAssist{7.0});
+  EXPECT_EQ(arena->balance_assist(1).strength, 1.0);  // clamped
+  arena->tick(4, &error);
+  const mjData* d = arena->world().data();
+  for (int f = 0; f < 2; ++f)  // standing straight on their feet: within the free lean
+    for (int k = 0; k < 6; ++k) EXPECT_EQ(d->xfrc_applied[6 * arena->layout(f).body_ids[0] + k], 0.0);
+}

@@ -8,7 +8,7 @@ extends SceneTree
 const TICKS := 60  # one second at 60 Hz: red's reaction before its (tiny) policy falls
 
 var failures := 0
-var cases := ["stand", "stand_again", "forward", "left", "jab", "turn"]
+var cases := ["stand", "stand_again", "forward", "left", "jab", "turn", "assist"]
 var case_index := -1
 var main: Node3D
 var arena: AIPArena
@@ -49,6 +49,9 @@ func next_case() -> void:
 		check(blue.get_active_mode() == 2 and red.get_active_mode() == 1,
 			"blue is a puppet in spar mode, red keeps its policy",
 			"blue %d, red %d %s" % [blue.get_active_mode(), red.get_active_mode(), blue.get_last_error()])
+		check(red.balance_assist > 0 and is_equal_approx(red.balance_assist, main.spar_assist) and blue.balance_assist == 0,
+			"the red AI has its balance help in spar mode, the puppet none",
+			"red %.2f, blue %.2f" % [red.balance_assist, blue.balance_assist])
 
 
 func key(code: Key, pressed: bool) -> void:
@@ -88,6 +91,8 @@ func press(name: String) -> void:
 		"turn":
 			main.get_node("PlayerInput").auto_face = false
 			Input.action_press("turn_left")
+		"assist":
+			key(KEY_B, true)
 
 
 func finish_case(name: String) -> void:
@@ -119,6 +124,10 @@ func finish_case(name: String) -> void:
 			Input.action_release("turn_left")
 			var turned := wrapf(blue.get_heading() - start_heading, -PI, PI)
 			check(turned > 0.5, "turn_left turns the puppet left", "%.2f rad in %d ticks" % [turned, TICKS])
+		"assist":
+			key(KEY_B, false)
+			check(red.balance_assist == 0.0, "the B key turns the AI's balance help off",
+				"red %.2f; HUD: %s" % [red.balance_assist, main.get_node("HUD").camera_text.replace("\n", " | ")])
 
 
 func finish() -> void:

@@ -138,6 +138,8 @@ def test_spar_mode_runs_without_errors(spar_run):
     "turn_left turns the puppet left",
     "the bout is deterministic (two standing runs agree)",
     "the red AI moves differently when the puppet steps",
+    "the red AI has its balance help in spar mode, the puppet none",
+    "the B key turns the AI's balance help off",
 ])
 def test_spar_check_passed(spar_run, check):
     assert_passed(spar_run, check)

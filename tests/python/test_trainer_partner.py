@@ -7,7 +7,7 @@ import pytest
 import torch
 from test_trainer_env import make_env
 
-from aip import partner
+from aip import assist, partner
 from aip.motion import rotations as rot
 
 M, G = 70.0, 9.81
@@ -137,3 +137,61 @@ def test_a_ghost_partner_collides_with_nothing_and_the_model_is_restored():
         assert (env.model.geom_contype[~blue] == before[0][~blue]).all()
     assert (env.model.geom_contype == before[0]).all()
     assert (env.model.geom_conaffinity == before[1]).all()
+
+
+def lean_torque(com, w_local=(0.0, 0.0, 0.0), strength=0.5, quat=UPRIGHT):
+    return assist.balance_torque(
+        np.array([com], float), np.zeros((1, 3)), quat, np.array([w_local], float), M, G, strength
+    )[0]
+
+
+def test_balance_assist_cancels_part_of_the_lean_beyond_the_free_lean_only():
+    free = np.tan(np.radians(assist.FREE_LEAN_DEG))  # at 1 m height
+    assert np.allclose(lean_torque((0.9 * free, 0, 1)), 0)  # within the free lean: nothing
+    assert np.allclose(lean_torque((0.2, 0, 1), strength=0), 0)
+    # 5 cm beyond it toward +x: gravity's moment there is about +y (0.05 M g); half of it back
+    t = lean_torque((free + 0.05, 0, 1))
+    assert t.tolist() == pytest.approx([0, -0.5 * 0.05 * M * G, 0])
+    t = lean_torque((0, -(free + 0.05), 1), strength=1.0)  # toward -y: gravity turns it about +x
+    assert t.tolist() == pytest.approx([-0.05 * M * G, 0, 0])
+
+
+def test_balance_assist_damps_tipping_further_but_not_recovering():
+    lean = (np.tan(np.radians(assist.FREE_LEAN_DEG)) + 0.05, 0, 1)
+    at_rest = lean_torque(lean)[1]
+    tipping = lean_torque(lean, w_local=(0, 1.0, 0))[1]  # turning on toward +x
+    recovering = lean_torque(lean, w_local=(0, -1.0, 0))[1]
+    assert tipping < at_rest < 0
+    assert recovering == pytest.approx(at_rest)
+    # the root's rate is read in the body frame: a body turned 90 degrees about z
+    q = rot.yaw_quat(np.array([np.pi / 2]))
+    turned = lean_torque(lean, w_local=(1.0, 0, 0), quat=q)[1]  # body x = world y
+    assert turned == pytest.approx(tipping)
+
+
+def test_partner_assist_pushes_on_the_acting_fighter_only_in_partner_episodes():
+    env, _ = make_env(
+        "env.partner_frac=0.5", "env.partner_assist=1.0", "env.fall_contact_margin_m=-1", n=8
+    )
+    env.reset(seed=1)
+    who = env.partner.copy()
+    assert (who >= 0).any() and (who < 0).any()
+    helped = 0.0
+    acts = torch.zeros(8, 2, env.act_size)
+    for _ in range(25):  # actuators at mid range (action 0): they sag and lean over
+        env.step(acts)
+        ids = np.arange(8)
+        env._drive_partners(ids)
+        env._assist_acting(ids)
+        for f in range(env.num_fighters):
+            root = env._body_idx[f, 0]
+            com = env.subtree_com[:, root]
+            feet = env.xpos[:, env._foot_idx[f]].mean(1)
+            q, v = env.qpos[:, env._qpos_idx[f]], env.qvel[:, env._qvel_idx[f]]
+            mass = env._fighter_mass[f]
+            want = assist.balance_torque(com, feet, q[:, 3:7], v[:, 3:6], mass, env._gravity, 1.0)
+            acting = (who >= 0) & (who != f)
+            assert np.allclose(env.xfrc[acting, root, 3:6], want[acting])
+            assert np.allclose(env.xfrc[who < 0, root], 0)  # no partner: no help
+            helped = max(helped, float(np.abs(want[acting]).max(initial=0.0)))
+    assert helped > 1.0  # some acting fighter leaned past the free lean (N m)

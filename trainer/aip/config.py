@@ -85,6 +85,8 @@ class EnvConfig:
     """closing speed above which a glove touching head or torso is a hit (the demo's Bout.hit_speed_mps)"""
     partner_frac: float = 0.0
     """fraction of episodes in which one fighter, drawn at random, does not act but plays single-actor clips, held up like the demo's physical puppet and turned to face the opponent (aip.partner)"""
+    partner_assist: float = 0.0
+    """balance assist strength (aip.assist, the runtime's BalanceAssist) for the acting fighter of a partner episode: the help the demo's spar mode gives the AI (0: none)"""
     data_source: str = "dataset"
     """'dataset': aip.motion.dataset sets (built if the cache is empty); 'synthetic': made-up clips"""
 
@@ -275,6 +277,8 @@ def validate(cfg: TrainConfig) -> None:
         )
     if not 0.0 <= cfg.env.partner_frac < 1.0:
         raise ConfigError(f"env.partner_frac must be in [0, 1), got {cfg.env.partner_frac}")
+    if not 0.0 <= cfg.env.partner_assist <= 1.0:
+        raise ConfigError(f"env.partner_assist must be in [0, 1], got {cfg.env.partner_assist}")
     if not 1 <= cfg.sim.pipeline_groups <= cfg.env.num_envs:
         raise ConfigError(
             f"sim.pipeline_groups must be in [1, env.num_envs = {cfg.env.num_envs}], got {cfg.sim.pipeline_groups}"

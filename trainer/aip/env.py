@@ -39,8 +39,8 @@ import mujoco.batch
 import numpy as np
 import torch
 
+from aip import assist, partner, strikes
 from aip import features as feat
-from aip import partner, strikes
 from aip.config import TrainConfig
 from aip.features import FeatureSpec, RawState
 from aip.motion import rotations as rot
@@ -288,6 +288,11 @@ class ArenaEnv:
         roots = self._body_idx[:, 0]
         self._subtree = [np.flatnonzero(model.body_rootid == r) for r in roots]
         self._fighter_mass = [float(model.body_subtreemass[r]) for r in roots]
+        body = mujoco.mjtObj.mjOBJ_BODY
+        self._foot_idx = np.array(  # (F, feet)
+            [[mujoco.mj_name2id(model, body, names.prefixed(f.name, b)) for b in names.FOOT_BODIES] for f in L]
+        )
+        self.subtree_com = self.batch.bind("subtree_com")  # (N, nbody, 3), of the last forward pass
         self._gravity = float(-model.opt.gravity[2])
         self._stand_key = (
             max(mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_KEY, names.STAND_KEY), 0)
@@ -530,6 +535,28 @@ class ArenaEnv:
             rows[:, self._act_idx[f]] = np.clip(pose[:, feat.QPOS_JOINTS_START :], lo, hi)
             self.ctrl[c] = rows
 
+    def _assist_acting(self, ids: np.ndarray) -> None:
+        """The balance assist (aip.assist) on the acting fighter of copies ids with a partner,
+        as the demo's spar mode helps its AI against the player's puppet."""
+        strength = self.cfg.env.partner_assist
+        who = self.partner[ids]
+        if strength <= 0 or (who < 0).all():
+            return
+        for f in range(self.num_fighters):
+            c = ids[(who >= 0) & (who != f)]
+            if not len(c):
+                continue
+            root = self._body_idx[f, 0]
+            q, v = self.qpos[c][:, self._qpos_idx[f]], self.qvel[c][:, self._qvel_idx[f]]
+            feet = self.xpos[c][:, self._foot_idx[f]].mean(1)
+            torque = assist.balance_torque(
+                self.subtree_com[c, root], feet, q[:, 3:7], v[:, 3:6],
+                self._fighter_mass[f], self._gravity, strength,
+            )
+            x = self.xfrc[c]
+            x[:, root, 3:6] = torque
+            self.xfrc[c] = x
+
     def reset_to_keyframe(
         self, key: str, qvel_noise: float = 0.0, seed: int | None = None
     ) -> RawState:
@@ -675,6 +702,7 @@ class ArenaEnv:
             rows[:, self._act_idx[f]] = ctrl[:, f]
         self.ctrl[ids] = rows
         self._drive_partners(ids)
+        self._assist_acting(ids)
         warnings_before = self.batch.warning[ids][:, BAD_STATE_WARNINGS, 1].copy()
         self._remember_poses(ids)
         if inline:

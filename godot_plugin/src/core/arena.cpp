@@ -116,7 +116,10 @@ bool Arena::build_layouts(std::string* r_error) {
       int id;
       if (!id_of(mjOBJ_BODY, f + "/" + b, &id)) return fail("no body " + f + "/" + b);
       L.body_ids.push_back(id);
-      if (std::find(feet.begin(), feet.end(), b) != feet.end()) foot_ids.insert(id);
+      if (std::find(feet.begin(), feet.end(), b) != feet.end()) {
+        foot_ids.insert(id);
+        L.foot_body_ids.push_back(id);
+      }
       if (std::find(targets.begin(), targets.end(), b) != targets.end()) L.target_body_ids.push_back(id);
     }
     for (const std::string& a : actuators_) {
@@ -189,6 +192,14 @@ void Arena::set_puppet_drive(int p_fighter, PuppetDrive p_drive) {
   Fighter& f = fighters_[size_t(p_fighter)];
   f.drive = p_drive;
   clear_applied_forces(f);
+}
+
+void Arena::set_balance_assist(int p_fighter, const BalanceAssist& p_assist) {
+  Fighter& f = fighters_[size_t(p_fighter)];
+  f.assist = p_assist;
+  f.assist.strength = std::clamp(p_assist.strength, 0.0, 1.0);
+  f.assist.damping_ratio = std::max(0.0, p_assist.damping_ratio);
+  if (f.mode != ControlMode::kPuppet) clear_applied_forces(f);
 }
 
 void Arena::clear_applied_forces(const Fighter& p_fighter) {
@@ -303,17 +314,62 @@ void Arena::drive_puppet(Fighter& p_f, const double* p_qpos, const double* p_qve
   p_f.puppet->hold_within(x, g.max_lag_m);
 }
 
+void Arena::assist_balance(const Fighter& p_f) {
+  const mjModel* m = world_->model();
+  mjData* d = world_->data();
+  const FighterLayout& L = p_f.layout;
+  const int root = L.body_ids[0];
+  double* out = d->xfrc_applied + 6 * root;
+  std::fill(out, out + 6, 0.0);
+  const BalanceAssist& A = p_f.assist;
+  if (A.strength <= 0 || L.foot_body_ids.empty()) return;
+  // The lean: from the midpoint of the feet to the centre of mass (of the last forward pass).
+  double support[3] = {0, 0, 0};
+  for (int b : L.foot_body_ids)
+    for (int k = 0; k < 3; ++k) support[k] += d->xpos[3 * b + k] / double(L.foot_body_ids.size());
+  const double* com = d->subtree_com + 3 * root;
+  const double dx = com[0] - support[0], dy = com[1] - support[1];
+  const double height = std::max(0.1, com[2] - support[2]);
+  const double off = std::hypot(dx, dy);
+  const double free_off = height * std::tan(A.free_lean_deg * M_PI / 180.0);
+  if (off <= free_off) return;
+  // Gravity's moment about the support of the weight's part beyond the free lean is
+  // (off - free_off) M g about the horizontal axis across the lean: (-dy, dx) / off.
+  const double g = std::fabs(m->opt.gravity[2]);
+  const double moment = A.strength * (off - free_off) * p_f.mass * g;
+  const double axis[2] = {-dy / off, dx / off};
+  // Tipping rate: the root's angular velocity about that axis, damped as a pendulum of mass M and
+  // length h held by the assist's stiffness s M g h would be: c = 2 zeta sqrt(s M g h * M h^2).
+  double w_local[3], w[3], quat[4];
+  for (int k = 0; k < 4; ++k) quat[k] = d->qpos[L.qpos_index[size_t(3 + k)]];
+  for (int k = 0; k < 3; ++k) w_local[k] = d->qvel[L.qvel_index[size_t(3 + k)]];
+  mju_rotVecQuat(w, w_local, quat);
+  const double tipping = w[0] * axis[0] + w[1] * axis[1];
+  const double c = 2 * A.damping_ratio * p_f.mass * height * std::sqrt(A.strength * g * height);
+  const double torque = -moment - c * std::max(0.0, tipping);  // resist tipping further, not recovering
+  out[3] = torque * axis[0];
+  out[4] = torque * axis[1];
+}
+
 TickStats Arena::tick(int p_substeps, std::string* r_error) {
   TickStats stats;
   hits_.clear();
   const auto t0 = std::chrono::steady_clock::now();
-  bool any_puppet = false;
-  for (const Fighter& f : fighters_) any_puppet = any_puppet || f.mode == ControlMode::kPuppet;
+  bool any_puppet = false, any_assist = false;
+  for (const Fighter& f : fighters_) {
+    any_puppet = any_puppet || f.mode == ControlMode::kPuppet;
+    any_assist = any_assist || (f.mode != ControlMode::kPuppet && f.assist.strength > 0);
+  }
   const double dt = world_->timestep();
   std::vector<double> q, v;
   for (int remaining = p_substeps; remaining > 0;) {
     if (steps_ % decimation_ == 0) run_controllers(&stats);
     int chunk = std::min<long>(remaining, decimation_ - steps_ % decimation_);
+    if (any_assist) {
+      chunk = 1;  // the assist follows the body step by step
+      for (const Fighter& f : fighters_)
+        if (f.mode != ControlMode::kPuppet) assist_balance(f);
+    }
     if (any_puppet) {
       chunk = 1;  // puppets write their pose before every physics step
       mjData* d = world_->data();

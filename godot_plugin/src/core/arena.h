@@ -24,6 +24,7 @@ struct FighterLayout {
   std::vector<int> actuator_ids;   // in the model's aip:actuators order
   std::vector<double> ctrl_low, ctrl_high;
   std::vector<int> fall_geom_ids;  // geoms of bodies other than the feet
+  std::vector<int> foot_body_ids;
   std::vector<int> glove_geom_ids;
   std::vector<int> target_body_ids;  // head and torso: where a glove scores a hit
 };
@@ -60,6 +61,19 @@ struct PuppetDriveGains {
   double max_force_g = 1.0;      // the spring's force is at most this many times M g
   double turn_radius_m = 0.2;    // rotation gains and torque cap are the linear ones times r^2, r
   double max_lag_m = 0.25;       // a clip pulled farther than this from the body waits for it
+};
+
+// A game-side help for a fighter on its policy (or passive; never a puppet), off unless asked for. While the fighter leans
+// (its centre of mass off the midpoint of its feet) further than free_lean_deg, an external torque
+// on its root body cancels a fraction of gravity's toppling moment beyond that lean and damps the
+// root's tipping rate. Within free_lean_deg, where the policy steps and punches, it does nothing.
+// At strength s below 1 the fighter still falls when pushed or thrown far enough. The trained
+// policies never had it: it steadies a policy that learned against its twin when it faces a
+// player's puppet instead.
+struct BalanceAssist {
+  double strength = 0;         // 0: off; 1: the toppling moment beyond the free lean fully cancelled
+  double free_lean_deg = 8.0;  // lean left wholly to the policy
+  double damping_ratio = 1.0;  // of the tipping-rate damping, for a pendulum of the fighter's size
 };
 
 struct HitEvent {
@@ -102,6 +116,9 @@ class Arena {
   void set_puppet_drive(int p_fighter, PuppetDrive p_drive);
   PuppetDrive puppet_drive(int p_fighter) const { return fighters_[p_fighter].drive; }
   PuppetDriveGains puppet_gains;
+  // Balance help for a fighter that is not a puppet (see BalanceAssist); strength is clamped to [0, 1].
+  void set_balance_assist(int p_fighter, const BalanceAssist& p_assist);
+  const BalanceAssist& balance_assist(int p_fighter) const { return fighters_[p_fighter].assist; }
   // Switching to kPolicy or kPuppet without one falls back to kPassive and says why.
   bool set_mode(int p_fighter, ControlMode p_mode, std::string* r_error);
 
@@ -137,6 +154,7 @@ class Arena {
     std::unique_ptr<Policy> policy;
     std::unique_ptr<Puppet> puppet;
     PuppetDrive drive = PuppetDrive::kPhysical;
+    BalanceAssist assist;
     std::vector<int> subtree_bodies;   // every body under the root (gravity is cancelled on these)
     double mass = 0;                   // of the whole subtree
     std::vector<double> passive_ctrl;  // the stand keyframe's ctrl (or zeros)
@@ -148,6 +166,8 @@ class Arena {
   void run_controllers(TickStats* r_stats);
   // One physics step of a physical puppet toward the clip's pose p_qpos (velocity p_qvel).
   void drive_puppet(Fighter& p_fighter, const double* p_qpos, const double* p_qvel);
+  // One physics step of balance help for a fighter that is not a puppet.
+  void assist_balance(const Fighter& p_fighter);
   void clear_applied_forces(const Fighter& p_fighter);
   void detect_hits();
 

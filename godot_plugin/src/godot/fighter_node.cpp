@@ -1,5 +1,6 @@
 #include "fighter_node.h"
 
+#include <algorithm>
 #include <cmath>
 
 #include "arena_node.h"
@@ -24,6 +25,8 @@ void AIPFighter::bind() {
   gdx::bind_method<&F::get_puppet_clips_path>(c, "get_puppet_clips_path");
   gdx::bind_method<&F::set_puppet_drive>(c, "set_puppet_drive", {"drive"});
   gdx::bind_method<&F::get_puppet_drive>(c, "get_puppet_drive");
+  gdx::bind_method<&F::set_balance_assist>(c, "set_balance_assist", {"strength"});
+  gdx::bind_method<&F::get_balance_assist>(c, "get_balance_assist");
   gdx::bind_method<&F::set_team_color>(c, "set_team_color", {"color"});
   gdx::bind_method<&F::get_team_color>(c, "get_team_color");
   gdx::bind_method<&F::command>(c, "command", {"move"});
@@ -48,6 +51,8 @@ void AIPFighter::bind() {
                      "get_puppet_clips_path", gdx::kHintFile, "*.txt");
   gdx::bind_property(c, "puppet_drive", GDEXTENSION_VARIANT_TYPE_INT, "set_puppet_drive", "get_puppet_drive",
                      gdx::kHintEnum, "kinematic,physical");
+  gdx::bind_property(c, "balance_assist", GDEXTENSION_VARIANT_TYPE_FLOAT, "set_balance_assist", "get_balance_assist",
+                     gdx::kHintRange, "0,1,0.05");
   gdx::bind_property(c, "team_color", GDEXTENSION_VARIANT_TYPE_COLOR, "set_team_color", "get_team_color");
 
   gdx::bind_signal(c, "mode_changed", {{"mode", GDEXTENSION_VARIANT_TYPE_INT}});
@@ -86,6 +91,12 @@ void AIPFighter::set_puppet_drive(int64_t p_drive) {
   drive_ = p_drive == 0 ? 0 : 1;
   AIPArena* a = arena();
   if (a && a->core() && index_ >= 0) a->core()->set_puppet_drive(index_, PuppetDrive(drive_));
+}
+
+void AIPFighter::set_balance_assist(double p_strength) {
+  assist_ = std::clamp(p_strength, 0.0, 1.0);
+  AIPArena* a = arena();
+  if (a && a->core() && index_ >= 0) a->core()->set_balance_assist(index_, BalanceAssist{assist_});
 }
 
 void AIPFighter::_ready() {
@@ -132,6 +143,7 @@ void AIPFighter::apply() {
   }
   core->set_puppet(index_, std::move(puppet));
   core->set_puppet_drive(index_, PuppetDrive(drive_));
+  core->set_balance_assist(index_, BalanceAssist{assist_});
 
   if (!core->set_mode(index_, ControlMode(mode_), &error)) refuse(error);
   Variant mode(int64_t(core->mode(index_)));

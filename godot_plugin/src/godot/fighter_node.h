@@ -28,6 +28,8 @@ class AIPFighter : public gdx::Wrapped {
   std::string get_puppet_clips_path() const { return puppet_clips_path_; }
   void set_puppet_drive(int64_t p_drive);
   int64_t get_puppet_drive() const { return drive_; }
+  void set_balance_assist(double p_strength);
+  double get_balance_assist() const { return assist_; }
   void set_team_color(const gdx::Color& p_color) { team_color_ = p_color; }
   gdx::Color get_team_color() const { return team_color_; }
 
@@ -63,6 +65,7 @@ class AIPFighter : public gdx::Wrapped {
   std::string policy_path_;
   std::string puppet_clips_path_;
   int64_t drive_ = 1;  // PuppetDrive order: 0 kinematic, 1 physical
+  double assist_ = 0;  // BalanceAssist strength
   gdx::Color team_color_{0.8f, 0.1f, 0.1f, 1.0f};
   AIPArena* arena() const;  // the arena this fighter is attached to, if it still exists
   GDExtensionObjectPtr arena_object_ = nullptr;

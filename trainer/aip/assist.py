@@ -1,0 +1,59 @@
+"""Balance assist: the game-side help the runtime can give a fighter on its policy
+(`BalanceAssist` in godot_plugin/src/core/arena.h), mirrored here so that a policy can be trained
+with the help it will have at runtime.
+
+While the fighter leans further than FREE_LEAN_DEG (its centre of mass off the midpoint of its
+feet), an external torque on its root body cancels a fraction `strength` of gravity's toppling
+moment beyond that lean and damps the root's tipping rate (only while it tips further). Within the
+free lean, where a policy steps and punches, it does nothing; below strength 1 a fighter pushed or
+thrown far enough still falls. The runtime applies it before every physics step, the trainer once
+per policy step (held over the physics steps between), as it does the partners' drive.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from aip.partner import _rotate
+
+# The runtime's BalanceAssist defaults (godot_plugin/src/core/arena.h).
+FREE_LEAN_DEG = 8.0
+DAMPING_RATIO = 1.0
+
+
+def balance_torque(
+    com: np.ndarray,
+    support: np.ndarray,
+    quat: np.ndarray,
+    ang_vel_local: np.ndarray,
+    mass: float,
+    gravity: float,
+    strength: float,
+) -> np.ndarray:
+    """(k, 3) world torque on the root bodies of k fighters.
+
+    com, support (k, 3): centre of mass and the midpoint of the feet; quat (k, 4) wxyz and
+    ang_vel_local (k, 3, body frame) of the root (MuJoCo's free joint); mass of the whole fighter;
+    gravity > 0; strength in [0, 1]."""
+    out = np.zeros(com.shape)
+    if strength <= 0:
+        return out
+    d = com[:, 0:2] - support[:, 0:2]
+    height = np.maximum(0.1, com[:, 2] - support[:, 2])
+    off = np.linalg.norm(d, axis=-1)
+    free = height * np.tan(np.radians(FREE_LEAN_DEG))
+    leaning = off > free
+    if not leaning.any():
+        return out
+    d, height, off, free = d[leaning], height[leaning], off[leaning], free[leaning]
+    # gravity's moment about the support of the weight's part beyond the free lean, about the
+    # horizontal axis across the lean
+    moment = strength * (off - free) * mass * gravity
+    axis = np.stack([-d[:, 1], d[:, 0]], -1) / off[:, None]
+    w = _rotate(quat[leaning], ang_vel_local[leaning])
+    tipping = (w[:, 0:2] * axis).sum(-1)
+    # damping as for a pendulum of mass M and length h held by the stiffness s M g h
+    c = 2 * DAMPING_RATIO * mass * height * np.sqrt(strength * gravity * height)
+    torque = -moment - c * np.maximum(0.0, tipping)
+    out[leaning, 0:2] = torque[:, None] * axis
+    return out
