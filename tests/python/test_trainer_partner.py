@@ -195,3 +195,11 @@ def test_partner_assist_pushes_on_the_acting_fighter_only_in_partner_episodes():
             assert np.allclose(env.xfrc[who < 0, root], 0)  # no partner: no help
             helped = max(helped, float(np.abs(want[acting]).max(initial=0.0)))
     assert helped > 1.0  # some acting fighter leaned past the free lean (N m)
+
+
+def test_partner_fighters_limits_who_may_be_the_partner():
+    env, _ = make_env("env.partner_frac=0.9", 'env.partner_fighters=["blue"]', n=16)
+    env.reset(seed=2)
+    assert (env.partner == 1).sum() >= 10 and set(env.partner.tolist()) <= {-1, 1}
+    with pytest.raises(ValueError, match="partner_fighters"):
+        make_env('env.partner_fighters=["green"]')

@@ -21,6 +21,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, get_type_hints
 
+from aip import names
+
 
 class ConfigError(ValueError):
     """A configuration file or override that does not fit `TrainConfig`."""
@@ -85,6 +87,8 @@ class EnvConfig:
     """closing speed above which a glove touching head or torso is a hit (the demo's Bout.hit_speed_mps)"""
     partner_frac: float = 0.0
     """fraction of episodes in which one fighter, drawn at random, does not act but plays single-actor clips, held up like the demo's physical puppet and turned to face the opponent (aip.partner)"""
+    partner_fighters: list[str] = field(default_factory=lambda: ["red", "blue"])
+    """the fighters that may be a partner (drawn among these): ["blue"] trains only red against partners, as the demo's spar mode needs"""
     partner_assist: float = 0.0
     """balance assist strength (aip.assist, the runtime's BalanceAssist) for the acting fighter of a partner episode: the help the demo's spar mode gives the AI (0: none)"""
     data_source: str = "dataset"
@@ -277,6 +281,10 @@ def validate(cfg: TrainConfig) -> None:
         )
     if not 0.0 <= cfg.env.partner_frac < 1.0:
         raise ConfigError(f"env.partner_frac must be in [0, 1), got {cfg.env.partner_frac}")
+    if not cfg.env.partner_fighters or not set(cfg.env.partner_fighters) <= set(names.FIGHTERS):
+        raise ConfigError(
+            f"env.partner_fighters must be a non-empty list of {list(names.FIGHTERS)}, got {cfg.env.partner_fighters}"
+        )
     if not 0.0 <= cfg.env.partner_assist <= 1.0:
         raise ConfigError(f"env.partner_assist must be in [0, 1], got {cfg.env.partner_assist}")
     if not 1 <= cfg.sim.pipeline_groups <= cfg.env.num_envs:

@@ -285,6 +285,8 @@ class ArenaEnv:
         nxt = pool.single_next
         self._single_next = nxt if nxt is not None else np.full(len(pool.single_w), -1)
         self._partners_play_clips = bool((self._single_next >= 0).any())
+        order = [f.name for f in self.layout.fighters]
+        self._partner_choices = np.array([order.index(f) for f in cfg.env.partner_fighters])
         roots = self._body_idx[:, 0]
         self._subtree = [np.flatnonzero(model.body_rootid == r) for r in roots]
         self._fighter_mass = [float(model.body_subtreemass[r]) for r in roots]
@@ -448,7 +450,8 @@ class ArenaEnv:
             self.partner[ids] = -1
             return
         n = len(ids)
-        who = np.where(self.rng.random(n) < frac, self.rng.integers(0, self.num_fighters, n), -1)
+        may = self._partner_choices
+        who = np.where(self.rng.random(n) < frac, may[self.rng.integers(0, len(may), n)], -1)
         self.partner[ids] = who
         held = who >= 0
         self.partner_pose[ids[held]] = qpos[held, who[held]]
