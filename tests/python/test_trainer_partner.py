@@ -203,3 +203,27 @@ def test_partner_fighters_limits_who_may_be_the_partner():
     assert (env.partner == 1).sum() >= 10 and set(env.partner.tolist()) <= {-1, 1}
     with pytest.raises(ValueError, match="partner_fighters"):
         make_env('env.partner_fighters=["green"]')
+
+
+def test_partner_task_scale_multiplies_the_strike_terms_of_the_fighter_facing_a_partner():
+    env, _ = make_env("env.partner_frac=0.5", "env.task_w_strike=1.0", "env.task_w_hit=0.0", n=8)
+    scaled, _ = make_env(
+        "env.partner_frac=0.5", "env.task_w_strike=1.0", "env.task_w_hit=0.0",
+        "env.partner_task_scale=3.0", n=8,
+    )
+    env.reset(seed=4)
+    scaled.reset(seed=4)
+    assert (env.partner == scaled.partner).all()
+    who = env.partner
+    acts = torch.rand(8, 2, env.act_size) * 2 - 1  # flailing: the gloves move
+    checked = 0
+    for _ in range(6):
+        a, b = env.step(acts).task.numpy(), scaled.step(acts).task.numpy()
+        for c in range(8):
+            for f in range(2):
+                if who[c] >= 0 and who[c] != f:
+                    assert b[c, f] == pytest.approx(3 * a[c, f], abs=1e-6)
+                    checked += int(a[c, f] > 0)
+                elif who[c] < 0:
+                    assert b[c, f] == pytest.approx(a[c, f], abs=1e-6)
+    assert checked > 0

@@ -89,6 +89,8 @@ class EnvConfig:
     """fraction of episodes in which one fighter, drawn at random, does not act but plays single-actor clips, held up like the demo's physical puppet and turned to face the opponent (aip.partner)"""
     partner_fighters: list[str] = field(default_factory=lambda: ["red", "blue"])
     """the fighters that may be a partner (drawn among these): ["blue"] trains only red against partners, as the demo's spar mode needs"""
+    partner_task_scale: float = 1.0
+    """the strike and hit terms of the acting fighter of a partner episode are multiplied by this"""
     partner_assist: float = 0.0
     """balance assist strength (aip.assist, the runtime's BalanceAssist) for the acting fighter of a partner episode: the help the demo's spar mode gives the AI (0: none)"""
     data_source: str = "dataset"
