@@ -2,8 +2,9 @@
 // played by a fixed script of steps and punches (the demo's `--autoplay` script, turning toward
 // the opponent as the demo's auto-face does), once for each puppet drive; and, for comparison,
 // against blue on its own policy (watch mode) and against a puppet that only stands in guard.
-// Prints `name: value` lines per case: knockdowns and hits landed per minute for each boxer, how
-// far apart they stand and, for the physical drive, how far the puppet's body trails its clip.
+// Prints `name: value` lines per case: knockdowns (and those within 1 s of a hit taken) and hits
+// landed per minute for each boxer, how far apart they stand and, for the physical drive, how
+// far the puppet's body trails its clip.
 //
 //   spar_bench ARENA_XML POLICY_DIR PUPPET_CLIPS [SECONDS] [SEEDS] [--assist S,S,...]
 //
@@ -50,10 +51,14 @@ double heading(const double* p_quat) {
   return std::atan2(2 * (x * y + w * z), 1 - 2 * (y * y + z * z));
 }
 
+// A knockdown this soon after a hit taken is counted as the hit's.
+constexpr double kAfterHitS = 1.0;
+
 struct Figures {
   double seconds = 0;
   int falls[2] = {0, 0};
   int hits[2] = {0, 0};
+  int falls_after_hit[2] = {0, 0};  // within kAfterHitS of a hit taken
   double distance_sum = 0;
   double lag_sum = 0, lag_max = 0;
   long samples = 0;
@@ -90,6 +95,7 @@ void spar(aip::Arena& p_arena, Opponent p_opponent, aip::PuppetDrive p_drive, do
   const double tick_s = substeps * p_arena.world().timestep();
   int index = p_seed % kScriptSize;
   double t = 0, next = 0.5, release = -1;
+  double last_hit_taken[2] = {-1e9, -1e9};
   std::string held;
   while (t < p_seconds) {
     // The player's input, as PlayerInput turns it into commands.
@@ -114,7 +120,10 @@ void spar(aip::Arena& p_arena, Opponent p_opponent, aip::PuppetDrive p_drive, do
 
     p_arena.tick(substeps, &error);
     t += tick_s;
-    for (const aip::HitEvent& h : p_arena.hits()) r_out->hits[h.attacker] += 1;
+    for (const aip::HitEvent& h : p_arena.hits()) {
+      r_out->hits[h.attacker] += 1;
+      last_hit_taken[h.target] = t;
+    }
     const double* rp = d->qpos + Lp.qpos_index[0];
     const double* ra = d->qpos + La.qpos_index[0];
     r_out->distance_sum += std::hypot(rp[0] - ra[0], rp[1] - ra[1]);
@@ -126,9 +135,13 @@ void spar(aip::Arena& p_arena, Opponent p_opponent, aip::PuppetDrive p_drive, do
     for (int f = 0; f < 2; ++f)
       if (p_arena.fallen(f)) {
         r_out->falls[f] += 1;
+        if (t - last_hit_taken[f] <= kAfterHitS) r_out->falls_after_hit[f] += 1;
         down = true;
       }
-    if (down) new_bout(p_arena, &rng);
+    if (down) {
+      new_bout(p_arena, &rng);
+      last_hit_taken[0] = last_hit_taken[1] = -1e9;
+    }
   }
   r_out->seconds += t;
 }
@@ -206,6 +219,7 @@ int main(int argc, char** argv) {
     const std::string label = c.label;
     const char* name = label.c_str();
     std::printf("%s_red_knockdowns_per_min: %.2f\n", name, fig.falls[0] / minutes);
+    std::printf("%s_red_knockdowns_after_a_hit_per_min: %.2f\n", name, fig.falls_after_hit[0] / minutes);
     std::printf("%s_blue_knockdowns_per_min: %.2f\n", name, fig.falls[1] / minutes);
     std::printf("%s_red_hits_per_min: %.1f\n", name, fig.hits[0] / minutes);
     std::printf("%s_blue_hits_per_min: %.1f\n", name, fig.hits[1] / minutes);
