@@ -28,6 +28,10 @@ const POLICY := 1
 ## player's puppet, unhelped, it goes down every few seconds. The --spar-assist= option sets it.
 @export_range(0.0, 1.0, 0.05) var spar_assist := 0.6
 var assist_on := true
+## Red's policy in spar mode, where the file exists: an actor trained against partners with the
+## spar mode's balance help (policies/spar/README.md). Otherwise red keeps its watch policy.
+@export_file("*.onnx") var spar_policy_path := "res://policies/spar/red.onnx"
+var watch_policy_path := ""
 
 var mode := Mode.MENU
 var screenshot_path := ""
@@ -75,6 +79,7 @@ func _ready() -> void:
 	if floor_mesh != null:
 		floor_mesh.visible = false
 	_simplify_geom_meshes()
+	watch_policy_path = red.policy_path
 	autoplay = AutoPlay.new()
 	autoplay.name = "AutoPlay"
 	autoplay.process_mode = Node.PROCESS_MODE_PAUSABLE
@@ -118,10 +123,11 @@ func set_mode(p_mode: Mode) -> void:
 		warnings.append("spar needs the puppet clips (%s): run `make data` and " % puppet_clips_path
 			+ "`.venv/bin/python -m aip.motion puppet -o demo_project/puppet/clips.txt`")
 		mode = Mode.WATCH
+	_apply_red_policy()
+	_apply_assist()
 	for f: AIPFighter in [red, blue]:
 		if f.get_active_mode() == 0:
 			warnings.append("%s is passive: %s" % [f.fighter, f.get_last_error()])
-	_apply_assist()
 	player_input.fighter = blue
 	player_input.opponent = red
 	player_input.enabled = mode == Mode.SPAR
@@ -171,6 +177,15 @@ func _handle_actions() -> void:
 	if Input.is_action_just_pressed("toggle_assist") and mode == Mode.SPAR:
 		assist_on = not assist_on
 		_apply_assist()
+
+
+## Red's spar policy in spar mode (where there is one), its watch policy otherwise.
+func _apply_red_policy() -> void:
+	var wanted := watch_policy_path
+	if mode == Mode.SPAR and spar_policy_path != "" and FileAccess.file_exists(spar_policy_path):
+		wanted = spar_policy_path
+	if red.policy_path != wanted:
+		red.policy_path = wanted
 
 
 ## The red AI gets its balance help in spar mode only (watch mode is the pair as trained).

@@ -132,7 +132,7 @@
 		</signal>
 		<signal name="fighter_fell">
 			<param index="0" name="fighter" type="String" />
-			<description>A body of [param fighter] other than its feet reached the floor: a knockdown.</description>
+			<description>A body of [param fighter] other than its feet reached the floor: a knockdown. Emitted once per bout: a boxer whose body bounces off the canvas and lands again is not knocked down again until the bout resets.</description>
 		</signal>
 		<signal name="hit_landed">
 			<param index="0" name="attacker" type="String" />

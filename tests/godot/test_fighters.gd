@@ -69,6 +69,7 @@ func _process(_delta: float) -> bool:
 		check_parity()
 		check_refusals()
 		check_hit()
+		check_fall_counts_once()
 		time_at_start = bad_arena.get_time()
 		return false
 	if frames < 30:
@@ -142,3 +143,32 @@ func check_hit() -> void:
 	check(ok, "hit_landed emitted for a glove on the opponent's head or torso", str(hits))
 	check(not hit_arena.set_qvel(PackedFloat64Array([1.0])) and hit_arena.get_last_error().contains("nv"),
 		"set_qvel with the wrong size refused", hit_arena.get_last_error())
+
+
+## Red laid on the canvas, lifted and laid again within one bout: one fighter_fell; after a
+## reset, laid again: a second one.
+func check_fall_counts_once() -> void:
+	var falls: Array = []
+	hit_arena.fighter_fell.connect(func(f: String) -> void: falls.append(f))
+	hit_arena.reset_after_fall_s = 60.0  # no automatic reset during the check
+	hit_arena.reset()
+	var standing: PackedFloat64Array = hit_arena.get_qpos()
+	var lying := standing.duplicate()
+	lying[2] = 0.12  # red's pelvis near the floor, turned onto its back (90 degrees about y)
+	lying[3] = cos(PI / 4)
+	lying[4] = 0.0
+	lying[5] = sin(PI / 4)
+	lying[6] = 0.0
+	var zero := PackedFloat64Array()
+	zero.resize(hit_arena.get_qvel().size())
+	for pose: PackedFloat64Array in [lying, standing, lying]:
+		hit_arena.set_qpos(pose)
+		hit_arena.set_qvel(zero)
+		hit_arena.step(1)
+	var in_one_bout := falls.size()
+	hit_arena.reset()
+	hit_arena.set_qpos(lying)
+	hit_arena.set_qvel(zero)
+	hit_arena.step(1)
+	check(in_one_bout == 1 and falls.size() == 2 and falls[0] == "red",
+		"a boxer bouncing on the canvas is knocked down once per bout", str(falls))

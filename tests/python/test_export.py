@@ -140,7 +140,7 @@ def test_godot_fighters_parity_and_refusals(exported, tmp_path):
     print(run.stdout)
     assert run.returncode == 0 and not run.fails, run.stdout + run.stderr[-4000:]
     for needed in ("closed-loop bout", "another arena refused", "falls back to passive", "keeps running",
-                   "hit_landed emitted", "failing at run time"):
+                   "hit_landed emitted", "failing at run time", "knocked down once per bout"):
         assert any(needed in line for line in run.passes), f"no PASS for {needed!r}\n{run.stdout}"
     assert "AIPFighter 'red'" in run.stderr, "refusals must go through Godot's error output"
 

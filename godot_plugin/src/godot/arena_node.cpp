@@ -163,7 +163,8 @@ void AIPArena::after_tick(const TickStats& p_stats, const std::string& p_error) 
       gdx::emit_signal(owner(), gdx::StringName("fighter_fell"), &name, 1);
       if (fall_timer_ < 0) fall_timer_ = 0;
     }
-    fallen_[size_t(f)] = down;
+    // Down until the bout resets: a body bouncing on the canvas is the same knockdown.
+    fallen_[size_t(f)] = fallen_[size_t(f)] || down;
   }
 }
 
