@@ -235,6 +235,8 @@ def demo_start_rollout(
         "fall_frac": float(first.fell.any(-1).mean()),
         "hit_rate_per_min": hits / (first.lengths().sum() * env.num_fighters * dt) * 60.0,
         "episode_s": agent.cfg.env.episode_s,
+        # the acting fighter's balance help against a partner (the run's env.partner_assist)
+        "assist": agent.cfg.env.partner_assist if partner is not None else 0.0,
     }
 
 
@@ -589,7 +591,8 @@ def main() -> None:
     for name, r in p["against_partner"].items():
         ghost = p["against_ghost_partner"][name]
         print(
-            f"from the demo's start against a partner playing clips: {name} stands "
+            f"from the demo's start against a partner playing clips (balance assist "
+            f"{r['assist']:.2f}): {name} stands "
             f"{r['mean_time_standing_s']:.2f} s (falls in {r['fall_frac']:.2f} of the copies), "
             f"hits per fighter-minute {r['hit_rate_per_min']:.2f}; against a ghost partner "
             f"(no contact) {ghost['mean_time_standing_s']:.2f} s"
