@@ -38,7 +38,7 @@ test: setup-pictures build puppet
 bench: build puppet
 	@$(PY) trainer/bench.py
 	@build/$(TARGET)/runtime_bench trainer/aip/assets/arena.xml demo_project/policies
-	@build/$(TARGET)/spar_bench trainer/aip/assets/arena.xml demo_project/policies demo_project/puppet/clips.txt 60 4 --assist 0.3,0.6,0.9
+	@build/$(TARGET)/spar_bench trainer/aip/assets/arena.xml demo_project/policies demo_project/puppet/clips.txt 60 4 --assist 0.3,0.6,0.9 --spar-red demo_project/policies/spar/red.onnx
 
 data: setup
 	@$(PY) -m aip.motion build

@@ -6,10 +6,11 @@
 // landed per minute for each boxer, how far apart they stand and, for the physical drive, how
 // far the puppet's body trails its clip.
 //
-//   spar_bench ARENA_XML POLICY_DIR PUPPET_CLIPS [SECONDS] [SEEDS] [--assist S,S,...]
+//   spar_bench ARENA_XML POLICY_DIR PUPPET_CLIPS [SECONDS] [SEEDS] [--assist S,S,...] [--spar-red ONNX]
 //
 // --assist repeats the spar cases (not watch mode) with the red AI's balance assist at each
-// strength S (Arena::set_balance_assist); the demo's spar mode uses one of them.
+// strength S (Arena::set_balance_assist); the demo's spar mode uses one of them. --spar-red
+// repeats the assisted cases once more with red on that policy (the demo's policies/spar/red.onnx).
 //
 // POLICY_DIR holds red.onnx and blue.onnx. A knockdown (a fall, the training's rule) resets the
 // bout, as the demo does after its count. Bouts start from the stand keyframe with joint-velocity
@@ -18,6 +19,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <memory>
 #include <random>
 #include <string>
 #include <vector>
@@ -151,9 +153,12 @@ void spar(aip::Arena& p_arena, Opponent p_opponent, aip::PuppetDrive p_drive, do
 int main(int argc, char** argv) {
   std::vector<std::string> args;
   std::vector<double> assists;
+  std::string spar_red;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
-    if (a == "--assist" && i + 1 < argc) {
+    if (a == "--spar-red" && i + 1 < argc) {
+      spar_red = argv[++i];
+    } else if (a == "--assist" && i + 1 < argc) {
       for (char* p = argv[++i]; *p;) {
         char* end = p;
         assists.push_back(std::strtod(p, &end));
@@ -165,7 +170,7 @@ int main(int argc, char** argv) {
     }
   }
   if (args.size() < 3) {
-    std::fprintf(stderr, "usage: %s ARENA_XML POLICY_DIR PUPPET_CLIPS [SECONDS] [SEEDS] [--assist S,S,...]\n", argv[0]);
+    std::fprintf(stderr, "usage: %s ARENA_XML POLICY_DIR PUPPET_CLIPS [SECONDS] [SEEDS] [--assist S,S,...] [--spar-red ONNX]\n", argv[0]);
     return 2;
   }
   const double seconds = args.size() > 3 ? std::atof(args[3].c_str()) : 60.0;
@@ -209,7 +214,26 @@ int main(int argc, char** argv) {
     cases.push_back({std::string("standing_physical") + tag, Opponent::kStanding, aip::PuppetDrive::kPhysical, a});
     cases.push_back({std::string("physical") + tag, Opponent::kScripted, aip::PuppetDrive::kPhysical, a});
   }
+  // The demo's spar policy for red, where given: the assisted cases use it.
+  std::unique_ptr<aip::Policy> spar_policy;
+  if (!spar_red.empty()) {
+    spar_policy = aip::Policy::load(spar_red, arena->contract(), &error);
+    if (!spar_policy) {
+      std::fprintf(stderr, "spar_bench: %s\n", error.c_str());
+      return 1;
+    }
+    for (double a : assists) {
+      char tag[32];
+      std::snprintf(tag, sizeof(tag), "_assist%02d", int(std::lround(100 * a)));
+      cases.push_back({std::string("spar_red_standing_physical") + tag, Opponent::kStanding, aip::PuppetDrive::kPhysical, a});
+      cases.push_back({std::string("spar_red_physical") + tag, Opponent::kScripted, aip::PuppetDrive::kPhysical, a});
+    }
+  }
   for (const Case& c : cases) {
+    if (c.label.rfind("spar_red_", 0) == 0 && spar_policy) {
+      arena->set_policy(0, std::move(spar_policy));  // from here on red is the spar policy
+      std::printf("spar_red_policy: %s\n", spar_red.c_str());
+    }
     const aip::PuppetDrive drive = c.drive;
     const bool scripted = c.opponent == Opponent::kScripted;
     arena->set_balance_assist(0, aip::BalanceAssist{c.assist});

@@ -49,6 +49,9 @@ func next_case() -> void:
 		check(blue.get_active_mode() == 2 and red.get_active_mode() == 1,
 			"blue is a puppet in spar mode, red keeps its policy",
 			"blue %d, red %d %s" % [blue.get_active_mode(), red.get_active_mode(), blue.get_last_error()])
+		check(FileAccess.file_exists(main.spar_policy_path) and red.policy_path == main.spar_policy_path
+			and red.get_active_mode() == 1,
+			"spar mode: red on the spar policy", "%s (%s)" % [red.policy_path, red.get_last_error()])
 		check(red.balance_assist > 0 and is_equal_approx(red.balance_assist, main.spar_assist) and blue.balance_assist == 0,
 			"the red AI has its balance help in spar mode, the puppet none",
 			"red %.2f, blue %.2f" % [red.balance_assist, blue.balance_assist])

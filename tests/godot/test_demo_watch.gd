@@ -95,6 +95,10 @@ func check_start() -> void:
 	check(arena.is_loaded(), "arena model loaded", arena.get_last_error())
 	for f: AIPFighter in [main.get_node("Arena/Red"), main.get_node("Arena/Blue")]:
 		check(f.get_active_mode() == 1, "%s runs its shipped policy" % f.fighter, f.get_last_error())
+	var red: AIPFighter = main.get_node("Arena/Red")
+	check(red.policy_path == "res://policies/red.onnx" and red.balance_assist == 0.0,
+		"watch mode: red on the watch pair's policy, without balance help",
+		"%s, assist %.2f" % [red.policy_path, red.balance_assist])
 	check(not main.get_node("HUD/StartMenu").visible, "--mode=watch starts without the menu")
 	check(not arena.get_node("floor").visible, "the arena's floor plane is hidden under the ring canvas")
 

@@ -87,7 +87,8 @@ def watch_run(tmp_path_factory) -> GodotRun:
 
 def test_watch_mode_runs_600_frames_without_errors(watch_run):
     assert_clean(watch_run)
-    for check in ("watch mode ran 600 physics frames", "both", "every knockdown is followed by a reset"):
+    for check in ("watch mode ran 600 physics frames", "both", "every knockdown is followed by a reset",
+                  "watch mode: red on the watch pair's policy"):
         if check == "both":
             assert sum(line.startswith("PASS ") and "runs its shipped policy" in line for line in watch_run.passes) == 2
         else:
@@ -140,6 +141,7 @@ def test_spar_mode_runs_without_errors(spar_run):
     "the red AI moves differently when the puppet steps",
     "the red AI has its balance help in spar mode, the puppet none",
     "the B key turns the AI's balance help off",
+    "spar mode: red on the spar policy",
 ])
 def test_spar_check_passed(spar_run, check):
     assert_passed(spar_run, check)

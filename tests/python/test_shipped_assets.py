@@ -43,3 +43,24 @@ def test_shipped_policies_come_with_their_evaluation():
         assert int(meta["aip/iteration"]) == report["iteration"], fighter
     start = report["policy"]["demo_start"]
     assert 0 < start["mean_time_standing_s"] <= start["episode_s"]
+
+
+def test_spar_policy_comes_with_its_evaluation():
+    """demo_project/policies/spar/red.onnx (red in spar mode) is the snapshot its evaluation.json
+    reports on, for this arena, trained with the balance help spar mode gives it."""
+    import json
+
+    import onnx
+
+    spar = REPO / "demo_project" / "policies" / "spar"
+    report = json.loads((spar / "evaluation.json").read_text())
+    meta = {p.key: p.value for p in onnx.load(str(spar / "red.onnx")).metadata_props}
+    assert meta["aip/run_id"] == report["run_id"]
+    assert int(meta["aip/iteration"]) == report["iteration"]
+    watch = {p.key: p.value for p in onnx.load(str(spar.parent / "red.onnx")).metadata_props}
+    assert meta["aip/arena_sha256"] == watch["aip/arena_sha256"]
+    main = (REPO / "demo_project" / "scenes" / "main.gd").read_text()
+    assist = float(main.split("var spar_assist := ")[1].split()[0])
+    against = report["policy"]["against_partner"]["red"]
+    assert against["assist"] == assist, "evaluated (and trained) with spar mode's balance help"
+    assert 0 < against["mean_time_standing_s"] <= against["episode_s"]
