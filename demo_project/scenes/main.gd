@@ -23,9 +23,9 @@ const POLICY := 1
 ## Where the demo starts; the --mode= option overrides it.
 @export var start_mode := "menu"
 @export var puppet_clips_path := "res://puppet/clips.txt"
-## Balance help for the red AI in spar mode (AIPFighter.balance_assist; B toggles it). Its
-## policies learned to box against each other and lean on the opponent they expect: against the
-## player's puppet, unhelped, it goes down every few seconds. The --spar-assist= option sets it.
+## Balance help for the red AI in spar mode (AIPFighter.balance_assist; B toggles it). The spar
+## policy was trained with this help (env.partner_assist = 0.6); unhelped it goes down within
+## seconds against the player's puppet. The --spar-assist= option sets it.
 @export_range(0.0, 1.0, 0.05) var spar_assist := 0.6
 var assist_on := true
 ## Red's policy in spar mode, where the file exists: an actor trained against partners with the

@@ -63,7 +63,7 @@
 	</methods>
 	<members>
 		<member name="balance_assist" type="float" setter="set_balance_assist" getter="get_balance_assist" default="0.0">
-			Balance help for a boxer that is not a puppet, from [code]0[/code] (none, the default) to [code]1[/code]. While the boxer leans further than 8 degrees (its centre of mass off the midpoint of its feet), an external torque on its pelvis cancels this fraction of gravity's toppling moment beyond that lean and damps its tipping; within 8 degrees, where it steps and punches, it does nothing, and below [code]1[/code] a boxer pushed far enough still goes down. The demo's spar mode gives the AI [code]0.6[/code]: its policies were trained against each other and lean on the opponent they expect. The trainer can train with the same help ([code]env.partner_assist[/code]).
+			Balance help for a boxer that is not a puppet, from [code]0[/code] (none, the default) to [code]1[/code]. While the boxer leans further than 8 degrees (its centre of mass off the midpoint of its feet), an external torque on its pelvis cancels this fraction of gravity's toppling moment beyond that lean and damps its tipping; within 8 degrees, where it steps and punches, it does nothing, and below [code]1[/code] a boxer pushed far enough still goes down. The demo's spar mode gives the AI [code]0.6[/code], the help its spar policy was trained with (the trainer's [code]env.partner_assist[/code], applied there once per policy step).
 		</member>
 		<member name="control_mode" type="int" setter="set_control_mode" getter="get_control_mode" default="0">
 			0 passive, 1 policy, 2 puppet.
