@@ -208,12 +208,16 @@ int main(int argc, char** argv) {
                              {"standing_physical", Opponent::kStanding, aip::PuppetDrive::kPhysical, 0.0},
                              {"kinematic", Opponent::kScripted, aip::PuppetDrive::kKinematic, 0.0},
                              {"physical", Opponent::kScripted, aip::PuppetDrive::kPhysical, 0.0}};
-  for (double a : assists) {
-    char tag[32];
-    std::snprintf(tag, sizeof(tag), "_assist%02d", int(std::lround(100 * a)));
-    cases.push_back({std::string("standing_physical") + tag, Opponent::kStanding, aip::PuppetDrive::kPhysical, a});
-    cases.push_back({std::string("physical") + tag, Opponent::kScripted, aip::PuppetDrive::kPhysical, a});
-  }
+  // The puppet cases again with red's balance assist at each strength, labelled by a prefix.
+  const auto add_assisted = [&](const std::string& p_prefix) {
+    for (double a : assists) {
+      char tag[32];
+      std::snprintf(tag, sizeof(tag), "_assist%02d", int(std::lround(100 * a)));
+      cases.push_back({p_prefix + "standing_physical" + tag, Opponent::kStanding, aip::PuppetDrive::kPhysical, a});
+      cases.push_back({p_prefix + "physical" + tag, Opponent::kScripted, aip::PuppetDrive::kPhysical, a});
+    }
+  };
+  add_assisted("");
   // The demo's spar policy for red, where given: the assisted cases use it.
   std::unique_ptr<aip::Policy> spar_policy;
   if (!spar_red.empty()) {
@@ -222,12 +226,7 @@ int main(int argc, char** argv) {
       std::fprintf(stderr, "spar_bench: %s\n", error.c_str());
       return 1;
     }
-    for (double a : assists) {
-      char tag[32];
-      std::snprintf(tag, sizeof(tag), "_assist%02d", int(std::lround(100 * a)));
-      cases.push_back({std::string("spar_red_standing_physical") + tag, Opponent::kStanding, aip::PuppetDrive::kPhysical, a});
-      cases.push_back({std::string("spar_red_physical") + tag, Opponent::kScripted, aip::PuppetDrive::kPhysical, a});
-    }
+    add_assisted("spar_red_");
   }
   for (const Case& c : cases) {
     if (c.label.rfind("spar_red_", 0) == 0 && spar_policy) {

@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from aip.partner import _rotate
+from aip.motion import rotations as rot
 
 # The runtime's BalanceAssist defaults (godot_plugin/src/core/arena.h).
 FREE_LEAN_DEG = 8.0
@@ -50,7 +50,7 @@ def balance_torque(
     # horizontal axis across the lean
     moment = strength * (off - free) * mass * gravity
     axis = np.stack([-d[:, 1], d[:, 0]], -1) / off[:, None]
-    w = _rotate(quat[leaning], ang_vel_local[leaning])
+    w = rot.quat_rotate(quat[leaning], ang_vel_local[leaning])
     tipping = (w[:, 0:2] * axis).sum(-1)
     # damping as for a pendulum of mass M and length h held by the stiffness s M g h
     c = 2 * DAMPING_RATIO * mass * height * np.sqrt(strength * gravity * height)

@@ -287,6 +287,8 @@ def validate(cfg: TrainConfig) -> None:
         raise ConfigError(
             f"env.partner_fighters must be a non-empty list of {list(names.FIGHTERS)}, got {cfg.env.partner_fighters}"
         )
+    if cfg.env.partner_task_scale < 0:
+        raise ConfigError(f"env.partner_task_scale must be >= 0, got {cfg.env.partner_task_scale}")
     if not 0.0 <= cfg.env.partner_assist <= 1.0:
         raise ConfigError(f"env.partner_assist must be in [0, 1], got {cfg.env.partner_assist}")
     if not 1 <= cfg.sim.pipeline_groups <= cfg.env.num_envs:

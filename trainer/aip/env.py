@@ -759,18 +759,16 @@ class ArenaEnv:
             onset = landed & ~self.landing[ids]
             paid_landed, paid_taken = onset, strikes.opponent(onset).copy()
         self.landing[ids] = landed & ~done[:, None]
+        acting = self.partner[ids][:, None] != np.arange(self.num_fighters)[None]
         scale = self.cfg.env.partner_task_scale
-        if scale != 1.0 and (self.partner[ids] >= 0).any():
+        if scale != 1.0:
             # punching a partner pays more: the twin's exchange does not start against it
-            facing_partner = (self.partner[ids] >= 0)[:, None] & (
-                self.partner[ids][:, None] != np.arange(self.num_fighters)[None]
-            )
+            facing_partner = acting & (self.partner[ids] >= 0)[:, None]
             strike = np.where(facing_partner, scale * strike, strike)
             paid_landed = np.where(facing_partner, scale * paid_landed, paid_landed)
         task = self.task_reward(next_raw, strike, paid_landed, paid_taken)
         episode_steps = np.where(done, steps, 0)
 
-        acting = self.partner[ids][:, None] != np.arange(self.num_fighters)[None]
         ended = ids[done]
         self._reset_ids(ended)
         raw = self.gather(ids) if len(ended) else next_raw

@@ -63,13 +63,8 @@ def root_wrench(
     force = kp * (target_pos - pos) - kd * lin_vel
     turn = rot.quat_diff_local(quat, target_quat)  # the turn from body to target, body frame
     torque_local = r2 * (kp * turn - kd * ang_vel_local)
-    torque = _rotate(quat, torque_local)
+    torque = rot.quat_rotate(quat, torque_local)
     return _cap(force, most), _cap(torque, most * TURN_RADIUS_M)
-
-
-def _rotate(q: np.ndarray, v: np.ndarray) -> np.ndarray:
-    vq = np.concatenate([np.zeros(v.shape[:-1] + (1,)), v], -1)
-    return rot.quat_mul(rot.quat_mul(q, vq), rot.quat_conj(q))[..., 1:]
 
 
 def face(target_quat: np.ndarray, pos: np.ndarray, opponent_pos: np.ndarray, dt: float):

@@ -63,13 +63,13 @@ struct PuppetDriveGains {
   double max_lag_m = 0.25;       // a clip pulled farther than this from the body waits for it
 };
 
-// A game-side help for a fighter on its policy (or passive; never a puppet), off unless asked for. While the fighter leans
-// (its centre of mass off the midpoint of its feet) further than free_lean_deg, an external torque
-// on its root body cancels a fraction of gravity's toppling moment beyond that lean and damps the
-// root's tipping rate. Within free_lean_deg, where the policy steps and punches, it does nothing.
-// At strength s below 1 the fighter still falls when pushed or thrown far enough. The trained
-// policies never had it: it steadies a policy that learned against its twin when it faces a
-// player's puppet instead.
+// A game-side help for a fighter on its policy (or passive; never a puppet), off unless asked
+// for. While the fighter leans (its centre of mass off the midpoint of its feet) further than
+// free_lean_deg, an external torque on its root body cancels a fraction of gravity's toppling
+// moment beyond that lean and damps the root's tipping rate. Within free_lean_deg, where the
+// policy steps and punches, it does nothing. At strength s below 1 the fighter still falls when
+// pushed or thrown far enough. The trainer mirrors it (trainer/aip/assist.py) so that a policy can
+// be trained with the help it will have, as the demo's spar policy was.
 struct BalanceAssist {
   double strength = 0;         // 0: off; 1: the toppling moment beyond the free lean fully cancelled
   double free_lean_deg = 8.0;  // lean left wholly to the policy

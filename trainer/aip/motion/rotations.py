@@ -210,6 +210,12 @@ def quat_slerp(a: np.ndarray, b: np.ndarray, t: np.ndarray) -> np.ndarray:
     return normalize(wa * a + wb * b)
 
 
+def quat_rotate(q: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """v (..., 3) rotated by the unit quaternions q (..., 4, wxyz): body frame to world."""
+    vq = np.concatenate([np.zeros(v.shape[:-1] + (1,)), v], -1)
+    return quat_mul(quat_mul(q, vq), quat_conj(q))[..., 1:]
+
+
 def yaw_quat(yaw: np.ndarray) -> np.ndarray:
     """Rotation about world z."""
     return quat_from_axis_angle(np.array([0.0, 0.0, 1.0]), yaw)
