@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstdio>
 #include <fstream>
+#include <vector>
 
 #include "core/arena.h"
 #include "core/puppet.h"
@@ -193,6 +194,80 @@ TEST(Puppet, StepsFromWhereItStandsAndFacesThenReturnsToGuard) {
   for (int i = 0; i < 60; ++i) puppet.advance(0.01, q, v);
   EXPECT_EQ(puppet.current_command(), "guard");
   EXPECT_NEAR(q[1], 1.3, 1e-6);
+}
+
+// The puppet's lookahead: peek(t) is the pose that advancing by t in steps of dt reaches, and
+// leaves the puppet as it was.
+void expect_peek_matches_advance(aip::Puppet& p_puppet, const std::vector<double>& p_ahead_s, double p_dt) {
+  const std::vector<double> before(p_puppet.pose(), p_puppet.pose() + 9);
+  const std::string command = p_puppet.current_command();
+  std::vector<double> peeked(9 * p_ahead_s.size());
+  p_puppet.peek_frames(p_ahead_s, p_dt, peeked.data());
+  for (int k = 0; k < 9; ++k) EXPECT_EQ(p_puppet.pose()[k], before[size_t(k)]) << "peek moved the puppet";
+  EXPECT_EQ(p_puppet.current_command(), command);
+  for (size_t i = 0; i < p_ahead_s.size(); ++i) {
+    aip::Puppet copy(p_puppet);
+    double q[9], v[8];
+    const int whole = int(std::floor(p_ahead_s[i] / p_dt + 1e-9));
+    for (int s = 0; s < whole; ++s) copy.advance(p_dt, q, v);
+    const double rest = p_ahead_s[i] - whole * p_dt;
+    if (rest > 1e-12) copy.advance(rest, q, v);
+    for (int k = 0; k < 9; ++k) EXPECT_NEAR(peeked[9 * i + size_t(k)], copy.pose()[k], 1e-12) << "t " << p_ahead_s[i] << " k " << k;
+    double single[9];
+    p_puppet.peek(p_ahead_s[i], p_dt, single);
+    for (int k = 0; k < 9; ++k) EXPECT_EQ(single[k], peeked[9 * i + size_t(k)]);
+  }
+}
+
+TEST(Puppet, PeekSeesAOneShotMoveEndAndTheGuardBlendIn) {
+  std::string error;
+  auto clips = aip::load_puppet_clips(write_file("clips_peek.txt", clip_library()), &error);
+  ASSERT_NE(clips, nullptr) << error;
+  aip::Puppet puppet(*clips, 9);
+  puppet.turn_rate = 0.4;  // turning is part of what is simulated ahead
+  const double start[9] = {0, 0, 1, 1, 0, 0, 0, 0, 0};
+  puppet.reset(start);
+  ASSERT_TRUE(puppet.command("step_forward", &error)) << error;
+  const double dt = 1.0 / 120.0;
+  double q[9], v[8];
+  for (int i = 0; i < 96; ++i) puppet.advance(dt, q, v);  // 0.8 s of the 1 s step
+  // The window holds the step's end (0.2 s on), its hand-back to guard and the guard's blend.
+  expect_peek_matches_advance(puppet, {4 * dt, 8 * dt, 32 * dt, 48 * dt, 0.105}, dt);
+  // The puppet itself, advanced, gets there: the step ended, it is in guard, 0.3 m on.
+  double ahead[9];
+  puppet.peek(48 * dt, dt, ahead);
+  for (int i = 0; i < 48; ++i) puppet.advance(dt, q, v);
+  EXPECT_EQ(puppet.current_command(), "guard");
+  for (int k = 0; k < 9; ++k) EXPECT_EQ(q[k], ahead[k]);
+  EXPECT_GT(std::hypot(q[0], q[1]), 0.25);
+}
+
+TEST(Puppet, PeekFollowsABlendBetweenClips) {
+  std::string error;
+  auto clips = aip::load_puppet_clips(write_file("clips_peek2.txt", clip_library()), &error);
+  ASSERT_NE(clips, nullptr) << error;
+  aip::Puppet puppet(*clips, 9);
+  const double start[9] = {1, 2, 1, std::cos(0.3), 0, 0, std::sin(0.3), 0.4, 0.1};
+  puppet.reset(start);
+  const double dt = 1.0 / 120.0;
+  double q[9], v[8];
+  for (int i = 0; i < 6; ++i) puppet.advance(dt, q, v);
+  ASSERT_TRUE(puppet.command("step_forward", &error)) << error;  // blends out of the guard for 0.2 s
+  puppet.advance(dt, q, v);
+  expect_peek_matches_advance(puppet, {0.0, dt, 4 * dt, 12 * dt, 0.25}, dt);
+  double now[9];
+  puppet.peek(0.0, dt, now);
+  for (int k = 0; k < 9; ++k) EXPECT_EQ(now[k], puppet.pose()[k]);  // zero ahead: where it is
+}
+
+TEST(Puppet, TrackedDriveWithoutATrackerFallsBackWithTheReason) {
+  std::string error;
+  auto arena = aip::Arena::load_string(arena_xml(), &error);
+  ASSERT_NE(arena, nullptr) << error;
+  EXPECT_FALSE(arena->set_puppet_drive(0, aip::PuppetDrive::kTracked, &error));
+  EXPECT_NE(error.find("fighter 'red' has no tracker: its puppet drive stays physical"), std::string::npos) << error;
+  EXPECT_EQ(arena->puppet_drive(0), aip::PuppetDrive::kPhysical);
+  EXPECT_STREQ(aip::puppet_drive_name(aip::PuppetDrive::kTracked), "tracked");
 }
 
 TEST(Puppet, DrivesAFighterInsideTheArena) {

@@ -9,10 +9,12 @@ from pathlib import Path
 import numpy as np
 import onnxruntime as ort
 import pytest
+from tracker_fixture import ARENA, write_tracker_fixtures
 
 from test_godot_runtime import write_fixtures
 
 REPO = Path(__file__).resolve().parents[2]
+CLIPS = REPO / "demo_project" / "puppet" / "clips.txt"
 
 
 def core_tests_binary() -> Path:
@@ -30,10 +32,25 @@ def test_core_cpp(tmp_path):
     act = np.concatenate([session.run(["act"], {"obs": o[None]})[0] for o in obs])
     np.savetxt(tmp_path / "tiny_obs.txt", obs, fmt="%.9g")
     np.savetxt(tmp_path / "tiny_act.txt", act, fmt="%.9g")
-    # PolicyParity.* needs an exported pair: tests/python/test_export.py runs it.
-    proc = subprocess.run([str(core_tests_binary()), "--gtest_brief=0", "--gtest_filter=-PolicyParity.*"], capture_output=True, text=True,
+    # PolicyParity.* needs an exported pair: tests/python/test_export.py runs it; the tracker tests
+    # run below.
+    proc = subprocess.run([str(core_tests_binary()), "--gtest_brief=0", "--gtest_filter=-PolicyParity.*:TrackerModel.*:TrackedDrive.*"],
+                          capture_output=True, text=True,
                           timeout=300, env=dict(os.environ, AIP_TEST_FIXTURES=str(tmp_path)))
     print(proc.stdout[-6000:])
     assert proc.returncode == 0, proc.stdout[-6000:] + proc.stderr[-3000:]
     assert "[  PASSED  ]" in proc.stdout
     assert "SKIPPED" not in proc.stdout, "a core test was skipped although fixtures were given"
+
+
+def test_core_tracker(tmp_path):
+    """Tracker and the tracked puppet drive on the real arena, with a zero-residual tracker."""
+    if not CLIPS.exists():
+        pytest.fail(f"{CLIPS} missing: run `make puppet` first")
+    write_tracker_fixtures(tmp_path, ARENA)
+    proc = subprocess.run([str(core_tests_binary()), "--gtest_filter=TrackerModel.*:TrackedDrive.*"], capture_output=True, text=True,
+                          timeout=300, env=dict(os.environ, AIP_TRACKER_DIR=str(tmp_path), AIP_ARENA_XML=str(ARENA),
+                                                AIP_PUPPET_CLIPS=str(CLIPS)))
+    print(proc.stdout[-6000:])
+    assert proc.returncode == 0, proc.stdout[-6000:] + proc.stderr[-3000:]
+    assert "SKIPPED" not in proc.stdout and "[  PASSED  ] 7 tests" in proc.stdout, proc.stdout[-3000:]

@@ -10,6 +10,7 @@
 #include "policy.h"
 #include "puppet.h"
 #include "sha256.h"
+#include "tracker.h"
 
 namespace aip {
 
@@ -23,7 +24,12 @@ const char* control_mode_name(ControlMode p_mode) {
 }
 
 const char* puppet_drive_name(PuppetDrive p_drive) {
-  return p_drive == PuppetDrive::kKinematic ? "kinematic" : "physical";
+  switch (p_drive) {
+    case PuppetDrive::kKinematic: return "kinematic";
+    case PuppetDrive::kPhysical: return "physical";
+    case PuppetDrive::kTracked: return "tracked";
+  }
+  return "?";
 }
 
 Arena::~Arena() = default;
@@ -188,10 +194,26 @@ void Arena::set_puppet(int p_fighter, std::unique_ptr<Puppet> p_puppet) {
   }
 }
 
-void Arena::set_puppet_drive(int p_fighter, PuppetDrive p_drive) {
+void Arena::set_tracker(int p_fighter, std::unique_ptr<Tracker> p_tracker) {
   Fighter& f = fighters_[size_t(p_fighter)];
+  if (p_tracker) decimation_ = p_tracker->decimation();
+  f.tracker = std::move(p_tracker);
+  if (!f.tracker && f.drive == PuppetDrive::kTracked) {
+    f.drive = PuppetDrive::kPhysical;
+    f.error = "fighter '" + f.layout.name + "' lost its tracker: its puppet drive is physical now";
+  }
+}
+
+bool Arena::set_puppet_drive(int p_fighter, PuppetDrive p_drive, std::string* r_error) {
+  Fighter& f = fighters_[size_t(p_fighter)];
+  clear_applied_forces(f);  // a physical puppet's forces end with the drive
+  if (p_drive == PuppetDrive::kTracked && !f.tracker) {
+    if (r_error) *r_error = "fighter '" + f.layout.name + "' has no tracker: its puppet drive stays physical";
+    f.drive = PuppetDrive::kPhysical;
+    return false;
+  }
   f.drive = p_drive;
-  clear_applied_forces(f);
+  return true;
 }
 
 void Arena::set_balance_assist(int p_fighter, const BalanceAssist& p_assist) {
@@ -257,6 +279,16 @@ void Arena::run_controllers(TickStats* r_stats) {
         r_stats->policy_usec += F.policy->last_run_usec();
         r_stats->policy_steps += 1;
       }
+    } else if (F.mode == ControlMode::kPuppet && F.drive == PuppetDrive::kTracked) {
+      std::string error;
+      if (!track_puppet(f, &ctrl, &error)) {
+        F.mode = ControlMode::kPassive;
+        F.error = error + "; the fighter is passive now";
+        ctrl = F.passive_ctrl;
+      } else {
+        r_stats->policy_usec += F.tracker->last_run_usec();
+        r_stats->policy_steps += 1;
+      }
     } else if (F.mode == ControlMode::kPuppet) {
       // The actuators hold the puppet's own pose so they do not fight the written state.
       ctrl.assign(F.layout.actuator_ids.size(), 0.0);
@@ -267,6 +299,25 @@ void Arena::run_controllers(TickStats* r_stats) {
     }
     for (size_t i = 0; i < F.layout.actuator_ids.size(); ++i) d->ctrl[F.layout.actuator_ids[i]] = ctrl[i];
   }
+}
+
+bool Arena::track_puppet(int p_fighter, std::vector<double>* r_ctrl, std::string* r_error) {
+  Fighter& F = fighters_[size_t(p_fighter)];
+  if (!F.tracker || !F.puppet) {
+    if (r_error) *r_error = "fighter '" + F.layout.name + "' is tracked without a tracker or puppet clips";
+    return false;
+  }
+  // The reference k policy steps ahead (steps of the tracker's own rate, as it was trained), from
+  // the clip player run ahead in physics steps as the arena will run it.
+  const std::vector<int>& offsets = F.tracker->ref_offsets();
+  const double dt = world_->timestep();
+  std::vector<double> ahead_s(offsets.size());
+  for (size_t i = 0; i < offsets.size(); ++i) ahead_s[i] = offsets[i] * F.tracker->decimation() * dt;
+  std::vector<double> frames(offsets.size() * F.layout.qpos_index.size());
+  F.puppet->peek_frames(ahead_s, dt, frames.data());
+  RawState self;
+  gather(p_fighter, &self);
+  return F.tracker->act(self, frames, r_ctrl, r_error);
 }
 
 void Arena::drive_puppet(Fighter& p_f, const double* p_qpos, const double* p_qvel) {
@@ -380,6 +431,12 @@ TickStats Arena::tick(int p_substeps, std::string* r_error) {
         f.puppet->advance(dt, q.data(), v.data());
         if (f.drive == PuppetDrive::kPhysical) {
           drive_puppet(f, q.data(), v.data());
+          continue;
+        }
+        if (f.drive == PuppetDrive::kTracked) {
+          // The tracker wrote ctrl at the policy step; the clip only waits for a held-back body.
+          const double xy[2] = {d->qpos[f.layout.qpos_index[0]], d->qpos[f.layout.qpos_index[1]]};
+          f.puppet->hold_within(xy, puppet_gains.max_lag_m);
           continue;
         }
         for (size_t i = 0; i < q.size(); ++i) d->qpos[f.layout.qpos_index[i]] = q[i];

@@ -1,5 +1,5 @@
 // The boxing arena at runtime: a MuJoCo world holding several fighters, each driven by an ONNX
-// policy, a kinematic puppet, or nothing. The fighters' names (bodies, joints, actuators, feet,
+// policy, the player's puppet (clips, moved by one of the PuppetDrives), or nothing. The fighters' names (bodies, joints, actuators, feet,
 // gloves) are read from the model's own custom text fields (written by aip.character), so the
 // C++ side keeps no second list of them. Plain C++: no Godot headers.
 #pragma once
@@ -14,6 +14,7 @@ namespace aip {
 
 class Policy;
 class Puppet;
+class Tracker;
 
 // Where one fighter lives in the arena model's arrays.
 struct FighterLayout {
@@ -51,7 +52,11 @@ const char* control_mode_name(ControlMode p_mode);
 //  kPhysical: the fighter stays a simulated body of its own mass. Its actuators track the clip's
 //    joint angles, gravity is cancelled on its bodies, and a spring-damper of bounded force pulls
 //    its root body toward the clip's root, so it pushes and is pushed like a boxer.
-enum class PuppetDrive { kKinematic, kPhysical };
+//  kTracked: the fighter is a plain simulated body of its own mass (no gravity cancelled, no root
+//    spring): every policy step its Tracker turns its raw state and the clip's next frames (the
+//    puppet peeked at the tracker's offsets) into ctrl. It keeps its balance, or falls, by itself.
+//    The clip waits for the body (max_lag_m) as with kPhysical.
+enum class PuppetDrive { kKinematic, kPhysical, kTracked };
 const char* puppet_drive_name(PuppetDrive p_drive);
 
 // The physical drive's root spring-damper, in terms of the fighter's own mass M.
@@ -60,7 +65,7 @@ struct PuppetDriveGains {
   double damping_ratio = 1.0;    // 1: critically damped
   double max_force_g = 1.0;      // the spring's force is at most this many times M g
   double turn_radius_m = 0.2;    // rotation gains and torque cap are the linear ones times r^2, r
-  double max_lag_m = 0.25;       // a clip pulled farther than this from the body waits for it
+  double max_lag_m = 0.25;       // a clip farther than this from the body waits for it (kPhysical, kTracked)
 };
 
 // A game-side help for a fighter on its policy (or passive; never a puppet), off unless asked
@@ -109,11 +114,16 @@ class Arena {
   ControlMode mode(int p_fighter) const { return fighters_[p_fighter].mode; }
   const Policy* policy(int p_fighter) const { return fighters_[p_fighter].policy.get(); }
   Puppet* puppet(int p_fighter) { return fighters_[p_fighter].puppet.get(); }
+  const Tracker* tracker(int p_fighter) const { return fighters_[p_fighter].tracker.get(); }
 
   // Puts a policy (already checked against contract()) in charge of a fighter.
   void set_policy(int p_fighter, std::unique_ptr<Policy> p_policy);
   void set_puppet(int p_fighter, std::unique_ptr<Puppet> p_puppet);
-  void set_puppet_drive(int p_fighter, PuppetDrive p_drive);
+  // The tracker (already checked against contract()) that moves the fighter's body along its
+  // puppet's clips under PuppetDrive::kTracked. Removing it while tracked falls back to kPhysical.
+  void set_tracker(int p_fighter, std::unique_ptr<Tracker> p_tracker);
+  // kTracked without a tracker falls back to kPhysical and says why.
+  bool set_puppet_drive(int p_fighter, PuppetDrive p_drive, std::string* r_error = nullptr);
   PuppetDrive puppet_drive(int p_fighter) const { return fighters_[p_fighter].drive; }
   PuppetDriveGains puppet_gains;
   // Balance help for a fighter that is not a puppet (see BalanceAssist); strength is clamped to [0, 1].
@@ -153,6 +163,7 @@ class Arena {
     ControlMode mode = ControlMode::kPassive;
     std::unique_ptr<Policy> policy;
     std::unique_ptr<Puppet> puppet;
+    std::unique_ptr<Tracker> tracker;
     PuppetDrive drive = PuppetDrive::kPhysical;
     BalanceAssist assist;
     std::vector<int> subtree_bodies;   // every body under the root (gravity is cancelled on these)
@@ -164,6 +175,8 @@ class Arena {
   static std::unique_ptr<Arena> from_world(std::unique_ptr<World> p_world, const std::string& p_bytes, std::string* r_error);
   bool build_layouts(std::string* r_error);
   void run_controllers(TickStats* r_stats);
+  // ctrl of a tracked puppet for this policy step; false with the reason when its tracker fails.
+  bool track_puppet(int p_fighter, std::vector<double>* r_ctrl, std::string* r_error);
   // One physics step of a physical puppet toward the clip's pose p_qpos (velocity p_qvel).
   void drive_puppet(Fighter& p_fighter, const double* p_qpos, const double* p_qvel);
   // One physics step of balance help for a fighter that is not a puppet.

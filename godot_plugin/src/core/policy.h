@@ -3,7 +3,7 @@
 //
 // Inputs (float32, batch 1): self_qpos [1, nq], self_qvel [1, nv], self_xpos [1, nbody, 3] and the
 // same three for the opponent (opp_*); output ctrl [1, nu]. Metadata keys (aip/...) are listed in
-// docs/policy_format.md.
+// docs/policy_format.md; a tracker (aip/kind = tracker, see tracker.h) is refused.
 #pragma once
 
 #include <map>
@@ -12,11 +12,10 @@
 #include <vector>
 
 #include "arena.h"
+#include "exported_model.h"
 #include "onnx_model.h"
 
 namespace aip {
-
-constexpr const char* kPolicyFormatVersion = "1";
 
 class Policy {
  public:
@@ -42,8 +41,5 @@ class Policy {
   int decimation_ = 1;
   double last_usec_ = 0;
 };
-
-// Splits "a b c" (custom text, metadata lists) into words.
-std::vector<std::string> split_words(const std::string& p_text);
 
 }  // namespace aip

@@ -2,6 +2,7 @@
 
 #include <mujoco/mujoco.h>
 
+#include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <sstream>
@@ -76,8 +77,10 @@ std::unique_ptr<std::vector<PuppetClip>> load_puppet_clips(const std::string& p_
 }
 
 Puppet::Puppet(std::vector<PuppetClip> p_clips, int p_nq) : nq_(p_nq) {
+  auto clips = std::make_shared<std::vector<PuppetClip>>();
   for (PuppetClip& c : p_clips)
-    if (c.nq == p_nq && c.frame_count() > 0) clips_.push_back(std::move(c));
+    if (c.nq == p_nq && c.frame_count() > 0) clips->push_back(std::move(c));
+  clips_ = std::move(clips);
   pose_.assign(size_t(nq_), 0.0);
   last_pose_ = pose_;
   pose_[3] = last_pose_[3] = 1.0;
@@ -85,7 +88,7 @@ Puppet::Puppet(std::vector<PuppetClip> p_clips, int p_nq) : nq_(p_nq) {
 
 std::vector<std::string> Puppet::commands() const {
   std::vector<std::string> out;
-  for (const PuppetClip& c : clips_) {
+  for (const PuppetClip& c : *clips_) {
     bool seen = false;
     for (const std::string& s : out) seen = seen || s == c.command;
     if (!seen) out.push_back(c.command);
@@ -96,8 +99,8 @@ std::vector<std::string> Puppet::commands() const {
 int Puppet::find_clip(const std::string& p_command) const {
   // Clips of one command take turns so that repeated jabs are not all the same jab.
   std::vector<int> matches;
-  for (int i = 0; i < int(clips_.size()); ++i)
-    if (clips_[i].command == p_command) matches.push_back(i);
+  for (int i = 0; i < int(clips_->size()); ++i)
+    if ((*clips_)[size_t(i)].command == p_command) matches.push_back(i);
   if (matches.empty()) return -1;
   return matches[counter_ % matches.size()];
 }
@@ -112,7 +115,7 @@ bool Puppet::command(const std::string& p_command, std::string* r_error) {
     }
     return false;
   }
-  if (p_command == current_command_ && now_.clip >= 0 && clips_[now_.clip].loop) return true;  // keep looping
+  if (p_command == current_command_ && now_.clip >= 0 && (*clips_)[size_t(now_.clip)].loop) return true;  // keep looping
   ++counter_;
   current_command_ = p_command;
   start(clip, pose_.data());
@@ -120,6 +123,7 @@ bool Puppet::command(const std::string& p_command, std::string* r_error) {
 }
 
 void Puppet::reset(const double* p_qpos) {
+  start_pose_.clear();
   pose_.assign(p_qpos, p_qpos + nq_);
   last_pose_ = pose_;
   now_ = Playing();
@@ -129,14 +133,16 @@ void Puppet::reset(const double* p_qpos) {
   const int guard = find_clip("guard");
   if (guard >= 0) {
     start(guard, p_qpos);
-    blend_left_ = 0;
+    start_pose_ = pose_;
+    blend_left_ = blend_s;
   }
 }
 
 void Puppet::start(int p_clip, const double* p_from_qpos) {
   before_ = now_;
   blend_left_ = before_.clip >= 0 ? blend_s : 0.0;
-  const PuppetClip& c = clips_[p_clip];
+  if (before_.clip >= 0) start_pose_.clear();  // a clip to blend from: reset()'s pose is past
+  const PuppetClip& c = (*clips_)[size_t(p_clip)];
   now_ = Playing();
   now_.clip = p_clip;
   now_.anchor_yaw = heading(p_from_qpos + 3) - heading(c.frames.data() + 3);
@@ -145,7 +151,7 @@ void Puppet::start(int p_clip, const double* p_from_qpos) {
 }
 
 void Puppet::sample(const Playing& p_play, double* r_qpos) const {
-  const PuppetClip& c = clips_[p_play.clip];
+  const PuppetClip& c = (*clips_)[size_t(p_play.clip)];
   const int n = c.frame_count();
   double f = p_play.time * c.fps;
   if (f > n - 1) f = n - 1;  // looping clips restart (blended) in advance()
@@ -167,7 +173,7 @@ void Puppet::sample(const Playing& p_play, double* r_qpos) const {
   for (int k = 7; k < nq_; ++k) r_qpos[k] = (1 - t) * a[k] + t * b[k];
 }
 
-void Puppet::advance(double p_dt, double* r_qpos, double* r_qvel) {
+void Puppet::step(double p_dt) {
   last_pose_ = pose_;
   if (now_.clip >= 0) {
     // Turning: the anchor turns about where the puppet stands, so the root does not jump.
@@ -179,13 +185,17 @@ void Puppet::advance(double p_dt, double* r_qpos, double* r_qvel) {
       now_.anchor_yaw += turn;
     }
     now_.time += p_dt;
-    const PuppetClip& c = clips_[now_.clip];
+    const PuppetClip& c = (*clips_)[size_t(now_.clip)];
     std::vector<double> target(static_cast<size_t>(nq_));
     sample(now_, target.data());
-    if (blend_left_ > 0 && before_.clip >= 0) {
-      before_.time += p_dt;
+    if (blend_left_ > 0 && (before_.clip >= 0 || !start_pose_.empty())) {
       std::vector<double> old(static_cast<size_t>(nq_));
-      sample(before_, old.data());
+      if (before_.clip >= 0) {
+        before_.time += p_dt;
+        sample(before_, old.data());
+      } else {
+        old = start_pose_;
+      }
       blend_left_ = std::max(0.0, blend_left_ - p_dt);
       const double w = blend_s > 0 ? 1.0 - blend_left_ / blend_s : 1.0;
       for (int k = 0; k < nq_; ++k)
@@ -211,6 +221,10 @@ void Puppet::advance(double p_dt, double* r_qpos, double* r_qvel) {
       }
     }
   }
+}
+
+void Puppet::advance(double p_dt, double* r_qpos, double* r_qvel) {
+  step(p_dt);
   for (int k = 0; k < nq_; ++k) r_qpos[k] = pose_[size_t(k)];
   // Velocities consistent with MuJoCo's free joint: world linear, local angular.
   const double inv = p_dt > 0 ? 1.0 / p_dt : 0.0;
@@ -219,6 +233,34 @@ void Puppet::advance(double p_dt, double* r_qpos, double* r_qvel) {
   mju_subQuat(w, pose_.data() + 3, last_pose_.data() + 3);
   for (int k = 0; k < 3; ++k) r_qvel[3 + k] = w[k] * inv;
   for (int k = 7; k < nq_; ++k) r_qvel[k - 1] = (pose_[size_t(k)] - last_pose_[size_t(k)]) * inv;
+}
+
+void Puppet::peek(double p_ahead_s, double p_step_s, double* r_qpos) const {
+  peek_frames(std::vector<double>{p_ahead_s}, p_step_s, r_qpos);
+}
+
+void Puppet::peek_frames(const std::vector<double>& p_ahead_s, double p_step_s, double* r_frames) const {
+  // The copy shares the clips; it walks the times in increasing order on the p_step_s grid, and a
+  // time between grid points takes its last, shorter step on a copy of its own.
+  std::vector<size_t> order(p_ahead_s.size());
+  for (size_t i = 0; i < order.size(); ++i) order[i] = i;
+  std::sort(order.begin(), order.end(), [&](size_t a, size_t b) { return p_ahead_s[a] < p_ahead_s[b]; });
+  Puppet ahead(*this);
+  long done = 0;  // whole steps taken by the copy
+  for (size_t i : order) {
+    const double t = std::max(0.0, p_ahead_s[i]);
+    const long whole = p_step_s > 0 ? long(std::floor(t / p_step_s + 1e-9)) : 0;
+    for (; done < whole; ++done) ahead.step(p_step_s);
+    const double rest = t - double(whole) * p_step_s;
+    double* out = r_frames + i * size_t(nq_);
+    if (rest > 1e-9 * std::max(p_step_s, 1e-6)) {
+      Puppet last(ahead);
+      last.step(rest);
+      std::copy(last.pose_.begin(), last.pose_.end(), out);
+    } else {
+      std::copy(ahead.pose_.begin(), ahead.pose_.end(), out);
+    }
+  }
 }
 
 bool Puppet::hold_within(const double* p_xy, double p_max_m) {
@@ -230,7 +272,8 @@ bool Puppet::hold_within(const double* p_xy, double p_max_m) {
     p->anchor_xy[0] -= sx;
     p->anchor_xy[1] -= sy;
   }
-  for (std::vector<double>* pose : {&pose_, &last_pose_}) {
+  for (std::vector<double>* pose : {&pose_, &last_pose_, &start_pose_}) {
+    if (pose->empty()) continue;
     (*pose)[0] -= sx;
     (*pose)[1] -= sy;
   }

@@ -33,7 +33,7 @@ std::unique_ptr<std::vector<PuppetClip>> load_puppet_clips(const std::string& p_
 
 class Puppet {
  public:
-  // p_nq: the fighter's qpos size (7 + hinges); clips with another nq are refused.
+  // p_nq: the fighter's qpos size (7 + hinges); clips with another nq are left out.
   Puppet(std::vector<PuppetClip> p_clips, int p_nq);
 
   // Names the command to play next (unknown commands are refused with the list of known ones).
@@ -45,10 +45,18 @@ class Puppet {
   double turn_rate = 0.0;
   double blend_s = 0.2;
 
-  // Starts from the given qpos (where the fighter stands now).
+  // Starts from the given qpos (where the fighter stands now), blending into the guard clip over
+  // blend_s as it blends between clips.
   void reset(const double* p_qpos);
   // Advances p_dt seconds; writes qpos and qvel (nq and nq - 1 values) of the pose reached.
   void advance(double p_dt, double* r_qpos, double* r_qvel);
+  // The pose (nq values) it will reach p_ahead_s from now if no other command comes: the same
+  // state machine (blends, one-shot moves handing back to guard, turn_rate) run on a copy in
+  // advance() calls of p_step_s (then one shorter call for what is left), so it equals what
+  // advancing by p_step_s would give. The puppet itself does not change.
+  void peek(double p_ahead_s, double p_step_s, double* r_qpos) const;
+  // The same for several times ahead in one pass: r_frames holds nq values per entry of p_ahead_s.
+  void peek_frames(const std::vector<double>& p_ahead_s, double p_step_s, double* r_frames) const;
   // The pose last reached (nq values): where the clips want the fighter.
   const double* pose() const { return pose_.data(); }
   // Moves the clips along the floor, if need be, so that the pose's root stands at most p_max_m
@@ -62,15 +70,18 @@ class Puppet {
     double anchor_xy[2] = {0, 0};  // where the clip's first frame root is placed
     double anchor_yaw = 0;          // yaw added to the clip
   };
+  // One advance() of the state machine: pose_ and last_pose_ move on by p_dt.
+  void step(double p_dt);
   void sample(const Playing& p_play, double* r_qpos) const;
   void start(int p_clip, const double* p_from_qpos);
   int find_clip(const std::string& p_command) const;
 
-  std::vector<PuppetClip> clips_;
+  std::shared_ptr<const std::vector<PuppetClip>> clips_;  // shared with copies (peek)
   int nq_;
   std::string current_command_ = "guard";
   Playing now_, before_;
   double blend_left_ = 0;
+  std::vector<double> start_pose_;  // reset()'s pose: the blend's source while no clip came before
   std::vector<double> pose_, last_pose_;
   unsigned counter_ = 0;  // picks among clips of one command
 };
