@@ -4,7 +4,7 @@
 		One boxer of an [AIPArena] and what drives it: an ONNX policy, the player's puppet, or nothing.
 	</brief_description>
 	<description>
-		Add it as a direct child of an [AIPArena] and name the [member fighter] it drives. In [code]policy[/code] mode an ONNX model exported by the trainer runs at its policy rate on the raw MuJoCo state of this boxer and its opponent; the model is refused (with the reason in Godot's error output) when it was exported for another arena, or its inputs do not match, and the fighter falls back to [code]passive[/code]. In [code]puppet[/code] mode motion clips chosen with [method command] are written into MuJoCo as this boxer's state, so the AI sees the player as a boxer of its world. [code]passive[/code] holds the stand pose targets.
+		Add it as a direct child of an [AIPArena] and name the [member fighter] it drives. In [code]policy[/code] mode an ONNX model exported by the trainer runs at its policy rate on the raw MuJoCo state of this boxer and its opponent; the model is refused (with the reason in Godot's error output) when it was exported for another arena, or its inputs do not match, and the fighter falls back to [code]passive[/code]. In [code]puppet[/code] mode motion clips chosen with [method command] move the boxer, in the way [member puppet_drive] says, so the AI sees the player as a boxer of its world. [code]passive[/code] holds the stand pose targets.
 		The node follows the boxer: upright at its pelvis, turned to its heading.
 	</description>
 	<tutorials>
@@ -78,10 +78,13 @@
 			Puppet clip library written by [code]python -m aip.motion puppet[/code].
 		</member>
 		<member name="puppet_drive" type="int" setter="set_puppet_drive" getter="get_puppet_drive" default="1">
-			How the puppet moves the boxer. [code]0[/code] kinematic: the clip's pose is written into the simulation every physics step, exact but of unbounded strength (an opponent in its way is shoved aside however hard it takes). [code]1[/code] physical (default): the boxer stays a simulated body of its own mass; its actuators track the clip's joint angles, gravity is cancelled on its bodies and a spring-damper of bounded force ([code]AIPArena[/code]'s core gains: 3 Hz, at most its own weight) pulls its pelvis toward the clip, so it pushes and is pushed like a boxer.
+			How the puppet moves the boxer. [code]0[/code] kinematic: the clip's pose is written into the simulation every physics step, exact but of unbounded strength (an opponent in its way is shoved aside however hard it takes). [code]1[/code] physical (default): the boxer stays a simulated body of its own mass; its actuators track the clip's joint angles, gravity is cancelled on its bodies and a spring-damper of bounded force ([code]AIPArena[/code]'s core gains: 3 Hz, at most its own weight) pulls its pelvis toward the clip, so it pushes and is pushed like a boxer. [code]2[/code] tracked: the boxer is a plain simulated body, with no help against gravity and no spring; at every policy step the learned tracker of [member tracker_path] turns its state and the clip's next frames into actuator targets, so it keeps its balance, or falls, by itself (a fall is a knockdown as any other). Without a tracker the drive stays physical and the reason goes to Godot's error output. With every drive that keeps a body, the clip waits for a body held back more than 25 cm.
 		</member>
 		<member name="team_color" type="Color" setter="set_team_color" getter="get_team_color" default="Color(0.8, 0.1, 0.1, 1)">
 			The team's colour, for HUD elements.
+		</member>
+		<member name="tracker_path" type="String" setter="set_tracker_path" getter="get_tracker_path" default="&quot;&quot;">
+			ONNX tracker (metadata [code]aip/kind = tracker[/code]) for the [code]tracked[/code] [member puppet_drive], e.g. [code]res://policies/tracker.onnx[/code]. Refused, with the reason in Godot's error output, when it was exported for another arena, its inputs do not match, or it is a fighter policy (load that as [member policy_path]); a tracker given as [member policy_path] is refused the same way.
 		</member>
 	</members>
 	<signals>

@@ -7,6 +7,7 @@
 #include "convert.h"
 #include "core/policy.h"
 #include "core/puppet.h"
+#include "core/tracker.h"
 
 namespace aip {
 
@@ -23,6 +24,8 @@ void AIPFighter::bind() {
   gdx::bind_method<&F::get_policy_path>(c, "get_policy_path");
   gdx::bind_method<&F::set_puppet_clips_path>(c, "set_puppet_clips_path", {"path"});
   gdx::bind_method<&F::get_puppet_clips_path>(c, "get_puppet_clips_path");
+  gdx::bind_method<&F::set_tracker_path>(c, "set_tracker_path", {"path"});
+  gdx::bind_method<&F::get_tracker_path>(c, "get_tracker_path");
   gdx::bind_method<&F::set_puppet_drive>(c, "set_puppet_drive", {"drive"});
   gdx::bind_method<&F::get_puppet_drive>(c, "get_puppet_drive");
   gdx::bind_method<&F::set_balance_assist>(c, "set_balance_assist", {"strength"});
@@ -49,8 +52,10 @@ void AIPFighter::bind() {
                      gdx::kHintFile, "*.onnx");
   gdx::bind_property(c, "puppet_clips_path", GDEXTENSION_VARIANT_TYPE_STRING, "set_puppet_clips_path",
                      "get_puppet_clips_path", gdx::kHintFile, "*.txt");
+  gdx::bind_property(c, "tracker_path", GDEXTENSION_VARIANT_TYPE_STRING, "set_tracker_path", "get_tracker_path",
+                     gdx::kHintFile, "*.onnx");
   gdx::bind_property(c, "puppet_drive", GDEXTENSION_VARIANT_TYPE_INT, "set_puppet_drive", "get_puppet_drive",
-                     gdx::kHintEnum, "kinematic,physical");
+                     gdx::kHintEnum, "kinematic,physical,tracked");
   gdx::bind_property(c, "balance_assist", GDEXTENSION_VARIANT_TYPE_FLOAT, "set_balance_assist", "get_balance_assist",
                      gdx::kHintRange, "0,1,0.05");
   gdx::bind_property(c, "team_color", GDEXTENSION_VARIANT_TYPE_COLOR, "set_team_color", "get_team_color");
@@ -87,10 +92,16 @@ void AIPFighter::set_puppet_clips_path(const std::string& p_path) {
   apply();
 }
 
+void AIPFighter::set_tracker_path(const std::string& p_path) {
+  tracker_path_ = p_path;
+  apply();
+}
+
 void AIPFighter::set_puppet_drive(int64_t p_drive) {
-  drive_ = p_drive == 0 ? 0 : 1;
+  drive_ = (p_drive < 0 || p_drive > 2) ? 1 : p_drive;
   AIPArena* a = arena();
-  if (a && a->core() && index_ >= 0) a->core()->set_puppet_drive(index_, PuppetDrive(drive_));
+  std::string error;
+  if (a && a->core() && index_ >= 0 && !a->core()->set_puppet_drive(index_, PuppetDrive(drive_), &error)) refuse(error);
 }
 
 void AIPFighter::set_balance_assist(double p_strength) {
@@ -142,7 +153,16 @@ void AIPFighter::apply() {
     }
   }
   core->set_puppet(index_, std::move(puppet));
-  core->set_puppet_drive(index_, PuppetDrive(drive_));
+
+  // Tracker: a refused one leaves the tracked drive without one (and so physical).
+  std::unique_ptr<Tracker> tracker;
+  if (!tracker_path_.empty()) {
+    tracker = Tracker::load(gdx::globalize_path(tracker_path_), core->contract(), &error);
+    if (!tracker) refuse(error);
+  }
+  core->set_puppet_drive(index_, PuppetDrive::kPhysical);  // so that replacing the tracker is no loss to report
+  core->set_tracker(index_, std::move(tracker));
+  if (!core->set_puppet_drive(index_, PuppetDrive(drive_), &error)) refuse(error);
   core->set_balance_assist(index_, BalanceAssist{assist_});
 
   if (!core->set_mode(index_, ControlMode(mode_), &error)) refuse(error);

@@ -1,5 +1,6 @@
 // AIPFighter (Node3D, child of AIPArena): one boxer of the arena model and what drives it: an
-// exported ONNX policy, the player's puppet, or nothing. The node follows the boxer's pelvis so
+// exported ONNX policy, the player's puppet (moved kinematically, physically or by a tracker), or
+// nothing. The node follows the boxer's pelvis so
 // cameras and HUD elements can be attached to it.
 #pragma once
 
@@ -26,6 +27,8 @@ class AIPFighter : public gdx::Wrapped {
   std::string get_policy_path() const { return policy_path_; }
   void set_puppet_clips_path(const std::string& p_path);
   std::string get_puppet_clips_path() const { return puppet_clips_path_; }
+  void set_tracker_path(const std::string& p_path);
+  std::string get_tracker_path() const { return tracker_path_; }
   void set_puppet_drive(int64_t p_drive);
   int64_t get_puppet_drive() const { return drive_; }
   void set_balance_assist(double p_strength);
@@ -64,7 +67,8 @@ class AIPFighter : public gdx::Wrapped {
   int64_t mode_ = 0;  // 0 passive, 1 policy, 2 puppet (ControlMode order)
   std::string policy_path_;
   std::string puppet_clips_path_;
-  int64_t drive_ = 1;  // PuppetDrive order: 0 kinematic, 1 physical
+  std::string tracker_path_;
+  int64_t drive_ = 1;  // PuppetDrive order: 0 kinematic, 1 physical, 2 tracked
   double assist_ = 0;  // BalanceAssist strength
   gdx::Color team_color_{0.8f, 0.1f, 0.1f, 1.0f};
   AIPArena* arena() const;  // the arena this fighter is attached to, if it still exists
