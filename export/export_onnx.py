@@ -1,5 +1,6 @@
 #!/usr/bin/env python3
-"""Export trained fighter policies to ONNX for the Godot runtime, then check them.
+"""Export trained fighter policies (or a tracker, export_tracker.py) to ONNX for the Godot
+runtime, then check them.
 
     python export/export_onnx.py runs/<run>/checkpoint.pt -o demo_project/policies
 
@@ -15,7 +16,7 @@ The graph holds the trainer's own feature function (aip.features.observation), t
 normaliser, the actor's mean and aip.features.action_to_ctrl: the runtime gathers arrays and
 writes ctrl, nothing else. After writing, the command compares torch with ONNX Runtime on the
 dataset states (goal: largest difference <= 1e-5) and times the graph against the bare MLP at
-batch 1 (goal: <= 1.2x), and prints both.
+batch 1 (goal: <= 1.2x), and prints both; it exits non-zero only when parity fails.
 """
 
 from __future__ import annotations
@@ -78,13 +79,18 @@ class FighterPolicy:
     index: int
 
 
-def load_payload(checkpoint: Path) -> dict:
+POLICY_KINDS = {"aip.policy/1": "fighter", "aip.tracker/1": "tracker"}
+
+
+def load_payload(checkpoint: Path, kinds=tuple(POLICY_KINDS)) -> dict:
+    """The exporter's payload of a checkpoint (or policy file) whose format is one of kinds."""
     if not checkpoint.exists():
         raise ExportError(f"{checkpoint}: no such checkpoint")
     state = torch.load(checkpoint, map_location="cpu", weights_only=False)
     payload = state.get("policy", state) if isinstance(state, dict) else None
-    if not isinstance(payload, dict) or payload.get("format") != "aip.policy/1":
-        raise ExportError(f"{checkpoint}: not an AIP checkpoint (no 'policy' payload of format aip.policy/1)")
+    if not isinstance(payload, dict) or payload.get("format") not in kinds:
+        raise ExportError(f"{checkpoint}: not an AIP checkpoint (no 'policy' payload of format "
+                          f"{' or '.join(kinds)})")
     return payload
 
 
@@ -107,6 +113,7 @@ def metadata(payload: dict, fighter: str) -> dict[str, str]:
     spec = payload["feature_spec"]
     return {
         "aip/format_version": FORMAT_VERSION,
+        "aip/kind": "fighter",
         "aip/arena_sha256": payload["arena_sha256"],
         "aip/fighter": fighter,
         "aip/bodies": " ".join(payload["bodies"]),
@@ -284,6 +291,10 @@ def export(checkpoint: Path, out: Path, arena: Path | None, n_states: int, synth
     from aip.character import ASSET_DIR
 
     payload = load_payload(checkpoint)
+    if POLICY_KINDS[payload["format"]] == "tracker":
+        import export_tracker
+
+        return export_tracker.export(checkpoint, out, arena, n_states)
     policies = build_policies(payload)
     layout = arena_layout(arena or Path(ASSET_DIR) / "arena.xml", payload)
     out.mkdir(parents=True, exist_ok=True)
@@ -357,7 +368,8 @@ def main(argv: list[str] | None = None) -> int:
         return 1
     for k, v in report.items():
         print(f"{k}: {v}")
-    return 0 if report["parity_ok"] and report["latency_ok"] else 2
+    # latency is a figure to read; only a parity failure makes the export fail
+    return 0 if report["parity_ok"] else 2
 
 
 if __name__ == "__main__":

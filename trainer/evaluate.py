@@ -2,6 +2,7 @@
 
     python trainer/evaluate.py RUN_DIR [--episodes 32] [--seed 100000] [--out DIR]
                                [--video SECONDS] [--policy RUN_DIR/policy_<iter>.pt]
+    python trainer/evaluate.py TRACKER_RUN_DIR [--clip FILE.npz|FILE.bvh]   (aip.tracker.evaluation)
 
 Rolls out the run's latest policy.pt (deterministic: the action means) from reference-state
 resets drawn with seeds the training never used, one arena copy per episode, for one episode
@@ -556,7 +557,16 @@ def main() -> None:
         default=None,
         help="a policy file of the run (e.g. RUN_DIR/policy_001000.pt) instead of its policy.pt",
     )
+    ap.add_argument(
+        "--clip",
+        type=Path,
+        default=None,
+        help="tracker runs: evaluate on this clip (.npz of aip.motion, or a BVH) instead of the set",
+    )
     args = ap.parse_args()
+    if load_config(args.run_dir / "config.toml").run.kind == "tracker":
+        main_tracker(args)
+        return
     report = evaluate(
         args.run_dir,
         args.episodes,
@@ -599,6 +609,22 @@ def main() -> None:
         )
     print(f"interaction set: attack_time_frac {report['interaction_set']['attack_time_frac']:.3f}")
     print(f"written to {args.out or args.run_dir / 'eval'}")
+
+
+def main_tracker(args) -> None:
+    """A tracker run (the motor layer): aip.tracker.evaluation."""
+    from aip.tracker import evaluation
+
+    out = args.out or args.run_dir / "eval"
+    r = evaluation.evaluate_run(args.run_dir, out, args.policy, args.clip)
+    t, p = r["tracking"], r["pushes"]
+    print(f"tracker eval of {r['run_id']} at iteration {r['iteration']} ({r['env_steps']} env steps), {r['clips']}")
+    print(f"tracker_body_error_cm_mean: {t['body_error_cm_mean']:.2f}")
+    print(f"tracker_body_error_cm_p95: {t['body_error_cm_p95']:.2f}")
+    print(f"tracker_root_drift_cm_mean: {t['root_drift_cm_mean']:.2f}")
+    print(f"tracker_falls_per_min: {t['lost_per_min']:.2f}  (falls {t['falls']}, drifts {t['drifts']} in {t['tracked_minutes']:.2f} min)")
+    print(f"tracker_push_survived_ns: {p['survived_ns']:g}")
+    print(f"written to {out}")
 
 
 if __name__ == "__main__":

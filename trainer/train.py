@@ -1,4 +1,5 @@
-"""Train two boxers with Adversarial Interaction Priors (AIP = AMP + MAGAIL + MAPPO).
+"""Train two boxers with Adversarial Interaction Priors (AIP = AMP + MAGAIL + MAPPO), or the motor
+layer they act through (`run.kind = "tracker"`, aip.tracker: one physics tracker for both boxers).
 
     python trainer/train.py --config trainer/configs/<name>.toml [--set key=value ...]
     python trainer/train.py --resume runs/<name>-<timestamp> [--set run.iterations=N]
@@ -76,7 +77,7 @@ def resolve(args: argparse.Namespace) -> tuple[TrainConfig, Path, bool]:
             raise SystemExit(f"--resume {run_dir}: no checkpoint.pt in it")
         saved = load_config(run_dir / "config.toml")
         cfg = load_config(run_dir / "config.toml", args.set)
-        changed = [s for s in ("sim", "env", "disc", "ppo") if getattr(saved, s) != getattr(cfg, s)]
+        changed = [s for s in ("sim", "env", "disc", "ppo", "tracker") if getattr(saved, s) != getattr(cfg, s)]
         if changed:
             raise SystemExit(
                 f"--resume: only run.* may change, but --set changed section(s) {', '.join(changed)}"
@@ -86,7 +87,16 @@ def resolve(args: argparse.Namespace) -> tuple[TrainConfig, Path, bool]:
     return cfg, new_run_dir(cfg.run.runs_dir, cfg.run.name), False
 
 
-def save_checkpoint(agent: AIPAgent, run_dir: Path) -> None:
+def make_agent(cfg: TrainConfig):
+    """The agent of the config's run.kind: AIPAgent, or TrackerAgent for the motor layer."""
+    if cfg.run.kind == "tracker":
+        from aip.tracker.agent import TrackerAgent
+
+        return TrackerAgent(cfg)
+    return AIPAgent(cfg)
+
+
+def save_checkpoint(agent, run_dir: Path) -> None:
     state = agent.state_dict()
     atomic_save(state["policy"], run_dir / "policy.pt")
     atomic_save(state, run_dir / "checkpoint.pt")
@@ -95,8 +105,9 @@ def save_checkpoint(agent: AIPAgent, run_dir: Path) -> None:
 def train(
     cfg: TrainConfig, run_dir: Path, resume: bool, init_from: str | None = None
 ) -> AIPAgent:
+    """Train (or resume) to cfg.run.iterations; returns the agent (an AIPAgent or TrackerAgent)."""
     torch.set_num_threads(cfg.run.torch_threads)
-    agent = AIPAgent(cfg)
+    agent = make_agent(cfg)
     agent.run_id = run_dir.name
     info_path = run_dir / "run.json"
     if resume:
@@ -114,8 +125,9 @@ def train(
             "arena_sha256": agent.arena_sha256,
             "reward_form": cfg.disc.reward_form,
             "device": str(agent.device),
-            "data": agent.demo.summary,
-            "feature_layout": agent.spec.layout(),
+            "kind": cfg.run.kind,
+            "data": agent.data_summary,
+            "feature_layout": agent.feature_layout(),
             "started_at": time.strftime("%Y-%m-%dT%H:%M:%S"),
             "command": sys.argv,
         }
@@ -128,7 +140,7 @@ def train(
                 f"iteration {info['init_from']['iteration']})",
                 flush=True,
             )
-        elif cfg.ppo.bc_pretrain_iters:
+        elif cfg.ppo.bc_pretrain_iters and cfg.run.kind == "aip":
             print(f"behaviour-cloning warm start: {cfg.ppo.bc_pretrain_iters} steps", flush=True)
             info["bc_pretrain"] = agent.pretrain_actors()
             print(f"  final loss {info['bc_pretrain']}", flush=True)

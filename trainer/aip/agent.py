@@ -162,6 +162,14 @@ class AIPAgent:
             results[f"bc/loss/{self.fighters[f]}"] = loss.item()
         return results
 
+    # the train.py interface shared with the tracker's agent
+    @property
+    def data_summary(self) -> dict:
+        return self.demo.summary
+
+    def feature_layout(self) -> dict:
+        return self.spec.layout()
+
     @property
     def disc_names(self) -> list[str]:
         return [f"int_{f}" for f in self.fighters] + ["common"]

@@ -169,7 +169,53 @@ class PPOConfig:
 
 
 @dataclass
+class TrackerConfig:
+    ref_offsets_steps: list[int] = field(default_factory=lambda: [1, 2, 8])
+    """policy steps ahead of each reference frame the tracker sees; the first one's hinges carry the residual"""
+    residual_scale_rad: float = 0.5
+    """PD-target residual on the reference's hinge angles at a normalised action of 1"""
+    mirror_clips: bool = True
+    """also track the mirror of every single-actor clip the set does not already mirror"""
+    min_frames_left: int = 10
+    """a reset starts at a frame with at least this many frames left in its clip"""
+    start_qvel_noise: float = 0.1
+    """std of the Gaussian noise added to every velocity of a reference-state reset"""
+    opponent_distance_m: list[float] = field(default_factory=lambda: [1.2, 3.0])
+    """[min, max] root distance at which a fighter starts from the other, facing it (both track; their gloves may land)"""
+    push_prob: float = 0.01
+    """chance per policy step that a fighter's torso or pelvis is pushed"""
+    push_impulse_ns: list[float] = field(default_factory=lambda: [5.0, 35.0])
+    """[min, max] horizontal impulse of a push, delivered over one policy step"""
+    max_body_error_m: float = 0.5
+    """a body farther than this from the reference's ends the fighter's episode"""
+    w_pose: float = 0.5
+    """weight of the hinge-angle term"""
+    w_vel: float = 0.05
+    """weight of the hinge-rate term"""
+    w_end: float = 0.15
+    """weight of the end-effector term (head, gloves, feet relative to the root)"""
+    w_root: float = 0.15
+    """weight of the root position and orientation term"""
+    w_com: float = 0.15
+    """weight of the centre-of-mass term"""
+    k_pose: float = 2.0
+    """scale of the hinge-angle error (per rad^2, summed over hinges)"""
+    k_vel: float = 0.1
+    """scale of the hinge-rate error (per (rad/s)^2)"""
+    k_end: float = 40.0
+    """scale of the end-effector error (per m^2, summed over the key bodies)"""
+    k_root_pos: float = 10.0
+    """scale of the root position error (per m^2)"""
+    k_root_rot: float = 2.0
+    """scale of the root orientation error (per rad^2)"""
+    k_com: float = 10.0
+    """scale of the centre-of-mass error (per m^2)"""
+
+
+@dataclass
 class RunConfig:
+    kind: str = "aip"
+    """'aip': the two boxers' AIP policies (MAPPO + discriminators); 'tracker': the motor layer (aip.tracker), one tracker shared by both boxers"""
     name: str = "run"
     """run name; the run folder is runs/<name>-<timestamp>/"""
     runs_dir: str = "runs"
@@ -197,6 +243,7 @@ SECTIONS: dict[str, type] = {
     "env": EnvConfig,
     "disc": DiscConfig,
     "ppo": PPOConfig,
+    "tracker": TrackerConfig,
     "run": RunConfig,
 }
 
@@ -226,6 +273,7 @@ class TrainConfig:
     env: EnvConfig = field(default_factory=EnvConfig)
     disc: DiscConfig = field(default_factory=DiscConfig)
     ppo: PPOConfig = field(default_factory=PPOConfig)
+    tracker: TrackerConfig = field(default_factory=TrackerConfig)
     run: RunConfig = field(default_factory=RunConfig)
 
     @property
@@ -270,6 +318,23 @@ def validate(cfg: TrainConfig) -> None:
         raise ConfigError(
             f"env.data_source must be 'dataset' or 'synthetic', got {cfg.env.data_source!r}"
         )
+    if cfg.run.kind not in ("aip", "tracker"):
+        raise ConfigError(f"run.kind must be 'aip' or 'tracker', got {cfg.run.kind!r}")
+    t = cfg.tracker
+    if not t.ref_offsets_steps or any(k < 1 for k in t.ref_offsets_steps):
+        raise ConfigError(
+            f"tracker.ref_offsets_steps must be a non-empty list of steps >= 1, got {t.ref_offsets_steps}"
+        )
+    if not math.isfinite(t.residual_scale_rad) or t.residual_scale_rad <= 0:
+        raise ConfigError(f"tracker.residual_scale_rad must be > 0, got {t.residual_scale_rad}")
+    for key in ("opponent_distance_m", "push_impulse_ns"):
+        pair = getattr(t, key)
+        if len(pair) != 2 or not 0 <= pair[0] <= pair[1]:
+            raise ConfigError(f"tracker.{key} must be [min, max] with 0 <= min <= max, got {pair}")
+    if not 0.0 <= t.push_prob <= 1.0:
+        raise ConfigError(f"tracker.push_prob must be in [0, 1], got {t.push_prob}")
+    if t.max_body_error_m <= 0:
+        raise ConfigError(f"tracker.max_body_error_m must be > 0, got {t.max_body_error_m}")
     if cfg.run.device not in ("cpu", "cuda", "auto"):
         raise ConfigError(f"run.device must be 'cpu', 'cuda' or 'auto', got {cfg.run.device!r}")
     lo, hi = cfg.env.rsi_distance_m if len(cfg.env.rsi_distance_m) == 2 else (None, None)

@@ -1,0 +1,217 @@
+"""The motor layer's tracker (aip.tracker): features, residual mapping, reference library, reward,
+environment, a smoke training through train.py, resume, and its ONNX export."""
+
+from __future__ import annotations
+
+import io
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import onnx
+import onnxruntime as ort
+import pytest
+import torch
+
+from aip import names
+from aip.config import ConfigError, load_config
+from aip.demo_data import synthetic_sets
+from aip.env import ArenaLayout, load_arena, place
+from aip.features import FeatureSpec, RawState
+from aip.motion import rotations as rot
+from aip.tracker import reward as rw
+from aip.tracker.agent import TrackerAgent
+from aip.tracker.env import TrackerEnv
+from aip.tracker.features import TrackerSpec, residual_to_ctrl, tracker_observation
+from aip.tracker.reference import ReferenceLibrary
+
+REPO = Path(__file__).resolve().parents[2]
+SPEC = FeatureSpec(len(names.JOINTS), len(names.BODIES), tuple(names.BODIES.index(b) for b in names.KEY_BODIES))
+
+
+def config(*overrides, n=4):
+    return load_config(
+        None,
+        ["run.kind=tracker", f"env.num_envs={n}", "env.data_source=synthetic", "ppo.actor_hidden=[32]",
+         "ppo.critic_hidden=[32]", "ppo.horizon_steps=8", "ppo.minibatches=2", "ppo.epochs=1", *overrides],
+    )  # fmt: skip
+
+
+@pytest.fixture(scope="module")
+def library():
+    cfg = config()
+    model, _ = load_arena(cfg)
+    single, _ = synthetic_sets(0)
+    return model, ReferenceLibrary.build(model, ArenaLayout.from_model(model, names), single, cfg.sim.policy_hz)
+
+
+def random_state(g, n=5, R=3):
+    q = torch.randn(n, 35, generator=g)
+    q[:, 3:7] /= q[:, 3:7].norm(dim=-1, keepdim=True)
+    ref = torch.randn(n, R, 35, generator=g)
+    ref[..., 3:7] /= ref[..., 3:7].norm(dim=-1, keepdim=True)
+    return RawState(q, torch.randn(n, 34, generator=g), torch.randn(n, 15, 3, generator=g)), ref
+
+
+def moved(q: torch.Tensor, yaw: float, shift) -> torch.Tensor:
+    """qpos-like rows turned by yaw about z and shifted on the floor."""
+    c, s = np.cos(yaw), np.sin(yaw)
+    R = torch.tensor([[c, -s, 0], [s, c, 0], [0, 0, 1]], dtype=torch.float32)
+    out = q.clone()
+    out[..., 0:3] = q[..., 0:3] @ R.T + torch.tensor(shift, dtype=torch.float32)
+    turn = rot.yaw_quat(np.array([yaw]))
+    out[..., 3:7] = torch.from_numpy(rot.quat_mul(turn, q[..., 3:7].numpy())).float()
+    return out
+
+
+def test_features_invariant_to_moving_fighter_and_reference_together():
+    me, ref = random_state(torch.Generator().manual_seed(0))
+    obs = tracker_observation(SPEC, me, ref)
+    assert obs.shape == (5, TrackerSpec((1, 2, 8), 0.5).obs_size(SPEC))
+    yaw, shift = 1.1, [2.0, -0.5, 0.0]
+    c, s = np.cos(yaw), np.sin(yaw)
+    R = torch.tensor([[c, -s, 0], [s, c, 0], [0, 0, 1]], dtype=torch.float32)
+    qvel = me.qvel.clone()
+    qvel[:, 0:3] = me.qvel[:, 0:3] @ R.T  # world linear velocity turns; angular is local
+    me2 = RawState(moved(me.qpos, yaw, shift), qvel, me.xpos @ R.T + torch.tensor(shift))
+    assert torch.allclose(obs, tracker_observation(SPEC, me2, moved(ref, yaw, shift)), atol=1e-5)
+    # ... but not to moving the reference alone
+    assert not torch.allclose(obs, tracker_observation(SPEC, me, moved(ref, yaw, shift)), atol=1e-3)
+
+
+def test_residual_mapping():
+    ref = torch.zeros(2, 35)
+    ref[:, 7:] = torch.linspace(-1.0, 1.0, 28)
+    low, high = torch.full((28,), -0.8), torch.full((28,), 0.9)
+    zero = residual_to_ctrl(torch.zeros(2, 28), ref, 0.5, low, high)
+    assert torch.allclose(zero, ref[:, 7:].clamp(-0.8, 0.9)), "a = 0 holds PD targets on the reference"
+    up = residual_to_ctrl(torch.full((2, 28), 3.0), ref, 0.5, low, high)  # actions clip at 1
+    assert torch.allclose(up, (ref[:, 7:] + 0.5).clamp(-0.8, 0.9))
+    down = residual_to_ctrl(torch.full((2, 28), -0.5), ref, 0.5, low, high)
+    assert torch.allclose(down, (ref[:, 7:] - 0.25).clamp(-0.8, 0.9))
+
+
+def test_library_mirrors_holds_clip_ends_and_places(library):
+    model, lib = library
+    assert len(lib.names) == 6 and sum(n.endswith("_mirror") for n in lib.names) == 3
+    last = lib.clip_start[0] + lib.clip_len[0] - 1
+    idx = lib.ahead(np.array([last - 3, last]), (1, 2, 8))
+    assert idx.tolist() == [[last - 2, last - 1, last], [last, last, last]]
+    frames = np.array([5, 40])
+    at = np.array([[0.7, 1.0, -2.0, 0.1, 0.2], [-2.0, 0.0, 0.5, -0.3, 0.0]])
+    want, _ = place(lib.qpos[frames], lib.qvel[frames], at[:, 0], at[:, 1:3], at[:, 3:5])
+    assert np.allclose(lib.placed_qpos(frames, at), want)
+    # body positions follow the root: the pelvis row is the placed root position
+    assert np.allclose(lib.placed_points(lib.xpos[frames], at)[:, 0], want[:, 0:3], atol=1e-9)
+
+
+def test_reward_is_one_on_the_reference_and_falls_off(library):
+    _, lib = library
+    cfg = config().tracker
+    f = np.array([3, 10])
+    same = rw.Sample(lib.qpos[f], lib.qvel[f], lib.xpos[f], lib.com[f])
+    terms = rw.reward_terms(same, same, SPEC.key_body_ids, cfg)
+    assert all(np.allclose(v, 1.0) for v in terms.values())
+    total = rw.total_reward(terms, cfg)
+    assert np.allclose(total, cfg.w_pose + cfg.w_vel + cfg.w_end + cfg.w_root + cfg.w_com)
+    off = rw.Sample(lib.qpos[f] + np.r_[np.zeros(7), np.full(28, 0.2)], lib.qvel[f], lib.xpos[f], lib.com[f])
+    t2 = rw.reward_terms(off, same, SPEC.key_body_ids, cfg)
+    assert np.allclose(t2["pose"], np.exp(-cfg.k_pose * 28 * 0.04)) and np.allclose(t2["root"], 1.0)
+    shifted = lib.xpos[f] + np.array([0.6, 0.0, 0.0])
+    assert (rw.body_drift(shifted, lib.xpos[f]).max(-1) > cfg.max_body_error_m).all()
+    assert np.allclose(rw.body_pose_error(shifted, lib.xpos[f]), 0.0), "pose error is root-relative"
+
+
+def test_env_episodes_are_per_fighter(library):
+    model, lib = library
+    cfg = config("tracker.push_prob=0.0")
+    env = TrackerEnv(cfg, model, lib)
+    state = env.reset(seed=1)
+    assert state.raw.qpos.shape == (4, 2, 35) and state.ref.shape == (4, 2, 3, 35)
+    assert not env.arena.fallen().any()
+    # the reset state is the reference's current frame placed in the world
+    now = env.reference_now(np.arange(4))
+    assert np.allclose(env.arena.qpos[:, env.arena._qpos_idx].reshape(-1, 35)[:, 7:], now.qpos[:, 7:], atol=1e-6)
+    before = env.arena.qpos[:, env.arena._qpos_idx[1]].copy()
+    env.reset_fighters(np.array([0, 2]), np.array([0, 0]))  # red of copies 0 and 2 only
+    assert np.allclose(env.arena.qpos[:, env.arena._qpos_idx[1]], before), "blue must keep its state"
+    red, blue = env.arena._qpos_idx[0][:2], env.arena._qpos_idx[1][:2]
+    d = np.linalg.norm(env.arena.qpos[:, red] - env.arena.qpos[:, blue], axis=-1)
+    lo, hi = cfg.tracker.opponent_distance_m
+    assert ((d[[0, 2]] >= lo - 1e-6) & (d[[0, 2]] <= hi + 1e-6)).all()
+    for _ in range(20):
+        state = env.step(torch.zeros(4, 2, 28), state.ref)
+        assert torch.isfinite(state.reward).all() and all(torch.isfinite(t).all() for t in state.raw)
+        assert ((state.reward >= 0) & (state.reward <= 1.0 + 1e-6)).all()
+    assert state.done.dtype == torch.bool and state.done.shape == (4, 2)
+
+
+def test_pushes_hit_torso_or_pelvis_only(library):
+    model, lib = library
+    env = TrackerEnv(config("tracker.push_prob=1.0", "tracker.push_impulse_ns=[10.0, 10.0]"), model, lib)
+    env.reset(seed=0)
+    env._push()
+    x = env.arena.xfrc
+    pushed = np.argwhere(np.abs(x).sum(-1) > 0)
+    allowed = set(env._push_bodies.ravel().tolist())
+    assert len(pushed) == 8 and {int(b) for _, b in pushed} <= allowed
+    force = np.linalg.norm(x[pushed[:, 0], pushed[:, 1], 0:3], axis=-1)
+    assert np.allclose(force * env.dt, 10.0) and np.allclose(x[..., 2], 0.0)
+
+
+def test_config_refuses_bad_tracker_values():
+    with pytest.raises(ConfigError, match="tracker.ref_offsets_steps"):
+        config("tracker.ref_offsets_steps=[0, 2]")
+    with pytest.raises(ConfigError, match="tracker.push_impulse_ns"):
+        config("tracker.push_impulse_ns=[30.0, 5.0]")
+    with pytest.raises(ConfigError, match="run.kind"):
+        config("run.kind=dancer")
+
+
+def test_agent_iteration_and_exact_resume(library):
+    model, lib = library
+    cfg = config()
+    a = TrackerAgent(cfg, lib)
+    m = a.train_iteration()
+    assert all(np.isfinite(v) for v in m.values())
+    assert "reward/pose" in m and "ppo/tracker/policy_loss" in m
+    buf = io.BytesIO()  # through bytes, as a checkpoint file (state dicts share the live tensors)
+    torch.save(a.state_dict(), buf)
+    buf.seek(0)
+    state = torch.load(buf, weights_only=False)
+    b = TrackerAgent(cfg, lib)
+    b.load_state_dict(state)
+    a.train_iteration()
+    b.train_iteration()
+    for (k, va), vb in zip(a.actor.state_dict().items(), b.actor.state_dict().values()):
+        assert torch.equal(va, vb), k
+
+
+def test_train_py_and_export(tmp_path):
+    """train.py on the smoke tracker config, then export_onnx.py: parity with torch, the metadata
+    that tells a tracker from a fighter policy, and a zero-residual check of the graph."""
+    runs = tmp_path / "runs"
+    subprocess.run([sys.executable, str(REPO / "trainer/train.py"), "--config", str(REPO / "trainer/configs/smoke_tracker.toml"),
+                    "--set", "run.iterations=2", "--set", "run.checkpoint_every_iters=2", "--set", "env.data_source=synthetic",
+                    "--set", f"run.runs_dir={runs}", "--set", "run.progress_bar=false"],
+                   check=True, capture_output=True, timeout=600)  # fmt: skip
+    ckpt = next(runs.glob("*/checkpoint.pt"))
+    out = tmp_path / "export"
+    proc = subprocess.run([sys.executable, str(REPO / "export/export_onnx.py"), str(ckpt), "-o", str(out)],
+                          capture_output=True, text=True, timeout=600)  # fmt: skip
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    assert "parity_ok: True" in proc.stdout
+    model = onnx.load(str(out / "tracker.onnx"))
+    meta = {p.key: p.value for p in model.metadata_props}
+    assert meta["aip/kind"] == "tracker" and meta["aip/ref_offsets"] == "1 2 8" and "aip/fighter" not in meta
+    assert [i.name for i in model.graph.input] == ["self_qpos", "self_qvel", "self_xpos", "ref_qpos"]
+    assert (out / "parity" / "tracker_states.txt").read_text().startswith("aip-tracker-parity 1 ")
+    # the ONNX graph applies the residual to the first reference frame, inside the ctrl range
+    sess = ort.InferenceSession(str(out / "tracker.onnx"), providers=["CPUExecutionProvider"])
+    q = np.zeros((1, 35), np.float32)
+    q[0, 2], q[0, 3] = 0.9, 1.0
+    ref = np.repeat(q[:, None], 3, 1)
+    ctrl = sess.run(["ctrl"], {"self_qpos": q, "self_qvel": np.zeros((1, 34), np.float32),
+                               "self_xpos": np.zeros((1, 15, 3), np.float32), "ref_qpos": ref})[0]  # fmt: skip
+    assert ctrl.shape == (1, 28) and np.abs(ctrl).max() <= 0.5 + 1e-6

@@ -1,0 +1,311 @@
+"""Both boxers of the arena tracking reference clips: the tracker's training environment.
+
+The physics, raw state and fall rule are the arena environment's (`aip.env.ArenaEnv`, used here
+for its batched MuJoCo copies); this module adds what tracking needs:
+
+    env = TrackerEnv(cfg, model, library)
+    state = env.reset(seed)                  # every fighter at a drawn reference frame
+    state = env.step(actions)                # (N, F, A) normalised residuals
+
+    state.raw, state.ref      what the tracker acts on next: RawState (N, F, ...) and the
+                              reference frames at the offsets, (N, F, R, 35) world
+    state.next_raw, next_ref  the state each fighter reached and the reference it then had,
+                              before any reset (for bootstrapping truncated episodes)
+    state.reward (N, F), state.terms {term: (N, F)}, state.terminated / truncated / done (N, F)
+
+Each fighter has an episode of its own: it starts at a drawn frame of a drawn clip (reference
+state initialisation, with velocity noise), placed `opponent_distance_m` from the other boxer
+and facing it, and ends when its clip ends or `episode_s` passes (truncated), or when it falls or
+a body drifts past `max_body_error_m` (terminated). The other boxer keeps going, so gloves of a
+boxer tracking a punch land on one tracking something else. Pushes: with `push_prob` per policy
+step a fighter's torso or pelvis gets a horizontal impulse from `push_impulse_ns`, in a random
+direction, delivered over one policy step.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+import torch
+
+from aip import features as feat
+from aip import names
+from aip.config import TrainConfig
+from aip.env import BAD_STATE_WARNINGS, ArenaEnv, ResetPool, heading_np
+from aip.features import RawState
+from aip.tracker import reward as rw
+from aip.tracker.features import TrackerSpec, residual_to_ctrl
+from aip.tracker.reference import PLACE_SIZE, ReferenceLibrary
+
+
+@dataclass
+class TrackState:
+    raw: RawState
+    ref: torch.Tensor
+    next_raw: RawState
+    next_ref: torch.Tensor
+    reward: torch.Tensor
+    terms: dict[str, torch.Tensor]
+    terminated: torch.Tensor
+    truncated: torch.Tensor
+    done: torch.Tensor
+    episode_steps: torch.Tensor  # (N, F) steps of the episodes that ended here (0 elsewhere)
+    body_error_m: torch.Tensor  # (N, F, B) body-position error, each body relative to its root
+    root_drift_m: torch.Tensor  # (N, F) horizontal root distance from the reference's
+    fell: torch.Tensor  # (N, F) the fall rule ended the episode (not the drift rule)
+    sim_failed: torch.Tensor  # (N,)
+
+
+def pool_of(lib: ReferenceLibrary) -> ResetPool:
+    """A reset pool for the arena environment (it is only used for its physics here)."""
+    F = len(names.FIGHTERS)
+    return ResetPool(
+        lib.qpos, lib.qvel, lib.weight,
+        np.zeros((0, F, lib.qpos.shape[1])), np.zeros((0, F, lib.qvel.shape[1])), np.zeros(0),
+    )  # fmt: skip
+
+
+class TrackerEnv:
+    def __init__(self, cfg: TrainConfig, model: mujoco.MjModel, lib: ReferenceLibrary):
+        self.cfg, self.model, self.lib = cfg, model, lib
+        t = cfg.tracker
+        self.tspec = TrackerSpec(tuple(t.ref_offsets_steps), t.residual_scale_rad)
+        self.arena = ArenaEnv(cfg, model, pool_of(lib), names)
+        a = self.arena
+        self.spec = a.spec
+        self.num_envs, self.num_fighters, self.act_size = a.num_envs, a.num_fighters, a.act_size
+        self.substeps = a.substeps
+        self.dt = cfg.derived.policy_dt_s
+        N, F = self.num_envs, self.num_fighters
+        self.frame = np.zeros((N, F), dtype=np.int64)
+        self.place = np.zeros((N, F, PLACE_SIZE))
+        self.steps = np.zeros((N, F), dtype=np.int64)
+        self.rng = np.random.default_rng(cfg.run.seed)
+        ok = lib.remaining(np.arange(lib.num_frames)) >= min(t.min_frames_left, lib.clip_len.max() - 1)
+        w = np.where(ok, lib.weight, 0.0)
+        self._cdf = np.cumsum(w)
+        self._key_rows = a.spec.key_body_ids
+        self._roots = a._body_idx[:, 0]
+        self._push_bodies = np.array(
+            [[a.layout.fighters[f].body_ids[names.BODIES.index(b)] for b in names.TORSO_BODIES] for f in range(F)]
+        )
+        self.sim_failures = 0
+        self.pushes = 0
+
+    # --- the reference ---------------------------------------------------------------------
+
+    def reference(self, ids: np.ndarray | None = None) -> torch.Tensor:
+        """(n, F, R, 35) world reference frames at the offsets, for copies ids (default all)."""
+        rows = slice(None) if ids is None else ids
+        fr, at = self.frame[rows], self.place[rows]
+        idx = self.lib.ahead(fr.reshape(-1), self.tspec.ref_offsets).reshape(fr.shape + (-1,))
+        at_r = np.broadcast_to(at[:, :, None, :], idx.shape + (PLACE_SIZE,))
+        return torch.from_numpy(self.lib.placed_qpos(idx, at_r)).float()
+
+    def reference_now(self, ids: np.ndarray) -> rw.Sample:
+        """The reference at the current frame of every fighter of copies ids, flattened (n*F)."""
+        fr = self.frame[ids].reshape(-1)
+        at = self.place[ids].reshape(-1, PLACE_SIZE)
+        lib = self.lib
+        return rw.Sample(
+            qpos=lib.placed_qpos(fr, at),
+            qvel=lib.placed_qvel(fr, at),
+            xpos=lib.placed_points(lib.xpos[fr], at),
+            com=lib.placed_points(lib.com[fr][:, None], at)[:, 0],
+        )
+
+    def simulated(self, ids: np.ndarray) -> rw.Sample:
+        a = self.arena
+        return rw.Sample(
+            qpos=a.qpos[ids][:, a._qpos_idx].reshape(-1, a._qpos_idx.shape[1]),
+            qvel=a.qvel[ids][:, a._qvel_idx].reshape(-1, a._qvel_idx.shape[1]),
+            xpos=a.xpos[ids][:, a._body_idx].reshape(-1, a._body_idx.shape[1], 3),
+            com=a.subtree_com[ids][:, self._roots].reshape(-1, 3),
+        )
+
+    # --- resets ----------------------------------------------------------------------------
+
+    def _draw_frames(self, n: int) -> np.ndarray:
+        u = self.rng.random(n) * self._cdf[-1]
+        return np.minimum(np.searchsorted(self._cdf, u, side="right"), self.lib.num_frames - 1)
+
+    def reset_fighters(self, envs: np.ndarray, fighters: np.ndarray, frames: np.ndarray | None = None) -> None:
+        """Fresh episodes for fighter fighters[i] of copy envs[i]: a drawn frame (or frames[i])
+        placed at a drawn distance from the other boxer, facing it. Other fighters are untouched."""
+        if not len(envs):
+            return
+        a, t, rng, lib = self.arena, self.cfg.tracker, self.rng, self.lib
+        n = len(envs)
+        frames = self._draw_frames(n) if frames is None else np.asarray(frames)
+        other = 1 - fighters
+        q_all = a.qpos[envs]
+        other_q = q_all[np.arange(n)[:, None], a._qpos_idx[other]]  # (n, 35)
+        dist = rng.uniform(*t.opponent_distance_m, n)
+        bearing = rng.uniform(-np.pi, np.pi, n)
+        xy = other_q[:, 0:2] + dist[:, None] * np.stack([np.cos(bearing), np.sin(bearing)], -1)
+        facing = bearing + np.pi  # toward the other boxer
+        yaw = facing - heading_np(lib.qpos[frames, 3:7])
+        at = np.concatenate([yaw[:, None], xy, lib.qpos[frames, 0:2]], -1)
+        qpos = lib.placed_qpos(frames, at)
+        qvel = lib.placed_qvel(frames, at)
+        qvel = qvel + rng.normal(0.0, t.start_qvel_noise, qvel.shape)
+        self.frame[envs, fighters] = frames
+        self.place[envs, fighters] = at
+        self.steps[envs, fighters] = 0
+        # write the fighters' states (row by row: a copy may reset both of its fighters)
+        for f in range(self.num_fighters):
+            sel = fighters == f
+            if not sel.any():
+                continue
+            c = envs[sel]
+            rq, rv, rc = a.qpos[c], a.qvel[c], a.ctrl[c]
+            rq[:, a._qpos_idx[f]] = qpos[sel]
+            rv[:, a._qvel_idx[f]] = qvel[sel]
+            lo, hi = a.layout.fighters[f].ctrl_low, a.layout.fighters[f].ctrl_high
+            rc[:, a._act_idx[f]] = np.clip(qpos[sel, feat.QPOS_JOINTS_START :], lo, hi)
+            a.qpos[c], a.qvel[c], a.ctrl[c] = rq, rv, rc
+        touched = np.unique(envs)
+        a.batch.forward(touched, stage=mujoco.mjtStage.mjSTAGE_VEL)
+
+    def reset(self, seed: int | None = None) -> TrackState:
+        if seed is not None:
+            self.rng = np.random.default_rng(seed)
+        a, N, F = self.arena, self.num_envs, self.num_fighters
+        ids = np.arange(N)
+        a.batch.reset(ids, stage=mujoco.mjtStage.mjSTAGE_NONE)
+        a.qpos[ids] = np.tile(self.model.key_qpos[0] if self.model.nkey else self.model.qpos0, (N, 1))
+        a.xfrc[ids] = 0.0
+        a.batch.forward(ids, stage=mujoco.mjtStage.mjSTAGE_VEL)
+        # fighter 0 where the keyframe put it, then fighter 1 relative to it, then 0 relative to 1
+        for f in (1, 0):
+            self.reset_fighters(ids, np.full(N, f))
+        raw, ref = a.gather(), self.reference()
+        zeros = torch.zeros(N, F)
+        no = zeros.bool()
+        return TrackState(
+            raw, ref, raw, ref, zeros, {}, no, no, no, zeros.long(), torch.zeros(N, F, self.spec.num_bodies), zeros, no,
+            torch.zeros(N, dtype=torch.bool),
+        )  # fmt: skip
+
+    # --- step ------------------------------------------------------------------------------
+
+    def _push(self) -> None:
+        """Zero the applied forces, then push the fighters drawn for this step."""
+        a, t = self.arena, self.cfg.tracker
+        a.xfrc[:] = 0.0
+        if t.push_prob <= 0:
+            return
+        hit = self.rng.random((self.num_envs, self.num_fighters)) < t.push_prob
+        if not hit.any():
+            return
+        e, f = np.nonzero(hit)
+        k = len(e)
+        body = self._push_bodies[f, self.rng.integers(0, self._push_bodies.shape[1], k)]
+        angle = self.rng.uniform(-np.pi, np.pi, k)
+        impulse = self.rng.uniform(*t.push_impulse_ns, k)
+        for fighter in range(self.num_fighters):  # a copy appears once per fighter
+            sel = f == fighter
+            if not sel.any():
+                continue
+            x = a.xfrc[e[sel]]
+            rows = np.arange(int(sel.sum()))
+            x[rows, body[sel], 0] = impulse[sel] / self.dt * np.cos(angle[sel])
+            x[rows, body[sel], 1] = impulse[sel] / self.dt * np.sin(angle[sel])
+            a.xfrc[e[sel]] = x
+        self.pushes += k
+
+    def step(
+        self, actions: torch.Tensor, ref: torch.Tensor | None = None, torso_force: np.ndarray | None = None
+    ) -> TrackState:
+        """Residual actions (N, F, A) on the reference frames `ref` (from the last state).
+        torso_force (N, F, 3): a world force on each torso for this step instead of the random
+        pushes (the evaluation's push trials)."""
+        a, N, F = self.arena, self.num_envs, self.num_fighters
+        ids = np.arange(N)
+        ref = self.reference() if ref is None else ref
+        ctrl = residual_to_ctrl(
+            actions.detach().cpu().float(), ref[:, :, 0], self.tspec.residual_scale_rad,
+            a.ctrl_low[None], a.ctrl_high[None],
+        ).numpy()  # fmt: skip
+        rows = a.ctrl[ids]
+        for f in range(F):
+            rows[:, a._act_idx[f]] = ctrl[:, f]
+        a.ctrl[ids] = rows
+        if torso_force is None:
+            self._push()
+        else:
+            x = a.xfrc[ids]
+            x[:] = 0.0
+            for f in range(F):
+                x[:, self._push_bodies[f, names.TORSO_BODIES.index("torso")], 0:3] = torso_force[:, f]
+            a.xfrc[ids] = x
+        warnings_before = a.batch.warning[:, :, 1].copy()
+        raised = a._physics(ids)
+        failed = np.isin(ids, raised)
+        failed |= (a.batch.warning[:, :, 1] > warnings_before)[:, BAD_STATE_WARNINGS].any(-1)
+        failed |= ~np.isfinite(a.qpos).all(-1)
+        self.sim_failures += int(failed.sum())
+
+        # the reference moves on one frame; clips that ended hold their last frame
+        left = self.lib.remaining(self.frame.reshape(-1)).reshape(N, F)
+        self.frame += (left > 0).astype(np.int64)
+        self.steps += 1
+        next_raw = a.gather()
+        sim, refs = self.simulated(ids), self.reference_now(ids)
+        terms = rw.reward_terms(sim, refs, self._key_rows, self.cfg.tracker)
+        reward = rw.total_reward(terms, self.cfg.tracker).reshape(N, F)
+        drift = rw.body_drift(sim.xpos, refs.xpos).max(-1).reshape(N, F)
+        body_err = rw.body_pose_error(sim.xpos, refs.xpos).reshape(N, F, -1)
+        root_drift = np.linalg.norm(sim.qpos[:, 0:2] - refs.qpos[:, 0:2], axis=-1).reshape(N, F)
+        fell = a.fallen(ids)
+        terminated = fell | (drift > self.cfg.tracker.max_body_error_m) | failed[:, None]
+        clip_over = self.lib.remaining(self.frame.reshape(-1)).reshape(N, F) == 0
+        truncated = ~terminated & (clip_over | (self.steps >= self.cfg.derived.episode_steps))
+        done = terminated | truncated
+        next_ref = self.reference()
+        episode_steps = np.where(done, self.steps, 0)
+
+        # a failed copy's state is not usable: both of its fighters start again
+        done_rows = done | failed[:, None]
+        if failed.any():
+            c = ids[failed]
+            a.batch.reset(c, stage=mujoco.mjtStage.mjSTAGE_NONE)
+            a.qpos[c] = np.tile(self.model.key_qpos[0] if self.model.nkey else self.model.qpos0, (len(c), 1))
+            a.batch.forward(c, stage=mujoco.mjtStage.mjSTAGE_VEL)
+        e, f = np.nonzero(done_rows)
+        self.reset_fighters(e, f)
+        raw = a.gather() if len(e) else next_raw
+        ref_out = self.reference() if len(e) else next_ref
+        t = lambda x: torch.from_numpy(np.asarray(x))  # noqa: E731
+        return TrackState(
+            raw=raw, ref=ref_out, next_raw=next_raw, next_ref=next_ref,
+            reward=t(reward).float(), terms={k: t(v.reshape(N, F)).float() for k, v in terms.items()},
+            terminated=t(terminated), truncated=t(truncated), done=t(done_rows),
+            episode_steps=t(episode_steps), body_error_m=t(body_err).float(),
+            root_drift_m=t(root_drift).float(), fell=t(fell & ~failed[:, None]), sim_failed=t(failed),
+        )  # fmt: skip
+
+    # --- resume ----------------------------------------------------------------------------
+
+    def state_dict(self) -> dict:
+        return {
+            "arena": self.arena.state_dict(),
+            "frame": self.frame.copy(),
+            "place": self.place.copy(),
+            "steps": self.steps.copy(),
+            "rng": self.rng.bit_generator.state,
+            "sim_failures": self.sim_failures,
+            "pushes": self.pushes,
+        }
+
+    def load_state_dict(self, state: dict) -> None:
+        self.arena.load_state_dict(state["arena"])
+        self.frame[:] = state["frame"]
+        self.place[:] = state["place"]
+        self.steps[:] = state["steps"]
+        self.rng.bit_generator.state = state["rng"]
+        self.sim_failures = state["sim_failures"]
+        self.pushes = state["pushes"]
+

@@ -1,0 +1,264 @@
+"""Evaluation of a tracker: how well it follows the clips, how often it loses them, how hard a
+push it takes. `trainer/evaluate.py RUN_DIR` calls this for runs of `run.kind = "tracker"`.
+
+    tracking    every clip of the library tracked from its first frame to its last, the two
+                boxers 4 m apart, no pushes, the deterministic policy: body-position error (each
+                body relative to its root, cm, mean and p95 over bodies and steps), root drift
+                (cm), and lost tracks per minute: falls (a non-foot body on the floor) and drifts
+                (a body farther than max_body_error_m from the reference); after either, the
+                fighter restarts at the frame where it was lost, so the whole set is covered
+    pushes      trials tracking drawn clip frames: 1 s in, one horizontal impulse on the torso
+                over one policy step, from 8 directions, then 2 s more; survived = no fall (the
+                drift rule is off here). The figure is the largest impulse of the ladder that every
+                direction survives in at least 90% of its trials (and every smaller one too)
+    sheet       tracked (red) beside the reference played kinematically (blue, 1.2 m to its
+                side), frames of a few clips, as a PNG contact sheet
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+from pathlib import Path
+
+import mujoco
+import numpy as np
+import torch
+
+from aip.tracker.env import TrackerEnv
+
+PUSH_LADDER_NS = (0.0, 5.0, 10.0, 15.0, 20.0, 25.0, 30.0, 35.0, 40.0, 50.0, 60.0)
+PUSH_DIRECTIONS = 8
+PUSH_SURVIVE_FRAC = 0.9
+
+
+def eval_env(agent, lib, num_envs: int, distance_m: float, max_body_error_m: float | None = None) -> TrackerEnv:
+    cfg = copy.deepcopy(agent.cfg)
+    cfg.env.num_envs = num_envs
+    cfg.env.episode_s = 1e6  # clips end episodes, not the clock
+    cfg.tracker.opponent_distance_m = [distance_m, distance_m]
+    cfg.tracker.push_prob = 0.0
+    cfg.tracker.start_qvel_noise = 0.0
+    if max_body_error_m is not None:
+        cfg.tracker.max_body_error_m = max_body_error_m
+    return TrackerEnv(cfg, agent.model, lib)
+
+
+def act(agent, state) -> torch.Tensor:
+    obs = agent.observe(state.raw, state.ref)
+    return agent.act(obs, deterministic=True)[0].cpu()
+
+
+def track_set(agent, lib=None) -> dict:
+    """Every clip once, start to end (see the module doc)."""
+    lib = lib or agent.library
+    C = len(lib.names)
+    N = math.ceil(C / 2)
+    env = eval_env(agent, lib, N, 4.0)
+    state = env.reset(seed=0)
+    # fighter f of copy e plays clip 2e + f (the last copy's blue replays clip 0 if C is odd)
+    clip = (2 * np.arange(N)[:, None] + np.arange(2)[None]) % C
+    counted = np.ones((N, 2), dtype=bool)
+    counted[-1, 1] = C % 2 == 0
+    start = lib.clip_start[clip]
+    for f in (1, 0):
+        env.reset_fighters(np.arange(N), np.full(N, f), start[:, f])
+    state.raw, state.ref = env.arena.gather(), env.reference()
+    finished = ~counted
+    errors, drifts = [], []
+    falls = lost = 0
+    steps = 0
+    while not finished.all():
+        frame_next = env.frame.copy()
+        frame_next += lib.remaining(frame_next.reshape(-1)).reshape(N, 2) > 0
+        state = env.step(act(agent, state), state.ref)
+        live = ~finished & ~state.sim_failed.numpy()[:, None]
+        errors.append(state.body_error_m.numpy()[live].ravel())
+        drifts.append(state.root_drift_m.numpy()[live])
+        steps += int(live.sum())
+        term = state.terminated.numpy() & live
+        falls += int((term & state.fell.numpy()).sum())
+        lost += int((term & ~state.fell.numpy()).sum())
+        ended = state.done.numpy()
+        finished |= ended & ~term  # truncated: the clip is over
+        # lost tracks restart where they were lost; finished ones replay their clip (ignored)
+        again = np.argwhere(ended)
+        if len(again):
+            e, f = again[:, 0], again[:, 1]
+            frames = np.where(term[e, f], np.minimum(frame_next[e, f], lib.clip_start[clip[e, f]]
+                                                     + lib.clip_len[clip[e, f]] - 2), start[e, f])
+            env.reset_fighters(e, f, frames)
+            state.raw, state.ref = env.arena.gather(), env.reference()
+    err = np.concatenate(errors) * 100.0
+    drift = np.concatenate(drifts) * 100.0
+    minutes = steps / agent.cfg.sim.policy_hz / 60.0
+    return {
+        "clips": C,
+        "tracked_minutes": minutes,
+        "body_error_cm_mean": float(err.mean()),
+        "body_error_cm_p95": float(np.percentile(err, 95)),
+        "root_drift_cm_mean": float(drift.mean()),
+        "root_drift_cm_p95": float(np.percentile(drift, 95)),
+        "falls": falls,
+        "drifts": lost,
+        "falls_per_min": falls / minutes,
+        "lost_per_min": (falls + lost) / minutes,
+    }
+
+
+def push_trials(agent, lib=None, trials_per_direction: int = 10, seed: int = 7) -> dict:
+    """Survival per impulse and direction (see the module doc)."""
+    lib = lib or agent.library
+    hz, dt = agent.cfg.sim.policy_hz, agent.cfg.derived.policy_dt_s
+    warm, after = round(1.0 * hz), round(2.0 * hz)
+    n_trials = PUSH_DIRECTIONS * trials_per_direction
+    N = n_trials // 2
+    need = min(warm + after + 1, int(lib.clip_len.max()) - 1)
+    ok = np.flatnonzero(lib.remaining(np.arange(lib.num_frames)) >= need)
+    rng = np.random.default_rng(seed)
+    frames = rng.choice(ok, (N, 2))
+    direction = (np.arange(n_trials) % PUSH_DIRECTIONS).reshape(N, 2)
+    angle = 2 * np.pi * direction / PUSH_DIRECTIONS
+    table = {}
+    for impulse in PUSH_LADDER_NS:
+        env = eval_env(agent, lib, N, 4.0, max_body_error_m=1e3)
+        state = env.reset(seed=seed)
+        for f in (1, 0):
+            env.reset_fighters(np.arange(N), np.full(N, f), frames[:, f])
+        state.raw, state.ref = env.arena.gather(), env.reference()
+        # the push's direction is taken in the fighter's own heading frame at the push
+        alive = np.ones((N, 2), dtype=bool)
+        for t in range(warm + after):
+            force = None
+            if t == warm:
+                heading = np.arctan2(*_heading_sin_cos(env.arena.qpos[:, env.arena._qpos_idx[:, 3:7]]))
+                a = heading + angle
+                force = np.stack([np.cos(a), np.sin(a), np.zeros_like(a)], -1) * (impulse / dt)
+            state = env.step(act(agent, state), state.ref, torso_force=force)
+            fell = (state.terminated.numpy() & state.fell.numpy()) | state.sim_failed.numpy()[:, None]
+            alive &= ~fell
+        per_dir = [float(alive.ravel()[direction.ravel() == k].mean()) for k in range(PUSH_DIRECTIONS)]
+        table[f"{impulse:g}"] = per_dir
+    survived = 0.0
+    for impulse in PUSH_LADDER_NS:
+        if min(table[f"{impulse:g}"]) < PUSH_SURVIVE_FRAC:
+            break
+        survived = impulse
+    return {
+        "survived_ns": survived,
+        "ladder_ns": list(PUSH_LADDER_NS),
+        "survival_by_direction": table,
+        "trials_per_direction": trials_per_direction,
+    }
+
+
+def _heading_sin_cos(quat: np.ndarray):
+    w, x, y, z = (quat[..., i] for i in range(4))
+    return 2 * (x * y + w * z), 1 - 2 * (y * y + z * z)
+
+
+def contact_sheet(agent, path: Path, lib=None, clips: int = 3, per_clip: int = 6, size=(240, 320)) -> Path:
+    """Tracked (red) beside its reference (blue, kinematic, 1.2 m to the side): per_clip frames
+    of the longest clips, one row each."""
+    import imageio.v3 as iio
+
+    lib = lib or agent.library
+    order = np.argsort(-lib.clip_len)[: 2 * clips : 2]  # skip mirrors of the same clip
+    env = eval_env(agent, lib, len(order), 4.0)
+    state = env.reset(seed=0)
+    env.reset_fighters(np.arange(len(order)), np.zeros(len(order), dtype=int), lib.clip_start[order])
+    state.raw, state.ref = env.arena.gather(), env.reference()
+    model = agent.model
+    data = mujoco.MjData(model)
+    renderer = mujoco.Renderer(model, *size)
+    cam = mujoco.MjvCamera()
+    cam.type = mujoco.mjtCamera.mjCAMERA_FREE
+    cam.distance, cam.elevation = 3.6, -10.0
+    T = int(lib.clip_len[order].min()) - 2
+    picks = set(np.linspace(0, T - 1, per_clip).round().astype(int).tolist())
+    rows = [[] for _ in order]
+    a = env.arena
+    for t in range(T):
+        state = env.step(act(agent, state), state.ref)
+        if t not in picks:
+            continue
+        ref = env.reference_now(np.arange(len(order))).qpos.reshape(len(order), 2, -1)[:, 0]
+        for i in range(len(order)):
+            a.batch.get_data(i, data)
+            q = ref[i].copy()
+            yaw = math.atan2(*_heading_sin_cos(q[3:7]))
+            q[0] += 1.2 * math.sin(yaw)  # the ghost stands 1.2 m to the tracked boxer's right
+            q[1] -= 1.2 * math.cos(yaw)
+            data.qpos[a._qpos_idx[1]] = q
+            data.qvel[a._qvel_idx[1]] = 0.0
+            mujoco.mj_kinematics(model, data)
+            mid = (data.qpos[a._qpos_idx[0][:3]] + q[:3]) / 2
+            cam.lookat[:] = [mid[0], mid[1], 0.9]
+            cam.azimuth = math.degrees(yaw) + 180.0
+            renderer.update_scene(data, cam)
+            rows[i].append(renderer.render().copy())
+    renderer.close()
+    sheet = np.concatenate([np.concatenate(r, 1) for r in rows], 0)
+    iio.imwrite(path, sheet)
+    return path
+
+
+# ---------------------------------------------------------------------------------------------
+# A run, or a clip a user brings
+# ---------------------------------------------------------------------------------------------
+
+
+def load_clip(path: Path, fps: float):
+    """A clip file (.npz of aip.motion) or a BVH, imported and retargeted by the data package."""
+    from aip.motion.clip import MotionClip
+
+    if path.suffix == ".npz":
+        return MotionClip.load(path)
+    if path.suffix.lower() == ".bvh":
+        from aip.motion import dataset
+
+        entry = {"name": path.stem, "file": path.name, "format": "bvh"}
+        return dataset.import_single(entry, path.parent, fps)
+    raise ValueError(f"{path}: a clip must be an aip.motion .npz or a .bvh, not {path.suffix!r}")
+
+
+def evaluate_run(run_dir: Path, out: Path, policy: Path | None = None, clip: Path | None = None,
+                 trials_per_direction: int = 10, sheet: bool = True) -> dict:
+    """tracking, pushes and the contact sheet of a tracker run's policy -> out/eval.json (+ PNG)."""
+    import json
+
+    from aip import names
+    from aip.config import load_config
+    from aip.env import ArenaLayout
+    from aip.tracker.agent import TrackerAgent
+    from aip.tracker.reference import ReferenceLibrary
+
+    cfg = load_config(run_dir / "config.toml", ["env.num_envs=2"])
+    policy = policy or run_dir / "policy.pt"
+    payload = torch.load(policy, map_location="cpu", weights_only=False)
+    if payload.get("format") != "aip.tracker/1":
+        raise ValueError(f"{policy}: not a tracker policy (format {payload.get('format')!r})")
+    lib = None
+    if clip is not None:
+        from aip.env import load_arena
+
+        model, _ = load_arena(cfg)
+        one = load_clip(clip, cfg.sim.policy_hz)
+        lib = ReferenceLibrary.build(model, ArenaLayout.from_model(model, names), [(one, 1.0)],
+                                     cfg.sim.policy_hz, mirror=False)
+    agent = TrackerAgent(cfg, lib)
+    agent.actor.load_state_dict(payload["actor"])
+    out.mkdir(parents=True, exist_ok=True)
+    report = {
+        "run_id": payload.get("run_id"),
+        "iteration": payload.get("iteration"),
+        "env_steps": payload.get("env_steps"),
+        "policy": str(policy),
+        "clips": str(clip) if clip else "the single-actor set and mirrors",
+        "tracking": track_set(agent),
+        "pushes": push_trials(agent, trials_per_direction=trials_per_direction),
+    }
+    if sheet:
+        report["sheet"] = str(contact_sheet(agent, out / "tracking_sheet.png"))
+    (out / "eval.json").write_text(json.dumps(report, indent=2) + "\n")
+    return report
