@@ -7,10 +7,26 @@
 // far the puppet's body trails its clip.
 //
 //   spar_bench ARENA_XML POLICY_DIR PUPPET_CLIPS [SECONDS] [SEEDS] [--assist S,S,...] [--spar-red ONNX]
+//              [--tracker ONNX] [--script FILE] [--player random:SEED]
 //
 // --assist repeats the spar cases (not watch mode) with the red AI's balance assist at each
 // strength S (Arena::set_balance_assist); the demo's spar mode uses one of them. --spar-red
 // repeats the assisted cases once more with red on that policy (the demo's policies/spar/red.onnx).
+//
+// --tracker adds the tracked drive (PuppetDrive::kTracked, the player's boxer moved by that
+// tracker): the `tracked` spar case against red, and two figures of the player's boxer alone:
+//   tracked_player_falls_per_min      under the script, unhit: the AI is taken out of the arena
+//                                     (passive, 20 m away, its falls not counted) so that nothing
+//                                     but the floor touches the player, nothing blocks or pushes it;
+//                                     auto-face turns it toward where the AI stands at the bout start
+//   tracked_player_punch_latency_ms   from command("jab") to the glove starting to move: two copies
+//                                     of one bout run in lockstep, one jabs, the other does not; the
+//                                     glove has started once its speed relative to the pelvis differs
+//                                     between them by more than 0.5 m/s (..._ctrl_latency_ms: the
+//                                     first policy step whose ctrl differs)
+// --script FILE replaces the autoplay script: one entry a line, `<command> <hold_s> <next_s>`
+// (steps repeat while held; a punch is one tap), '#' starts a comment. --player random:SEED plays
+// entries drawn at random (seeded) from the clip library's commands instead.
 //
 // POLICY_DIR holds red.onnx and blue.onnx. A knockdown (a fall, the training's rule) resets the
 // bout, as the demo does after its count. Bouts start from the stand keyframe with joint-velocity
@@ -19,33 +35,82 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <fstream>
 #include <memory>
 #include <random>
+#include <sstream>
 #include <string>
 #include <vector>
 
 #include "core/arena.h"
 #include "core/policy.h"
 #include "core/puppet.h"
+#include "core/tracker.h"
 
 namespace {
 
 struct Entry {
-  const char* command;
+  std::string command;
   double hold_s;  // a step is repeated while held; 0: one tap
   double next_s;  // until the next entry starts
 };
+using Script = std::vector<Entry>;
 
 // The demo's autoplay script (demo_project/scenes/autoplay.gd), as puppet commands.
-const Entry kScript[] = {
+const Script kAutoplay = {
     {"step_forward", 0.7, 0.8}, {"jab", 0, 0.5},         {"cross", 0, 0.8}, {"step_back", 0.5, 0.6},
     {"hook", 0, 0.9},           {"step_left", 0.6, 0.7}, {"jab", 0, 0.45},  {"jab", 0, 0.7},
     {"dodge", 0, 0.9},          {"step_right", 0.6, 0.7}, {"step_forward", 0.4, 0.5}, {"cross", 0, 1.0},
 };
-constexpr int kScriptSize = int(sizeof(kScript) / sizeof(kScript[0]));
 
 bool is_strike(const std::string& p_command) {
   return p_command == "jab" || p_command == "cross" || p_command == "hook" || p_command == "dodge";
+}
+
+// A script file: `<command> <hold_s> <next_s>` per line, '#' comments; empty and r_error
+// ("file:line: ...") on bad input.
+Script load_script(const std::string& p_path, const std::vector<std::string>& p_commands, std::string* r_error) {
+  std::ifstream in(p_path);
+  if (!in) {
+    *r_error = p_path + ": cannot open the script";
+    return {};
+  }
+  Script out;
+  std::string line;
+  for (int line_no = 1; std::getline(in, line); ++line_no) {
+    line = line.substr(0, line.find('#'));
+    std::istringstream row(line);
+    Entry e;
+    if (!(row >> e.command)) continue;
+    std::string rest;
+    if (!(row >> e.hold_s >> e.next_s) || (row >> rest) || e.hold_s < 0 || e.next_s <= 0) {
+      *r_error = p_path + ":" + std::to_string(line_no) + ": expected '<command> <hold_s >= 0> <next_s > 0>', found '" + line + "'";
+      return {};
+    }
+    if (std::find(p_commands.begin(), p_commands.end(), e.command) == p_commands.end()) {
+      std::string known;
+      for (const std::string& c : p_commands) known += (known.empty() ? "" : ", ") + c;
+      *r_error = p_path + ":" + std::to_string(line_no) + ": unknown command '" + e.command + "'; the clips know: " + known;
+      return {};
+    }
+    out.push_back(e);
+  }
+  if (out.empty()) *r_error = p_path + ": no entries";
+  return out;
+}
+
+// p_count entries drawn from p_commands: steps held 0.3-0.8 s, punches tapped, 0.4-1.0 s apart.
+Script random_script(const std::vector<std::string>& p_commands, unsigned p_seed, int p_count) {
+  std::mt19937 rng(p_seed);
+  std::uniform_int_distribution<size_t> pick(0, p_commands.size() - 1);
+  std::uniform_real_distribution<double> hold(0.3, 0.8), next(0.4, 1.0);
+  Script out;
+  for (int i = 0; i < p_count; ++i) {
+    const std::string& c = p_commands[pick(rng)];
+    const double h = is_strike(c) ? 0.0 : hold(rng);
+    out.push_back({c, h, std::max(h + 0.1, next(rng))});
+  }
+  return out;
 }
 
 double heading(const double* p_quat) {
@@ -79,8 +144,44 @@ void new_bout(aip::Arena& p_arena, std::mt19937* p_rng) {
     for (int i : p_arena.layout(f).qvel_index) d->qvel[i] += noise(*p_rng);
 }
 
+// The player's input, as PlayerInput turns it into commands: the script's entries one after
+// another (a punch tapped, a step held and repeated), and auto-face toward a point.
+struct Player {
+  const Script* script = nullptr;
+  size_t index = 0;
+  double next = 0.5, release = -1;
+  std::string held;
+
+  void play(aip::Puppet& p_puppet, double p_t, double p_tick_s) {
+    std::string error;
+    if (p_t >= release) held.clear();
+    if (p_t >= next) {
+      const Entry& e = (*script)[index];
+      index = (index + 1) % script->size();
+      if (is_strike(e.command)) {
+        p_puppet.command(e.command, &error);
+      } else {
+        held = e.command;
+      }
+      release = p_t + std::max(e.hold_s, p_tick_s * 0.5);
+      next = p_t + e.next_s;
+    }
+    if (!held.empty() && !is_strike(p_puppet.current_command()) && p_puppet.current_command() != held)
+      p_puppet.command(held, &error);
+  }
+  // Turns the puppet toward p_xy from the root pose p_root (qpos: pos, quat).
+  static void face(aip::Puppet& p_puppet, const double* p_root, const double* p_xy) {
+    const double wanted = std::atan2(p_xy[1] - p_root[1], p_xy[0] - p_root[0]);
+    const double err = std::remainder(wanted - heading(p_root + 3), 2 * M_PI);
+    p_puppet.turn_rate = std::clamp(err * 3.0, -2.5, 2.5);
+  }
+};
+
+constexpr int kSubsteps = 2;  // a 60 Hz game tick of 120 Hz physics
+
 // One bout sequence of p_seconds.
-void spar(aip::Arena& p_arena, Opponent p_opponent, aip::PuppetDrive p_drive, double p_seconds, int p_seed, Figures* r_out) {
+void spar(aip::Arena& p_arena, Opponent p_opponent, aip::PuppetDrive p_drive, const Script& p_script, double p_seconds,
+          int p_seed, Figures* r_out) {
   std::string error;
   const int puppet = 1, ai = 0;
   const bool scripted = p_opponent == Opponent::kScripted;
@@ -93,34 +194,17 @@ void spar(aip::Arena& p_arena, Opponent p_opponent, aip::PuppetDrive p_drive, do
   const mjData* d = p_arena.world().data();
   const auto& Lp = p_arena.layout(puppet);
   const auto& La = p_arena.layout(ai);
-  const int substeps = 2;  // a 60 Hz game tick of 120 Hz physics
-  const double tick_s = substeps * p_arena.world().timestep();
-  int index = p_seed % kScriptSize;
-  double t = 0, next = 0.5, release = -1;
+  const double tick_s = kSubsteps * p_arena.world().timestep();
+  Player player;
+  player.script = &p_script;
+  player.index = size_t(p_seed) % p_script.size();
+  double t = 0;
   double last_hit_taken[2] = {-1e9, -1e9};
-  std::string held;
   while (t < p_seconds) {
-    // The player's input, as PlayerInput turns it into commands.
-    if (t >= release) held.clear();
-    if (scripted && t >= next) {
-      const Entry& e = kScript[index];
-      index = (index + 1) % kScriptSize;
-      if (is_strike(e.command)) {
-        P.command(e.command, &error);
-      } else {
-        held = e.command;
-      }
-      release = t + std::max(e.hold_s, tick_s * 0.5);
-      next = t + e.next_s;
-    }
-    if (!held.empty() && !is_strike(P.current_command()) && P.current_command() != held) P.command(held, &error);
-    const double* qp = d->qpos + Lp.qpos_index[0];
-    const double* qa = d->qpos + La.qpos_index[0];
-    const double wanted = std::atan2(qa[1] - qp[1], qa[0] - qp[0]);
-    const double err = std::remainder(wanted - heading(d->qpos + Lp.qpos_index[3]), 2 * M_PI);
-    P.turn_rate = std::clamp(err * 3.0, -2.5, 2.5);
+    if (scripted) player.play(P, t, tick_s);
+    Player::face(P, d->qpos + Lp.qpos_index[0], d->qpos + La.qpos_index[0]);
 
-    p_arena.tick(substeps, &error);
+    p_arena.tick(kSubsteps, &error);
     t += tick_s;
     for (const aip::HitEvent& h : p_arena.hits()) {
       r_out->hits[h.attacker] += 1;
@@ -148,16 +232,143 @@ void spar(aip::Arena& p_arena, Opponent p_opponent, aip::PuppetDrive p_drive, do
   r_out->seconds += t;
 }
 
+// --- the player's boxer alone on the tracked drive ----------------------------------------------
+
+// The AI out of the way: passive, 20 m to the side, so that nothing but the floor touches blue.
+void take_out_ai(aip::Arena& p_arena) {
+  std::string error;
+  p_arena.set_mode(0, aip::ControlMode::kPassive, &error);
+  p_arena.world().data()->qpos[p_arena.layout(0).qpos_index[1]] += 20.0;
+  p_arena.world().forward_kinematics();
+}
+
+struct PlayerFigures {
+  double seconds = 0;
+  int falls = 0;
+};
+
+// Blue alone under the script for p_seconds; a fall is a knockdown and starts a new bout.
+void player_alone(aip::Arena& p_arena, const Script& p_script, double p_seconds, int p_seed, PlayerFigures* r_out) {
+  std::string error;
+  const int puppet = 1;
+  p_arena.set_puppet_drive(puppet, aip::PuppetDrive::kTracked, &error);
+  p_arena.set_mode(puppet, aip::ControlMode::kPuppet, &error);
+  std::mt19937 rng(unsigned(p_seed) + 1);
+  new_bout(p_arena, &rng);
+  // Auto-face aims where the AI stands at the start of a bout.
+  const mjData* d = p_arena.world().data();
+  const double face_xy[2] = {d->qpos[p_arena.layout(0).qpos_index[0]], d->qpos[p_arena.layout(0).qpos_index[1]]};
+  take_out_ai(p_arena);
+  aip::Puppet& P = *p_arena.puppet(puppet);
+  const auto& Lp = p_arena.layout(puppet);
+  const double tick_s = kSubsteps * p_arena.world().timestep();
+  Player player;
+  player.script = &p_script;
+  player.index = size_t(p_seed) % p_script.size();
+  double t = 0;
+  while (t < p_seconds) {
+    player.play(P, t, tick_s);
+    Player::face(P, d->qpos + Lp.qpos_index[0], face_xy);
+    p_arena.tick(kSubsteps, &error);
+    t += tick_s;
+    if (p_arena.fallen(puppet)) {
+      r_out->falls += 1;
+      new_bout(p_arena, &rng);
+      take_out_ai(p_arena);
+    }
+  }
+  r_out->seconds += t;
+}
+
+struct Latency {
+  std::vector<double> glove_ms, ctrl_ms;
+  int no_start = 0;  // jabs whose glove did not start within the window
+};
+
+// Blue alone on the tracked drive, in guard from the stand keyframe, told "jab" at p_at_s in one
+// of two lockstep copies of the same bout; how long until its ctrl and its glove part ways with
+// the copy that was not told (to the end of the physics step where it is first seen).
+void jab_latency(const std::string& p_arena_xml, const std::string& p_tracker, const std::vector<aip::PuppetClip>& p_clips,
+                 double p_at_s, int p_seed, Latency* r_out) {
+  std::string error;
+  std::unique_ptr<aip::Arena> copies[2];
+  for (auto& arena : copies) {
+    arena = aip::Arena::load_file(p_arena_xml, &error);
+    arena->set_puppet(1, std::make_unique<aip::Puppet>(p_clips, int(arena->layout(1).qpos_index.size())));
+    arena->set_tracker(1, aip::Tracker::load(p_tracker, arena->contract(), &error));
+    arena->set_puppet_drive(1, aip::PuppetDrive::kTracked, &error);
+    arena->set_mode(1, aip::ControlMode::kPuppet, &error);
+    std::mt19937 rng(unsigned(p_seed) + 1);
+    new_bout(*arena, &rng);
+    take_out_ai(*arena);
+  }
+  const auto& L = copies[0]->layout(1);
+  const double tick_s = copies[0]->world().timestep();  // looked at after every physics step
+  const double window_s = 0.5;
+  double t = 0, glove_s = -1, ctrl_s = -1;
+  double rel_before[2][6] = {};  // glove positions relative to the pelvis, last tick, per copy
+  bool told = false;
+  for (int tick = 0; t < p_at_s + window_s && (glove_s < 0 || ctrl_s < 0); ++tick) {
+    if (!told && t >= p_at_s - 1e-9) {
+      copies[0]->puppet(1)->command("jab", &error);
+      told = true;
+    }
+    for (auto& arena : copies) arena->tick(1, &error);
+    t += tick_s;
+    const mjData* d[2] = {copies[0]->world().data(), copies[1]->world().data()};
+    bool ctrl_differs = false;
+    for (int id : L.actuator_ids) ctrl_differs = ctrl_differs || std::fabs(d[0]->ctrl[id] - d[1]->ctrl[id]) > 1e-6;
+    if (told && ctrl_differs && ctrl_s < 0) ctrl_s = t - p_at_s;
+    double worst = 0;
+    for (size_t g = 0; g < L.glove_geom_ids.size() && g < 2; ++g) {
+      double vel[2][3];
+      for (int c = 0; c < 2; ++c)
+        for (int k = 0; k < 3; ++k) {
+          const double rel = d[c]->geom_xpos[3 * L.glove_geom_ids[g] + k] - d[c]->xpos[3 * L.body_ids[0] + k];
+          vel[c][k] = (rel - rel_before[c][3 * g + k]) / tick_s;
+          rel_before[c][3 * g + k] = rel;
+        }
+      if (told && tick > 0) worst = std::max(worst, std::hypot(vel[0][0] - vel[1][0], vel[0][1] - vel[1][1], vel[0][2] - vel[1][2]));
+    }
+    if (told && worst > 0.5 && glove_s < 0) glove_s = t - p_at_s;
+  }
+  if (glove_s < 0) {
+    r_out->no_start += 1;
+  } else {
+    r_out->glove_ms.push_back(1000 * glove_s);
+  }
+  if (ctrl_s >= 0) r_out->ctrl_ms.push_back(1000 * ctrl_s);
+}
+
+void print_spread(const char* p_name, const std::vector<double>& p_ms, const char* p_what) {
+  if (p_ms.empty()) {
+    std::printf("%s: none (%s)\n", p_name, p_what);
+    return;
+  }
+  double sum = 0, most = 0;
+  for (double v : p_ms) {
+    sum += v;
+    most = std::max(most, v);
+  }
+  std::printf("%s: %.0f (mean of %zu jabs, max %.0f; %s)\n", p_name, sum / double(p_ms.size()), p_ms.size(), most, p_what);
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
   std::vector<std::string> args;
   std::vector<double> assists;
-  std::string spar_red;
+  std::string spar_red, tracker_path, script_path, player;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     if (a == "--spar-red" && i + 1 < argc) {
       spar_red = argv[++i];
+    } else if (a == "--tracker" && i + 1 < argc) {
+      tracker_path = argv[++i];
+    } else if (a == "--script" && i + 1 < argc) {
+      script_path = argv[++i];
+    } else if (a == "--player" && i + 1 < argc) {
+      player = argv[++i];
     } else if (a == "--assist" && i + 1 < argc) {
       for (char* p = argv[++i]; *p;) {
         char* end = p;
@@ -170,7 +381,10 @@ int main(int argc, char** argv) {
     }
   }
   if (args.size() < 3) {
-    std::fprintf(stderr, "usage: %s ARENA_XML POLICY_DIR PUPPET_CLIPS [SECONDS] [SEEDS] [--assist S,S,...] [--spar-red ONNX]\n", argv[0]);
+    std::fprintf(stderr,
+                 "usage: %s ARENA_XML POLICY_DIR PUPPET_CLIPS [SECONDS] [SEEDS] [--assist S,S,...] [--spar-red ONNX]\n"
+                 "       [--tracker ONNX] [--script FILE] [--player random:SEED]\n",
+                 argv[0]);
     return 2;
   }
   const double seconds = args.size() > 3 ? std::atof(args[3].c_str()) : 60.0;
@@ -194,8 +408,34 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "spar_bench: %s\n", error.c_str());
     return 1;
   }
+  const std::vector<aip::PuppetClip> clip_library = *clips;
   arena->set_puppet(1, std::make_unique<aip::Puppet>(std::move(*clips), int(arena->layout(1).qpos_index.size())));
+  if (!tracker_path.empty()) {
+    auto tracker = aip::Tracker::load(tracker_path, arena->contract(), &error);
+    if (!tracker) {
+      std::fprintf(stderr, "spar_bench: %s\n", error.c_str());
+      return 1;
+    }
+    arena->set_tracker(1, std::move(tracker));
+  }
+  // The player's script: the autoplay one, a file, or random entries.
+  Script script = kAutoplay;
+  const std::vector<std::string> commands = arena->puppet(1)->commands();
+  if (!script_path.empty()) {
+    script = load_script(script_path, commands, &error);
+    if (script.empty()) {
+      std::fprintf(stderr, "spar_bench: %s\n", error.c_str());
+      return 1;
+    }
+  } else if (player.rfind("random:", 0) == 0) {
+    script = random_script(commands, unsigned(std::strtoul(player.c_str() + 7, nullptr, 10)), 500);
+  } else if (!player.empty()) {
+    std::fprintf(stderr, "spar_bench: --player '%s': expected random:SEED\n", player.c_str());
+    return 2;
+  }
   std::printf("spar_seconds_per_drive: %.0f (%d spars of %.0f s)\n", seconds * seeds, seeds, seconds);
+  std::printf("player_script: %s (%zu entries)\n",
+              !script_path.empty() ? script_path.c_str() : (!player.empty() ? player.c_str() : "autoplay"), script.size());
   // Blue on its own policy (watch mode, the pair the policies were trained as), a puppet that
   // stands in guard (turning to face the AI), then the script on each drive.
   struct Case {
@@ -208,6 +448,7 @@ int main(int argc, char** argv) {
                              {"standing_physical", Opponent::kStanding, aip::PuppetDrive::kPhysical, 0.0},
                              {"kinematic", Opponent::kScripted, aip::PuppetDrive::kKinematic, 0.0},
                              {"physical", Opponent::kScripted, aip::PuppetDrive::kPhysical, 0.0}};
+  if (!tracker_path.empty()) cases.push_back({"tracked", Opponent::kScripted, aip::PuppetDrive::kTracked, 0.0});
   // The puppet cases again with red's balance assist at each strength, labelled by a prefix.
   const auto add_assisted = [&](const std::string& p_prefix) {
     for (double a : assists) {
@@ -237,7 +478,7 @@ int main(int argc, char** argv) {
     const bool scripted = c.opponent == Opponent::kScripted;
     arena->set_balance_assist(0, aip::BalanceAssist{c.assist});
     Figures fig;
-    for (int s = 0; s < seeds; ++s) spar(*arena, c.opponent, drive, seconds, s * 5, &fig);
+    for (int s = 0; s < seeds; ++s) spar(*arena, c.opponent, drive, script, seconds, s * 5, &fig);
     const double minutes = fig.seconds / 60.0;
     const std::string label = c.label;
     const char* name = label.c_str();
@@ -247,9 +488,23 @@ int main(int argc, char** argv) {
     std::printf("%s_red_hits_per_min: %.1f\n", name, fig.hits[0] / minutes);
     std::printf("%s_blue_hits_per_min: %.1f\n", name, fig.hits[1] / minutes);
     std::printf("%s_mean_distance_m: %.2f\n", name, fig.distance_sum / double(fig.samples));
-    if (drive == aip::PuppetDrive::kPhysical && scripted)
+    if (drive != aip::PuppetDrive::kKinematic && scripted)
       std::printf("%s_puppet_lag_cm: mean %.1f, max %.1f\n", name, 100 * fig.lag_sum / double(fig.samples),
                   100 * fig.lag_max);
+  }
+  // The player's boxer alone on the tracked drive: falls under the script, and the jab's latency
+  // (told at each of the 4 physics steps of a policy step, per seed).
+  if (!tracker_path.empty()) {
+    arena->set_balance_assist(0, aip::BalanceAssist{0.0});
+    PlayerFigures alone;
+    for (int s = 0; s < seeds; ++s) player_alone(*arena, script, seconds, s * 5, &alone);
+    std::printf("tracked_player_falls_per_min: %.2f (alone, unhit, %.0f s)\n", alone.falls / (alone.seconds / 60.0), alone.seconds);
+    Latency latency;
+    for (int s = 0; s < seeds; ++s)
+      for (int phase = 0; phase < 4; ++phase) jab_latency(args[0], tracker_path, clip_library, 0.5 + phase / 120.0, s * 5, &latency);
+    print_spread("tracked_player_punch_latency_ms", latency.glove_ms, "glove 0.5 m/s off the copy not told to jab, relative to the pelvis");
+    if (latency.no_start > 0) std::printf("tracked_player_punch_no_start: %d jabs (glove not started within 0.5 s)\n", latency.no_start);
+    print_spread("tracked_player_punch_ctrl_latency_ms", latency.ctrl_ms, "first policy step whose ctrl differs");
   }
   return 0;
 }
