@@ -1,0 +1,250 @@
+"""The command-driven clip player of the player's boxer, as the runtime has it (`aip::Puppet`,
+godot_plugin/src/core/puppet.cpp): the trainer's partners play the same clips the same way.
+
+Rules (one definition, two implementations held equal by tests/python/test_clip_player.py
+against the C++ core on a shared fixture):
+
+- a command names clips (the library's `command` column); clips of one command take turns;
+- a new clip starts where the player stands and faces: its first frame's root is moved to the
+  current pose's xy and turned by the heading difference; over `blend_s` the pose blends from
+  the clip before (still playing on) to the new one (positions linear, root rotation nlerp);
+  a clip started while a blend is under way blends from the pose reached, held;
+- a looping clip (guard) restarts from where it stands at its end; a one-shot move (punch,
+  step, dodge) hands back to the guard at its end; a repeated command of the looping clip
+  playing keeps it looping;
+- `turn_rate` (rad/s) turns the clip's anchor about where the player stands;
+- `hold_within(xy, max_m)` moves the clips along the floor so the pose stays within max_m of
+  a body that is pushed away from it.
+
+Library file format: docs of `load_library` (the runtime's `load_puppet_clips`).
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from aip.motion import rotations as rot
+
+HEADER = "aip-puppet-clips 1"
+BLEND_S = 0.2
+
+
+@dataclass
+class Clip:
+    name: str
+    command: str
+    fps: float
+    loop: bool
+    frames: np.ndarray  # (T, nq)
+
+
+def load_library(path: str | Path) -> list[Clip]:
+    """`aip-puppet-clips 1`, then per clip `clip <name> <command> <fps> <frames> <nq> <loop>` and
+    one line of nq numbers per frame. Errors name the file and line."""
+    lines = Path(path).read_text().splitlines()
+    if not lines or not lines[0].startswith(HEADER):
+        raise ValueError(f"{path}:1: expected the header {HEADER!r}")
+    clips, i = [], 1
+    while i < len(lines):
+        if not lines[i].strip():
+            i += 1
+            continue
+        head = lines[i].split()
+        if len(head) != 7 or head[0] != "clip":
+            raise ValueError(f"{path}:{i + 1}: expected 'clip <name> <command> <fps> <frames> <nq> <loop>'")
+        _, name, command, fps, n, nq, loop = head
+        n, nq = int(n), int(nq)
+        rows = lines[i + 1 : i + 1 + n]
+        if len(rows) != n:
+            raise ValueError(f"{path}:{i + 1}: clip {name!r} ends after {len(rows)} of {n} frames")
+        frames = np.array([[float(v) for v in r.split()] for r in rows])
+        if frames.shape != (n, nq) or not np.isfinite(frames).all():
+            raise ValueError(f"{path}:{i + 2}: clip {name!r} needs {n} rows of {nq} finite numbers")
+        clips.append(Clip(name, command, float(fps), loop != "0", frames))
+        i += 1 + n
+    if not clips:
+        raise ValueError(f"{path}: no clips in the library")
+    return clips
+
+
+def _heading(q: np.ndarray) -> float:
+    fx = 1 - 2 * (q[2] * q[2] + q[3] * q[3])
+    fy = 2 * (q[1] * q[2] + q[0] * q[3])
+    return math.atan2(fy, fx)
+
+
+def _nlerp(a: np.ndarray, b: np.ndarray, t: float) -> np.ndarray:
+    sign = -1.0 if float(a @ b) < 0 else 1.0
+    r = (1 - t) * a + t * sign * b
+    return r / np.linalg.norm(r)
+
+
+@dataclass
+class _Playing:
+    clip: int = -1
+    time: float = 0.0
+    anchor_xy: np.ndarray = field(default_factory=lambda: np.zeros(2))
+    anchor_yaw: float = 0.0
+
+
+class ClipPlayer:
+    def __init__(self, clips: list[Clip], nq: int):
+        self.clips = [c for c in clips if c.frames.shape[1] == nq and len(c.frames)]
+        self.nq = nq
+        self.turn_rate = 0.0
+        self.blend_s = BLEND_S
+        self.current_command = "guard"
+        self.now, self.before = _Playing(), _Playing()
+        self.blend_left = 0.0
+        self.pose = np.zeros(nq)
+        self.pose[3] = 1.0
+        self.last_pose = self.pose.copy()
+        self.start_pose: np.ndarray | None = None
+        self.counter = 0
+
+    def commands(self) -> list[str]:
+        return list(dict.fromkeys(c.command for c in self.clips))
+
+    def _find(self, command: str) -> int:
+        matches = [i for i, c in enumerate(self.clips) if c.command == command]
+        return matches[self.counter % len(matches)] if matches else -1
+
+    def command(self, command: str) -> None:
+        clip = self._find(command)
+        if clip < 0:
+            raise ValueError(f"unknown clip command {command!r}; known: {', '.join(self.commands())}")
+        if command == self.current_command and self.now.clip >= 0 and self.clips[self.now.clip].loop:
+            return
+        self.counter += 1
+        self.current_command = command
+        self._start(clip, self.pose)
+
+    def reset(self, qpos: np.ndarray) -> None:
+        self.start_pose = None
+        self.pose = np.array(qpos, dtype=np.float64)
+        self.last_pose = self.pose.copy()
+        self.now, self.before = _Playing(), _Playing()
+        self.blend_left = 0.0
+        self.current_command = "guard"
+        guard = self._find("guard")
+        if guard >= 0:
+            self._start(guard, qpos)
+            self.start_pose = self.pose.copy()
+            self.blend_left = self.blend_s
+
+    def _start(self, clip: int, from_qpos: np.ndarray) -> None:
+        # mid-blend, the pose reached is the blend's source (held), so that the clip before the
+        # last one does not drop out of the mix at once; else the clip before plays on
+        mid_blend = self.blend_left > 0 and self.now.clip >= 0
+        self.before = _Playing() if mid_blend else self.now
+        if mid_blend:
+            self.start_pose = self.pose.copy()
+        elif self.before.clip >= 0:
+            self.start_pose = None
+        self.blend_left = self.blend_s if (self.before.clip >= 0 or self.start_pose is not None) else 0.0
+        c = self.clips[clip]
+        self.now = _Playing(clip, 0.0, np.array(from_qpos[0:2], dtype=np.float64),
+                            _heading(from_qpos[3:7]) - _heading(c.frames[0, 3:7]))
+
+    def _sample(self, p: _Playing) -> np.ndarray:
+        c = self.clips[p.clip]
+        n = len(c.frames)
+        f = min(p.time * c.fps, n - 1)
+        i0 = int(math.floor(f))
+        i1 = i0 + 1 if i0 + 1 < n else i0
+        t = f - i0
+        a, b, first = c.frames[i0], c.frames[i1], c.frames[0]
+        out = np.empty(self.nq)
+        d = (1 - t) * a[0:2] + t * b[0:2] - first[0:2]
+        cy, sy = math.cos(p.anchor_yaw), math.sin(p.anchor_yaw)
+        out[0] = p.anchor_xy[0] + cy * d[0] - sy * d[1]
+        out[1] = p.anchor_xy[1] + sy * d[0] + cy * d[1]
+        out[2] = (1 - t) * a[2] + t * b[2]
+        q = _nlerp(a[3:7], b[3:7], t)
+        out[3:7] = rot.quat_mul(rot.yaw_quat(np.array(p.anchor_yaw)), q)
+        out[7:] = (1 - t) * a[7:] + t * b[7:]
+        return out
+
+    def step(self, dt: float) -> None:
+        self.last_pose = self.pose.copy()
+        if self.now.clip < 0:
+            return
+        turn = self.turn_rate * dt
+        if turn != 0:
+            o = self.now.anchor_xy - self.pose[0:2]
+            c, s = math.cos(turn), math.sin(turn)
+            self.now.anchor_xy = self.pose[0:2] + np.array([c * o[0] - s * o[1], s * o[0] + c * o[1]])
+            self.now.anchor_yaw += turn
+        self.now.time += dt
+        clip = self.clips[self.now.clip]
+        target = self._sample(self.now)
+        if self.blend_left > 0 and (self.before.clip >= 0 or self.start_pose is not None):
+            if self.before.clip >= 0:
+                self.before.time += dt
+                old = self._sample(self.before)
+            else:
+                old = self.start_pose
+            self.blend_left = max(0.0, self.blend_left - dt)
+            w = 1.0 - self.blend_left / self.blend_s if self.blend_s > 0 else 1.0
+            q = _nlerp(old[3:7], target[3:7], w)
+            target = (1 - w) * old + w * target
+            target[3:7] = q
+        self.pose = target
+        if self.now.time * clip.fps >= len(clip.frames) - 1:
+            if clip.loop:
+                self.counter += 1
+                nxt = self._find(self.current_command)
+                self._start(nxt if nxt >= 0 else self.now.clip, self.pose)
+            elif self.current_command != "guard":
+                guard = self._find("guard")
+                if guard >= 0:
+                    self.current_command = "guard"
+                    self._start(guard, self.pose)
+
+    def peek(self, ahead_s, step_s: float) -> np.ndarray:
+        """(len(ahead_s), nq) poses the player will reach ahead_s seconds on, stepping step_s
+        (its state is unchanged; the runtime's Puppet::peek_frames)."""
+        order = np.argsort(ahead_s, kind="stable")
+        ahead = self.clone()
+        out = np.zeros((len(ahead_s), self.nq))
+        done = 0
+        for i in order:
+            t = max(0.0, float(ahead_s[i]))
+            whole = int(math.floor(t / step_s + 1e-9)) if step_s > 0 else 0
+            while done < whole:
+                ahead.step(step_s)
+                done += 1
+            rest = t - whole * step_s
+            if rest > 1e-9 * max(step_s, 1e-6):
+                last = ahead.clone()
+                last.step(rest)
+                out[i] = last.pose
+            else:
+                out[i] = ahead.pose
+        return out
+
+    def clone(self) -> ClipPlayer:
+        """A copy with its own state that shares the clips."""
+        new = copy.copy(self)
+        new.now, new.before = copy.copy(self.now), copy.copy(self.before)
+        new.pose, new.last_pose = self.pose.copy(), self.last_pose.copy()
+        new.start_pose = None if self.start_pose is None else self.start_pose.copy()
+        return new
+
+    def hold_within(self, xy: np.ndarray, max_m: float) -> bool:
+        d = self.pose[0:2] - np.asarray(xy)
+        gap = float(np.hypot(*d))
+        if gap <= max_m:
+            return False
+        shift = d * (gap - max_m) / gap
+        for p in (self.now, self.before):
+            p.anchor_xy = p.anchor_xy - shift
+        for pose in (self.pose, self.last_pose, self.start_pose):
+            if pose is not None:
+                pose[0:2] -= shift
+        return True
