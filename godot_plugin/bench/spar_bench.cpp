@@ -3,8 +3,8 @@
 // the opponent as the demo's auto-face does), once for each puppet drive; and, for comparison,
 // against blue on its own policy (watch mode) and against a puppet that only stands in guard.
 // Prints `name: value` lines per case: knockdowns (and those within 1 s of a hit taken) and hits
-// landed per minute for each boxer, how far apart they stand and, for the physical drive, how
-// far the puppet's body trails its clip.
+// landed per minute for each boxer, how far apart they stand and, for the drives that keep a body
+// (physical, tracked), how far the puppet's body trails its clip.
 //
 //   spar_bench ARENA_XML POLICY_DIR PUPPET_CLIPS [SECONDS] [SEEDS] [--assist S,S,...] [--spar-red ONNX]
 //              [--tracker ONNX] [--script FILE] [--player random:SEED]

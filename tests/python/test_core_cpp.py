@@ -54,3 +54,26 @@ def test_core_tracker(tmp_path):
     print(proc.stdout[-6000:])
     assert proc.returncode == 0, proc.stdout[-6000:] + proc.stderr[-3000:]
     assert "SKIPPED" not in proc.stdout and "[  PASSED  ] 7 tests" in proc.stdout, proc.stdout[-3000:]
+
+
+def test_spar_bench_tracked_drive(tmp_path):
+    """spar_bench --tracker prints the tracked figures (a short run with the zero-residual tracker and
+    a script file), and refuses a fighter policy as the tracker."""
+    if not CLIPS.exists():
+        pytest.fail(f"{CLIPS} missing: run `make puppet` first")
+    write_tracker_fixtures(tmp_path, ARENA)
+    script = tmp_path / "script.txt"
+    script.write_text("# a step and two punches\nstep_forward 0.5 0.7\njab 0 0.5\ncross 0 0.8  # tapped\n")
+    bench = core_tests_binary().parent / "spar_bench"
+    policies = REPO / "demo_project" / "policies"
+    args = [str(bench), str(ARENA), str(policies), str(CLIPS), "3", "1", "--script", str(script)]
+    proc = subprocess.run([*args, "--tracker", str(tmp_path / "tracker_zero.onnx")], capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
+    figures = dict(line.split(": ", 1) for line in proc.stdout.splitlines() if ": " in line)
+    assert figures["player_script"].endswith("(3 entries)")
+    for key in ("tracked_blue_knockdowns_per_min", "tracked_puppet_lag_cm", "tracked_player_falls_per_min"):
+        assert key in figures, proc.stdout
+    latency = float(figures["tracked_player_punch_latency_ms"].split()[0])
+    assert 0 < latency <= 100, figures["tracked_player_punch_latency_ms"]
+    refused = subprocess.run([*args, "--tracker", str(policies / "red.onnx")], capture_output=True, text=True, timeout=60)
+    assert refused.returncode == 1 and "is a fighter policy" in refused.stderr, refused.stderr
