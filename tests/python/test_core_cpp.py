@@ -3,12 +3,14 @@
 from __future__ import annotations
 
 import os
+import re
 import subprocess
 from pathlib import Path
 
 import numpy as np
 import onnxruntime as ort
 import pytest
+from test_clip_player import write_clip_player_fixture
 from tracker_fixture import ARENA, write_tracker_fixtures
 
 from test_godot_runtime import write_fixtures
@@ -34,7 +36,7 @@ def test_core_cpp(tmp_path):
     np.savetxt(tmp_path / "tiny_act.txt", act, fmt="%.9g")
     # PolicyParity.* needs an exported pair: tests/python/test_export.py runs it; the tracker tests
     # run below.
-    proc = subprocess.run([str(core_tests_binary()), "--gtest_brief=0", "--gtest_filter=-PolicyParity.*:TrackerModel.*:TrackedDrive.*"],
+    proc = subprocess.run([str(core_tests_binary()), "--gtest_brief=0", "--gtest_filter=-PolicyParity.*:TrackerModel.*:TrackedDrive.*:ClipPlayerParity.*"],
                           capture_output=True, text=True,
                           timeout=300, env=dict(os.environ, AIP_TEST_FIXTURES=str(tmp_path)))
     print(proc.stdout[-6000:])
@@ -54,6 +56,19 @@ def test_core_tracker(tmp_path):
     print(proc.stdout[-6000:])
     assert proc.returncode == 0, proc.stdout[-6000:] + proc.stderr[-3000:]
     assert "SKIPPED" not in proc.stdout and "[  PASSED  ] 7 tests" in proc.stdout, proc.stdout[-3000:]
+
+
+def test_core_clip_player_parity(tmp_path):
+    """aip::Puppet replays the Python clip player's script (tests/python/test_clip_player.py) pose for pose."""
+    write_clip_player_fixture(tmp_path)
+    # The script's reset line holds numpy reprs ("np.float64(0.3)"); the C++ reader takes numbers.
+    script = tmp_path / "clip_player_script.txt"
+    script.write_text(re.sub(r"np\.float64\(([^()]*)\)", r"\1", script.read_text()))
+    proc = subprocess.run([str(core_tests_binary()), "--gtest_filter=ClipPlayerParity.*"], capture_output=True, text=True,
+                          timeout=300, env=dict(os.environ, AIP_CLIP_PLAYER_DIR=str(tmp_path), AIP_PUPPET_CLIPS=str(CLIPS)))
+    print(proc.stdout[-3000:])
+    assert proc.returncode == 0, proc.stdout[-6000:] + proc.stderr[-3000:]
+    assert "SKIPPED" not in proc.stdout and "[  PASSED  ] 1 test" in proc.stdout, proc.stdout[-3000:]
 
 
 def test_spar_bench_tracked_drive(tmp_path):

@@ -139,9 +139,16 @@ void Puppet::reset(const double* p_qpos) {
 }
 
 void Puppet::start(int p_clip, const double* p_from_qpos) {
-  before_ = now_;
-  blend_left_ = before_.clip >= 0 ? blend_s : 0.0;
-  if (before_.clip >= 0) start_pose_.clear();  // a clip to blend from: reset()'s pose is past
+  // Mid-blend the pose reached is the blend's source, held, so that the clip before the last one
+  // does not drop out of the mix at once; otherwise the clip before plays on under the blend.
+  const bool mid_blend = blend_left_ > 0 && now_.clip >= 0;
+  before_ = mid_blend ? Playing() : now_;
+  if (mid_blend) {
+    start_pose_ = pose_;
+  } else if (before_.clip >= 0) {
+    start_pose_.clear();
+  }
+  blend_left_ = (before_.clip >= 0 || !start_pose_.empty()) ? blend_s : 0.0;
   const PuppetClip& c = (*clips_)[size_t(p_clip)];
   now_ = Playing();
   now_.clip = p_clip;

@@ -1,6 +1,8 @@
-// A kinematic fighter for the player: motion clips chosen by commands, blended, written into
-// MuJoCo as that fighter's qpos and qvel every physics step, so that the AI sees it as a boxer in
-// the same world, moving like the data its discriminators were trained on.
+// The player's clip player: motion clips chosen by commands and blended into one pose per physics
+// step, which the arena writes into MuJoCo or has the fighter's body follow (PuppetDrive), so that
+// the AI sees a boxer of its world, moving like the data its discriminators were trained on.
+// The trainer's partners play clips by the same rules (trainer/aip/clip_player.py, held equal by
+// the ClipPlayerParity test).
 //
 // Clip library file (text, written by `python -m aip.motion puppet`):
 //   aip-puppet-clips 1
@@ -8,7 +10,8 @@
 //   <nq numbers>            one line per frame: root pos (3), root quat wxyz (4), hinges
 //   ...
 // Each clip starts at its own root; when played, it is moved so that its first frame stands
-// where the puppet stands and faces where it faces.
+// where the puppet stands and faces where it faces. Over blend_s the pose blends from the clip
+// before (playing on) into the new one; a clip started mid-blend blends from the pose reached.
 #pragma once
 
 #include <map>
@@ -81,7 +84,7 @@ class Puppet {
   std::string current_command_ = "guard";
   Playing now_, before_;
   double blend_left_ = 0;
-  std::vector<double> start_pose_;  // reset()'s pose: the blend's source while no clip came before
+  std::vector<double> start_pose_;  // a held blend source: reset()'s pose, or the pose reached when a clip started mid-blend
   std::vector<double> pose_, last_pose_;
   unsigned counter_ = 0;  // picks among clips of one command
 };
