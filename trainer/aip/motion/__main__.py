@@ -1,5 +1,8 @@
-"""`python -m aip.motion build [--manifest M] [--mocap-dir D] [--cache-dir C] [--no-sheets]`:
-build the single-actor and interaction sets into the cache and print the quality report.
+"""`python -m aip.motion build [--manifest M] [--mocap-dir D] [--cache-dir C] [--no-sheets]
+[--keep-going]`: build the single-actor and interaction sets into the cache and print the
+quality report. The cache is replaced only when the build succeeds; with --keep-going an entry
+that cannot be imported is left out, the rest is built, and the skipped entries are listed (exit
+status 1 then, as `make -k`).
 
 `python -m aip.motion sheet CLIP.npz... --out sheet.png`: a contact sheet of clip files.
 
@@ -23,6 +26,8 @@ def main(argv: list[str] | None = None) -> int:
     b.add_argument("--mocap-dir", type=Path, default=dataset.DEFAULT_MOCAP_DIR)
     b.add_argument("--cache-dir", type=Path, default=None, help="default $AIP_DATA_DIR or ~/.cache/aip/data")
     b.add_argument("--no-sheets", action="store_true", help="skip the contact sheet PNGs")
+    b.add_argument("--keep-going", action="store_true",
+                   help="leave out entries that cannot be imported, build the rest, list what was skipped")
     s = sub.add_parser("sheet", help="contact sheet of clip files")
     s.add_argument("clips", nargs="+", type=Path)
     s.add_argument("--out", type=Path, required=True)
@@ -45,13 +50,19 @@ def main(argv: list[str] | None = None) -> int:
     if args.command == "build":
         start = time.time()
         try:
-            result = dataset.build(args.manifest, args.mocap_dir, args.cache_dir, sheets=not args.no_sheets)
-        except (ValueError, FileNotFoundError) as e:
+            result = dataset.build(args.manifest, args.mocap_dir, args.cache_dir, sheets=not args.no_sheets,
+                                   keep_going=args.keep_going)
+        except (ValueError, OSError) as e:
             print(f"error: {e}", file=sys.stderr)
+            print("[data] nothing written: the cache is as it was", file=sys.stderr)
             return 1
         cache = args.cache_dir or dataset.default_cache_dir()
         print(result.report)
         print(f"[data] wrote {cache} in {time.time() - start:.1f} s")
+        if result.skipped:
+            names = ", ".join(name for name, _ in result.skipped)
+            print(f"[data] skipped {len(result.skipped)} entries that could not be imported: {names}", file=sys.stderr)
+            return 1
         return 0
 
     from aip.motion import render

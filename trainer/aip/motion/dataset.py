@@ -1,6 +1,9 @@
 """The single-actor and interaction datasets: built from a manifest into a cache, loaded by the
 trainer.
 
+A build is atomic: written to a temporary folder beside the cache, then swapped in, so that a
+failing build leaves the previous cache whole.
+
 Cache layout (default ~/.cache/aip/data, or $AIP_DATA_DIR):
     index.json              sets, clip files and weights, manifest hash
     single/<name>.npz       MotionClip files
@@ -14,12 +17,14 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+import shutil
+import tempfile
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
 from aip.motion import bvh, deepmimic, labels, quality
-from aip.motion.clip import MotionClip, PairClip
+from aip.motion.clip import ClipError, MotionClip, PairClip
 from aip.motion.compose import ComposeConfig, compose_pairs
 from aip.motion.retarget import RetargetConfig, retarget, retarget_pair
 from aip.motion.skeleton import MotionImportError, SkeletonMotion
@@ -127,7 +132,21 @@ class BuildResult:
     pairs: list[tuple[PairClip, float]] = field(default_factory=list)
     single_quality: list[quality.ClipQuality] = field(default_factory=list)
     pair_quality: list[quality.PairQuality] = field(default_factory=list)
+    skipped: list[tuple[str, str]] = field(default_factory=list)  # (entry, why), with keep_going
     report: str = ""
+
+    @property
+    def warnings(self) -> list[str]:
+        """`<clip>: <warning>` for every quality warning of every clip (pair actors included)."""
+        out = [f"{q.name}: {w}" for q in self.single_quality for w in q.warnings]
+        return out + [f"{a.name}: {w}" for p in self.pair_quality for a in p.actors for w in a.warnings]
+
+
+# what a manifest entry that cannot be imported raises (each names the entry, file or line)
+ENTRY_ERRORS = (MotionImportError, ManifestError, ClipError, OSError)
+# what a build writes into the cache; anything else found there is carried over on a rebuild
+BUILT = {"index.json", "single", "pair", "report.txt", "report.json", "single_contact_sheet.png",
+         "pair_contact_sheet.png"}  # fmt: skip
 
 
 def import_single(entry: dict, mocap_dir: Path, fps: float) -> MotionClip:
@@ -144,24 +163,48 @@ def import_single(entry: dict, mocap_dir: Path, fps: float) -> MotionClip:
     return clip
 
 
+def import_pair(entry: dict, mocap_dir: Path, fps: float) -> PairClip:
+    """One [[pair]] entry: both actors imported on one timeline, retargeted with one scale."""
+    motions = [_load_source(entry[r], mocap_dir).slice(entry.get("start_s"), entry.get("end_s")) for r in ("red", "blue")]
+    meta = {"licence": entry.get("licence", "unknown"), "attribution": entry.get("attribution", ""),
+            "source_files": [entry["red"]["file"], entry["blue"]["file"]]}  # fmt: skip
+    pair = retarget_pair(*motions, entry["name"], meta,
+                         (entry["red"].get("skeleton"), entry["blue"].get("skeleton")),
+                         RetargetConfig(fps=fps))  # fmt: skip
+    for actor in pair.actors:
+        actor.labels = labels.label_clip(actor)
+    return pair
+
+
 def build(
     manifest_path: str | Path = DEFAULT_MANIFEST,
     mocap_dir: str | Path = DEFAULT_MOCAP_DIR,
     cache_dir: str | Path | None = None,
     sheets: bool = True,
     progress=print,
+    keep_going: bool = False,
 ) -> BuildResult:
-    """Import, retarget, label and compose everything the manifest lists; write the cache."""
+    """Import, retarget, label and compose everything the manifest lists; write the cache.
+
+    The cache is built in a temporary folder beside it and swapped in only when the build
+    succeeds: a failure leaves the previous cache whole. An entry that cannot be imported
+    raises (naming it), or with `keep_going` is left out and listed in `result.skipped`."""
     manifest = load_manifest(manifest_path)
     mocap_dir = Path(mocap_dir)
     if not mocap_dir.is_dir():
         raise FileNotFoundError(f"motion capture folder {mocap_dir} does not exist (pass --mocap-dir)")
     cache = Path(cache_dir) if cache_dir is not None else default_cache_dir()
-    for sub in ("single", "pair"):
-        (cache / sub).mkdir(parents=True, exist_ok=True)
-        for old in (cache / sub).glob("*.npz"):
-            old.unlink()
     result = BuildResult()
+
+    def attempt(kind: str, entry: dict, load):
+        try:
+            return load(entry, mocap_dir, manifest.fps)
+        except ENTRY_ERRORS as e:
+            if not keep_going:
+                raise type(e)(f"manifest {kind} entry {entry['name']!r}: {e}") from e
+            result.skipped.append((entry["name"], str(e)))
+            progress(f"[data] SKIPPED {entry['name']}: {e}")
+            return None
 
     # Single-actor set.
     compose_sources = []
@@ -169,10 +212,9 @@ def build(
         if not entry.get("enabled", True):
             progress(f"[data] skip {entry['name']} (enabled = false)")
             continue
-        try:
-            clip = import_single(entry, mocap_dir, manifest.fps)
-        except MotionImportError as e:
-            raise MotionImportError(f"manifest entry {entry['name']!r}: {e}") from e
+        clip = attempt("[[single]]", entry, import_single)
+        if clip is None:
+            continue
         clips = [clip] + ([clip.mirrored()] if entry.get("mirror", False) else [])
         for c in clips:
             result.single.append((c, float(entry.get("weight", 1.0))))
@@ -184,21 +226,49 @@ def build(
     for entry in manifest.pairs:
         if not entry.get("enabled", True):
             continue
-        motions = [_load_source(entry[r], mocap_dir).slice(entry.get("start_s"), entry.get("end_s")) for r in ("red", "blue")]
-        meta = {"licence": entry.get("licence", "unknown"), "attribution": entry.get("attribution", ""),
-                "source_files": [entry["red"]["file"], entry["blue"]["file"]]}  # fmt: skip
-        pair = retarget_pair(*motions, entry["name"], meta,
-                             (entry["red"].get("skeleton"), entry["blue"].get("skeleton")),
-                             RetargetConfig(fps=manifest.fps))  # fmt: skip
-        for actor in pair.actors:
-            actor.labels = labels.label_clip(actor)
-        result.pairs.append((pair, float(entry.get("weight", 1.0))))
+        pair = attempt("[[pair]]", entry, import_pair)
+        if pair is not None:
+            result.pairs.append((pair, float(entry.get("weight", 1.0))))
     if manifest.compose is not None:
         for pair in compose_pairs(compose_sources, manifest.compose):
             result.pairs.append((pair, manifest.compose_weight))
         progress(f"[data] composed {sum(p.meta.get('composed', False) for p, _ in result.pairs)} pairs")
+    if not result.single and result.skipped:
+        raise MotionImportError(f"{manifest.path}: no single-actor clip could be built; the cache is unchanged")
 
-    # Files and index.
+    # Quality report (with its warnings, also on the console).
+    result.single_quality = [quality.clip_quality(c) for c, _ in result.single]
+    result.pair_quality = [quality.pair_quality(p) for p, _ in result.pairs]
+    for warning in result.warnings:
+        progress(f"[data] warning: {warning}")
+    lines = [f"single-actor set: {len(result.single)} clips, {sum(c.duration_s for c, _ in result.single):.1f} s"]
+    lines += ["  " + q.row() for q in result.single_quality]
+    n_composed = sum(p.meta.get("composed", False) for p, _ in result.pairs)
+    lines.append(f"interaction set: {len(result.pairs)} pairs ({n_composed} composed), "
+                 f"{sum(p.duration_s for p, _ in result.pairs):.1f} s")  # fmt: skip
+    lines += ["  " + q.row() for q in result.pair_quality]
+    if result.warnings:
+        lines.append(f"warnings ({len(result.warnings)}):")
+        lines += [f"  {w}" for w in result.warnings]
+    if result.skipped:
+        lines.append(f"skipped ({len(result.skipped)} entries that could not be imported):")
+        lines += [f"  {name}: {why}" for name, why in result.skipped]
+    result.report = "\n".join(lines)
+
+    cache.parent.mkdir(parents=True, exist_ok=True)
+    staging = Path(tempfile.mkdtemp(prefix=f".{cache.name}.building-", dir=cache.parent))
+    try:
+        _write_cache(staging, manifest, result, sheets)
+        _swap_in(staging, cache)
+    finally:
+        shutil.rmtree(staging, ignore_errors=True)
+    return result
+
+
+def _write_cache(cache: Path, manifest: Manifest, result: BuildResult, sheets: bool) -> None:
+    """Clip files, index.json, the report and the contact sheets, into `cache`."""
+    for sub in ("single", "pair"):
+        (cache / sub).mkdir(parents=True, exist_ok=True)
     index = {"format": INDEX_FORMAT, "manifest": str(manifest.path), "manifest_sha256_16": manifest.digest,
              "fps": manifest.fps, "single": [], "pair": []}  # fmt: skip
     for clip, weight in result.single:
@@ -208,23 +278,15 @@ def build(
         pair.save(cache / "pair" / f"{pair.name}.npz")
         index["pair"].append({"file": f"pair/{pair.name}.npz", "weight": weight, "seconds": pair.duration_s,
                               "composed": bool(pair.meta.get("composed", False))})  # fmt: skip
-
-    # Quality report.
-    result.single_quality = [quality.clip_quality(c) for c, _ in result.single]
-    result.pair_quality = [quality.pair_quality(p) for p, _ in result.pairs]
-    lines = [f"single-actor set: {len(result.single)} clips, {sum(c.duration_s for c, _ in result.single):.1f} s"]
-    lines += ["  " + q.row() for q in result.single_quality]
-    n_composed = sum(p.meta.get("composed", False) for p, _ in result.pairs)
-    lines.append(f"interaction set: {len(result.pairs)} pairs ({n_composed} composed), "
-                 f"{sum(p.duration_s for p, _ in result.pairs):.1f} s")  # fmt: skip
-    lines += ["  " + q.row() for q in result.pair_quality]
-    result.report = "\n".join(lines)
     (cache / "report.txt").write_text(result.report + "\n")
     (cache / "report.json").write_text(json.dumps(
         {"single": [quality.as_dict(q) for q in result.single_quality],
-         "pair": [quality.as_dict(q) for q in result.pair_quality]}, indent=1))  # fmt: skip
+         "pair": [quality.as_dict(q) for q in result.pair_quality],
+         "skipped": [{"name": n, "error": e} for n, e in result.skipped]}, indent=1))  # fmt: skip
     index["single_seconds"] = round(sum(c.duration_s for c, _ in result.single), 2)
     index["pair_seconds"] = round(sum(p.duration_s for p, _ in result.pairs), 2)
+    if result.skipped:
+        index["skipped"] = [n for n, _ in result.skipped]
     (cache / "index.json").write_text(json.dumps(index, indent=1))
 
     if sheets:
@@ -234,7 +296,21 @@ def build(
         if result.pairs:
             render.contact_sheet([p for p, _ in result.pairs], cache / "pair_contact_sheet.png",
                                  "interaction set (composed pairs: red left-hand side of the line)")  # fmt: skip
-    return result
+
+
+def _swap_in(staging: Path, cache: Path) -> None:
+    """Replace `cache` by `staging` with two renames (what a build does not write is carried over)."""
+    if cache.exists():
+        for entry in cache.iterdir():
+            if entry.name not in BUILT:
+                entry.rename(staging / entry.name)
+        old = cache.with_name(f".{cache.name}.old-{os.getpid()}")
+        shutil.rmtree(old, ignore_errors=True)
+        cache.rename(old)
+        staging.rename(cache)
+        shutil.rmtree(old, ignore_errors=True)
+    else:
+        staging.rename(cache)
 
 
 # ---------------------------------------------------------------------------------------------

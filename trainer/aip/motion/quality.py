@@ -6,12 +6,18 @@ violations (frames x hinges outside range; retargeting clamps, so this counts wh
 edited clip got wrong, and the retargeter's clamped excess is reported beside it), and
 self-collisions (frames where two of the boxer's own geoms interpenetrate deeper than
 `SELF_DEPTH_M`). Per pair: root distance and facing angle distributions.
+
+Warnings (`ClipQuality.warnings`, in the report and on the console while building) flag a clip
+that imported but is likely wrong: a retarget scale outside `SCALE_RANGE` (the source's units or
+skeleton were misread), a contact fraction under `CONTACT_MIN_FRACTION` (grounding failed),
+both feet off the floor for longer than `AIRBORNE_MAX_S` (boxers do not jump), a median pelvis
+tilt over `PELVIS_TILT_MAX_DEG` (the up axis or the pelvis mapping is off).
 """
 
 from __future__ import annotations
 
 import functools
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, field
 
 import mujoco
 import numpy as np
@@ -22,6 +28,10 @@ from aip.motion.clip import MotionClip, PairClip
 
 CONTACT_M = 0.02  # a sole this close to the floor counts as in contact
 SELF_DEPTH_M = 0.01  # interpenetration deeper than this counts as a self-collision
+SCALE_RANGE = (0.8, 1.25)  # boxer leg / source leg; this set's sources lie in 0.97-1.04
+CONTACT_MIN_FRACTION = 0.5  # the report's threshold (docs/motion_data.md)
+AIRBORNE_MAX_S = 1.0  # both feet off the floor for longer than this
+PELVIS_TILT_MAX_DEG = 10.0  # median angle of the pelvis' up axis from the vertical; this set: 3-7
 
 
 @functools.cache
@@ -87,6 +97,9 @@ class ClipQuality:
     clamped_deg_max: float  # largest excess clamped away by the retargeter
     self_collision_frames: int
     self_collision_depth_max_m: float
+    airborne_max_s: float = 0.0  # longest stretch with both feet off the floor
+    pelvis_tilt_median_deg: float = 0.0  # median angle of the pelvis' up axis from the vertical
+    warnings: list[str] = field(default_factory=list)
 
     def row(self) -> str:
         return (
@@ -114,7 +127,12 @@ def clip_quality(clip: MotionClip) -> ClipQuality:
     hi = np.array([character.joint_range_rad(j)[1] for j in names.JOINTS])
     violations = int(np.sum((clip.hinges < lo - 1e-6) | (clip.hinges > hi + 1e-6)))
     clamped = clip.meta.get("retarget", {}).get("clamped_joints", {})
-    return ClipQuality(
+    airborne = ~np.any(in_contact, axis=0)
+    longest = max((len(run) for run in np.split(airborne, np.flatnonzero(np.diff(airborne)) + 1) if run[0]),
+                  default=0)  # fmt: skip
+    q = clip.root_quat
+    tilt = np.rad2deg(np.arccos(np.clip(1.0 - 2.0 * (q[:, 1] ** 2 + q[:, 2] ** 2), -1.0, 1.0)))
+    quality = ClipQuality(
         name=clip.name,
         seconds=round(clip.duration_s, 3),
         foot_slide_mean_m_s=float(slide.mean()) if slide.size else 0.0,
@@ -125,7 +143,27 @@ def clip_quality(clip: MotionClip) -> ClipQuality:
         clamped_deg_max=float(max((v["max_deg"] for v in clamped.values()), default=0.0)),
         self_collision_frames=int(np.sum(depth > SELF_DEPTH_M)),
         self_collision_depth_max_m=float(depth.max()),
+        airborne_max_s=round(longest / clip.fps, 3),
+        pelvis_tilt_median_deg=round(float(np.median(tilt)), 2),
     )
+    quality.warnings = clip_warnings(quality, clip.meta.get("retarget", {}).get("scale"))
+    return quality
+
+
+def clip_warnings(q: ClipQuality, scale: float | None) -> list[str]:
+    """What looks wrong in a clip that imported (module doc: the four checks and why)."""
+    out = []
+    lo, hi = SCALE_RANGE
+    if scale is not None and not lo <= scale <= hi:
+        out.append(f"retarget scale {scale:.3f} outside {lo}-{hi} (source units or skeleton misread?)")
+    if q.contact_fraction < CONTACT_MIN_FRACTION:
+        out.append(f"contact fraction {q.contact_fraction:.2f} under {CONTACT_MIN_FRACTION} (grounding failed?)")
+    if q.airborne_max_s > AIRBORNE_MAX_S:
+        out.append(f"both feet off the floor for {q.airborne_max_s:.2f} s (more than {AIRBORNE_MAX_S:g} s)")
+    if q.pelvis_tilt_median_deg > PELVIS_TILT_MAX_DEG:
+        out.append(f"median pelvis tilt {q.pelvis_tilt_median_deg:.1f} deg over {PELVIS_TILT_MAX_DEG:g} deg "
+                   f"(up axis or pelvis mapping off?)")
+    return out
 
 
 @dataclass
