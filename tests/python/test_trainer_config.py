@@ -76,3 +76,57 @@ def test_docs_list_every_key():
         if f"`{s}.{f.name}`" not in doc
     ]
     assert not missing, f"docs/trainer.md's config reference lacks {missing}"
+
+
+@pytest.mark.parametrize(
+    ("override", "message"),
+    [
+        ("env.num_envs=-4", "env.num_envs = -4: must be a whole number >= 1"),
+        ("ppo.gamma=1.5", "ppo.gamma = 1.5: must be in (0, 1]"),
+        ("ppo.gamma=0", "ppo.gamma = 0.0: must be in (0, 1]"),
+        ("ppo.gamma=nan", "ppo.gamma = nan: must be finite (NaN and infinity are refused)"),
+        ("ppo.gae_lambda=-0.1", "ppo.gae_lambda = -0.1: must be in [0, 1]"),
+        ("ppo.actor_lr=0", "ppo.actor_lr = 0.0: must be > 0"),
+        ("disc.lr=-1e-5", "disc.lr = -1e-05: must be > 0"),
+        ("ppo.critic_lr=inf", "ppo.critic_lr = inf: must be finite (NaN and infinity are refused)"),
+        ("ppo.action_std=0", "ppo.action_std = 0.0: must be > 0"),
+        ("ppo.epochs=0", "ppo.epochs = 0: must be a whole number >= 1"),
+        ("ppo.horizon_steps=0", "ppo.horizon_steps = 0: must be a whole number >= 1"),
+        ("disc.batch_size=0", "disc.batch_size = 0: must be a whole number >= 1"),
+        ("run.iterations=0", "run.iterations = 0: must be a whole number >= 1"),
+        ("run.checkpoint_every_iters=0", "run.checkpoint_every_iters = 0: must be a whole number >= 1"),
+        ("disc.hidden=[64, 0]", "disc.hidden = [64, 0]: must be a non-empty list of layer widths >= 1"),
+        ("env.rsi_distance_m=[1.0, nan]", "env.rsi_distance_m = [1.0, nan]: must be finite"),
+        ("sim.sim_dt_s=0", "sim.sim_dt_s = 0.0: must be > 0"),
+        ("run.device=gpu", "run.device = \"gpu\": must be one of 'cpu', 'cuda', 'auto'"),
+        ("env.num_envs=4", "sim.pipeline_groups = 8: must be in [1, env.num_envs = 4]"),
+    ],
+)
+def test_out_of_range_values_are_refused_naming_key_value_and_range(override, message):
+    base = ["sim.pipeline_groups=8"] if override == "env.num_envs=4" else []
+    with pytest.raises(ConfigError) as err:
+        load_config(CONFIGS / "smoke.toml", [*base, override])
+    assert str(err.value).startswith(message), str(err.value)
+    assert "\n" not in str(err.value)
+
+
+def test_nan_is_refused_in_every_float_field():
+    floats = [
+        f"{s}.{f.name}"
+        for s, cls in SECTIONS.items()
+        for f in dataclasses.fields(cls)
+        if f.type in ("float", float)
+    ]
+    assert len(floats) > 30
+    for key in floats:
+        with pytest.raises(ConfigError, match=rf"^{key} = nan: must be finite"):
+            load_config(None, [f"{key}=nan"])
+
+
+def test_config_file_mistakes_name_the_file(tmp_path):
+    with pytest.raises(ConfigError, match=r"config file .*nosuch\.toml: No such file"):
+        load_config(tmp_path / "nosuch.toml")
+    broken = tmp_path / "broken.toml"
+    broken.write_text("[ppo]\ngamma = = 0.9\n")
+    with pytest.raises(ConfigError, match=r"config file .*broken\.toml: not valid TOML \(.*line 2"):
+        load_config(broken)

@@ -91,6 +91,14 @@ class EnvConfig:
     """the fighters that may be a partner (drawn among these): ["blue"] trains only red against partners, as the demo's spar mode needs"""
     partner_task_scale: float = 1.0
     """the strike and hit terms of the acting fighter of a partner episode are multiplied by this"""
+    partner_drive: str = "physical"
+    """how a partner follows its clips: 'physical' (clips of the single-actor set, gravity cancelled, a root spring: aip.partner) or 'tracked' (the runtime's tracked drive: a command player on the puppet clip player and the tracker of env.partner_tracker, no help: aip.tracked_partner)"""
+    partner_tracker: str = ""
+    """tracker file (policy.pt or checkpoint.pt of a tracker run) that moves tracked partners"""
+    partner_clips: str = ""
+    """clip library of tracked partners (the runtime's puppet clip file); empty: demo_project/puppet/clips.txt (`make puppet`)"""
+    partner_players: list[str] = field(default_factory=lambda: ["script", "random", "pressing"])
+    """command players of tracked partners, one drawn per episode: 'script' (the demo's autoplay), 'random', 'pressing'"""
     partner_assist: float = 0.0
     """balance assist strength (aip.assist, the runtime's BalanceAssist) for the acting fighter of a partner episode: the help the demo's spar mode gives the AI (0: none)"""
     data_source: str = "dataset"
@@ -303,75 +311,137 @@ class TrainConfig:
 # ---------------------------------------------------------------------------------------------
 
 
+# What each numeric field may hold: (allowed, as the error message says it; the test). Every
+# float, in a list or not, must also be finite (NaN and infinity are refused everywhere).
+_POSITIVE = ("> 0", lambda v: v > 0)
+_NON_NEGATIVE = (">= 0", lambda v: v >= 0)
+_COUNT = ("a whole number >= 1", lambda v: v >= 1)
+_COUNT_OR_ZERO = ("a whole number >= 0", lambda v: v >= 0)
+_FRACTION = ("in [0, 1]", lambda v: 0 <= v <= 1)
+_DISCOUNT = ("in (0, 1]", lambda v: 0 < v <= 1)
+_WIDTHS = ("a non-empty list of layer widths >= 1", lambda v: len(v) > 0 and all(w >= 1 for w in v))
+RANGES: dict[str, tuple[str, Any]] = {
+    "sim.sim_dt_s": _POSITIVE,
+    "sim.policy_hz": _POSITIVE,
+    "sim.num_threads": _COUNT,
+    "sim.pipeline_groups": _COUNT,
+    "env.num_envs": _COUNT,
+    "env.episode_s": _POSITIVE,
+    "env.rsi_interaction_frac": _FRACTION,
+    "env.rsi_keyframe_frac": _FRACTION,
+    "env.rsi_keyframe_qvel_noise": _NON_NEGATIVE,
+    "env.task_distance_m": _NON_NEGATIVE,
+    "env.task_strike_speed_m_s": _POSITIVE,
+    "env.task_strike_reach_m": _POSITIVE,
+    "env.hit_speed_m_s": _NON_NEGATIVE,
+    "env.partner_frac": ("in [0, 1)", lambda v: 0 <= v < 1),
+    "env.partner_task_scale": _NON_NEGATIVE,
+    "env.partner_assist": _FRACTION,
+    "disc.hidden": _WIDTHS,
+    "disc.lr": _POSITIVE,
+    "disc.reward_max": _POSITIVE,
+    "disc.w_gp": _NON_NEGATIVE,
+    "disc.w_logit_reg": _NON_NEGATIVE,
+    "disc.w_weight_decay": _NON_NEGATIVE,
+    "disc.replay_size": _COUNT,
+    "disc.batch_size": _COUNT,
+    "disc.updates_per_iter": _COUNT,
+    "disc.w_int": _NON_NEGATIVE,
+    "disc.w_style": _NON_NEGATIVE,
+    "ppo.actor_hidden": _WIDTHS,
+    "ppo.critic_hidden": _WIDTHS,
+    "ppo.bc_pretrain_iters": _COUNT_OR_ZERO,
+    "ppo.bc_lr": _POSITIVE,
+    "ppo.bc_batch": _COUNT,
+    "ppo.action_std": _POSITIVE,
+    "ppo.actor_lr": _POSITIVE,
+    "ppo.critic_lr": _POSITIVE,
+    "ppo.horizon_steps": _COUNT,
+    "ppo.epochs": _COUNT,
+    "ppo.minibatches": _COUNT,
+    "ppo.gamma": _DISCOUNT,
+    "ppo.gae_lambda": _FRACTION,
+    "ppo.clip": _POSITIVE,
+    "ppo.value_coef": _NON_NEGATIVE,
+    "ppo.bound_coef": _NON_NEGATIVE,
+    "ppo.max_grad_norm": _POSITIVE,
+    "ppo.value_norm_beta": _DISCOUNT,
+    "tracker.ref_offsets_steps": ("a non-empty list of steps >= 1", lambda v: len(v) > 0 and min(v) >= 1),
+    "tracker.residual_scale_rad": _POSITIVE,
+    "tracker.min_frames_left": _COUNT,
+    "tracker.start_qvel_noise": _NON_NEGATIVE,
+    "tracker.push_prob": _FRACTION,
+    "tracker.max_body_error_m": _POSITIVE,
+    **{f"tracker.{w}": _NON_NEGATIVE for w in ("w_pose", "w_vel", "w_end", "w_root", "w_com")},
+    **{f"tracker.{k}": _POSITIVE for k in ("k_pose", "k_vel", "k_end", "k_root_pos", "k_root_rot", "k_com")},
+    "run.seed": _COUNT_OR_ZERO,
+    "run.torch_threads": _COUNT,
+    "run.iterations": _COUNT,
+    "run.checkpoint_every_iters": _COUNT,
+    "run.snapshot_every_iters": _COUNT_OR_ZERO,
+    "run.log_every_iters": _COUNT,
+}
+CHOICES: dict[str, tuple[str, ...]] = {
+    "disc.reward_form": ("bce", "lsgan"),
+    "env.data_source": ("dataset", "synthetic"),
+    "run.kind": ("aip", "tracker"),
+    "env.partner_drive": ("physical", "tracked"),
+    "run.device": ("cpu", "cuda", "auto"),
+}
+
+
+def _fail(key: str, value: Any, allowed: str) -> ConfigError:
+    return ConfigError(f"{key} = {_toml_value(value)}: must be {allowed}")
+
+
 def validate(cfg: TrainConfig) -> None:
-    """Raise ConfigError on values that cannot work together."""
+    """Raise ConfigError, naming the key, its value and what is allowed, on a value out of its
+    range (RANGES, CHOICES) or values that cannot work together."""
+    for section_name in SECTIONS:
+        section = getattr(cfg, section_name)
+        for f in dataclasses.fields(section):
+            key, value = f"{section_name}.{f.name}", getattr(section, f.name)
+            items = value if isinstance(value, list) else [value]
+            if any(isinstance(v, float) and not math.isfinite(v) for v in items):
+                raise _fail(key, value, "finite (NaN and infinity are refused)")
+            if key in RANGES and not RANGES[key][1](value):
+                raise _fail(key, value, RANGES[key][0])
+            if key in CHOICES and value not in CHOICES[key]:
+                raise _fail(key, value, "one of " + ", ".join(repr(c) for c in CHOICES[key]))
     ratio = 1.0 / (cfg.sim.sim_dt_s * cfg.sim.policy_hz)
     if abs(ratio - round(ratio)) > 1e-6 or round(ratio) < 1:
         raise ConfigError(
             f"1 / (sim.sim_dt_s * sim.policy_hz) must be a whole number of substeps, got {ratio:.4f}"
         )
-    if cfg.disc.reward_form not in ("bce", "lsgan"):
-        raise ConfigError(
-            f"disc.reward_form must be 'bce' or 'lsgan', got {cfg.disc.reward_form!r}"
-        )
-    if cfg.env.data_source not in ("dataset", "synthetic"):
-        raise ConfigError(
-            f"env.data_source must be 'dataset' or 'synthetic', got {cfg.env.data_source!r}"
-        )
-    if cfg.run.kind not in ("aip", "tracker"):
-        raise ConfigError(f"run.kind must be 'aip' or 'tracker', got {cfg.run.kind!r}")
     t = cfg.tracker
-    if not t.ref_offsets_steps or any(k < 1 for k in t.ref_offsets_steps):
-        raise ConfigError(
-            f"tracker.ref_offsets_steps must be a non-empty list of steps >= 1, got {t.ref_offsets_steps}"
-        )
-    if not math.isfinite(t.residual_scale_rad) or t.residual_scale_rad <= 0:
-        raise ConfigError(f"tracker.residual_scale_rad must be > 0, got {t.residual_scale_rad}")
     for key in ("opponent_distance_m", "push_impulse_ns"):
         pair = getattr(t, key)
         if len(pair) != 2 or not 0 <= pair[0] <= pair[1]:
-            raise ConfigError(f"tracker.{key} must be [min, max] with 0 <= min <= max, got {pair}")
-    if not 0.0 <= t.push_prob <= 1.0:
-        raise ConfigError(f"tracker.push_prob must be in [0, 1], got {t.push_prob}")
-    if t.max_body_error_m <= 0:
-        raise ConfigError(f"tracker.max_body_error_m must be > 0, got {t.max_body_error_m}")
-    if cfg.run.device not in ("cpu", "cuda", "auto"):
-        raise ConfigError(f"run.device must be 'cpu', 'cuda' or 'auto', got {cfg.run.device!r}")
+            raise _fail(f"tracker.{key}", pair, "[min, max] with 0 <= min <= max")
     lo, hi = cfg.env.rsi_distance_m if len(cfg.env.rsi_distance_m) == 2 else (None, None)
     if lo is None or not 0 < lo <= hi:
-        raise ConfigError(
-            f"env.rsi_distance_m must be [min, max] with 0 < min <= max, got {cfg.env.rsi_distance_m}"
-        )
-    if not 0.0 <= cfg.env.rsi_interaction_frac <= 1.0:
-        raise ConfigError(
-            f"env.rsi_interaction_frac must be in [0, 1], got {cfg.env.rsi_interaction_frac}"
-        )
-    if not 0.0 <= cfg.env.partner_frac < 1.0:
-        raise ConfigError(f"env.partner_frac must be in [0, 1), got {cfg.env.partner_frac}")
+        raise _fail("env.rsi_distance_m", cfg.env.rsi_distance_m, "[min, max] with 0 < min <= max")
     if not cfg.env.partner_fighters or not set(cfg.env.partner_fighters) <= set(names.FIGHTERS):
-        raise ConfigError(
-            f"env.partner_fighters must be a non-empty list of {list(names.FIGHTERS)}, got {cfg.env.partner_fighters}"
+        raise _fail(
+            "env.partner_fighters", cfg.env.partner_fighters, f"a non-empty list of {list(names.FIGHTERS)}"
         )
-    if cfg.env.partner_task_scale < 0:
-        raise ConfigError(f"env.partner_task_scale must be >= 0, got {cfg.env.partner_task_scale}")
-    if not 0.0 <= cfg.env.partner_assist <= 1.0:
-        raise ConfigError(f"env.partner_assist must be in [0, 1], got {cfg.env.partner_assist}")
-    if not 1 <= cfg.sim.pipeline_groups <= cfg.env.num_envs:
-        raise ConfigError(
-            f"sim.pipeline_groups must be in [1, env.num_envs = {cfg.env.num_envs}], got {cfg.sim.pipeline_groups}"
+    players = ("script", "random", "pressing")
+    if not cfg.env.partner_players or not set(cfg.env.partner_players) <= set(players):
+        raise _fail("env.partner_players", cfg.env.partner_players, f"a non-empty list of {list(players)}")
+    if cfg.env.partner_drive == "tracked" and cfg.env.partner_frac > 0 and not cfg.env.partner_tracker:
+        raise _fail("env.partner_tracker", "", "a tracker run's policy.pt when env.partner_drive = 'tracked'")
+    if cfg.sim.pipeline_groups > cfg.env.num_envs:
+        raise _fail(
+            "sim.pipeline_groups",
+            cfg.sim.pipeline_groups,
+            f"in [1, env.num_envs = {cfg.env.num_envs}] (a group holds at least one copy)",
         )
     batch = cfg.env.num_envs * cfg.ppo.horizon_steps
-    if cfg.ppo.minibatches < 1 or batch % cfg.ppo.minibatches:
+    if batch % cfg.ppo.minibatches:
         raise ConfigError(
             f"env.num_envs * ppo.horizon_steps ({batch}) must divide into ppo.minibatches "
             f"({cfg.ppo.minibatches}) equal minibatches"
         )
-    for name in ("num_envs", "horizon_steps", "epochs", "batch_size", "replay_size", "iterations"):
-        for section in (cfg.env, cfg.ppo, cfg.disc, cfg.run):
-            if hasattr(section, name) and getattr(section, name) < 1:
-                raise ConfigError(f"{name} must be >= 1, got {getattr(section, name)}")
-    if not math.isfinite(cfg.ppo.action_std) or cfg.ppo.action_std <= 0:
-        raise ConfigError(f"ppo.action_std must be > 0, got {cfg.ppo.action_std}")
 
 
 # ---------------------------------------------------------------------------------------------
@@ -405,11 +475,11 @@ def _coerce(key: str, value: Any, hint: Any) -> Any:
     if origin is list:
         (item,) = hint.__args__
         if not isinstance(value, list):
-            raise ConfigError(f"{key} must be a list of {item.__name__}, got {value!r}")
+            raise ConfigError(f"{key} = {value!r}: must be a list of {item.__name__}")
         return [_coerce(f"{key}[]", v, item) for v in value]
     if hint in (int, float, str, bool):
         if isinstance(value, bool) != (hint is bool) or not isinstance(value, hint):
-            raise ConfigError(f"{key} must be {hint.__name__}, got {value!r}")
+            raise ConfigError(f"{key} = {value!r}: must be {hint.__name__}")
         return value
     raise ConfigError(f"{key}: unsupported type {hint}")
 
@@ -455,8 +525,13 @@ def load_config(path: str | Path | None, overrides: list[str] = ()) -> TrainConf
     """Defaults, then the TOML file (if any), then `key=value` overrides; validated."""
     data: dict[str, Any] = {}
     if path is not None:
-        with open(path, "rb") as f:
-            data = tomllib.load(f)
+        try:
+            with open(path, "rb") as f:
+                data = tomllib.load(f)
+        except OSError as e:
+            raise ConfigError(f"config file {path}: {e.strerror or e}") from e
+        except (tomllib.TOMLDecodeError, UnicodeDecodeError) as e:
+            raise ConfigError(f"config file {path}: not valid TOML ({e})") from e
     cfg = config_from_dict(data, where=str(path))
     for text in overrides:
         key, value = parse_override(text)
