@@ -1,7 +1,8 @@
 // The boxing arena at runtime: a MuJoCo world holding several fighters, each driven by an ONNX
-// policy, the player's puppet (clips, moved by one of the PuppetDrives), or nothing. The fighters' names (bodies, joints, actuators, feet,
-// gloves) are read from the model's own custom text fields (written by aip.character), so the
-// C++ side keeps no second list of them. Plain C++: no Godot headers.
+// policy, the player's puppet (clips, moved by one of the PuppetDrives), or nothing. The
+// fighters' names (bodies, joints, actuators, feet, gloves) are read from the model's own custom
+// text fields (written by aip.character), so the C++ side keeps no second list of them. Plain
+// C++: no Godot headers.
 #pragma once
 
 #include <memory>
