@@ -8,6 +8,8 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <fstream>
+#include <sstream>
 
 #include "core/arena.h"
 #include "core/policy.h"
@@ -276,6 +278,114 @@ TEST(TrackedDrive, RemovingTheTrackerFallsBackToThePhysicalDrive) {
   std::string error;
   EXPECT_FALSE(arena->tick(8, &error).diverged) << error;
   EXPECT_EQ(arena->mode(1), aip::ControlMode::kPuppet);
+}
+
+}  // namespace
+
+// --- parity with the tracker exporter ---------------------------------------------------------
+// export/export_tracker.py writes DIR/tracker.onnx and DIR/parity/tracker_{states,rollout}.txt;
+// tests/python/test_core_tracker_parity.py exports a smoke-trained tracker and runs these with
+// AIP_TRACKER_EXPORT_DIR and AIP_ARENA_XML set.
+
+namespace {
+
+#define REQUIRE_TRACKER_EXPORT()                                                  \
+  if (env("AIP_TRACKER_EXPORT_DIR").empty() || env("AIP_ARENA_XML").empty())     \
+    GTEST_SKIP() << "AIP_TRACKER_EXPORT_DIR / AIP_ARENA_XML not set (run through pytest)";
+
+TEST(TrackerParity, CtrlMatchesTheExporterOnItsStates) {
+  REQUIRE_TRACKER_EXPORT();
+  auto arena = load_arena();
+  ASSERT_NE(arena, nullptr);
+  std::string error;
+  const std::string dir = env("AIP_TRACKER_EXPORT_DIR");
+  auto tracker = aip::Tracker::load(dir + "/tracker.onnx", arena->contract(), &error);
+  ASSERT_NE(tracker, nullptr) << error;
+  const aip::PolicyContract c = arena->contract();
+  std::ifstream in(dir + "/parity/tracker_states.txt");
+  std::string line, magic, version;
+  ASSERT_TRUE(std::getline(in, line));
+  std::istringstream head(line);
+  int count = 0, frames = 0;
+  head >> magic >> version >> count >> frames;
+  ASSERT_EQ(magic, "aip-tracker-parity") << line;
+  ASSERT_EQ(size_t(frames), tracker->ref_offsets().size());
+  double worst = 0;
+  int cases = 0;
+  while (std::getline(in, line)) {
+    std::istringstream row(line);
+    aip::RawState self;
+    auto read = [&](std::vector<float>* r, size_t n) {
+      r->resize(n);
+      for (float& v : *r) row >> v;
+    };
+    read(&self.qpos, size_t(c.nq));
+    read(&self.qvel, size_t(c.nv));
+    read(&self.xpos, size_t(3 * c.nbody));
+    std::vector<float> ref_f, expected;
+    read(&ref_f, size_t(frames * c.nq));
+    read(&expected, size_t(c.nu));
+    ASSERT_FALSE(row.fail()) << "short fixture line";
+    const std::vector<double> ref(ref_f.begin(), ref_f.end());
+    std::vector<double> ctrl;
+    ASSERT_TRUE(tracker->act(self, ref, &ctrl, &error)) << error;
+    for (int i = 0; i < c.nu; ++i) worst = std::max(worst, std::fabs(ctrl[size_t(i)] - double(expected[size_t(i)])));
+    ++cases;
+  }
+  EXPECT_EQ(cases, count);
+  EXPECT_LE(worst, 1e-5) << "largest ctrl difference over " << cases << " cases";
+  std::printf("[ parity ] tracker ctrl over %d cases: max |dctrl| = %.3e\n", cases, worst);
+}
+
+TEST(TrackerParity, ClosedLoopOnTheStandPoseMatchesTheExporter) {
+  REQUIRE_TRACKER_EXPORT();
+  auto arena = load_arena();
+  ASSERT_NE(arena, nullptr);
+  std::string error;
+  const std::string dir = env("AIP_TRACKER_EXPORT_DIR");
+  auto tracker = aip::Tracker::load(dir + "/tracker.onnx", arena->contract(), &error);
+  ASSERT_NE(tracker, nullptr) << error;
+  std::ifstream in(dir + "/parity/tracker_rollout.txt");
+  std::string header;
+  ASSERT_TRUE(std::getline(in, header));
+  std::istringstream h(header);
+  std::string magic, version;
+  int steps = 0, substeps = 0, nbody = 0;
+  h >> magic >> version >> steps >> substeps >> nbody;
+  ASSERT_EQ(magic, "aip-tracker-rollout");
+  ASSERT_EQ(nbody, arena->world().body_count());
+  ASSERT_EQ(substeps, tracker->decimation());
+  // Both boxers track their own stand pose from the stand keyframe: every reference frame the
+  // keyframe's qpos (float32, as the exporter gave it).
+  arena->reset_bout();
+  mjData* d = arena->world().data();
+  const size_t frames = tracker->ref_offsets().size();
+  std::vector<std::vector<double>> stand(size_t(arena->fighter_count()));
+  for (int f = 0; f < arena->fighter_count(); ++f)
+    for (size_t k = 0; k < frames; ++k)
+      for (int i : arena->layout(f).qpos_index) stand[size_t(f)].push_back(double(float(d->qpos[i])));
+  double worst = 0;
+  for (int s = 0; s < steps; ++s) {
+    std::vector<std::vector<double>> ctrls(stand.size());
+    for (int f = 0; f < arena->fighter_count(); ++f) {
+      aip::RawState self;
+      arena->gather(f, &self);
+      ASSERT_TRUE(tracker->act(self, stand[size_t(f)], &ctrls[size_t(f)], &error)) << error;
+    }
+    for (int f = 0; f < arena->fighter_count(); ++f)
+      for (size_t i = 0; i < ctrls[size_t(f)].size(); ++i) d->ctrl[arena->layout(f).actuator_ids[i]] = ctrls[size_t(f)][i];
+    ASSERT_TRUE(arena->world().step(substeps, &error)) << error;
+    std::string line;
+    ASSERT_TRUE(std::getline(in, line));
+    std::istringstream row(line);
+    for (int i = 0; i < 3 * nbody; ++i) {
+      double v;
+      row >> v;
+      worst = std::max(worst, std::fabs(v - d->xpos[i]));
+    }
+  }
+  EXPECT_LE(worst, 1e-3) << "largest body position difference over the rollout (m)";
+  std::printf("[ parity ] tracker, %d policy steps closed loop on the stand pose: max |dx| = %.3e m\n", steps, worst);
 }
 
 }  // namespace
