@@ -2,7 +2,7 @@
 """Export trained fighter policies (or a tracker, export_tracker.py) to ONNX for the Godot
 runtime, then check them.
 
-    python export/export_onnx.py runs/<run>/checkpoint.pt -o demo_project/policies
+    python export/export_onnx.py runs/<run>/checkpoint.pt [-o DIR]     (default DIR: runs/<run>/export)
 
 Writes, for every fighter of the run:
 
@@ -16,14 +16,23 @@ The graph holds the trainer's own feature function (aip.features.observation), t
 normaliser, the actor's mean and aip.features.action_to_ctrl: the runtime gathers arrays and
 writes ctrl, nothing else. After writing, the command compares torch with ONNX Runtime on the
 dataset states (goal: largest difference <= 1e-5) and times the graph against the bare MLP at
-batch 1 (goal: <= 1.2x), and prints both; it exits non-zero only when parity fails.
+batch 1 (goal: <= 1.2x), and prints both; it exits 1 when parity fails (latency is only a
+figure), 2 on a mistake in its input (a missing or truncated checkpoint, another arena).
+
+Every file is written to a temporary folder beside DIR first and moved into DIR only when parity
+holds; each file it replaces is printed. Files tracked by git (the demo's shipped policies) are
+replaced only with --replace: `make ship` replaces them together with the README.md and
+evaluation.json that describe them (export/ship.py).
 """
 
 from __future__ import annotations
 
 import argparse
 import hashlib
+import shutil
+import subprocess
 import sys
+import tempfile
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -35,9 +44,11 @@ import onnxruntime as ort
 import torch
 from torch import nn
 
+from aip import cli
 from aip import features as feat
 from aip.features import FeatureSpec, RawState
 from aip.networks import Actor
+from aip.runlog import CheckpointError, load_checkpoint
 
 FORMAT_VERSION = "1"  # must match kPolicyFormatVersion in godot_plugin/src/core/policy.h
 INPUTS = ("self_qpos", "self_qvel", "self_xpos", "opp_qpos", "opp_qvel", "opp_xpos")
@@ -84,10 +95,11 @@ POLICY_KINDS = {"aip.policy/1": "fighter", "aip.tracker/1": "tracker"}
 
 def load_payload(checkpoint: Path, kinds=tuple(POLICY_KINDS)) -> dict:
     """The exporter's payload of a checkpoint (or policy file) whose format is one of kinds."""
-    if not checkpoint.exists():
-        raise ExportError(f"{checkpoint}: no such checkpoint")
-    state = torch.load(checkpoint, map_location="cpu", weights_only=False)
-    payload = state.get("policy", state) if isinstance(state, dict) else None
+    try:
+        state = load_checkpoint(checkpoint)
+    except CheckpointError as e:
+        raise ExportError(str(e)) from None
+    payload = state.get("policy", state)
     if not isinstance(payload, dict) or payload.get("format") not in kinds:
         raise ExportError(f"{checkpoint}: not an AIP checkpoint (no 'policy' payload of format "
                           f"{' or '.join(kinds)})")
@@ -287,18 +299,83 @@ def batch1_latency_us(session: ort.InferenceSession, feed: dict, runs: int = 200
     return float(np.median(times) * 1e6)
 
 
-def export(checkpoint: Path, out: Path, arena: Path | None, n_states: int, synthetic: bool) -> dict:
+def default_out(checkpoint: Path) -> Path:
+    """Where an export goes without -o: the run's own folder, runs/<run>/export/."""
+    return Path(checkpoint).parent / "export"
+
+
+def tracked_by_git(paths: list[Path]) -> list[Path]:
+    """The paths among `paths` that git tracks (none when git or the repository is absent)."""
+    tracked = []
+    for path in paths:
+        try:
+            proc = subprocess.run(["git", "-C", str(path.parent), "ls-files", "--error-unmatch", path.name],
+                                  capture_output=True, timeout=30)
+        except (OSError, subprocess.SubprocessError):
+            return []
+        if proc.returncode == 0:
+            tracked.append(path)
+    return tracked
+
+
+def install(staging: Path, out: Path, replace_tracked: bool) -> list[str]:
+    """Move every file of `staging` into `out` (same relative paths); one line per file replaced.
+    Refuses (ExportError, nothing moved) to replace a git-tracked file without replace_tracked."""
+    files = sorted(p.relative_to(staging) for p in staging.rglob("*") if p.is_file())
+    existing = [out / f for f in files if (out / f).exists()]
+    tracked = set(tracked_by_git(existing))
+    if tracked and not replace_tracked:
+        raise ExportError(
+            f"{out} holds files tracked by git ({', '.join(str(p.relative_to(out)) for p in sorted(tracked))}): "
+            f"nothing written; `make ship CHECKPOINT=...` replaces the shipped policies with their README.md "
+            f"and evaluation.json, or pass --replace, or export elsewhere with -o"
+        )
+    lines = []
+    for f in files:
+        target = out / f
+        target.parent.mkdir(parents=True, exist_ok=True)
+        if target.exists():
+            lines.append(f"replaced {target}" + (" (tracked by git)" if target in tracked else ""))
+        (staging / f).replace(target)
+    return lines
+
+
+def export(checkpoint: Path, out: Path, arena: Path | None, n_states: int, synthetic: bool,
+           replace_tracked: bool = False) -> dict:
+    """Export into a temporary folder beside `out`, check, then move the files into `out` (only
+    if parity holds; else they stay in `<out>.parity-failed/`). The report's `replaced` lists
+    the files it replaced."""
+    payload = load_payload(checkpoint)
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    staging = Path(tempfile.mkdtemp(prefix=f".{out.name}-", dir=out.parent))
+    try:
+        if POLICY_KINDS[payload["format"]] == "tracker":
+            import export_tracker
+
+            report = export_tracker.export(checkpoint, staging, arena, n_states)
+        else:
+            report = _export_fighters(payload, staging, arena, n_states, synthetic)
+        report = {k: str(v).replace(str(staging), str(out)) if isinstance(v, str) else v
+                  for k, v in report.items()}
+        if not report["parity_ok"]:
+            failed = out.with_name(out.name + ".parity-failed")
+            shutil.rmtree(failed, ignore_errors=True)
+            staging.rename(failed)
+            report["models"] = f"not installed into {out}: parity failed; the models are in {failed}"
+            report["replaced"] = []
+            return report
+        report["replaced"] = install(staging, out, replace_tracked)
+        return report
+    finally:
+        shutil.rmtree(staging, ignore_errors=True)
+
+
+def _export_fighters(payload: dict, out: Path, arena: Path | None, n_states: int, synthetic: bool) -> dict:
     from aip.character import ASSET_DIR
 
-    payload = load_payload(checkpoint)
-    if POLICY_KINDS[payload["format"]] == "tracker":
-        import export_tracker
-
-        return export_tracker.export(checkpoint, out, arena, n_states)
     policies = build_policies(payload)
     layout = arena_layout(arena or Path(ASSET_DIR) / "arena.xml", payload)
-    out.mkdir(parents=True, exist_ok=True)
-
     # 1. One graph per fighter.
     paths = []
     for p in policies:
@@ -354,23 +431,28 @@ def export(checkpoint: Path, out: Path, arena: Path | None, n_states: int, synth
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("checkpoint", type=Path)
-    ap.add_argument("-o", "--out", type=Path, required=True, help="output folder")
+    ap.add_argument("checkpoint", type=Path, help="runs/<run>/checkpoint.pt, policy.pt or policy_<iter>.pt")
+    ap.add_argument("-o", "--out", type=Path, default=None,
+                    help="output folder (default: export/ in the checkpoint's run folder)")
     ap.add_argument("--arena", type=Path, default=None, help="arena MJCF (default: the trainer's assets/arena.xml)")
     ap.add_argument("--states", type=int, default=64, help="dataset states for the parity check")
     ap.add_argument("--synthetic-states", action="store_true",
                     help="use states from a short passive rollout instead of the interaction set")
+    ap.add_argument("--replace", action="store_true",
+                    help="allow replacing files tracked by git (make ship does, with their README and evaluation)")
+    ap.add_argument("--debug", action="store_true", help="show the traceback of an error")
     args = ap.parse_args(argv)
-    try:
-        report = export(args.checkpoint, args.out, args.arena, args.states, args.synthetic_states)
-    except ExportError as e:
-        print(f"export_onnx: {e}", file=sys.stderr)
-        return 1
+    if args.states < 1:
+        ap.error(f"--states {args.states}: must be >= 1")
+    out = args.out or default_out(args.checkpoint)
+    report = export(args.checkpoint, out, args.arena, args.states, args.synthetic_states, args.replace)
+    for line in report.pop("replaced"):
+        print(line)
     for k, v in report.items():
         print(f"{k}: {v}")
     # latency is a figure to read; only a parity failure makes the export fail
-    return 0 if report["parity_ok"] else 2
+    return 0 if report["parity_ok"] else 1
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(cli.run(main, errors=(ExportError,)))

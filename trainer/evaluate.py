@@ -628,4 +628,8 @@ def main_tracker(args) -> None:
 
 
 if __name__ == "__main__":
-    main()
+    import sys
+
+    from aip import cli
+
+    sys.exit(cli.run(main))  # a mistake in the input: one line, exit 2 (--debug: the traceback)

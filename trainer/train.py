@@ -28,15 +28,53 @@ from __future__ import annotations
 
 import argparse
 import json
+import signal
 import sys
 import time
 from pathlib import Path
 
 import torch
 
+from aip import cli
 from aip.agent import AIPAgent
 from aip.config import TrainConfig, load_config, write_config
-from aip.runlog import RunLog, atomic_save, atomic_write_text, new_run_dir
+from aip.runlog import (
+    CheckpointError,
+    RunLog,
+    atomic_save,
+    atomic_write_text,
+    check_checkpoint_file,
+    load_checkpoint,
+    new_run_dir,
+    remove_stale_temporaries,
+    repair_policy,
+    save_checkpoint_pair,
+)
+
+# the figures of the closing summary, where the run's kind logs them
+SUMMARY_FIGURES = (
+    "episode/length_s",
+    "episode/fall_rate",
+    "reward/total/red",
+    "reward/total/blue",
+    "reward/total",
+    "disc/common/acc_real",
+    "disc/common/acc_fake",
+    "tracking/pose_error_cm",
+)
+
+
+class Stopped(Exception):
+    """Training stopped by a signal (SIGINT, SIGTERM) after its checkpoint was written."""
+
+    def __init__(self, signum: int, agent):
+        super().__init__(f"stopped by {signal.Signals(signum).name} at iteration {agent.iteration}")
+        self.signum = signum
+        self.agent = agent
+
+    @property
+    def exit_status(self) -> int:
+        return 128 + self.signum  # 130 for SIGINT, 143 for SIGTERM, as a shell reports them
 
 
 def parse_args(argv=None) -> argparse.Namespace:
@@ -59,6 +97,7 @@ def parse_args(argv=None) -> argparse.Namespace:
         metavar="CHECKPOINT",
         help="new run (--config) starting from the networks of another run's checkpoint.pt",
     )
+    ap.add_argument("--debug", action="store_true", help="show the traceback of an error")
     args = ap.parse_args(argv)
     if bool(args.config) == bool(args.resume):
         ap.error("give exactly one of --config or --resume")
@@ -69,22 +108,31 @@ def parse_args(argv=None) -> argparse.Namespace:
     return args
 
 
-def resolve(args: argparse.Namespace) -> tuple[TrainConfig, Path, bool]:
-    """The config and run folder, new or resumed."""
-    if args.resume:
-        run_dir = Path(args.resume)
-        if not (run_dir / "checkpoint.pt").exists():
-            raise SystemExit(f"--resume {run_dir}: no checkpoint.pt in it")
-        saved = load_config(run_dir / "config.toml")
-        cfg = load_config(run_dir / "config.toml", args.set)
-        changed = [s for s in ("sim", "env", "disc", "ppo", "tracker") if getattr(saved, s) != getattr(cfg, s)]
-        if changed:
-            raise SystemExit(
-                f"--resume: only run.* may change, but --set changed section(s) {', '.join(changed)}"
-            )
-        return cfg, run_dir, True
-    cfg = load_config(args.config, args.set)
-    return cfg, new_run_dir(cfg.run.runs_dir, cfg.run.name), False
+def resolve(args: argparse.Namespace) -> tuple[TrainConfig, Path, bool, str | None]:
+    """The config, run folder, whether it resumes from a checkpoint, and --init-from. A run
+    folder without a checkpoint (stopped before its first iteration ended) starts again in the
+    same folder, from its config.toml (and the --init-from its run.json names)."""
+    if not args.resume:
+        cfg = load_config(args.config, args.set)
+        if args.init_from:
+            check_checkpoint_file(args.init_from)
+        return cfg, new_run_dir(cfg.run.runs_dir, cfg.run.name), False, args.init_from
+    run_dir = Path(args.resume)
+    if not (run_dir / "config.toml").is_file():
+        raise cli.UserError(f"--resume {run_dir}: not a run folder (no config.toml in it)")
+    saved = load_config(run_dir / "config.toml")
+    cfg = load_config(run_dir / "config.toml", args.set)
+    changed = [s for s in ("sim", "env", "disc", "ppo", "tracker") if getattr(saved, s) != getattr(cfg, s)]
+    if changed:
+        raise cli.UserError(
+            f"--resume: only run.* may change, but --set changed section(s) {', '.join(changed)}"
+        )
+    if (run_dir / "checkpoint.pt").exists():
+        return cfg, run_dir, True, None
+    info = json.loads((run_dir / "run.json").read_text()) if (run_dir / "run.json").is_file() else {}
+    init_from = info.get("init_from", {}).get("checkpoint")
+    print(f"{run_dir} has no checkpoint yet: starting it again from iteration 0", flush=True)
+    return cfg, run_dir, False, init_from
 
 
 def make_agent(cfg: TrainConfig):
@@ -97,23 +145,98 @@ def make_agent(cfg: TrainConfig):
 
 
 def save_checkpoint(agent, run_dir: Path) -> None:
-    state = agent.state_dict()
-    atomic_save(state["policy"], run_dir / "policy.pt")
-    atomic_save(state, run_dir / "checkpoint.pt")
+    """checkpoint.pt, then policy.pt: one consistent pair (runlog.save_checkpoint_pair)."""
+    save_checkpoint_pair(agent.state_dict(), run_dir)
+
+
+class _SignalStop:
+    """While active, SIGINT and SIGTERM ask the training loop to stop after the iteration under
+    way (it then writes its checkpoint); a second SIGINT stops at once without saving."""
+
+    def __init__(self):
+        self.signum: int | None = None
+        self._previous = {}
+
+    def _handle(self, signum, _frame):
+        if self.signum is not None and signum == signal.SIGINT:
+            raise KeyboardInterrupt
+        self.signum = signum
+        print(
+            f"\n{signal.Signals(signum).name}: stopping after this iteration and saving the "
+            "checkpoint (Ctrl-C again: quit without saving)",
+            file=sys.stderr,
+            flush=True,
+        )
+
+    def __enter__(self):
+        for s in (signal.SIGINT, signal.SIGTERM):
+            self._previous[s] = signal.signal(s, self._handle)
+        return self
+
+    def __exit__(self, *exc):
+        for s, handler in self._previous.items():
+            signal.signal(s, handler)
 
 
 def train(
     cfg: TrainConfig, run_dir: Path, resume: bool, init_from: str | None = None
 ) -> AIPAgent:
-    """Train (or resume) to cfg.run.iterations; returns the agent (an AIPAgent or TrackerAgent)."""
+    """Train (or resume) to cfg.run.iterations; returns the agent (an AIPAgent or TrackerAgent).
+    A checkpoint is written after the first iteration, every run.checkpoint_every_iters and at
+    the end; SIGINT or SIGTERM (from the start on) writes one and raises Stopped."""
+    with _SignalStop() as stop:
+        agent, start = _prepare(cfg, run_dir, resume, init_from)
+        log = RunLog(run_dir, cfg.run.iterations, agent.iteration, cfg.run.progress_bar)
+        if not cfg.run.progress_bar:
+            print(f"run {run_dir} from iteration {agent.iteration} to {cfg.run.iterations}", flush=True)
+        metrics: dict = {}
+        saved_at = agent.iteration if resume else None
+        try:
+            while agent.iteration < cfg.run.iterations and stop.signum is None:
+                metrics = agent.train_iteration()
+                it = agent.iteration
+                log.log(it, agent.env_steps, metrics, write_tb=it % cfg.run.log_every_iters == 0)
+                if it == 1 or it % cfg.run.checkpoint_every_iters == 0 or it == cfg.run.iterations:
+                    save_checkpoint(agent, run_dir)
+                    saved_at = it
+                if cfg.run.snapshot_every_iters and it % cfg.run.snapshot_every_iters == 0:
+                    atomic_save(agent.policy_payload(), run_dir / f"policy_{it:06d}.pt")
+            if stop.signum is not None and saved_at != agent.iteration:
+                save_checkpoint(agent, run_dir)
+        finally:
+            log.close()
+    print_summary(agent, run_dir, *start, metrics, stop.signum)
+    if stop.signum is not None:
+        raise Stopped(stop.signum, agent)
+    return agent
+
+
+def _prepare(cfg: TrainConfig, run_dir: Path, resume: bool, init_from: str | None):
+    """The agent, loaded from the checkpoint or started (from --init-from, or the warm start),
+    with the run folder's config.toml and run.json written; and (iteration, env steps, time) at
+    the start of this session."""
+    started = time.time()
     torch.set_num_threads(cfg.run.torch_threads)
+    for stale in remove_stale_temporaries(run_dir):
+        print(f"removed {stale} (left by a save that did not finish)", flush=True)
+    info_path = run_dir / "run.json"
+    if not resume:  # written first, so that a run stopped before its first checkpoint can restart
+        write_config(cfg, run_dir / "config.toml")
+        stub = {"run_id": run_dir.name, "config_hash": cfg.hash(), "command": sys.argv}
+        if init_from:
+            stub["init_from"] = {"checkpoint": str(init_from)}
+        atomic_write_text(json.dumps(stub, indent=2) + "\n", info_path)
     agent = make_agent(cfg)
     agent.run_id = run_dir.name
-    info_path = run_dir / "run.json"
     if resume:
-        agent.load_state_dict(
-            torch.load(run_dir / "checkpoint.pt", map_location="cpu", weights_only=False)
-        )
+        state = load_checkpoint(run_dir / "checkpoint.pt")
+        try:
+            agent.load_state_dict(state)
+        except (ValueError, KeyError) as e:
+            raise CheckpointError(f"checkpoint {run_dir / 'checkpoint.pt'}: does not fit this run ({e})") from e
+        if repair_policy(run_dir, state):
+            print(f"policy.pt rewritten from checkpoint.pt (iteration {agent.iteration})", flush=True)
+        del state
         info = json.loads(info_path.read_text())
         info.setdefault("resumed_at", []).append(
             {"time": time.strftime("%Y-%m-%dT%H:%M:%S"), "iteration": agent.iteration}
@@ -132,8 +255,11 @@ def train(
             "command": sys.argv,
         }
         if init_from:
-            source = torch.load(init_from, map_location="cpu", weights_only=False)
-            info["init_from"] = {"checkpoint": str(init_from), **agent.load_weights(source)}
+            source = load_checkpoint(init_from)
+            try:
+                info["init_from"] = {"checkpoint": str(init_from), **agent.load_weights(source)}
+            except (ValueError, KeyError) as e:
+                raise CheckpointError(f"--init-from {init_from}: {e}") from e
             del source
             print(
                 f"networks from {init_from} (run {info['init_from']['run_id']}, "
@@ -146,30 +272,44 @@ def train(
             print(f"  final loss {info['bc_pretrain']}", flush=True)
     write_config(cfg, run_dir / "config.toml")
     atomic_write_text(json.dumps(info, indent=2) + "\n", info_path)
-
-    log = RunLog(run_dir, cfg.run.iterations, agent.iteration, cfg.run.progress_bar)
-    if not cfg.run.progress_bar:
-        print(f"run {run_dir} from iteration {agent.iteration} to {cfg.run.iterations}", flush=True)
-    try:
-        while agent.iteration < cfg.run.iterations:
-            metrics = agent.train_iteration()
-            it = agent.iteration
-            log.log(it, agent.env_steps, metrics, write_tb=it % cfg.run.log_every_iters == 0)
-            if it % cfg.run.checkpoint_every_iters == 0 or it == cfg.run.iterations:
-                save_checkpoint(agent, run_dir)
-            if cfg.run.snapshot_every_iters and it % cfg.run.snapshot_every_iters == 0:
-                atomic_save(agent.policy_payload(), run_dir / f"policy_{it:06d}.pt")
-    finally:
-        log.close()
-    return agent
+    return agent, (agent.iteration, agent.env_steps, started)
 
 
-def main(argv=None) -> None:
+def print_summary(agent, run_dir: Path, start_iter: int, start_steps: int, started: float,
+                  metrics: dict, signum: int | None) -> None:
+    """What the session did, its last figures and the command to run next."""
+    wall_s = time.time() - started
+    steps = agent.env_steps - start_steps
+    how = f"stopped by {signal.Signals(signum).name}" if signum else "finished"
+    print(
+        f"training {how}: iterations {start_iter} -> {agent.iteration}, {steps:,} env steps "
+        f"({agent.env_steps:,} in all) in {wall_s / 60:.1f} min ({steps / max(wall_s, 1e-9):,.0f} env-steps/s)",
+        flush=True,
+    )
+    shown = [f"{k} {metrics[k]:.3g}" for k in SUMMARY_FIGURES if isinstance(metrics.get(k), (int, float))]
+    if shown:
+        print("last iteration: " + ", ".join(shown))
+    print(f"checkpoint: {run_dir / 'checkpoint.pt'} (iteration {agent.iteration}; policy.pt beside it)")
+    if signum or agent.iteration < agent.cfg.run.iterations:
+        print(f"resume with: make train ARGS=\"--resume {run_dir}\"")
+    else:
+        print(f"resume for more: make train ARGS=\"--resume {run_dir} --set run.iterations=N\"")
+    print(f"export next:  make export CHECKPOINT={run_dir / 'checkpoint.pt'}   (ONNX into {run_dir / 'export'})")
+    if agent.cfg.run.kind == "aip":
+        print(f"evaluate:     .venv/bin/python trainer/evaluate.py {run_dir}")
+        print(f"ship to the demo: make ship CHECKPOINT={run_dir / 'checkpoint.pt'}")
+
+
+def main(argv=None) -> int:
     args = parse_args(argv)
-    cfg, run_dir, resume = resolve(args)
+    cfg, run_dir, resume, init_from = resolve(args)
     print(f"run dir: {run_dir}", flush=True)
-    train(cfg, run_dir, resume, args.init_from)
+    try:
+        train(cfg, run_dir, resume, init_from)
+    except Stopped as e:
+        return e.exit_status
+    return 0
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(cli.run(main))

@@ -16,6 +16,7 @@ import pytest
 import torch
 
 from aip import features as feat
+from aip.cli import UserError
 from aip.config import load_config
 from aip.env import observations
 from aip.networks import Actor
@@ -167,7 +168,7 @@ def test_resume_refuses_changed_method(tmp_path):
     run_dir = tmp_path / "one"
     run_dir.mkdir()
     train.train(load_config(SMOKE, over), run_dir, resume=False)
-    with pytest.raises(SystemExit, match="only run"):
+    with pytest.raises(UserError, match="only run"):
         train.main(["--resume", str(run_dir), "--set", "ppo.gamma=0.5"])
 
 

@@ -6,27 +6,102 @@ import json
 import math
 import os
 import time
+import zipfile
 from pathlib import Path
 
 import torch
 
 
+class CheckpointError(ValueError):
+    """A checkpoint or policy file that is missing, truncated or not what it should be."""
+
+
 def atomic_save(obj, path: str | Path) -> None:
-    """torch.save to a temporary file beside `path`, then os.replace: never a half-written file."""
+    """torch.save to a temporary file beside `path`, then os.replace: never a half-written file
+    (and no temporary left behind when the save fails)."""
     path = Path(path)
     tmp = path.with_name(path.name + ".tmp")
-    with open(tmp, "wb") as f:
-        torch.save(obj, f)
-        f.flush()
-        os.fsync(f.fileno())
-    os.replace(tmp, path)
+    try:
+        with open(tmp, "wb") as f:
+            torch.save(obj, f)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
 
 
 def atomic_write_text(text: str, path: str | Path) -> None:
     path = Path(path)
     tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(text)
-    os.replace(tmp, path)
+    try:
+        tmp.write_text(text)
+        os.replace(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+
+
+def remove_stale_temporaries(run_dir: str | Path) -> list[Path]:
+    """Delete the `*.tmp` files a killed save left in a run folder; returns them."""
+    stale = sorted(Path(run_dir).glob("*.tmp"))
+    for path in stale:
+        path.unlink(missing_ok=True)
+    return stale
+
+
+def check_checkpoint_file(path: str | Path, what: str = "checkpoint") -> None:
+    """CheckpointError, naming the file, if it is missing, empty or a truncated torch archive
+    (without reading it whole)."""
+    path = Path(path)
+    if not path.is_file():
+        raise CheckpointError(f"{what} {path}: no such file")
+    size = path.stat().st_size
+    if size == 0:
+        raise CheckpointError(f"{what} {path}: empty file (0 bytes; a copy or save that did not finish?)")
+    with open(path, "rb") as f:
+        magic = f.read(4)
+    if magic[:2] == b"PK" and not zipfile.is_zipfile(path):
+        raise CheckpointError(
+            f"{what} {path}: truncated ({size} bytes, the end of the torch archive is missing)"
+        )
+
+
+def load_checkpoint(path: str | Path, what: str = "checkpoint") -> dict:
+    """torch.load of a checkpoint or policy file, with a missing, empty, truncated or foreign
+    file reported as CheckpointError naming the file and what is wrong with it."""
+    check_checkpoint_file(path, what)
+    try:
+        state = torch.load(path, map_location="cpu", weights_only=False)
+    except Exception as e:  # torch reports damage as RuntimeError, EOFError, UnpicklingError...
+        reason = str(e).split(". ")[0] or type(e).__name__
+        raise CheckpointError(f"{what} {path}: not a readable torch file ({reason})") from e
+    if not isinstance(state, dict):
+        raise CheckpointError(f"{what} {path}: holds a {type(state).__name__}, not a checkpoint dict")
+    return state
+
+
+def save_checkpoint_pair(state: dict, run_dir: str | Path) -> None:
+    """checkpoint.pt, then policy.pt from the same state: the pair always records one iteration
+    (a kill between the two leaves policy.pt one checkpoint behind, which `repair_policy` mends)."""
+    run_dir = Path(run_dir)
+    atomic_save(state, run_dir / "checkpoint.pt")
+    atomic_save(state["policy"], run_dir / "policy.pt")
+
+
+def repair_policy(run_dir: str | Path, state: dict) -> bool:
+    """Rewrite policy.pt from the checkpoint's state when it is missing or records another
+    iteration than the checkpoint; True if it did."""
+    path = Path(run_dir) / "policy.pt"
+    try:
+        policy = load_checkpoint(path, "policy")
+        if policy.get("iteration") == state["policy"].get("iteration"):
+            return False
+    except CheckpointError:
+        pass
+    atomic_save(state["policy"], path)
+    return True
 
 
 def new_run_dir(runs_dir: str | Path, name: str) -> Path:
