@@ -2,14 +2,18 @@
 #   make demo    set up, build, run the Godot demo (no display: record watch and spar videos
 #                + screenshots)
 #   make test    set up, build, run every test (Python, C++ core, headless Godot)
-#   make setup | build | bench | data | train | export | assets | lint | clean
+#   make setup | build | bench | data | train | export | ship | assets | lint | clean
+#   make train [CONFIG=trainer/configs/<name>.toml] [ARGS="--set key=value --init-from ..."]
+#   make train ARGS="--resume runs/<run>"          (CONFIG is not passed with --resume)
+#   make export CHECKPOINT=runs/<run>/checkpoint.pt [ARGS="-o DIR"]   (default: runs/<run>/export/)
+#   make ship CHECKPOINT=runs/<run>/checkpoint.pt   (replaces demo_project/policies' fighter pair)
 SHELL := /bin/bash
 PY := .venv/bin/python
 TARGET ?= template_debug
 CONFIG ?= trainer/configs/shadowbox.toml
 JOBS ?= 2
 
-.PHONY: demo test setup setup-pictures build bench data train export lint clean assets puppet
+.PHONY: demo test setup setup-pictures build bench data train export ship lint clean assets puppet
 
 setup:
 	@tools/setup.sh
@@ -44,10 +48,17 @@ data: setup
 	@$(PY) -m aip.motion build
 
 train: setup
-	@$(PY) trainer/train.py --config $(CONFIG)
+	@$(PY) trainer/train.py $(if $(findstring --resume,$(ARGS)),,--config $(CONFIG)) $(ARGS)
 
 export: setup
-	@$(PY) export/export_onnx.py $(CHECKPOINT) -o demo_project/policies
+	@test -n "$(CHECKPOINT)" || { echo "make export: give CHECKPOINT=runs/<run>/checkpoint.pt" >&2; exit 2; }
+	@$(PY) export/export_onnx.py $(CHECKPOINT) $(ARGS)
+
+# Replaces the shipped watch-mode pair (demo_project/policies/{red,blue}.onnx, parity/,
+# evaluation.json, README.md) with a run's snapshot, exported, checked and evaluated.
+ship: setup
+	@test -n "$(CHECKPOINT)" || { echo "make ship: give CHECKPOINT=runs/<run>/checkpoint.pt" >&2; exit 2; }
+	@$(PY) export/ship.py $(CHECKPOINT) $(ARGS)
 
 # Regenerates the MJCF from aip.character and ships the arena with the Godot addon.
 assets: setup
