@@ -8,7 +8,7 @@ Writes
     DIR/parity/tracker_rollout.txt   2 s closed loop: both boxers tracking the stand keyframe's
                                      pose from it, on ONNX Runtime; body positions per step
 
-The graph holds the trainer's own functions (aip.tracker.features.tracker_observation, the
+The graph is the trainer's own `aip.tracker.policy.TrackerPolicy` (tracker_observation, the
 observation normaliser, the actor's mean, residual_to_ctrl). Inputs `self_qpos` [1, 35],
 `self_qvel` [1, 34], `self_xpos` [1, B, 3] and `ref_qpos` [1, R, 35] (the reference at
 `aip/ref_offsets` policy steps ahead, world frame); output `ctrl` [1, A]. Metadata `aip/kind`
@@ -22,39 +22,15 @@ from pathlib import Path
 import mujoco
 import numpy as np
 import torch
-from torch import nn
 
 import export_onnx as ex
-from aip.features import FeatureSpec, RawState
-from aip.networks import Actor
-from aip.tracker.features import TrackerSpec, residual_to_ctrl, tracker_observation
+from aip.tracker.policy import TrackerPolicy, from_payload
 
 INPUTS = ("self_qpos", "self_qvel", "self_xpos", "ref_qpos")
 
 
-class TrackerToCtrl(nn.Module):
-    """Raw state of a fighter and its reference frames -> ctrl of its actuators (batch first)."""
-
-    def __init__(self, spec: FeatureSpec, tspec: TrackerSpec, actor: Actor, ctrl_low, ctrl_high):
-        super().__init__()
-        self.spec, self.tspec, self.actor = spec, tspec, actor
-        self.register_buffer("ctrl_low", torch.as_tensor(ctrl_low, dtype=torch.float32))
-        self.register_buffer("ctrl_high", torch.as_tensor(ctrl_high, dtype=torch.float32))
-
-    def forward(self, self_qpos, self_qvel, self_xpos, ref_qpos):
-        me = RawState(self_qpos, self_qvel, self_xpos)
-        action = self.actor(tracker_observation(self.spec, me, ref_qpos))
-        return residual_to_ctrl(action, ref_qpos[:, 0], self.tspec.residual_scale_rad, self.ctrl_low, self.ctrl_high)
-
-
-def build(payload: dict) -> TrackerToCtrl:
-    s, t = payload["feature_spec"], payload["tracker_spec"]
-    spec = FeatureSpec(s["num_joints"], s["num_bodies"], tuple(s["key_body_ids"]))
-    tspec = TrackerSpec(tuple(t["ref_offsets"]), float(t["residual_scale_rad"]))
-    actor = Actor(payload["obs_size"], payload["act_size"], list(payload["actor_hidden"]), action_std=1.0)
-    actor.load_state_dict(payload["actor"])
-    module = TrackerToCtrl(spec, tspec, actor.eval(), np.array(payload["ctrl_low"]), np.array(payload["ctrl_high"]))
-    return module.eval()
+def build(payload: dict) -> TrackerPolicy:
+    return from_payload(payload)
 
 
 def metadata(payload: dict) -> dict[str, str]:

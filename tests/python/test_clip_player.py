@@ -61,7 +61,7 @@ def play(clips):
     player = ClipPlayer(clips, clips[0].frames.shape[1])
     q0 = start_pose(clips)
     player.reset(q0)
-    lines = [f"aip-clip-player-script 1 {DT!r} {STEPS}", "reset " + " ".join(f"{v!r}" for v in q0)]
+    lines = [f"aip-clip-player-script 1 {DT!r} {STEPS}", "reset " + " ".join(repr(float(v)) for v in q0)]
     poses, peeks = [], []
     events = {}
     for at, kind, value in EVENTS:

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import os
-import re
 import subprocess
 from pathlib import Path
 
@@ -62,9 +61,6 @@ def test_core_tracker(tmp_path):
 def test_core_clip_player_parity(tmp_path):
     """aip::Puppet replays the Python clip player's script (tests/python/test_clip_player.py) pose for pose."""
     write_clip_player_fixture(tmp_path)
-    # The script's reset line holds numpy reprs ("np.float64(0.3)"); the C++ reader takes numbers.
-    script = tmp_path / "clip_player_script.txt"
-    script.write_text(re.sub(r"np\.float64\(([^()]*)\)", r"\1", script.read_text()))
     proc = subprocess.run([str(core_tests_binary()), "--gtest_filter=ClipPlayerParity.*"], capture_output=True, text=True,
                           timeout=300, env=dict(os.environ, AIP_CLIP_PLAYER_DIR=str(tmp_path), AIP_PUPPET_CLIPS=str(CLIPS)))
     print(proc.stdout[-3000:])

@@ -306,6 +306,13 @@ class ArenaEnv:
         self.rng = np.random.default_rng(cfg.run.seed)
         self.steps = np.zeros(self.num_envs, dtype=np.int64)
         self.sim_failures = 0
+        # partners on the runtime's tracked drive (aip.tracked_partner), if asked for
+        self.tracked = None
+        if cfg.env.partner_drive == "tracked" and cfg.env.partner_frac > 0:
+            from aip.tracked_partner import TrackedPartners
+
+            e = cfg.env
+            self.tracked = TrackedPartners(self, e.partner_tracker, e.partner_clips, e.partner_players)
         # whether each fighter's glove was landing in the copy's last step (hit onsets)
         self.landing = np.zeros((self.num_envs, self.num_fighters), dtype=bool)
 
@@ -442,6 +449,8 @@ class ArenaEnv:
         self.batch.forward(ids, stage=STAGE)
         self.steps[ids] = 0
         self.landing[ids] = False
+        if self.tracked is not None:
+            self.tracked.start(ids, self.rng)
 
     def _draw_partners(self, ids: np.ndarray, qpos: np.ndarray) -> None:
         """Whether each fresh episode of copies ids has a partner, and which fighter it is."""
@@ -456,7 +465,7 @@ class ArenaEnv:
         held = who >= 0
         self.partner_pose[ids[held]] = qpos[held, who[held]]
         self.partner_frame[ids] = -1
-        if self._partners_play_clips:
+        if self._partners_play_clips and self.tracked is None:
             self._start_partner_clips(ids[held])
 
     def _start_partner_clips(self, c: np.ndarray) -> None:
@@ -492,13 +501,18 @@ class ArenaEnv:
         self.partner[:] = fighter
         self.partner_pose[:] = self.qpos[:, self._qpos_idx[fighter]]
         self.partner_frame[:] = -1
-        if self._partners_play_clips:
+        if self.tracked is not None:
+            self.tracked.start(np.arange(self.num_envs), self.rng)
+        elif self._partners_play_clips:
             self._start_partner_clips(np.arange(self.num_envs))
 
     def _drive_partners(self, ids: np.ndarray) -> None:
         """Write the partners' actuator targets and applied forces for the coming step."""
         who = self.partner[ids]
         if (who < 0).all():
+            return
+        if self.tracked is not None:
+            self.tracked.write_ctrl(ids)
             return
         dt = self.cfg.derived.policy_dt_s
         for f in range(self.num_fighters):
@@ -723,9 +737,12 @@ class ArenaEnv:
     def _physics(self, ids: np.ndarray) -> np.ndarray:
         """Step copies ids (runs on the worker thread); the ids whose simulation raised."""
         try:
-            self.batch.step(
-                ids=ids if len(ids) < self.num_envs else None, nstep=self.substeps, stage=STAGE
-            )
+            if self.tracked is not None and (self.partner[ids] >= 0).any():
+                self.tracked.physics(ids, STAGE)
+            else:
+                self.batch.step(
+                    ids=ids if len(ids) < self.num_envs else None, nstep=self.substeps, stage=STAGE
+                )
         except mujoco.batch.SimulationError as err:
             return np.asarray(err.ids)
         return np.zeros(0, dtype=int)
@@ -805,6 +822,7 @@ class ArenaEnv:
             "partner_place": self.partner_place.copy(),
             "rng": self.rng.bit_generator.state,
             "sim_failures": self.sim_failures,
+            "tracked": self.tracked.state_dict() if self.tracked is not None else None,
         }
 
     def load_state_dict(self, state: dict) -> None:
@@ -824,6 +842,8 @@ class ArenaEnv:
         self.partner_place[:] = state.get("partner_place", 0.0)
         self.rng.bit_generator.state = state["rng"]
         self.sim_failures = state["sim_failures"]
+        if self.tracked is not None and state.get("tracked") is not None:
+            self.tracked.load_state_dict(state["tracked"])
 
 
 @dataclass
