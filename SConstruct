@@ -6,7 +6,7 @@
 #   libaip.linux.<target>.x86_64.so   the extension (rpath $ORIGIN)
 #   libmujoco.so.4.0.1, libonnxruntime.so.1   the native libraries it loads, copied beside it
 # and build/<target>/:
-#   libaip_core.a      the plain C++ core (MuJoCo world, ONNX models, puppet, arena; no Godot headers)
+#   libaip_core.a      the plain C++ core (MuJoCo world, ONNX models, puppet, command players, arena; no Godot headers)
 #   core_tests         GoogleTest executable for the core (tests=yes, the default)
 #   runtime_bench      per-tick cost of physics and policies (make bench)
 #   spar_bench         the red AI against the scripted puppet, per puppet drive (make bench)
@@ -107,7 +107,7 @@ if env["compiledb"]:
 # --- the core: plain C++ ---------------------------------------------------------------------
 core_env = env.Clone()
 core_sources = ["mujoco_world.cpp", "onnx_model.cpp", "sha256.cpp", "exported_model.cpp", "policy.cpp", "tracker.cpp",
-                "puppet.cpp", "arena.cpp"]
+                "puppet.cpp", "command_player.cpp", "arena.cpp"]
 core_objs = [core_env.SharedObject(os.path.join(build, "core", s.replace(".cpp", ".os")), "#godot_plugin/src/core/" + s)
              for s in core_sources]
 core_lib = core_env.StaticLibrary(os.path.join(build, "aip_core"), core_objs)

@@ -7,7 +7,7 @@
 // (physical, tracked), how far the puppet's body trails its clip.
 //
 //   spar_bench ARENA_XML POLICY_DIR PUPPET_CLIPS [SECONDS] [SEEDS] [--assist S,S,...] [--spar-red ONNX]
-//              [--tracker ONNX] [--script FILE] [--player random:SEED]
+//              [--tracker ONNX] [--script FILE] [--player random:SEED|pressing]
 //
 // --assist repeats the spar cases (not watch mode) with the red AI's balance assist at each
 // strength S (Arena::set_balance_assist); the demo's spar mode uses one of them. --spar-red
@@ -26,7 +26,10 @@
 //                                     first policy step whose ctrl differs)
 // --script FILE replaces the autoplay script: one entry a line, `<command> <hold_s> <next_s>`
 // (steps repeat while held; a punch is one tap), '#' starts a comment. --player random:SEED plays
-// entries drawn at random (seeded) from the clip library's commands instead.
+// entries drawn at random (seeded) from the clip library's commands instead, and --player pressing
+// the pressing player (core/command_player.h: walks in to 1.1 m, throws jab jab cross hook, steps
+// back for 0.6 s, and again; alone, it measures its distance to where the AI stood at the start).
+// The players and auto-face are the core's (core/command_player.h), as the trainer's partners'.
 //
 // POLICY_DIR holds red.onnx and blue.onnx. A knockdown (a fall, the training's rule) resets the
 // bout, as the demo does after its count. Bouts start from the stand keyframe with joint-velocity
@@ -35,88 +38,20 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
-#include <fstream>
 #include <memory>
 #include <random>
-#include <sstream>
 #include <string>
 #include <vector>
 
 #include "core/arena.h"
+#include "core/command_player.h"
 #include "core/policy.h"
 #include "core/puppet.h"
 #include "core/tracker.h"
 
 namespace {
 
-struct Entry {
-  std::string command;
-  double hold_s;  // a step is repeated while held; 0: one tap
-  double next_s;  // until the next entry starts
-};
-using Script = std::vector<Entry>;
-
-// The demo's autoplay script (demo_project/scenes/autoplay.gd), as puppet commands.
-const Script kAutoplay = {
-    {"step_forward", 0.7, 0.8}, {"jab", 0, 0.5},         {"cross", 0, 0.8}, {"step_back", 0.5, 0.6},
-    {"hook", 0, 0.9},           {"step_left", 0.6, 0.7}, {"jab", 0, 0.45},  {"jab", 0, 0.7},
-    {"dodge", 0, 0.9},          {"step_right", 0.6, 0.7}, {"step_forward", 0.4, 0.5}, {"cross", 0, 1.0},
-};
-
-bool is_strike(const std::string& p_command) {
-  return p_command == "jab" || p_command == "cross" || p_command == "hook" || p_command == "dodge";
-}
-
-// A script file: `<command> <hold_s> <next_s>` per line, '#' comments; empty and r_error
-// ("file:line: ...") on bad input.
-Script load_script(const std::string& p_path, const std::vector<std::string>& p_commands, std::string* r_error) {
-  std::ifstream in(p_path);
-  if (!in) {
-    *r_error = p_path + ": cannot open the script";
-    return {};
-  }
-  Script out;
-  std::string line;
-  for (int line_no = 1; std::getline(in, line); ++line_no) {
-    line = line.substr(0, line.find('#'));
-    std::istringstream row(line);
-    Entry e;
-    if (!(row >> e.command)) continue;
-    std::string rest;
-    if (!(row >> e.hold_s >> e.next_s) || (row >> rest) || e.hold_s < 0 || e.next_s <= 0) {
-      *r_error = p_path + ":" + std::to_string(line_no) + ": expected '<command> <hold_s >= 0> <next_s > 0>', found '" + line + "'";
-      return {};
-    }
-    if (std::find(p_commands.begin(), p_commands.end(), e.command) == p_commands.end()) {
-      std::string known;
-      for (const std::string& c : p_commands) known += (known.empty() ? "" : ", ") + c;
-      *r_error = p_path + ":" + std::to_string(line_no) + ": unknown command '" + e.command + "'; the clips know: " + known;
-      return {};
-    }
-    out.push_back(e);
-  }
-  if (out.empty()) *r_error = p_path + ": no entries";
-  return out;
-}
-
-// p_count entries drawn from p_commands: steps held 0.3-0.8 s, punches tapped, 0.4-1.0 s apart.
-Script random_script(const std::vector<std::string>& p_commands, unsigned p_seed, int p_count) {
-  std::mt19937 rng(p_seed);
-  std::uniform_int_distribution<size_t> pick(0, p_commands.size() - 1);
-  std::uniform_real_distribution<double> hold(0.3, 0.8), next(0.4, 1.0);
-  Script out;
-  for (int i = 0; i < p_count; ++i) {
-    const std::string& c = p_commands[pick(rng)];
-    const double h = is_strike(c) ? 0.0 : hold(rng);
-    out.push_back({c, h, std::max(h + 0.1, next(rng))});
-  }
-  return out;
-}
-
-double heading(const double* p_quat) {
-  const double w = p_quat[0], x = p_quat[1], y = p_quat[2], z = p_quat[3];
-  return std::atan2(2 * (x * y + w * z), 1 - 2 * (y * y + z * z));
-}
+using aip::Script;
 
 // A knockdown this soon after a hit taken is counted as the hit's.
 constexpr double kAfterHitS = 1.0;
@@ -144,43 +79,19 @@ void new_bout(aip::Arena& p_arena, std::mt19937* p_rng) {
     for (int i : p_arena.layout(f).qvel_index) d->qvel[i] += noise(*p_rng);
 }
 
-// The player's input, as PlayerInput turns it into commands: the script's entries one after
-// another (a punch tapped, a step held and repeated), and auto-face toward a point.
-struct Player {
-  const Script* script = nullptr;
-  size_t index = 0;
-  double next = 0.5, release = -1;
-  std::string held;
-
-  void play(aip::Puppet& p_puppet, double p_t, double p_tick_s) {
-    std::string error;
-    if (p_t >= release) held.clear();
-    if (p_t >= next) {
-      const Entry& e = (*script)[index];
-      index = (index + 1) % script->size();
-      if (is_strike(e.command)) {
-        p_puppet.command(e.command, &error);
-      } else {
-        held = e.command;
-      }
-      release = p_t + std::max(e.hold_s, p_tick_s * 0.5);
-      next = p_t + e.next_s;
-    }
-    if (!held.empty() && !is_strike(p_puppet.current_command()) && p_puppet.current_command() != held)
-      p_puppet.command(held, &error);
-  }
-  // Turns the puppet toward p_xy from the root pose p_root (qpos: pos, quat).
-  static void face(aip::Puppet& p_puppet, const double* p_root, const double* p_xy) {
-    const double wanted = std::atan2(p_xy[1] - p_root[1], p_xy[0] - p_root[0]);
-    const double err = std::remainder(wanted - heading(p_root + 3), 2 * M_PI);
-    p_puppet.turn_rate = std::clamp(err * 3.0, -2.5, 2.5);
+// The player at the controls: the script (or the pressing player) and auto-face (core/command_player.h).
+struct PlayerKind {
+  const Script* script = nullptr;  // null: the pressing player
+  std::unique_ptr<aip::CommandPlayer> make(int p_seed) const {
+    if (!script) return std::make_unique<aip::PressingPlayer>(1.1, size_t(p_seed));
+    return std::make_unique<aip::ScriptPlayer>(*script, size_t(p_seed) % script->size());
   }
 };
 
 constexpr int kSubsteps = 2;  // a 60 Hz game tick of 120 Hz physics
 
 // One bout sequence of p_seconds.
-void spar(aip::Arena& p_arena, Opponent p_opponent, aip::PuppetDrive p_drive, const Script& p_script, double p_seconds,
+void spar(aip::Arena& p_arena, Opponent p_opponent, aip::PuppetDrive p_drive, const PlayerKind& p_player, double p_seconds,
           int p_seed, Figures* r_out) {
   std::string error;
   const int puppet = 1, ai = 0;
@@ -195,14 +106,14 @@ void spar(aip::Arena& p_arena, Opponent p_opponent, aip::PuppetDrive p_drive, co
   const auto& Lp = p_arena.layout(puppet);
   const auto& La = p_arena.layout(ai);
   const double tick_s = kSubsteps * p_arena.world().timestep();
-  Player player;
-  player.script = &p_script;
-  player.index = size_t(p_seed) % p_script.size();
+  std::unique_ptr<aip::CommandPlayer> player = p_player.make(p_seed);
   double t = 0;
   double last_hit_taken[2] = {-1e9, -1e9};
   while (t < p_seconds) {
-    if (scripted) player.play(P, t, tick_s);
-    Player::face(P, d->qpos + Lp.qpos_index[0], d->qpos + La.qpos_index[0]);
+    const double* me = d->qpos + Lp.qpos_index[0];
+    const double* opp = d->qpos + La.qpos_index[0];
+    if (scripted) player->play(P, t, tick_s, std::hypot(opp[0] - me[0], opp[1] - me[1]));
+    aip::face(P, me, opp);
 
     p_arena.tick(kSubsteps, &error);
     t += tick_s;
@@ -247,8 +158,9 @@ struct PlayerFigures {
   int falls = 0;
 };
 
-// Blue alone under the script for p_seconds; a fall is a knockdown and starts a new bout.
-void player_alone(aip::Arena& p_arena, const Script& p_script, double p_seconds, int p_seed, PlayerFigures* r_out) {
+// Blue alone under the script for p_seconds; a fall is a knockdown and starts a new bout. The
+// pressing player measures its distance to where the AI stood at the bout's start, as auto-face aims.
+void player_alone(aip::Arena& p_arena, const PlayerKind& p_player, double p_seconds, int p_seed, PlayerFigures* r_out) {
   std::string error;
   const int puppet = 1;
   p_arena.set_puppet_drive(puppet, aip::PuppetDrive::kTracked, &error);
@@ -262,13 +174,12 @@ void player_alone(aip::Arena& p_arena, const Script& p_script, double p_seconds,
   aip::Puppet& P = *p_arena.puppet(puppet);
   const auto& Lp = p_arena.layout(puppet);
   const double tick_s = kSubsteps * p_arena.world().timestep();
-  Player player;
-  player.script = &p_script;
-  player.index = size_t(p_seed) % p_script.size();
+  std::unique_ptr<aip::CommandPlayer> player = p_player.make(p_seed);
   double t = 0;
   while (t < p_seconds) {
-    player.play(P, t, tick_s);
-    Player::face(P, d->qpos + Lp.qpos_index[0], face_xy);
+    const double* me = d->qpos + Lp.qpos_index[0];
+    player->play(P, t, tick_s, std::hypot(face_xy[0] - me[0], face_xy[1] - me[1]));
+    aip::face(P, me, face_xy);
     p_arena.tick(kSubsteps, &error);
     t += tick_s;
     if (p_arena.fallen(puppet)) {
@@ -383,7 +294,7 @@ int main(int argc, char** argv) {
   if (args.size() < 3) {
     std::fprintf(stderr,
                  "usage: %s ARENA_XML POLICY_DIR PUPPET_CLIPS [SECONDS] [SEEDS] [--assist S,S,...] [--spar-red ONNX]\n"
-                 "       [--tracker ONNX] [--script FILE] [--player random:SEED]\n",
+                 "       [--tracker ONNX] [--script FILE] [--player random:SEED|pressing]\n",
                  argv[0]);
     return 2;
   }
@@ -418,24 +329,31 @@ int main(int argc, char** argv) {
     }
     arena->set_tracker(1, std::move(tracker));
   }
-  // The player's script: the autoplay one, a file, or random entries.
-  Script script = kAutoplay;
+  // The player: the autoplay script, a script file, random entries, or the pressing player.
+  Script script = aip::kDemoScript;
   const std::vector<std::string> commands = arena->puppet(1)->commands();
   if (!script_path.empty()) {
-    script = load_script(script_path, commands, &error);
+    script = aip::load_script(script_path, commands, &error);
     if (script.empty()) {
       std::fprintf(stderr, "spar_bench: %s\n", error.c_str());
       return 1;
     }
   } else if (player.rfind("random:", 0) == 0) {
-    script = random_script(commands, unsigned(std::strtoul(player.c_str() + 7, nullptr, 10)), 500);
-  } else if (!player.empty()) {
-    std::fprintf(stderr, "spar_bench: --player '%s': expected random:SEED\n", player.c_str());
+    script = aip::random_script(commands, unsigned(std::strtoul(player.c_str() + 7, nullptr, 10)), 500);
+  } else if (!player.empty() && player != "pressing") {
+    std::fprintf(stderr, "spar_bench: --player '%s': expected random:SEED or pressing\n", player.c_str());
     return 2;
   }
+  const bool pressing = player == "pressing" && script_path.empty();
+  PlayerKind kind;
+  kind.script = pressing ? nullptr : &script;
   std::printf("spar_seconds_per_drive: %.0f (%d spars of %.0f s)\n", seconds * seeds, seeds, seconds);
-  std::printf("player_script: %s (%zu entries)\n",
-              !script_path.empty() ? script_path.c_str() : (!player.empty() ? player.c_str() : "autoplay"), script.size());
+  if (pressing) {
+    std::printf("player_script: pressing (steps in to 1.1 m, jab jab cross hook, steps back 0.6 s)\n");
+  } else {
+    std::printf("player_script: %s (%zu entries)\n",
+                !script_path.empty() ? script_path.c_str() : (!player.empty() ? player.c_str() : "autoplay"), script.size());
+  }
   // Blue on its own policy (watch mode, the pair the policies were trained as), a puppet that
   // stands in guard (turning to face the AI), then the script on each drive.
   struct Case {
@@ -478,7 +396,7 @@ int main(int argc, char** argv) {
     const bool scripted = c.opponent == Opponent::kScripted;
     arena->set_balance_assist(0, aip::BalanceAssist{c.assist});
     Figures fig;
-    for (int s = 0; s < seeds; ++s) spar(*arena, c.opponent, drive, script, seconds, s * 5, &fig);
+    for (int s = 0; s < seeds; ++s) spar(*arena, c.opponent, drive, kind, seconds, s * 5, &fig);
     const double minutes = fig.seconds / 60.0;
     const std::string label = c.label;
     const char* name = label.c_str();
@@ -497,7 +415,7 @@ int main(int argc, char** argv) {
   if (!tracker_path.empty()) {
     arena->set_balance_assist(0, aip::BalanceAssist{0.0});
     PlayerFigures alone;
-    for (int s = 0; s < seeds; ++s) player_alone(*arena, script, seconds, s * 5, &alone);
+    for (int s = 0; s < seeds; ++s) player_alone(*arena, kind, seconds, s * 5, &alone);
     std::printf("tracked_player_falls_per_min: %.2f (alone, unhit, %.0f s)\n", alone.falls / (alone.seconds / 60.0), alone.seconds);
     Latency latency;
     for (int s = 0; s < seeds; ++s)

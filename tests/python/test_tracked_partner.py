@@ -116,15 +116,15 @@ def test_script_player_taps_punches_and_holds_steps():
 
 
 def test_the_demo_script_is_one_script_in_three_places():
-    """autoplay.gd (input actions), spar_bench.cpp and aip.command_player hold the same script."""
+    """autoplay.gd (input actions), the core's command_player.cpp and aip.command_player hold the same script."""
     gd = (REPO / "demo_project" / "scenes" / "autoplay.gd").read_text()
     body = gd[gd.index("const SCRIPT"): gd.index("]\n\n")]
     action = {"move_forward": "step_forward", "move_back": "step_back", "move_left": "step_left",
               "move_right": "step_right"}  # fmt: skip
     rows = re.findall(r'\["(\w+)", ([\d.]+), ([\d.]+)\]', body)
     from_gd = [(action.get(a, a), float(h), float(n)) for a, h, n in rows]
-    cpp = (REPO / "godot_plugin" / "bench" / "spar_bench.cpp").read_text()
-    block = cpp[cpp.index("const Script kAutoplay"): cpp.index("};", cpp.index("const Script kAutoplay"))]
+    cpp = (REPO / "godot_plugin" / "src" / "core" / "command_player.cpp").read_text()
+    block = cpp[cpp.index("const Script kDemoScript"): cpp.index("};", cpp.index("const Script kDemoScript"))]
     from_cpp = [(c, float(h), float(n)) for c, h, n in re.findall(r'\{"(\w+)", ([\d.]+), ([\d.]+)\}', block)]
     ours = [(e.command, e.hold_s, e.next_s) for e in cp.DEMO_SCRIPT]
     assert from_gd == ours and from_cpp == ours
