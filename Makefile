@@ -7,13 +7,14 @@
 #   make train ARGS="--resume runs/<run>"          (CONFIG is not passed with --resume)
 #   make export CHECKPOINT=runs/<run>/checkpoint.pt [ARGS="-o DIR"]   (default: runs/<run>/export/)
 #   make ship CHECKPOINT=runs/<run>/checkpoint.pt   (replaces demo_project/policies' fighter pair)
+#   make ship-tracker CHECKPOINT=runs/<tracker run>/checkpoint.pt   (the motor layer's tracker)
 SHELL := /bin/bash
 PY := .venv/bin/python
 TARGET ?= template_debug
 CONFIG ?= trainer/configs/shadowbox.toml
 JOBS ?= 2
 
-.PHONY: demo test setup setup-pictures build bench data train export ship lint clean assets puppet
+.PHONY: demo test setup setup-pictures build bench data train export ship ship-tracker lint clean assets puppet
 
 setup:
 	@tools/setup.sh
@@ -42,7 +43,8 @@ test: setup-pictures build puppet
 bench: build puppet
 	@$(PY) trainer/bench.py
 	@build/$(TARGET)/runtime_bench trainer/aip/assets/arena.xml demo_project/policies
-	@build/$(TARGET)/spar_bench trainer/aip/assets/arena.xml demo_project/policies demo_project/puppet/clips.txt 60 4 --assist 0.3,0.6,0.9 --spar-red demo_project/policies/spar/red.onnx
+	@build/$(TARGET)/spar_bench trainer/aip/assets/arena.xml demo_project/policies demo_project/puppet/clips.txt 60 4 --assist 0.3,0.6,0.9 --spar-red demo_project/policies/spar/red.onnx $(if $(wildcard demo_project/policies/tracker.onnx),--tracker demo_project/policies/tracker.onnx)
+	@if [ -f trainer/weights/tracker/policy.pt ]; then $(PY) trainer/evaluate.py trainer/weights/tracker --out out/bench/tracker; fi
 
 data: setup
 	@$(PY) -m aip.motion build
@@ -59,6 +61,12 @@ export: setup
 ship: setup
 	@test -n "$(CHECKPOINT)" || { echo "make ship: give CHECKPOINT=runs/<run>/checkpoint.pt" >&2; exit 2; }
 	@$(PY) export/ship.py $(CHECKPOINT) $(ARGS)
+
+# Ships a tracker run: demo_project/policies/tracker.onnx (+ parity fixtures, evaluation) and
+# the weights to continue it, trainer/weights/tracker/ (export/ship_tracker.py).
+ship-tracker: setup
+	@test -n "$(CHECKPOINT)" || { echo "make ship-tracker: give CHECKPOINT=runs/<tracker run>/checkpoint.pt" >&2; exit 2; }
+	@$(PY) export/ship_tracker.py $(CHECKPOINT) $(ARGS)
 
 # Regenerates the MJCF from aip.character and ships the arena with the Godot addon.
 assets: setup

@@ -215,3 +215,59 @@ def test_train_py_and_export(tmp_path):
     ctrl = sess.run(["ctrl"], {"self_qpos": q, "self_qvel": np.zeros((1, 34), np.float32),
                                "self_xpos": np.zeros((1, 15, 3), np.float32), "ref_qpos": ref})[0]  # fmt: skip
     assert ctrl.shape == (1, 28) and np.abs(ctrl).max() <= 0.5 + 1e-6
+
+
+def test_ship_tracker_replaces_only_after_export_and_evaluation(tmp_path):
+    """export/ship_tracker.py on a smoke run: the shipped model, fixtures, evaluation and the
+    weights to continue (stripped of optimiser and simulator state), every file named."""
+    runs = tmp_path / "runs"
+    subprocess.run([sys.executable, str(REPO / "trainer/train.py"), "--config", str(REPO / "trainer/configs/smoke_tracker.toml"),
+                    "--set", "run.iterations=2", "--set", "run.checkpoint_every_iters=2", "--set", "env.data_source=synthetic",
+                    "--set", f"run.runs_dir={runs}", "--set", "run.progress_bar=false"],
+                   check=True, capture_output=True, timeout=600)  # fmt: skip
+    ckpt = next(runs.glob("*/checkpoint.pt"))
+    dest, weights = tmp_path / "policies", tmp_path / "weights"
+    proc = subprocess.run([sys.executable, str(REPO / "export/ship_tracker.py"), str(ckpt), "--dest", str(dest),
+                           "--weights", str(weights), "--trials", "1"], capture_output=True, text=True, timeout=900)  # fmt: skip
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    for f in ("tracker.onnx", "parity/tracker_states.txt", "tracker_evaluation.json"):
+        assert (dest / f).is_file() and f"replaced: {dest / f}" in proc.stdout
+    state = torch.load(weights / "checkpoint.pt", weights_only=False)
+    assert "actor_opt" not in state and "env" not in state and state["format"] == "aip.tracker_checkpoint/1"
+    assert (weights / "training.json").is_file() and "train_hours" in (weights / "training.json").read_text()
+    # the weights continue a run: --init-from accepts them
+    agent = TrackerAgent(load_config(weights / "config.toml", ["env.num_envs=2", "env.data_source=synthetic"]))
+    assert agent.load_weights(state)["iteration"] == 2
+    bad = subprocess.run([sys.executable, str(REPO / "export/ship_tracker.py"), str(tmp_path / "nope.pt"), "--dest",
+                          str(dest), "--weights", str(weights)], capture_output=True, text=True, timeout=300)  # fmt: skip
+    assert bad.returncode == 2 and "nope.pt" in bad.stderr
+
+
+SHIPPED = REPO / "demo_project" / "policies" / "tracker.onnx"
+WEIGHTS = REPO / "trainer" / "weights" / "tracker"
+
+
+@pytest.mark.skipif(not SHIPPED.exists(), reason="no tracker shipped")
+def test_shipped_tracker_matches_its_weights():
+    """The shipped tracker.onnx is the export of trainer/weights/tracker/policy.pt: same run and
+    iteration, and ONNX Runtime reproduces the torch policy on the shipped parity states."""
+    from aip.tracker.policy import load_tracker
+
+    model = onnx.load(str(SHIPPED))
+    meta = {p.key: p.value for p in model.metadata_props}
+    tracker, payload = load_tracker(WEIGHTS / "policy.pt")
+    assert meta["aip/kind"] == "tracker" and meta["aip/iteration"] == str(payload["iteration"])
+    assert meta["aip/run_id"] == str(payload["run_id"])
+    lines = (SHIPPED.parent / "parity" / "tracker_states.txt").read_text().splitlines()
+    R = int(lines[0].split()[3])
+    sess = ort.InferenceSession(str(SHIPPED), providers=["CPUExecutionProvider"])
+    for line in lines[1:9]:
+        v = np.array(line.split(), dtype=np.float32)
+        q, qv, x, ref = v[:35], v[35:69], v[69:114], v[114 : 114 + 35 * R]
+        feed = {"self_qpos": q[None], "self_qvel": qv[None], "self_xpos": x.reshape(1, 15, 3),
+                "ref_qpos": ref.reshape(1, R, 35)}  # fmt: skip
+        got = sess.run(["ctrl"], feed)[0]
+        with torch.no_grad():
+            want = tracker(*(torch.from_numpy(a) for a in feed.values())).numpy()
+        assert np.allclose(got, want, atol=1e-5)
+        assert np.allclose(got, v[114 + 35 * R :][None], atol=1e-5), "the fixture's ctrl"

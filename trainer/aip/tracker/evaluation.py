@@ -222,6 +222,18 @@ def load_clip(path: Path, fps: float):
     raise ValueError(f"{path}: a clip must be an aip.motion .npz or a .bvh, not {path.suffix!r}")
 
 
+def train_hours(run_dir: Path) -> float | None:
+    """Measured training hours of a run folder (metrics.jsonl) or a shipped one (training.json)."""
+    import json
+
+    from aip.runlog import read_metrics
+
+    if (run_dir / "training.json").is_file():
+        return float(json.loads((run_dir / "training.json").read_text())["train_hours"])
+    rows = read_metrics(run_dir)
+    return sum(float(r.get("perf/iteration_s", 0.0)) for r in rows) / 3600.0 if rows else None
+
+
 def evaluate_run(run_dir: Path, out: Path, policy: Path | None = None, clip: Path | None = None,
                  trials_per_direction: int = 10, sheet: bool = True) -> dict:
     """tracking, pushes and the contact sheet of a tracker run's policy -> out/eval.json (+ PNG)."""

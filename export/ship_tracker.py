@@ -1,0 +1,154 @@
+#!/usr/bin/env python3
+"""Ship a tracker run (the motor layer) to the demo and commit-sized weights to continue it.
+
+    python export/ship_tracker.py runs/<tracker run>/checkpoint.pt [--dest demo_project/policies]
+                                  [--weights trainer/weights/tracker] [--trials 10]
+
+1. exports the checkpoint with export/export_onnx.py into the run's folder
+   (runs/<run>/export/tracker/), parity checked;
+2. evaluates that snapshot (aip.tracker.evaluation: tracking, pushes, contact sheet) there;
+3. replaces, in DEST: tracker.onnx, parity/tracker_states.txt, parity/tracker_rollout.txt and
+   tracker_evaluation.json; in WEIGHTS: checkpoint.pt (actor, critic, value normaliser and the
+   policy payload; no optimiser or simulator state: a new machine continues the run with
+   `train.py --config trainer/configs/tracker.toml --init-from WEIGHTS/checkpoint.pt`),
+   policy.pt, config.toml, training.json (steps and measured hours to this snapshot),
+   tracking_sheet.png and README.md. Every replaced file is printed. Nothing changes unless
+   export and evaluation succeed.
+
+`make bench` reads the shipped files: the tracker figures come from evaluating WEIGHTS, the
+tracked-drive figures from `spar_bench --tracker DEST/tracker.onnx`.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import shutil
+import sys
+from pathlib import Path
+
+os.environ.setdefault("MUJOCO_GL", "egl")  # the contact sheet renders offscreen (software EGL works)
+
+REPO = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(REPO / "trainer"))
+sys.path.insert(0, str(REPO / "export"))
+
+import export_onnx as ex  # noqa: E402
+from aip.runlog import atomic_save, load_checkpoint, read_metrics  # noqa: E402
+
+DEFAULT_DEST = REPO / "demo_project" / "policies"
+DEFAULT_WEIGHTS = REPO / "trainer" / "weights" / "tracker"
+KEEP = ("format", "run_id", "iteration", "env_steps", "config", "config_hash", "arena_sha256",
+        "actor", "critic", "value_norm", "policy")  # fmt: skip
+
+
+def training_time(run_dir: Path, iteration: int) -> dict:
+    """Env steps and measured hours (the iterations' own wall time) up to `iteration`."""
+    rows = [r for r in read_metrics(run_dir) if r.get("iter", 0) <= iteration]
+    seconds = sum(float(r.get("perf/iteration_s", 0.0)) for r in rows)
+    return {
+        "run_id": run_dir.name,
+        "iteration": iteration,
+        "env_steps": int(rows[-1]["env_steps"]) if rows else 0,
+        "samples": 2 * int(rows[-1]["env_steps"]) if rows else 0,
+        "train_hours": seconds / 3600.0,
+        "measured": "sum of perf/iteration_s in metrics.jsonl (collection + update), this machine kind",
+    }
+
+
+def readme(info: dict, report: dict, meta: dict) -> str:
+    t, p = report["tracking"], report["pushes"]
+    return f"""# The tracker (motor layer): weights to continue its training
+
+Run `{info['run_id']}`, iteration {info['iteration']}, {info['env_steps']} env steps
+({info['samples']} samples: both boxers track), {info['train_hours']:.2f} h of training on a 2-core
+machine. Exported as `demo_project/policies/tracker.onnx` (sha256 of the arena
+`{meta.get('aip/arena_sha256', '')[:16]}...`, reference offsets `{meta.get('aip/ref_offsets', '')}`).
+
+Continue on any machine (fresh optimisers, same networks and normalisers):
+
+    .venv/bin/python trainer/train.py --config trainer/configs/tracker.toml --init-from trainer/weights/tracker/checkpoint.pt
+
+Figures of this snapshot (`trainer/evaluate.py trainer/weights/tracker`, docs/trainer.md "The tracker"):
+
+| figure | value | goal |
+| --- | --- | --- |
+| body-position error, mean | {t['body_error_cm_mean']:.2f} cm | <= 5 |
+| body-position error, p95 | {t['body_error_cm_p95']:.2f} cm | <= 12 |
+| root drift, mean | {t['root_drift_cm_mean']:.2f} cm | |
+| lost tracks per minute (falls {t['falls']}, drifts {t['drifts']} in {t['tracked_minutes']:.2f} min) | {t['lost_per_min']:.2f} | <= 0.5 |
+| torso push survived by every direction in 90% of trials | {p['survived_ns']:g} N s | >= 25 |
+
+`tracking_sheet.png`: tracked (red) beside the reference played kinematically (blue).
+"""
+
+
+def ship(checkpoint: Path, dest: Path, weights: Path, trials: int) -> list[str]:
+    from aip.tracker import evaluation
+
+    state = load_checkpoint(checkpoint)
+    if state.get("format") != "aip.tracker_checkpoint/1":
+        raise ValueError(f"{checkpoint}: not a tracker run's checkpoint.pt (format {state.get('format')!r})")
+    run_dir = checkpoint.parent
+    out = run_dir / "export" / "tracker"
+    report = ex.export(checkpoint, out, None, 64, False)
+    if not report["parity_ok"]:
+        raise RuntimeError(f"parity failed ({report['torch_vs_onnxruntime_max_abs_diff']}): nothing shipped")
+    policy = out / "policy.pt"
+    atomic_save(state["policy"], policy)
+    (out / "config.toml").write_bytes((run_dir / "config.toml").read_bytes())
+    evaluation_report = evaluation.evaluate_run(out, out / "eval", policy, None, trials)
+    info = training_time(run_dir, int(state["iteration"]))
+    meta = ex_meta(out / "tracker.onnx")
+
+    replaced = []
+    weights.mkdir(parents=True, exist_ok=True)
+    (dest / "parity").mkdir(parents=True, exist_ok=True)
+    copies = [
+        (out / "tracker.onnx", dest / "tracker.onnx"),
+        (out / "parity" / "tracker_states.txt", dest / "parity" / "tracker_states.txt"),
+        (out / "parity" / "tracker_rollout.txt", dest / "parity" / "tracker_rollout.txt"),
+        (out / "eval" / "eval.json", dest / "tracker_evaluation.json"),
+        (policy, weights / "policy.pt"),
+        (run_dir / "config.toml", weights / "config.toml"),
+        (out / "eval" / "tracking_sheet.png", weights / "tracking_sheet.png"),
+    ]
+    for src, dst in copies:
+        shutil.copyfile(src, dst)
+        replaced.append(str(dst))
+    atomic_save({k: state[k] for k in KEEP}, weights / "checkpoint.pt")
+    (weights / "training.json").write_text(json.dumps(info, indent=2) + "\n")
+    (weights / "README.md").write_text(readme(info, evaluation_report, meta))
+    replaced += [str(weights / n) for n in ("checkpoint.pt", "training.json", "README.md")]
+    return replaced
+
+
+def ex_meta(path: Path) -> dict[str, str]:
+    import onnx
+
+    return {p.key: p.value for p in onnx.load(str(path)).metadata_props}
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("checkpoint", type=Path)
+    ap.add_argument("--dest", type=Path, default=DEFAULT_DEST)
+    ap.add_argument("--weights", type=Path, default=DEFAULT_WEIGHTS)
+    ap.add_argument("--trials", type=int, default=10, help="push trials per direction")
+    args = ap.parse_args(argv)
+    try:
+        replaced = ship(args.checkpoint, args.dest, args.weights, args.trials)
+    except (ValueError, FileNotFoundError, ex.ExportError) as e:
+        print(f"ship_tracker: {e}", file=sys.stderr)
+        return 2
+    except RuntimeError as e:
+        print(f"ship_tracker: {e}", file=sys.stderr)
+        return 1
+    for path in replaced:
+        print(f"replaced: {path}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
