@@ -343,19 +343,20 @@ def plot_all(out: Path, report: dict, pol: dict, base: dict, demo, rows: list[di
         np.linspace(0, 180, 37),
     )
 
-    fig, axes = plt.subplots(1, 7, figsize=(22, 3.2))
-    for ax, key, title in zip(
-        axes,
-        ("fall_rate", "mean_time_standing_s", "demo_start", "frechet_style", "attack_time_frac", "hit_rate_per_min"),
-        (
-            "fall rate",
-            "time standing (s)",
-            "time standing from the demo's start (s)",
-            "Frechet distance (style)",
-            "fraction of time punching",
-            "hits per fighter-minute",
-        ),
-    ):
+    # a 2 x 4 grid a person can read: titles, y-axis units, values on the bars, the episode
+    # length as a reference line on the time panels
+    fig, axes = plt.subplots(2, 4, figsize=(12, 6.5))
+    axes = axes.ravel()
+    episode_s = float(report["policy"].get("demo_start", {}).get("episode_s", 0.0)) or None
+    panels = (
+        ("fall_rate", "fall rate", "fraction of episodes"),
+        ("mean_time_standing_s", "time standing", "s"),
+        ("demo_start", "time standing from the demo's start", "s"),
+        ("frechet_style", "Frechet distance of the style", "to the data (lower is closer)"),
+        ("attack_time_frac", "time punching", "fraction of steps"),
+        ("hit_rate_per_min", "hits", "per fighter-minute"),
+    )
+    for ax, (key, title, unit) in zip(axes, panels):
         vals = [report["policy"][key], report["standing_baseline"][key]]
         labels, colors = ["policy", "standing"], ["tab:blue", "tab:gray"]
         if key == "demo_start":
@@ -364,17 +365,33 @@ def plot_all(out: Path, report: dict, pol: dict, base: dict, demo, rows: list[di
             vals.append(report["interaction_set"]["attack_time_frac"])
             labels.append("data")
             colors.append("tab:green")
-        ax.bar(labels, vals, color=colors)
-        ax.set_title(title, fontsize=9)
+        ax.bar_label(ax.bar(labels, vals, color=colors), fmt="%.2f", fontsize=9)
+        ax.set_title(title, fontsize=11)
+        ax.set_ylabel(unit)
+        ax.set_ylim(0, max(max(vals), 1e-3) * 1.15)
+        if unit == "s" and episode_s:
+            ax.axhline(episode_s, color="k", ls="--", lw=0.8)
+            ax.set_ylim(0, episode_s * 1.1)
     partnered = report["policy"]["against_partner"]
-    axes[-1].bar(
-        list(partnered),
-        [r["mean_time_standing_s"] for r in partnered.values()],
-        color=["tab:red", "tab:blue"][: len(partnered)],
-    )
-    axes[-1].set_title("time standing from the demo's start,\nagainst a partner playing clips (s)", fontsize=9)
+    bars = axes[6].bar(list(partnered), [r["mean_time_standing_s"] for r in partnered.values()],
+                       color=["tab:red", "tab:blue"][: len(partnered)])
+    axes[6].bar_label(bars, fmt="%.2f", fontsize=9)
+    axes[6].set_title("standing against a partner\nplaying clips (demo's start)", fontsize=11)
+    axes[6].set_ylabel("s")
+    axes[6].margins(y=0.15)
+    ghosts = report["policy"].get("against_ghost_partner", {})
+    if ghosts:
+        bars = axes[7].bar(list(ghosts), [r["mean_time_standing_s"] for r in ghosts.values()],
+                           color=["tab:red", "tab:blue"][: len(ghosts)])
+        axes[7].bar_label(bars, fmt="%.2f", fontsize=9)
+        axes[7].margins(y=0.15)
+        axes[7].set_title("standing against a ghost\npartner (no contact)", fontsize=11)
+        axes[7].set_ylabel("s")
+    else:
+        axes[7].axis("off")
+    fig.suptitle(f"{report['run_id']}, iteration {report['iteration']}, {int(report['env_steps']):,} env steps")
     fig.tight_layout()
-    fig.savefig(out / "summary.png", dpi=100)
+    fig.savefig(out / "summary.png", dpi=110)
     plt.close(fig)
 
     if rows:
