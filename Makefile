@@ -2,7 +2,7 @@
 #   make demo    set up, build, run the Godot demo (no display: record watch and spar videos
 #                + screenshots)
 #   make test    set up, build, run every test (Python, C++ core, headless Godot)
-#   make setup | build | bench | data | train | export | ship | assets | lint | clean
+#   make setup | build | bench | data | train | export | ship | assets | addon | lint | clean
 #   make train [CONFIG=trainer/configs/<name>.toml] [ARGS="--set key=value --init-from ..."]
 #   make train ARGS="--resume runs/<run>"          (CONFIG is not passed with --resume)
 #   make export CHECKPOINT=runs/<run>/checkpoint.pt [ARGS="-o DIR"]   (default: runs/<run>/export/)
@@ -14,7 +14,7 @@ TARGET ?= template_debug
 CONFIG ?= trainer/configs/shadowbox.toml
 JOBS ?= 2
 
-.PHONY: demo test setup setup-pictures build bench data train export ship ship-tracker lint clean assets puppet
+.PHONY: demo test setup setup-pictures build bench data train export ship ship-tracker lint clean assets puppet addon
 
 setup:
 	@tools/setup.sh
@@ -22,8 +22,16 @@ setup:
 setup-pictures:
 	@tools/setup.sh --pictures
 
+# TARGET in full (extension, core tests, benches), and the other flavour's extension alone: the
+# addon ships both (docs/addon.md).
+OTHER_TARGET := $(if $(filter template_release,$(TARGET)),template_debug,template_release)
 build: setup
 	@.venv/bin/scons -Q -j$(JOBS) target=$(TARGET)
+	@.venv/bin/scons -Q -j$(JOBS) target=$(OTHER_TARGET) extension
+
+# The Godot addon as a versioned zip in the Asset Library's layout: dist/aip-addon-<version>.zip.
+addon: build
+	@$(PY) tools/package_addon.py -o dist
 
 # The player's puppet clips come from the motion datasets (built once into ~/.cache/aip/data).
 puppet: setup
@@ -76,4 +84,4 @@ lint: setup
 	@.venv/bin/ruff check trainer export tests
 
 clean:
-	rm -rf build demo_project/addons/aip/bin/*.so* out
+	rm -rf build demo_project/addons/aip/bin/*.so* out dist

@@ -1,6 +1,10 @@
 # Builds the AIP boxers GDExtension.
 #
-#   scons [target=template_debug|template_release] [godot=PATH] [compiledb=yes] [tests=yes] [-j2]
+#   scons [target=template_debug|template_release] [godot=PATH] [compiledb=yes] [tests=yes] [-j2] [extension]
+#
+# `make build` builds template_debug in full and the template_release extension alone
+# (`scons target=template_release extension`): the .gdextension names both, Godot's editor and
+# debug exports load the debug one, release exports the release one.
 #
 # Outputs (demo_project/addons/aip/bin/):
 #   libaip.linux.<target>.x86_64.so   the extension (rpath $ORIGIN)
@@ -133,6 +137,7 @@ glue_env.Append(LIBPATH=[bin_dir], LIBS=[core_lib, File(os.path.join(bin_dir, "l
 extension = glue_env.SharedLibrary(os.path.join(bin_dir, f"libaip.linux.{target}.x86_64.so"), glue_objs, SHLIBPREFIX="", SHLIBSUFFIX="")
 glue_env.Depends(extension, libs)
 Default(extension)
+Alias("extension", extension)  # `scons target=... extension`: the library alone (make build's second flavour)
 
 # --- core tests --------------------------------------------------------------------------------
 if env["tests"]:

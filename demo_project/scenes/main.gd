@@ -17,8 +17,6 @@ const Bout := preload("res://scenes/bout.gd")
 const AutoPlay := preload("res://scenes/autoplay.gd")
 const ImpactFx := preload("res://scenes/impact_fx.gd")
 const SoundFx := preload("res://scenes/sound_fx.gd")
-const PUPPET := 2
-const POLICY := 1
 
 ## Where the demo starts; the --mode= option overrides it.
 @export var start_mode := "menu"
@@ -116,17 +114,17 @@ func set_mode(p_mode: Mode) -> void:
 		if FileAccess.file_exists(puppet_clips_path):
 			blue.puppet_clips_path = puppet_clips_path
 	if spar and blue.puppet_clips_path != "":
-		blue.control_mode = PUPPET
+		blue.control_mode = AIPFighter.CONTROL_PUPPET
 	else:
-		blue.control_mode = POLICY
-	if spar and blue.get_active_mode() != PUPPET:
+		blue.control_mode = AIPFighter.CONTROL_POLICY
+	if spar and blue.get_active_mode() != AIPFighter.CONTROL_PUPPET:
 		warnings.append("spar needs the puppet clips (%s): run `make data` and " % puppet_clips_path
 			+ "`.venv/bin/python -m aip.motion puppet -o demo_project/puppet/clips.txt`")
 		mode = Mode.WATCH
 	_apply_red_policy()
 	_apply_assist()
 	for f: AIPFighter in [red, blue]:
-		if f.get_active_mode() == 0:
+		if f.get_active_mode() == AIPFighter.CONTROL_PASSIVE:
 			warnings.append("%s is passive: %s" % [f.fighter, f.get_last_error()])
 	player_input.fighter = blue
 	player_input.opponent = red

@@ -1,4 +1,4 @@
-# Spar mode: the player's input drives one boxer as a puppet (AIPFighter control_mode 2).
+# Spar mode: the player's input drives one boxer as a puppet (AIPFighter.CONTROL_PUPPET).
 #   move_* actions   step_forward / step_back / step_left / step_right, relative to the boxer's
 #                    facing (the clips carry the step; held keys repeat it)
 #   jab, cross, hook, dodge   one-shot moves; steps wait until they have finished
@@ -40,7 +40,7 @@ func _unhandled_input(event: InputEvent) -> void:
 
 
 func _physics_process(delta: float) -> void:
-	if not enabled or fighter == null or fighter.get_active_mode() != 2:
+	if not enabled or fighter == null or fighter.get_active_mode() != AIPFighter.CONTROL_PUPPET:
 		return
 	if Input.is_action_just_pressed("auto_face"):
 		auto_face = not auto_face

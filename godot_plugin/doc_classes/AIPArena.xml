@@ -4,7 +4,7 @@
 		A MuJoCo world in the scene: the boxing arena, stepped inside the physics tick.
 	</brief_description>
 	<description>
-		Loads an MJCF model ([member model_path]), steps it [member substeps] times per physics tick and shows its geoms as [MeshInstance3D] children. When the model is the AIP arena (it names its fighters in MuJoCo custom text fields), each [AIPFighter] child drives one boxer with an ONNX policy, a puppet or nothing. A model that cannot be loaded is reported through Godot's error output and the node stays inert; MuJoCo never exits the game, and a diverging simulation resets the bout and is counted.
+		Loads an MJCF model ([member model_path]), steps it [member substeps] times per physics tick and shows its geoms as [MeshInstance3D] children. When the model is the AIP arena (it names its fighters in MuJoCo custom text fields), each [AIPFighter] child drives one boxer with an ONNX policy, a puppet or nothing. A model that cannot be loaded is reported through Godot's error output and the node stays inert; MuJoCo never exits the game, and a diverging simulation resets the bout and is counted. Invalid values are refused with a message in Godot's error output and [method get_last_error] (a [member substeps] below 1, [method step] of fewer than 1 step, a negative [member hit_speed] or [member reset_after_fall_s], a body index the model lacks), and the node's configuration warnings ([method get_configuration_warnings]) say when it has no model, a refused one, or no [AIPFighter] child.
 		Positions returned as [Transform3D] are in Godot's frame (y up); [method get_body_positions] and [method get_qpos] are in MuJoCo's frame (z up, metres, double precision).
 	</description>
 	<tutorials>
@@ -22,7 +22,7 @@
 		<method name="get_body_name" qualifiers="const">
 			<return type="String" />
 			<param index="0" name="body" type="int" />
-			<description>Name of body [param body].</description>
+			<description>Name of body [param body]; an index the model lacks is refused with a message and gives an empty string.</description>
 		</method>
 		<method name="get_body_positions" qualifiers="const">
 			<return type="PackedFloat64Array" />
@@ -31,11 +31,15 @@
 		<method name="get_body_transform" qualifiers="const">
 			<return type="Transform3D" />
 			<param index="0" name="body" type="int" />
-			<description>Pose of body [param body] in Godot's frame.</description>
+			<description>Pose of body [param body] in Godot's frame; an index the model lacks is refused with a message and gives the identity.</description>
 		</method>
 		<method name="get_bout_count" qualifiers="const">
 			<return type="int" />
 			<description>Bouts started since the model loaded (resets, knockdown resets and divergences).</description>
+		</method>
+		<method name="get_configuration_warnings" qualifiers="const">
+			<return type="PackedStringArray" />
+			<description>What the editor shows on the node: no [member model_path], a model that was refused (with the reason), or no [AIPFighter] child for the model's fighters. Empty when all is well.</description>
 		</method>
 		<method name="get_divergence_count" qualifiers="const">
 			<return type="int" />
@@ -103,18 +107,18 @@
 		<method name="step">
 			<return type="bool" />
 			<param index="0" name="substeps" type="int" />
-			<description>Advances [param substeps] physics steps now, with the fighters' controllers. Returns [code]false[/code] when the simulation diverged (the bout was reset).</description>
+			<description>Advances [param substeps] physics steps now, with the fighters' controllers. Returns [code]false[/code] when the simulation diverged (the bout was reset), and refuses (with a message, stepping nothing) fewer than 1 step.</description>
 		</method>
 	</methods>
 	<members>
 		<member name="hit_speed" type="float" setter="set_hit_speed" getter="get_hit_speed" default="2.0">
-			Glove speed relative to the struck body (m/s) above which a touch of the opponent's head or torso counts as a hit.
+			Glove speed relative to the struck body (m/s) above which a touch of the opponent's head or torso counts as a hit; a negative speed is refused.
 		</member>
 		<member name="model_path" type="String" setter="set_model_path" getter="get_model_path" default="&quot;&quot;">
 			The MJCF file loaded in [method Node._ready], e.g. [code]res://addons/aip/models/arena.xml[/code].
 		</member>
 		<member name="reset_after_fall_s" type="float" setter="set_reset_after_fall_s" getter="get_reset_after_fall_s" default="2.0">
-			Seconds after a knockdown before the bout resets by itself; 0 never resets.
+			Seconds after a knockdown before the bout resets by itself; 0 never resets; a negative value is refused.
 		</member>
 		<member name="running" type="bool" setter="set_running" getter="is_running" default="true">
 			Whether the physics tick steps the world (not in the editor).
@@ -123,7 +127,7 @@
 			Whether the model's geoms are shown as meshes (set before the model loads).
 		</member>
 		<member name="substeps" type="int" setter="set_substeps" getter="get_substeps" default="2">
-			Physics steps per Godot physics tick: 2 runs the 120 Hz arena in real time at 60 ticks per second.
+			Physics steps per Godot physics tick: 2 runs the 120 Hz arena in real time at 60 ticks per second. Below 1 is refused with a message and the value stays.
 		</member>
 	</members>
 	<signals>

@@ -4,7 +4,8 @@
 		One boxer of an [AIPArena] and what drives it: an ONNX policy, the player's puppet, or nothing.
 	</brief_description>
 	<description>
-		Add it as a direct child of an [AIPArena] and name the [member fighter] it drives. In [code]policy[/code] mode an ONNX model exported by the trainer runs at its policy rate on the raw MuJoCo state of this boxer and its opponent; the model is refused (with the reason in Godot's error output) when it was exported for another arena, or its inputs do not match, and the fighter falls back to [code]passive[/code]. In [code]puppet[/code] mode motion clips chosen with [method command] move the boxer, in the way [member puppet_drive] says, so the AI sees the player as a boxer of its world. [code]passive[/code] holds the stand pose targets.
+		Add it as a direct child of an [AIPArena] and name the [member fighter] it drives. In [constant CONTROL_POLICY] mode an ONNX model exported by the trainer runs at its policy rate on the raw MuJoCo state of this boxer and its opponent; the model is refused (with the reason in Godot's error output) when it was exported for another arena, or its inputs do not match, and the fighter falls back to [constant CONTROL_PASSIVE]; a policy trained as one fighter ([code]aip/fighter[/code] in its metadata) is refused for the other. In [constant CONTROL_PUPPET] mode motion clips chosen with [method command] move the boxer, in the way [member puppet_drive] says, so the AI sees the player as a boxer of its world. [constant CONTROL_PASSIVE] holds the stand pose targets.
+		Invalid values are refused with a message in Godot's error output and [method get_last_error], and the property keeps its value: a [member control_mode] or [member puppet_drive] outside its enum, a [member balance_assist] outside [code]0[/code]..[code]1[/code]. The node's configuration warnings (the editor's warning triangle, [method get_configuration_warnings]) name what keeps it from driving its boxer: no parent [AIPArena], a fighter the arena lacks, a policy mode without a policy, a refused policy, clips or tracker.
 		The node follows the boxer: upright at its pelvis, turned to its heading.
 	</description>
 	<tutorials>
@@ -16,8 +17,8 @@
 			<description>Puppet move: guard, step_forward, step_back, step_left, step_right, jab, cross, hook or dodge (see [method get_commands]). One-shot moves return to guard when they end.</description>
 		</method>
 		<method name="get_active_mode" qualifiers="const">
-			<return type="int" />
-			<description>What drives the boxer now (0 passive, 1 policy, 2 puppet), after any fall-back.</description>
+			<return type="int" enum="AIPFighter.ControlMode" />
+			<description>What drives the boxer now ([constant CONTROL_PASSIVE], [constant CONTROL_POLICY], [constant CONTROL_PUPPET]), after any fall-back.</description>
 		</method>
 		<method name="get_commands" qualifiers="const">
 			<return type="Array" />
@@ -31,9 +32,13 @@
 			<return type="float" />
 			<description>Yaw of the boxer's forward direction in radians about Godot's +y.</description>
 		</method>
-		<method name="get_index" qualifiers="const">
+		<method name="get_configuration_warnings" qualifiers="const">
+			<return type="PackedStringArray" />
+			<description>What the editor shows on the node: why it cannot drive its boxer (no parent [AIPArena], a fighter the arena lacks, a policy or puppet mode without its file, a refused policy, clips or tracker). Empty when all is well.</description>
+		</method>
+		<method name="get_fighter_index" qualifiers="const">
 			<return type="int" />
-			<description>Index of the fighter in the arena model, or -1 when not attached.</description>
+			<description>Index of the fighter in the arena model, or -1 when not attached. ([method Node.get_index] stays the node's index among its siblings.)</description>
 		</method>
 		<method name="get_last_error" qualifiers="const">
 			<return type="String" />
@@ -65,11 +70,11 @@
 		<member name="balance_assist" type="float" setter="set_balance_assist" getter="get_balance_assist" default="0.0">
 			Balance help for a boxer that is not a puppet, from [code]0[/code] (none, the default) to [code]1[/code]. While the boxer leans further than 8 degrees (its centre of mass off the midpoint of its feet), an external torque on its pelvis cancels this fraction of gravity's toppling moment beyond that lean and damps its tipping; within 8 degrees, where it steps and punches, it does nothing, and below [code]1[/code] a boxer pushed far enough still goes down. The demo's spar mode gives the AI [code]0.6[/code], the help its spar policy was trained with (the trainer's [code]env.partner_assist[/code], applied there once per policy step).
 		</member>
-		<member name="control_mode" type="int" setter="set_control_mode" getter="get_control_mode" default="0">
-			0 passive, 1 policy, 2 puppet.
+		<member name="control_mode" type="int" setter="set_control_mode" getter="get_control_mode" enum="AIPFighter.ControlMode" default="0">
+			What drives the boxer: [constant CONTROL_PASSIVE], [constant CONTROL_POLICY] or [constant CONTROL_PUPPET]. Another value is refused with a message and the mode stays.
 		</member>
 		<member name="fighter" type="String" setter="set_fighter" getter="get_fighter" default="&quot;red&quot;">
-			The fighter of the arena model this node drives ("red" or "blue").
+			The fighter of the arena model this node drives ("red" or "blue"); in the inspector a choice among the parent arena's fighters once its model loaded.
 		</member>
 		<member name="policy_path" type="String" setter="set_policy_path" getter="get_policy_path" default="&quot;&quot;">
 			ONNX policy exported by export/export_onnx.py, e.g. [code]res://policies/red.onnx[/code].
@@ -77,8 +82,8 @@
 		<member name="puppet_clips_path" type="String" setter="set_puppet_clips_path" getter="get_puppet_clips_path" default="&quot;&quot;">
 			Puppet clip library written by [code]python -m aip.motion puppet[/code].
 		</member>
-		<member name="puppet_drive" type="int" setter="set_puppet_drive" getter="get_puppet_drive" default="1">
-			How the puppet moves the boxer. [code]0[/code] kinematic: the clip's pose is written into the simulation every physics step, exact but of unbounded strength (an opponent in its way is shoved aside however hard it takes). [code]1[/code] physical (default): the boxer stays a simulated body of its own mass; its actuators track the clip's joint angles, gravity is cancelled on its bodies and a spring-damper of bounded force ([code]AIPArena[/code]'s core gains: 3 Hz, at most its own weight) pulls its pelvis toward the clip, so it pushes and is pushed like a boxer. [code]2[/code] tracked: the boxer is a plain simulated body, with no help against gravity and no spring; at every policy step the learned tracker of [member tracker_path] turns its state and the clip's next frames into actuator targets, so it keeps its balance, or falls, by itself (a fall is a knockdown as any other). Without a tracker the drive stays physical and the reason goes to Godot's error output. With every drive that keeps a body, the clip waits for a body held back more than 25 cm.
+		<member name="puppet_drive" type="int" setter="set_puppet_drive" getter="get_puppet_drive" enum="AIPFighter.PuppetDrive" default="1">
+			How the puppet moves the boxer. [constant PUPPET_DRIVE_KINEMATIC]: the clip's pose is written into the simulation every physics step, exact but of unbounded strength (an opponent in its way is shoved aside however hard it takes). [constant PUPPET_DRIVE_PHYSICAL] (default): the boxer stays a simulated body of its own mass; its actuators track the clip's joint angles, gravity is cancelled on its bodies and a spring-damper of bounded force ([code]AIPArena[/code]'s core gains: 3 Hz, at most its own weight) pulls its pelvis toward the clip, so it pushes and is pushed like a boxer. [constant PUPPET_DRIVE_TRACKED]: the boxer is a plain simulated body, with no help against gravity and no spring; at every policy step the learned tracker of [member tracker_path] turns its state and the clip's next frames into actuator targets, so it keeps its balance, or falls, by itself (a fall is a knockdown as any other). Without a tracker the drive stays physical and the reason goes to Godot's error output. With every drive that keeps a body, the clip waits for a body held back more than 25 cm. Another value is refused with a message and the drive stays.
 		</member>
 		<member name="team_color" type="Color" setter="set_team_color" getter="get_team_color" default="Color(0.8, 0.1, 0.1, 1)">
 			The team's colour, for HUD elements.
@@ -93,4 +98,24 @@
 			<description>The active mode after a change of mode, policy or clips.</description>
 		</signal>
 	</signals>
+	<constants>
+		<constant name="CONTROL_PASSIVE" value="0" enum="ControlMode">
+			The boxer holds its stand pose targets; nothing else drives it.
+		</constant>
+		<constant name="CONTROL_POLICY" value="1" enum="ControlMode">
+			The ONNX policy of [member policy_path] drives the boxer.
+		</constant>
+		<constant name="CONTROL_PUPPET" value="2" enum="ControlMode">
+			The player's motion clips ([member puppet_clips_path], [method command]) move the boxer, as [member puppet_drive] says.
+		</constant>
+		<constant name="PUPPET_DRIVE_KINEMATIC" value="0" enum="PuppetDrive">
+			The clip's pose is written into the simulation every physics step.
+		</constant>
+		<constant name="PUPPET_DRIVE_PHYSICAL" value="1" enum="PuppetDrive">
+			A simulated body of its own mass follows the clip: actuators on its joints, gravity cancelled, a bounded spring on its pelvis.
+		</constant>
+		<constant name="PUPPET_DRIVE_TRACKED" value="2" enum="PuppetDrive">
+			The tracker of [member tracker_path] drives a plain simulated body along the clip; it keeps its balance, or falls, by itself.
+		</constant>
+	</constants>
 </class>

@@ -16,9 +16,9 @@ from pathlib import Path
 
 # Engine class methods called through method binds: class -> method names.
 CLASS_METHODS: dict[str, list[str]] = {
-    "Object": ["notification", "emit_signal", "get_instance_id"],
+    "Object": ["notification", "emit_signal", "get_instance_id", "notify_property_list_changed"],
     "Node": ["add_child", "set_name", "get_child_count", "get_child", "get_parent", "queue_free",
-             "is_inside_tree"],
+             "is_inside_tree", "update_configuration_warnings"],
     "Node3D": ["set_transform", "get_transform", "set_visible"],
     "MeshInstance3D": ["set_mesh"],
     "GeometryInstance3D": ["set_material_override", "set_cast_shadows_setting"],
@@ -38,7 +38,7 @@ UTILITY_FUNCTIONS = ["print", "push_error", "push_warning"]
 BUILTIN_METHODS: dict[str, list[str]] = {
     "PackedFloat32Array": ["resize", "size"],
     "PackedFloat64Array": ["resize", "size"],
-    "PackedStringArray": ["size"],
+    "PackedStringArray": ["size", "push_back"],
     "Array": ["size", "push_back"],
     "Dictionary": ["size", "keys", "has"],
 }
@@ -49,7 +49,8 @@ CONSTRUCTORS = [(t, t) for t in ["String", "StringName", "PackedFloat32Array",
 CONSTRUCTORS += [("String", "StringName")]
 
 # Virtual methods our classes implement: (class that declares it, name).
-VIRTUALS = [("Node", "_ready"), ("Node", "_physics_process"), ("Node", "_process")]
+VIRTUALS = [("Node", "_ready"), ("Node", "_physics_process"), ("Node", "_process"),
+            ("Node", "_get_configuration_warnings")]
 
 # Builtin sizes we rely on (checked with static_assert in the glue).
 SIZES = ["String", "StringName", "Variant", "PackedFloat32Array", "PackedFloat64Array",

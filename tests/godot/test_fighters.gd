@@ -58,8 +58,8 @@ func _initialize() -> void:
 	hit_arena.running = false
 	hit_arena.show_geoms = false
 	hit_arena.hit_landed.connect(func(a, t, body, speed): hits.append([a, t, body, speed]))
-	# Its blue fighter's policy loads (right names, shapes, metadata) but answers NaN.
-	hit_arena.add_child(fighter("blue", 1, export_dir.path_join("bad/nan_ctrl.onnx")))
+	# Its red fighter's policy loads (right names, shapes, metadata, red's role) but answers NaN.
+	hit_arena.add_child(fighter("red", 1, export_dir.path_join("bad/nan_ctrl.onnx")))
 	root.add_child(hit_arena)
 
 
@@ -119,6 +119,10 @@ func check_refusals() -> void:
 	# Switching at run time: a corrupt file is refused too.
 	r.policy_path = export_dir.path_join("bad/corrupt.onnx")
 	check(r.get_active_mode() == 0 and r.get_last_error() != "", "corrupt policy refused at run time", r.get_last_error())
+	# A policy runs only as the fighter it was trained as (aip/fighter).
+	b.policy_path = export_dir.path_join("red.onnx")
+	check(b.get_active_mode() == 0 and b.get_last_error().contains("trained as red"),
+		"red's policy refused for blue", b.get_last_error())
 
 
 func check_hit() -> void:

@@ -36,8 +36,9 @@ def test_core_cpp(tmp_path):
     # PolicyParity.* needs an exported pair: tests/python/test_export.py runs it; TrackerParity.* an
     # exported tracker: test_core_tracker_parity.py; TrackedPartnerParity.* a trainer's tracked
     # partner: test_tracked_partner_parity.py; CommandPlayerParity.* the Python command players'
-    # traces: test_command_player_parity.py; the other tracker tests and ClipPlayerParity.* run below.
-    proc = subprocess.run([str(core_tests_binary()), "--gtest_brief=0", "--gtest_filter=-PolicyParity.*:TrackerModel.*:TrackedDrive.*:ClipPlayerParity.*:TrackerParity.*:TrackedPartnerParity.*:CommandPlayerParity.*"],
+    # traces: test_command_player_parity.py; the other tracker tests, PolicyRole.* and ClipPlayerParity.* run
+    # below.
+    proc = subprocess.run([str(core_tests_binary()), "--gtest_brief=0", "--gtest_filter=-PolicyParity.*:TrackerModel.*:TrackedDrive.*:ClipPlayerParity.*:TrackerParity.*:TrackedPartnerParity.*:CommandPlayerParity.*:PolicyRole.*"],
                           capture_output=True, text=True,
                           timeout=300, env=dict(os.environ, AIP_TEST_FIXTURES=str(tmp_path)))
     print(proc.stdout[-6000:])
@@ -57,6 +58,15 @@ def test_core_tracker(tmp_path):
     print(proc.stdout[-6000:])
     assert proc.returncode == 0, proc.stdout[-6000:] + proc.stderr[-3000:]
     assert "SKIPPED" not in proc.stdout and "[  PASSED  ] 7 tests" in proc.stdout, proc.stdout[-3000:]
+
+
+def test_core_policy_role(tmp_path):
+    """A policy trained as red (aip/fighter) is refused for blue, with the reason."""
+    write_tracker_fixtures(tmp_path, ARENA)
+    proc = subprocess.run([str(core_tests_binary()), "--gtest_filter=PolicyRole.*"], capture_output=True, text=True,
+                          timeout=120, env=dict(os.environ, AIP_TRACKER_DIR=str(tmp_path), AIP_ARENA_XML=str(ARENA)))
+    assert proc.returncode == 0, proc.stdout[-6000:] + proc.stderr[-3000:]
+    assert "SKIPPED" not in proc.stdout and "[  PASSED  ] 1 test" in proc.stdout, proc.stdout[-3000:]
 
 
 def test_core_clip_player_parity(tmp_path):

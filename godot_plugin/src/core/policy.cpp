@@ -38,6 +38,15 @@ std::unique_ptr<Policy> Policy::load(const std::string& p_path, const PolicyCont
 
 std::string Policy::role() const { return metadata_value(model_->metadata(), "aip/fighter"); }
 
+bool Policy::fits(const std::string& p_fighter, std::string* r_error) const {
+  const std::string trained = role();
+  if (trained.empty() || trained == p_fighter) return true;
+  if (r_error)
+    *r_error = "policy '" + path() + "' refused for fighter '" + p_fighter + "': it was trained as " + trained +
+               " (aip/fighter = " + trained + "): give it to the " + trained + " fighter";
+  return false;
+}
+
 bool Policy::act(const RawState& p_self, const RawState& p_opponent, std::vector<double>* r_ctrl, std::string* r_error) {
   const std::vector<float>* sources[6] = {&p_self.qpos, &p_self.qvel, &p_self.xpos,
                                           &p_opponent.qpos, &p_opponent.qvel, &p_opponent.xpos};

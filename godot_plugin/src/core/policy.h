@@ -27,7 +27,10 @@ class Policy {
 
   const std::string& path() const { return model_->path(); }
   const std::map<std::string, std::string>& metadata() const { return model_->metadata(); }
-  std::string role() const;       // the fighter it was trained as
+  std::string role() const;       // the fighter it was trained as ("" in exports without aip/fighter)
+  // Whether it may drive fighter p_fighter: a policy trained as one role drives that role only
+  // (an export without the role drives any); false with the reason otherwise.
+  bool fits(const std::string& p_fighter, std::string* r_error) const;
   double policy_hz() const { return policy_hz_; }
   int decimation() const { return decimation_; }
   double last_run_usec() const { return last_usec_; }

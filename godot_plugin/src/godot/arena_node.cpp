@@ -1,6 +1,7 @@
 #include "arena_node.h"
 
 #include <chrono>
+#include <cstdio>
 
 #include "convert.h"
 #include "fighter_node.h"
@@ -8,6 +9,13 @@
 namespace aip {
 
 using gdx::Variant;
+
+// A float for a message: "0.6", not "0.600000".
+static std::string number(double p_value) {
+  char text[32];
+  std::snprintf(text, sizeof(text), "%g", p_value);
+  return text;
+}
 
 void AIPArena::bind() {
   using A = AIPArena;
@@ -46,6 +54,7 @@ void AIPArena::bind() {
   gdx::bind_method<&A::get_policy_usec>(c, "get_policy_usec");
   gdx::bind_method<&A::get_fighter_names>(c, "get_fighter_names");
   gdx::bind_method<&A::get_model_sha256>(c, "get_model_sha256");
+  gdx::bind_method<&A::get_configuration_warnings>(c, "get_configuration_warnings");
 
   gdx::bind_property(c, "model_path", GDEXTENSION_VARIANT_TYPE_STRING, "set_model_path", "get_model_path",
                      gdx::kHintFile, "*.xml");
@@ -69,6 +78,27 @@ void AIPArena::bind() {
 
   gdx::bind_virtual<&A::_ready>("_ready");
   gdx::bind_virtual<&A::_physics_process>("_physics_process");
+  gdx::bind_virtual<&A::_get_configuration_warnings>("_get_configuration_warnings");
+}
+
+gdx::PackedStringArray AIPArena::get_configuration_warnings() const {
+  std::vector<std::string> out;
+  if (model_path_.empty()) {
+    out.push_back("Set model_path to an arena MJCF, e.g. res://addons/aip/models/arena.xml.");
+  } else if (!arena_) {
+    out.push_back("model_path: " + (last_error_.empty() ? "the model is not loaded yet" : last_error_));
+  } else if (arena_->fighter_count() > 0) {
+    bool any = false;
+    for (GDExtensionObjectPtr f : fighters_) any = any || f;
+    if (!any) out.push_back("No AIPFighter child drives a boxer: add one per fighter (" + join_fighter_names() + ").");
+  }
+  return gdx::PackedStringArray(out);
+}
+
+std::string AIPArena::join_fighter_names() const {
+  std::string names;
+  for (int k = 0; arena_ && k < arena_->fighter_count(); ++k) names += (k ? ", " : "") + arena_->layout(k).name;
+  return names;
 }
 
 void AIPArena::fail(const std::string& p_message) {
@@ -78,7 +108,30 @@ void AIPArena::fail(const std::string& p_message) {
 
 void AIPArena::report(const std::string& p_message) { fail(p_message); }
 
+void AIPArena::set_substeps(int64_t p_substeps) {
+  if (p_substeps < 1) {
+    fail("substeps " + std::to_string(p_substeps) + " refused: expected at least 1 physics step per physics tick; it stays " +
+         std::to_string(substeps_));
+    return;
+  }
+  substeps_ = p_substeps;
+}
+
+void AIPArena::set_reset_after_fall_s(double p_seconds) {
+  if (!(p_seconds >= 0.0)) {
+    fail("reset_after_fall_s " + number(p_seconds) + " refused: expected 0 (never) or more seconds; it stays " +
+         number(reset_after_fall_s_));
+    return;
+  }
+  reset_after_fall_s_ = p_seconds;
+}
+
 void AIPArena::set_hit_speed(double p_mps) {
+  if (!(p_mps >= 0.0)) {
+    fail("hit_speed " + number(p_mps) + " refused: expected a speed of 0 m/s or more; it stays " +
+         number(hit_speed_mps_));
+    return;
+  }
   hit_speed_mps_ = p_mps;
   if (arena_) arena_->hit_speed_mps = p_mps;
 }
@@ -95,6 +148,8 @@ bool AIPArena::load_model(const std::string& p_path) {
   arena_ = Arena::load_file(gdx::globalize_path(p_path), &error);
   if (!arena_) {
     fail(error);  // the node stays inert: nothing is stepped until a model loads
+    attach_fighters();  // they lose their arena
+    gdx::node_update_configuration_warnings(owner());
     return false;
   }
   arena_->hit_speed_mps = hit_speed_mps_;
@@ -103,6 +158,7 @@ bool AIPArena::load_model(const std::string& p_path) {
   fall_timer_ = -1;
   if (show_geoms_) build_geom_meshes();
   attach_fighters();
+  gdx::node_update_configuration_warnings(owner());
   gdx::emit_signal(owner(), gdx::StringName("model_loaded"), nullptr, 0);
   return true;
 }
@@ -114,18 +170,20 @@ void AIPArena::attach_fighters() {
     AIPFighter* f = gdx::instance_of<AIPFighter>(gdx::node_get_child(owner(), i));
     if (!f) continue;
     const int index = arena_ ? arena_->fighter_index(f->get_fighter()) : -1;
+    std::string problem;
     if (arena_ && index < 0) {
       std::string names;
       for (int k = 0; k < arena_->fighter_count(); ++k) names += (k ? ", " : "") + arena_->layout(k).name;
-      fail("AIPFighter '" + f->get_fighter() + "': the arena model has no such fighter (it has: " +
-           (names.empty() ? "none" : names) + ")");
+      problem = "the arena model has no fighter '" + f->get_fighter() + "' (it has: " + (names.empty() ? "none" : names) + ")";
+      fail("AIPFighter '" + f->get_fighter() + "': " + problem);
     } else if (index >= 0 && fighters_[size_t(index)]) {
+      problem = "another AIPFighter of this arena already drives fighter '" + f->get_fighter() + "': this one is ignored";
       fail("two AIPFighter nodes drive fighter '" + f->get_fighter() + "'; the second is ignored");
-      f->attach(nullptr, -1);
+      f->attach(nullptr, -1, problem);
       continue;
     }
     if (index >= 0) fighters_[size_t(index)] = f->owner();
-    f->attach(arena_ ? this : nullptr, index);
+    f->attach(arena_ ? this : nullptr, index, problem);
   }
 }
 
@@ -169,6 +227,10 @@ void AIPArena::after_tick(const TickStats& p_stats, const std::string& p_error) 
 }
 
 bool AIPArena::step(int64_t p_substeps) {
+  if (p_substeps < 1) {
+    fail("step(" + std::to_string(p_substeps) + ") refused: expected at least 1 physics step");
+    return false;
+  }
   if (!arena_) {
     GDX_WARN_ONCE("AIPArena.step: no model loaded");
     return false;
@@ -193,7 +255,22 @@ double AIPArena::get_time() const { return arena_ ? arena_->world().data()->time
 double AIPArena::get_timestep() const { return arena_ ? arena_->world().timestep() : 0.0; }
 int64_t AIPArena::get_body_count() const { return arena_ ? arena_->world().body_count() : 0; }
 int64_t AIPArena::find_body(const std::string& p_name) const { return arena_ ? arena_->world().body_id(p_name) : -1; }
-std::string AIPArena::get_body_name(int64_t p_body) const { return arena_ ? arena_->world().body_name(int(p_body)) : ""; }
+std::string AIPArena::get_body_name(int64_t p_body) const {
+  if (!check_body("get_body_name", p_body)) return "";
+  return arena_->world().body_name(int(p_body));
+}
+
+bool AIPArena::check_body(const char* p_method, int64_t p_body) const {
+  if (!arena_) {
+    GDX_ERROR(std::string("AIPArena.") + p_method + "(" + std::to_string(p_body) + ") refused: no model loaded");
+    return false;
+  }
+  const int n = arena_->world().body_count();
+  if (p_body >= 0 && p_body < n) return true;
+  GDX_ERROR(std::string("AIPArena.") + p_method + "(" + std::to_string(p_body) + ") refused: no body " + std::to_string(p_body) +
+            " (the model has bodies 0 to " + std::to_string(n - 1) + ")");
+  return false;
+}
 int64_t AIPArena::get_divergence_count() const { return arena_ ? arena_->world().divergence_count() : 0; }
 
 gdx::Array AIPArena::get_fighter_names() const {
@@ -203,10 +280,7 @@ gdx::Array AIPArena::get_fighter_names() const {
 }
 
 gdx::Transform3D AIPArena::get_body_transform(int64_t p_body) const {
-  if (!arena_ || p_body < 0 || p_body >= arena_->world().body_count()) {
-    GDX_WARN_ONCE("AIPArena.get_body_transform: body index out of range or no model");
-    return {};
-  }
+  if (!check_body("get_body_transform", p_body)) return {};
   const mjData* d = arena_->world().data();
   return convert::transform_to_godot(d->xpos + 3 * p_body, d->xmat + 9 * p_body);
 }

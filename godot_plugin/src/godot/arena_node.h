@@ -23,13 +23,13 @@ class AIPArena : public gdx::Wrapped {
   // Properties.
   void set_model_path(const std::string& p_path) { model_path_ = p_path; }
   std::string get_model_path() const { return model_path_; }
-  void set_substeps(int64_t p_substeps) { substeps_ = p_substeps < 1 ? 1 : p_substeps; }
+  void set_substeps(int64_t p_substeps);
   int64_t get_substeps() const { return substeps_; }
   void set_running(bool p_running) { running_ = p_running; }
   bool is_running() const { return running_; }
   void set_show_geoms(bool p_show) { show_geoms_ = p_show; }
   bool get_show_geoms() const { return show_geoms_; }
-  void set_reset_after_fall_s(double p_seconds) { reset_after_fall_s_ = p_seconds; }
+  void set_reset_after_fall_s(double p_seconds);
   double get_reset_after_fall_s() const { return reset_after_fall_s_; }
   void set_hit_speed(double p_mps);
   double get_hit_speed() const { return hit_speed_mps_; }
@@ -57,10 +57,14 @@ class AIPArena : public gdx::Wrapped {
   double get_policy_usec() const { return policy_usec_; }
   gdx::Array get_fighter_names() const;
   std::string get_model_sha256() const { return arena_ ? arena_->model_sha256() : ""; }
+  // What the editor shows on the node (no model, a refused one, no fighters); also
+  // _get_configuration_warnings.
+  gdx::PackedStringArray get_configuration_warnings() const;
 
   // Virtuals.
   void _ready();
   void _physics_process(double p_delta);
+  gdx::PackedStringArray _get_configuration_warnings() const { return get_configuration_warnings(); }
 
   // For AIPFighter.
   Arena* core() { return arena_.get(); }
@@ -69,6 +73,9 @@ class AIPArena : public gdx::Wrapped {
 
  private:
   void fail(const std::string& p_message);
+  // Whether p_body names a body of the loaded model; an error naming the range otherwise.
+  bool check_body(const char* p_method, int64_t p_body) const;
+  std::string join_fighter_names() const;
   void build_geom_meshes();
   void clear_geom_meshes();
   void update_visuals();

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 
 #include "arena_node.h"
 #include "convert.h"
@@ -12,6 +13,30 @@
 namespace aip {
 
 using gdx::Variant;
+
+// A float for a message: "0.6", not "0.600000".
+static std::string number(double p_value) {
+  char text[32];
+  std::snprintf(text, sizeof(text), "%g", p_value);
+  return text;
+}
+
+namespace {
+
+// The GDScript names of ControlMode and PuppetDrive, in their order (AIPFighter.CONTROL_POLICY...).
+const char* const kControlConstants[] = {"CONTROL_PASSIVE", "CONTROL_POLICY", "CONTROL_PUPPET"};
+const char* const kDriveConstants[] = {"PUPPET_DRIVE_KINEMATIC", "PUPPET_DRIVE_PHYSICAL", "PUPPET_DRIVE_TRACKED"};
+constexpr int64_t kControlCount = 3, kDriveCount = 3;
+
+// "CONTROL_PASSIVE (0), CONTROL_POLICY (1) or CONTROL_PUPPET (2)"
+std::string allowed(const char* const* p_names, int64_t p_count) {
+  std::string out;
+  for (int64_t i = 0; i < p_count; ++i)
+    out += std::string(i == 0 ? "" : (i + 1 == p_count ? " or " : ", ")) + p_names[i] + " (" + std::to_string(i) + ")";
+  return out;
+}
+
+}  // namespace
 
 void AIPFighter::bind() {
   using F = AIPFighter;
@@ -43,28 +68,35 @@ void AIPFighter::bind() {
   gdx::bind_method<&F::get_last_error>(c, "get_last_error");
   gdx::bind_method<&F::get_policy_metadata>(c, "get_policy_metadata");
   gdx::bind_method<&F::get_policy_usec>(c, "get_policy_usec");
-  gdx::bind_method<&F::get_index>(c, "get_index");
+  gdx::bind_method<&F::get_fighter_index>(c, "get_fighter_index");
+  gdx::bind_method<&F::get_configuration_warnings>(c, "get_configuration_warnings");
+
+  static_assert(int64_t(ControlMode::kPuppet) == kControlCount - 1 && int64_t(PuppetDrive::kTracked) == kDriveCount - 1);
+  for (int64_t i = 0; i < kControlCount; ++i) gdx::bind_integer_constant(c, "ControlMode", kControlConstants[i], i);
+  for (int64_t i = 0; i < kDriveCount; ++i) gdx::bind_integer_constant(c, "PuppetDrive", kDriveConstants[i], i);
 
   gdx::bind_property(c, "fighter", GDEXTENSION_VARIANT_TYPE_STRING, "set_fighter", "get_fighter");
-  gdx::bind_property(c, "control_mode", GDEXTENSION_VARIANT_TYPE_INT, "set_control_mode", "get_control_mode",
-                     gdx::kHintEnum, "passive,policy,puppet");
+  gdx::bind_enum_property(c, "control_mode", "set_control_mode", "get_control_mode", "ControlMode", "Passive,Policy,Puppet");
   gdx::bind_property(c, "policy_path", GDEXTENSION_VARIANT_TYPE_STRING, "set_policy_path", "get_policy_path",
                      gdx::kHintFile, "*.onnx");
   gdx::bind_property(c, "puppet_clips_path", GDEXTENSION_VARIANT_TYPE_STRING, "set_puppet_clips_path",
                      "get_puppet_clips_path", gdx::kHintFile, "*.txt");
   gdx::bind_property(c, "tracker_path", GDEXTENSION_VARIANT_TYPE_STRING, "set_tracker_path", "get_tracker_path",
                      gdx::kHintFile, "*.onnx");
-  gdx::bind_property(c, "puppet_drive", GDEXTENSION_VARIANT_TYPE_INT, "set_puppet_drive", "get_puppet_drive",
-                     gdx::kHintEnum, "kinematic,physical,tracked");
+  gdx::bind_enum_property(c, "puppet_drive", "set_puppet_drive", "get_puppet_drive", "PuppetDrive",
+                          "Kinematic,Physical,Tracked");
   gdx::bind_property(c, "balance_assist", GDEXTENSION_VARIANT_TYPE_FLOAT, "set_balance_assist", "get_balance_assist",
                      gdx::kHintRange, "0,1,0.05");
   gdx::bind_property(c, "team_color", GDEXTENSION_VARIANT_TYPE_COLOR, "set_team_color", "get_team_color");
 
   gdx::bind_signal(c, "mode_changed", {{"mode", GDEXTENSION_VARIANT_TYPE_INT}});
   gdx::bind_virtual<&F::_ready>("_ready");
+  gdx::bind_virtual<&F::_get_configuration_warnings>("_get_configuration_warnings");
 }
 
 AIPArena* AIPFighter::arena() const { return gdx::instance_of<AIPArena>(arena_object_); }
+
+AIPArena* AIPFighter::parent_arena() const { return gdx::instance_of<AIPArena>(gdx::node_get_parent(owner())); }
 
 void AIPFighter::refuse(const std::string& p_message) {
   // The first refusal is the cause; later ones (e.g. "stays passive") are its consequence.
@@ -78,7 +110,12 @@ void AIPFighter::set_fighter(const std::string& p_name) {
 }
 
 void AIPFighter::set_control_mode(int64_t p_mode) {
-  mode_ = (p_mode < 0 || p_mode > 2) ? 0 : p_mode;
+  if (p_mode < 0 || p_mode >= kControlCount) {
+    refuse("control_mode " + std::to_string(p_mode) + " refused: expected AIPFighter." + allowed(kControlConstants, kControlCount) +
+           "; it stays " + kControlConstants[mode_]);
+    return;
+  }
+  mode_ = p_mode;
   apply();
 }
 
@@ -98,14 +135,25 @@ void AIPFighter::set_tracker_path(const std::string& p_path) {
 }
 
 void AIPFighter::set_puppet_drive(int64_t p_drive) {
-  drive_ = (p_drive < 0 || p_drive > 2) ? 1 : p_drive;
+  if (p_drive < 0 || p_drive >= kDriveCount) {
+    refuse("puppet_drive " + std::to_string(p_drive) + " refused: expected AIPFighter." + allowed(kDriveConstants, kDriveCount) +
+           "; it stays " + kDriveConstants[drive_]);
+    return;
+  }
+  drive_ = p_drive;
   AIPArena* a = arena();
   std::string error;
   if (a && a->core() && index_ >= 0 && !a->core()->set_puppet_drive(index_, PuppetDrive(drive_), &error)) refuse(error);
+  gdx::node_update_configuration_warnings(owner());
 }
 
 void AIPFighter::set_balance_assist(double p_strength) {
-  assist_ = std::clamp(p_strength, 0.0, 1.0);
+  if (!(p_strength >= 0.0 && p_strength <= 1.0)) {
+    refuse("balance_assist " + number(p_strength) + " refused: expected a strength from 0 (none) to 1; it stays " +
+           number(assist_));
+    return;
+  }
+  assist_ = p_strength;
   AIPArena* a = arena();
   if (a && a->core() && index_ >= 0) a->core()->set_balance_assist(index_, BalanceAssist{assist_});
 }
@@ -117,24 +165,69 @@ void AIPFighter::_ready() {
     if (a->is_loaded()) a->attach_fighters();
 }
 
-void AIPFighter::attach(AIPArena* p_arena, int p_index) {
+void AIPFighter::attach(AIPArena* p_arena, int p_index, const std::string& p_problem) {
   arena_object_ = p_arena ? p_arena->owner() : nullptr;
   index_ = p_index;
+  attach_problem_ = p_problem;
   apply();
+  // The fighters the arena offers may have changed: the inspector asks _validate_property again.
+  gdx::object_notify_property_list_changed(owner());
+  gdx::node_update_configuration_warnings(owner());
+}
+
+bool AIPFighter::_validate_property(const std::string& p_name, uint32_t* r_hint, std::string* r_hint_string) const {
+  if (p_name != "fighter") return false;
+  AIPArena* a = parent_arena();
+  if (!a || !a->core() || a->core()->fighter_count() == 0) return false;
+  std::string names;
+  for (int f = 0; f < a->core()->fighter_count(); ++f) names += (f ? "," : "") + a->core()->layout(f).name;
+  *r_hint = gdx::kHintEnum;
+  *r_hint_string = names;
+  return true;
+}
+
+std::vector<std::string> AIPFighter::configuration_warnings() const {
+  std::vector<std::string> out;
+  if (!parent_arena()) {
+    out.push_back("AIPFighter drives a boxer of its parent AIPArena: make it a direct child of one.");
+    return out;
+  }
+  if (!attach_problem_.empty()) out.push_back(attach_problem_);
+  if (mode_ == int64_t(ControlMode::kPolicy) && policy_path_.empty())
+    out.push_back("control_mode is CONTROL_POLICY but policy_path is empty: the boxer stays passive.");
+  if (!policy_error_.empty()) out.push_back("policy_path: " + policy_error_);
+  if (mode_ == int64_t(ControlMode::kPuppet) && puppet_clips_path_.empty())
+    out.push_back("control_mode is CONTROL_PUPPET but puppet_clips_path is empty: the boxer stays passive.");
+  if (!clips_error_.empty()) out.push_back("puppet_clips_path: " + clips_error_);
+  if (mode_ == int64_t(ControlMode::kPuppet) && drive_ == int64_t(PuppetDrive::kTracked) && tracker_path_.empty())
+    out.push_back("puppet_drive is PUPPET_DRIVE_TRACKED but tracker_path is empty: the drive falls back to physical.");
+  if (!tracker_error_.empty()) out.push_back("tracker_path: " + tracker_error_);
+  return out;
 }
 
 void AIPFighter::apply() {
   AIPArena* a = arena();
   Arena* core = a ? a->core() : nullptr;
-  if (!core || index_ < 0) return;
+  if (!core || index_ < 0) {
+    gdx::node_update_configuration_warnings(owner());
+    return;
+  }
   last_error_.clear();
+  policy_error_.clear();
+  clips_error_.clear();
+  tracker_error_.clear();
   std::string error;
 
-  // Policy: refused models leave the fighter without one (and so passive in policy mode).
+  // Policy: refused models (another arena, another role...) leave the fighter without one (and
+  // so passive in policy mode).
   std::unique_ptr<Policy> policy;
   if (!policy_path_.empty()) {
     policy = Policy::load(gdx::globalize_path(policy_path_), core->contract(), &error);
-    if (!policy) refuse(error);
+    if (policy && !policy->fits(fighter_, &error)) policy.reset();
+    if (!policy) {
+      policy_error_ = error;
+      refuse(error);
+    }
   }
   core->set_policy(index_, std::move(policy));
 
@@ -142,12 +235,14 @@ void AIPFighter::apply() {
   if (!puppet_clips_path_.empty()) {
     auto clips = load_puppet_clips(gdx::globalize_path(puppet_clips_path_), &error);
     if (!clips) {
+      clips_error_ = error;
       refuse(error);
     } else {
       puppet = std::make_unique<Puppet>(std::move(*clips), int(core->layout(index_).qpos_index.size()));
       if (puppet->commands().empty()) {
-        refuse("puppet clips '" + puppet_clips_path_ + "' hold no clip for this boxer's " +
-               std::to_string(core->layout(index_).qpos_index.size()) + " qpos values");
+        clips_error_ = "puppet clips '" + puppet_clips_path_ + "' hold no clip for this boxer's " +
+                       std::to_string(core->layout(index_).qpos_index.size()) + " qpos values";
+        refuse(clips_error_);
         puppet.reset();
       }
     }
@@ -158,7 +253,10 @@ void AIPFighter::apply() {
   std::unique_ptr<Tracker> tracker;
   if (!tracker_path_.empty()) {
     tracker = Tracker::load(gdx::globalize_path(tracker_path_), core->contract(), &error);
-    if (!tracker) refuse(error);
+    if (!tracker) {
+      tracker_error_ = error;
+      refuse(error);
+    }
   }
   core->set_puppet_drive(index_, PuppetDrive::kPhysical);  // so that replacing the tracker is no loss to report
   core->set_tracker(index_, std::move(tracker));
@@ -168,6 +266,7 @@ void AIPFighter::apply() {
   if (!core->set_mode(index_, ControlMode(mode_), &error)) refuse(error);
   Variant mode(int64_t(core->mode(index_)));
   gdx::emit_signal(owner(), gdx::StringName("mode_changed"), &mode, 1);
+  gdx::node_update_configuration_warnings(owner());
 }
 
 bool AIPFighter::command(const std::string& p_move) {

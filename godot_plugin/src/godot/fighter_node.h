@@ -5,6 +5,7 @@
 #pragma once
 
 #include <string>
+#include <vector>
 
 #include "gdx/classdb.h"
 
@@ -48,13 +49,19 @@ class AIPFighter : public gdx::Wrapped {
   std::string get_last_error() const { return last_error_; }
   gdx::Dictionary get_policy_metadata() const;
   double get_policy_usec() const;
-  int64_t get_index() const { return index_; }
+  int64_t get_fighter_index() const { return index_; }
+  // What the editor shows on the node (a fighter outside an arena, a missing or refused policy,
+  // clips or tracker); also _get_configuration_warnings.
+  gdx::PackedStringArray get_configuration_warnings() const { return gdx::PackedStringArray(configuration_warnings()); }
 
   void _ready();
+  gdx::PackedStringArray _get_configuration_warnings() const { return get_configuration_warnings(); }
+  // The inspector's `fighter` is a choice among the parent arena's fighters once its model loaded.
+  bool _validate_property(const std::string& p_name, uint32_t* r_hint, std::string* r_hint_string) const;
 
-  // For AIPArena: binds this node to fighter p_index of the arena (or -1), applying mode,
-  // policy and puppet; every refusal is reported and leaves the fighter passive.
-  void attach(AIPArena* p_arena, int p_index);
+  // For AIPArena: binds this node to fighter p_index of the arena (or -1, with p_problem saying
+  // why), applying mode, policy and puppet; every refusal is reported and leaves the fighter passive.
+  void attach(AIPArena* p_arena, int p_index, const std::string& p_problem = "");
   void follow_root();
   // A problem found while the arena ran this fighter (reported through Godot's error output).
   void report(const std::string& p_message) { refuse(p_message); }
@@ -62,6 +69,8 @@ class AIPFighter : public gdx::Wrapped {
  private:
   void apply();
   void refuse(const std::string& p_message);
+  std::vector<std::string> configuration_warnings() const;
+  AIPArena* parent_arena() const;  // the AIPArena this node is a child of, if any
 
   std::string fighter_ = "red";
   int64_t mode_ = 0;  // 0 passive, 1 policy, 2 puppet (ControlMode order)
@@ -75,6 +84,8 @@ class AIPFighter : public gdx::Wrapped {
   GDExtensionObjectPtr arena_object_ = nullptr;
   int index_ = -1;
   std::string last_error_;
+  // Why the last apply() refused each file, and why the arena could not attach this node.
+  std::string policy_error_, clips_error_, tracker_error_, attach_problem_;
 };
 
 }  // namespace aip

@@ -28,7 +28,7 @@ Wrapped* registry_find(GDExtensionObjectPtr p_object) {
 
 void register_class_info(const char* p_class, const char* p_parent, GDExtensionClassCreateInstance2 p_create,
                          GDExtensionClassFreeInstance p_free, GDExtensionClassGetVirtual2 p_get_virtual,
-                         GDExtensionClassNotification2 p_notification) {
+                         GDExtensionClassNotification2 p_notification, GDExtensionClassValidateProperty p_validate_property) {
   StringName cls(p_class), parent(p_parent);
   GDExtensionClassCreationInfo5 info = {};
   info.is_virtual = 0;
@@ -36,6 +36,7 @@ void register_class_info(const char* p_class, const char* p_parent, GDExtensionC
   info.is_exposed = 1;
   info.is_runtime = 0;
   info.notification_func = p_notification;
+  info.validate_property_func = p_validate_property;
   info.create_instance_func = p_create;
   info.free_instance_func = p_free;
   info.get_virtual_func = p_get_virtual;
@@ -95,6 +96,21 @@ void bind_property(const char* p_class, const char* p_name, GDExtensionVariantTy
   String hint_string(p_hint_string);
   GDExtensionPropertyInfo info = property_info(p_type, &name, &empty_class, &hint_string, p_hint, p_usage);
   gi.classdb_register_extension_class_property(g_library, cls.ptr(), &info, setter.ptr(), getter.ptr());
+}
+
+void bind_enum_property(const char* p_class, const char* p_name, const char* p_setter, const char* p_getter,
+                        const char* p_enum, const char* p_hint_string) {
+  StringName cls(p_class), name(p_name), setter(p_setter), getter(p_getter);
+  StringName enum_name((std::string(p_class) + "." + p_enum).c_str());
+  String hint_string(p_hint_string);
+  GDExtensionPropertyInfo info = property_info(GDEXTENSION_VARIANT_TYPE_INT, &name, &enum_name, &hint_string, kHintEnum,
+                                               kUsageDefault | kUsageClassIsEnum);
+  gi.classdb_register_extension_class_property(g_library, cls.ptr(), &info, setter.ptr(), getter.ptr());
+}
+
+void bind_integer_constant(const char* p_class, const char* p_enum, const char* p_name, int64_t p_value) {
+  StringName cls(p_class), enum_name(p_enum), name(p_name);
+  gi.classdb_register_extension_class_integer_constant(g_library, cls.ptr(), enum_name.ptr(), name.ptr(), p_value, 0);
 }
 
 void bind_signal(const char* p_class, const char* p_name, std::initializer_list<SignalArg> p_args) {

@@ -16,6 +16,7 @@ namespace gdx {
 
 // PropertyUsageFlags and PropertyHint values from Godot's API (stable across 4.x).
 constexpr uint32_t kUsageDefault = 6;            // STORAGE | EDITOR
+constexpr uint32_t kUsageClassIsEnum = 65536;   // the property's class_name names its enum
 constexpr uint32_t kUsageNilIsVariant = 131072;
 constexpr uint32_t kHintNone = 0;
 constexpr uint32_t kHintRange = 1;
@@ -90,6 +91,7 @@ template <> struct Conv<Dictionary> : ConvOpaque<Dictionary, GDEXTENSION_VARIANT
 template <> struct Conv<Array> : ConvOpaque<Array, GDEXTENSION_VARIANT_TYPE_ARRAY> {};
 template <> struct Conv<PackedFloat32Array> : ConvOpaque<PackedFloat32Array, GDEXTENSION_VARIANT_TYPE_PACKED_FLOAT32_ARRAY> {};
 template <> struct Conv<PackedFloat64Array> : ConvOpaque<PackedFloat64Array, GDEXTENSION_VARIANT_TYPE_PACKED_FLOAT64_ARRAY> {};
+template <> struct Conv<PackedStringArray> : ConvOpaque<PackedStringArray, GDEXTENSION_VARIANT_TYPE_PACKED_STRING_ARRAY> {};
 
 template <>
 struct Conv<Variant> {
@@ -254,6 +256,12 @@ void bind_method(const char* p_class, const char* p_name, std::initializer_list<
 void bind_property(const char* p_class, const char* p_name, GDExtensionVariantType p_type, const char* p_setter,
                    const char* p_getter, uint32_t p_hint = kHintNone, const char* p_hint_string = "",
                    uint32_t p_usage = kUsageDefault);
+// An int property whose values are the constants of p_enum (bound with bind_integer_constant);
+// p_hint_string labels them in order ("Passive,Policy,Puppet").
+void bind_enum_property(const char* p_class, const char* p_name, const char* p_setter, const char* p_getter,
+                        const char* p_enum, const char* p_hint_string);
+// A constant of the class, in enum p_enum: ClassName.p_name in GDScript.
+void bind_integer_constant(const char* p_class, const char* p_enum, const char* p_name, int64_t p_value);
 
 struct SignalArg {
   const char* name;
@@ -268,6 +276,9 @@ class Wrapped {
  public:
   GDExtensionObjectPtr owner() const { return owner_; }
   void _notification(int32_t) {}
+  // Adjusts how the inspector shows property p_name (a class hides this to change the hint of a
+  // property from its state); true when it changed something.
+  bool _validate_property(const std::string&, uint32_t*, std::string*) const { return false; }
 
  private:
   template <class T>
@@ -336,6 +347,17 @@ struct ClassRegistrar {
     static_cast<T*>(p_instance)->_notification(p_what);
   }
 
+  static GDExtensionBool validate_property(GDExtensionClassInstancePtr p_instance, GDExtensionPropertyInfo* p_property) {
+    if (!p_property || !p_property->name || !p_property->hint_string) return 0;
+    const std::string name = static_cast<const StringName*>(p_property->name)->utf8();
+    uint32_t hint = p_property->hint;
+    std::string hint_string = static_cast<const String*>(p_property->hint_string)->utf8();
+    if (!static_cast<const T*>(p_instance)->_validate_property(name, &hint, &hint_string)) return 0;
+    p_property->hint = hint;
+    *static_cast<String*>(p_property->hint_string) = String(hint_string);
+    return 1;
+  }
+
   static const GDExtensionInstanceBindingCallbacks& binding_callbacks() {
     static const GDExtensionInstanceBindingCallbacks callbacks = {
         [](void*, void*) -> void* { return nullptr; },
@@ -348,13 +370,14 @@ struct ClassRegistrar {
 
 void register_class_info(const char* p_class, const char* p_parent, GDExtensionClassCreateInstance2 p_create,
                          GDExtensionClassFreeInstance p_free, GDExtensionClassGetVirtual2 p_get_virtual,
-                         GDExtensionClassNotification2 p_notification);
+                         GDExtensionClassNotification2 p_notification, GDExtensionClassValidateProperty p_validate_property);
 
 // Registers T (which defines kClassName, kParentName and static void bind()).
 template <class T>
 void register_class() {
   using Reg = ClassRegistrar<T>;
-  register_class_info(T::kClassName, T::kParentName, &Reg::create, &Reg::free, &Reg::get_virtual, &Reg::notification);
+  register_class_info(T::kClassName, T::kParentName, &Reg::create, &Reg::free, &Reg::get_virtual, &Reg::notification,
+                      &Reg::validate_property);
   T::bind();
 }
 

@@ -6,8 +6,8 @@ namespace {
 
 // Every engine method the glue calls, resolved in init_engine().
 enum BindId {
-  kObjectNotification, kObjectEmitSignal, kNodeAddChild, kNodeSetName, kNodeQueueFree,
-  kNodeGetChildCount, kNodeGetChild, kNodeGetParent,
+  kObjectNotification, kObjectEmitSignal, kObjectNotifyPropertyListChanged, kNodeAddChild, kNodeSetName, kNodeQueueFree,
+  kNodeGetChildCount, kNodeGetChild, kNodeGetParent, kNodeUpdateConfigurationWarnings,
   kNode3DSetTransform, kNode3DSetVisible, kMeshInstanceSetMesh, kGeometrySetMaterialOverride,
   kCapsuleSetRadius, kCapsuleSetHeight, kSphereSetRadius, kSphereSetHeight, kBoxSetSize,
   kPlaneSetSize, kMaterialSetAlbedo, kMaterialSetRoughness, kProjectSettingsGlobalizePath,
@@ -15,8 +15,9 @@ enum BindId {
 };
 
 const api::ClassMethod* const kBindDescs[kBindCount] = {
-    &api::Object_notification, &api::Object_emit_signal, &api::Node_add_child, &api::Node_set_name,
+    &api::Object_notification, &api::Object_emit_signal, &api::Object_notify_property_list_changed, &api::Node_add_child, &api::Node_set_name,
     &api::Node_queue_free, &api::Node_get_child_count, &api::Node_get_child, &api::Node_get_parent,
+    &api::Node_update_configuration_warnings,
     &api::Node3D_set_transform, &api::Node3D_set_visible,
     &api::MeshInstance3D_set_mesh, &api::GeometryInstance3D_set_material_override,
     &api::CapsuleMesh_set_radius, &api::CapsuleMesh_set_height, &api::SphereMesh_set_radius,
@@ -85,6 +86,8 @@ void object_notification(GDExtensionObjectPtr p_object, int64_t p_what) {
   ptrcall(kObjectNotification, p_object, {&p_what, &reversed});
 }
 
+void object_notify_property_list_changed(GDExtensionObjectPtr p_object) { ptrcall(kObjectNotifyPropertyListChanged, p_object, {}); }
+
 void emit_signal(GDExtensionObjectPtr p_object, const StringName& p_signal, const Variant* p_args, int p_count) {
   constexpr int kMaxArgs = 8;
   if (p_count > kMaxArgs - 1) p_count = kMaxArgs - 1;
@@ -130,6 +133,8 @@ GDExtensionObjectPtr node_get_parent(GDExtensionObjectPtr p_node) {
   ptrcall(kNodeGetParent, p_node, {}, &parent);
   return parent;
 }
+
+void node_update_configuration_warnings(GDExtensionObjectPtr p_node) { ptrcall(kNodeUpdateConfigurationWarnings, p_node, {}); }
 
 void node3d_set_transform(GDExtensionObjectPtr p_node, const Transform3D& p_transform) {
   ptrcall(kNode3DSetTransform, p_node, {&p_transform});

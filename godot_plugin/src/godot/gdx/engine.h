@@ -32,6 +32,8 @@ bool init_engine(std::string* r_missing);
 // Object construction and lifetime.
 GDExtensionObjectPtr construct_object(const char* p_class);
 void object_notification(GDExtensionObjectPtr p_object, int64_t p_what);
+// Tells the inspector that the object's properties (or their hints) changed.
+void object_notify_property_list_changed(GDExtensionObjectPtr p_object);
 // Emits a signal with up to a few Variant arguments.
 void emit_signal(GDExtensionObjectPtr p_object, const StringName& p_signal, const Variant* p_args, int p_count);
 
@@ -42,6 +44,8 @@ void node_queue_free(GDExtensionObjectPtr p_node);
 int64_t node_get_child_count(GDExtensionObjectPtr p_node);
 GDExtensionObjectPtr node_get_child(GDExtensionObjectPtr p_node, int64_t p_index);
 GDExtensionObjectPtr node_get_parent(GDExtensionObjectPtr p_node);
+// Asks the editor to query the node's _get_configuration_warnings again.
+void node_update_configuration_warnings(GDExtensionObjectPtr p_node);
 void node3d_set_transform(GDExtensionObjectPtr p_node, const Transform3D& p_transform);
 void node3d_set_visible(GDExtensionObjectPtr p_node, bool p_visible);
 

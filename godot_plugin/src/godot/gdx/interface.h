@@ -39,6 +39,7 @@
   X(classdb_register_extension_class_property, GDExtensionInterfaceClassdbRegisterExtensionClassProperty) \
   X(classdb_register_extension_class_property_group, GDExtensionInterfaceClassdbRegisterExtensionClassPropertyGroup) \
   X(classdb_register_extension_class_signal, GDExtensionInterfaceClassdbRegisterExtensionClassSignal) \
+  X(classdb_register_extension_class_integer_constant, GDExtensionInterfaceClassdbRegisterExtensionClassIntegerConstant) \
   X(classdb_unregister_extension_class, GDExtensionInterfaceClassdbUnregisterExtensionClass) \
   X(object_set_instance, GDExtensionInterfaceObjectSetInstance)                      \
   X(object_set_instance_binding, GDExtensionInterfaceObjectSetInstanceBinding)       \

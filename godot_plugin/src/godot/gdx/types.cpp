@@ -21,6 +21,7 @@ GDExtensionPtrConstructor g_string_from_string_name = nullptr;
 
 struct BuiltinMethods {
   GDExtensionPtrBuiltInMethod pf32_size, pf32_resize, pf64_size, pf64_resize;
+  GDExtensionPtrBuiltInMethod psa_size, psa_push_back;
   GDExtensionPtrBuiltInMethod array_size, array_push_back;
   GDExtensionPtrBuiltInMethod dict_size, dict_keys, dict_has;
 } g_methods;
@@ -46,7 +47,7 @@ bool init_types(std::string* r_missing) {
       GDEXTENSION_VARIANT_TYPE_COLOR,       GDEXTENSION_VARIANT_TYPE_STRING_NAME,
       GDEXTENSION_VARIANT_TYPE_OBJECT,      GDEXTENSION_VARIANT_TYPE_DICTIONARY,
       GDEXTENSION_VARIANT_TYPE_ARRAY,       GDEXTENSION_VARIANT_TYPE_PACKED_FLOAT32_ARRAY,
-      GDEXTENSION_VARIANT_TYPE_PACKED_FLOAT64_ARRAY};
+      GDEXTENSION_VARIANT_TYPE_PACKED_FLOAT64_ARRAY, GDEXTENSION_VARIANT_TYPE_PACKED_STRING_ARRAY};
   for (GDExtensionVariantType t : convertible) {
     g_types[t].to_variant = gi.get_variant_from_type_constructor(t);
     g_types[t].from_variant = gi.get_variant_to_type_constructor(t);
@@ -58,6 +59,7 @@ bool init_types(std::string* r_missing) {
       {GDEXTENSION_VARIANT_TYPE_STRING_NAME, api::kCtorStringNameFromStringName},
       {GDEXTENSION_VARIANT_TYPE_PACKED_FLOAT32_ARRAY, api::kCtorPackedFloat32ArrayFromPackedFloat32Array},
       {GDEXTENSION_VARIANT_TYPE_PACKED_FLOAT64_ARRAY, api::kCtorPackedFloat64ArrayFromPackedFloat64Array},
+      {GDEXTENSION_VARIANT_TYPE_PACKED_STRING_ARRAY, api::kCtorPackedStringArrayFromPackedStringArray},
       {GDEXTENSION_VARIANT_TYPE_ARRAY, api::kCtorArrayFromArray},
       {GDEXTENSION_VARIANT_TYPE_DICTIONARY, api::kCtorDictionaryFromDictionary},
   };
@@ -77,6 +79,8 @@ bool init_types(std::string* r_missing) {
   g_methods.pf32_resize = lookup(api::PackedFloat32Array_resize, &missing);
   g_methods.pf64_size = lookup(api::PackedFloat64Array_size, &missing);
   g_methods.pf64_resize = lookup(api::PackedFloat64Array_resize, &missing);
+  g_methods.psa_size = lookup(api::PackedStringArray_size, &missing);
+  g_methods.psa_push_back = lookup(api::PackedStringArray_push_back, &missing);
   g_methods.array_size = lookup(api::Array_size, &missing);
   g_methods.array_push_back = lookup(api::Array_push_back, &missing);
   g_methods.dict_size = lookup(api::Dictionary_size, &missing);
@@ -126,6 +130,7 @@ GDX_OPAQUE_IMPL(String, GDEXTENSION_VARIANT_TYPE_STRING)
 GDX_OPAQUE_IMPL(StringName, GDEXTENSION_VARIANT_TYPE_STRING_NAME)
 GDX_OPAQUE_IMPL(PackedFloat32Array, GDEXTENSION_VARIANT_TYPE_PACKED_FLOAT32_ARRAY)
 GDX_OPAQUE_IMPL(PackedFloat64Array, GDEXTENSION_VARIANT_TYPE_PACKED_FLOAT64_ARRAY)
+GDX_OPAQUE_IMPL(PackedStringArray, GDEXTENSION_VARIANT_TYPE_PACKED_STRING_ARRAY)
 GDX_OPAQUE_IMPL(Array, GDEXTENSION_VARIANT_TYPE_ARRAY)
 GDX_OPAQUE_IMPL(Dictionary, GDEXTENSION_VARIANT_TYPE_DICTIONARY)
 #undef GDX_OPAQUE_IMPL
@@ -193,6 +198,17 @@ std::vector<double> PackedFloat64Array::to_vector() const {
   std::vector<double> out(static_cast<size_t>(size()));
   if (!out.empty()) std::memcpy(out.data(), gi.packed_float64_array_operator_index(const_cast<uint8_t*>(opaque_), 0), out.size() * sizeof(double));
   return out;
+}
+
+PackedStringArray::PackedStringArray(const std::vector<std::string>& p_values) : PackedStringArray() {
+  for (const std::string& v : p_values) push_back(v);
+}
+int64_t PackedStringArray::size() const { return call_size(g_methods.psa_size, opaque_); }
+void PackedStringArray::push_back(const std::string& p_value) {
+  String value(p_value);
+  uint8_t ok = 0;
+  GDExtensionConstTypePtr args[1] = {value.ptr()};
+  g_methods.psa_push_back(opaque_, args, &ok, 1);
 }
 
 int64_t Array::size() const { return call_size(g_methods.array_size, opaque_); }
@@ -271,6 +287,7 @@ Variant::Variant(const std::string& p_value) : Variant(String(p_value)) {}
 Variant::Variant(const StringName& p_value) { fns(GDEXTENSION_VARIANT_TYPE_STRING_NAME).to_variant(opaque_, const_cast<void*>(p_value.ptr())); }
 Variant::Variant(const PackedFloat32Array& p_value) { fns(GDEXTENSION_VARIANT_TYPE_PACKED_FLOAT32_ARRAY).to_variant(opaque_, const_cast<void*>(p_value.ptr())); }
 Variant::Variant(const PackedFloat64Array& p_value) { fns(GDEXTENSION_VARIANT_TYPE_PACKED_FLOAT64_ARRAY).to_variant(opaque_, const_cast<void*>(p_value.ptr())); }
+Variant::Variant(const PackedStringArray& p_value) { fns(GDEXTENSION_VARIANT_TYPE_PACKED_STRING_ARRAY).to_variant(opaque_, const_cast<void*>(p_value.ptr())); }
 Variant::Variant(const Array& p_value) { fns(GDEXTENSION_VARIANT_TYPE_ARRAY).to_variant(opaque_, const_cast<void*>(p_value.ptr())); }
 Variant::Variant(const Dictionary& p_value) { fns(GDEXTENSION_VARIANT_TYPE_DICTIONARY).to_variant(opaque_, const_cast<void*>(p_value.ptr())); }
 
@@ -363,6 +380,7 @@ GDX_VARIANT_GET_POD(Color, GDEXTENSION_VARIANT_TYPE_COLOR)
   }
 GDX_VARIANT_GET_OPAQUE(PackedFloat32Array, GDEXTENSION_VARIANT_TYPE_PACKED_FLOAT32_ARRAY)
 GDX_VARIANT_GET_OPAQUE(PackedFloat64Array, GDEXTENSION_VARIANT_TYPE_PACKED_FLOAT64_ARRAY)
+GDX_VARIANT_GET_OPAQUE(PackedStringArray, GDEXTENSION_VARIANT_TYPE_PACKED_STRING_ARRAY)
 GDX_VARIANT_GET_OPAQUE(Array, GDEXTENSION_VARIANT_TYPE_ARRAY)
 GDX_VARIANT_GET_OPAQUE(Dictionary, GDEXTENSION_VARIANT_TYPE_DICTIONARY)
 #undef GDX_VARIANT_GET_OPAQUE

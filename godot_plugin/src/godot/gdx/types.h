@@ -80,6 +80,14 @@ class PackedFloat64Array {
   std::vector<double> to_vector() const;
 };
 
+class PackedStringArray {
+  GDX_OPAQUE_BUILTIN(PackedStringArray, api::kSizePackedStringArray)
+ public:
+  explicit PackedStringArray(const std::vector<std::string>& p_values);
+  int64_t size() const;
+  void push_back(const std::string& p_value);
+};
+
 class Array {
   GDX_OPAQUE_BUILTIN(Array, api::kSizeArray)
  public:
@@ -122,6 +130,7 @@ class Variant {
   Variant(const Color& p_value);
   Variant(const PackedFloat32Array& p_value);
   Variant(const PackedFloat64Array& p_value);
+  Variant(const PackedStringArray& p_value);
   Variant(const Array& p_value);
   Variant(const Dictionary& p_value);
   static Variant from_object(GDExtensionObjectPtr p_object);
@@ -141,6 +150,7 @@ class Variant {
   bool get(Color* r_out) const;
   bool get(PackedFloat32Array* r_out) const;
   bool get(PackedFloat64Array* r_out) const;
+  bool get(PackedStringArray* r_out) const;
   bool get(Array* r_out) const;
   bool get(Dictionary* r_out) const;
   bool get(GDExtensionObjectPtr* r_out) const;
