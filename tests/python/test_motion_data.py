@@ -56,12 +56,28 @@ def test_composed_pairs_meet_distance_and_facing_bands(built):
     for (pair, _), q in zip(result.pairs, result.pair_quality, strict=True):
         assert pair.meta["composed"] is True and pair.meta["captured"] is False
         assert all(a.meta["composed"] for a in pair.actors)
-        assert 1.2 <= q.distance_m["min"] and q.distance_m["max"] <= 2.4, q.row()
-        assert q.facing_deg["max"] <= 60.0 and q.facing_deg["p50"] <= 30.0, q.row()
         # Rigid placement keeps each actor's feet where its source window had them.
         for aq in q.actors:
             assert aq.penetration_max_m <= PENETRATION_MAX_M
+        if "exchange" in pair.meta:  # an attack at reach and its answer (aip.motion.exchange)
+            assert 0.7 <= q.distance_m["min"] and q.distance_m["max"] <= 1.8, q.row()
+            assert q.facing_deg["max"] <= 60.0, q.row()
+            continue
+        assert 1.2 <= q.distance_m["min"] and q.distance_m["max"] <= 2.4, q.row()
+        assert q.facing_deg["max"] <= 60.0 and q.facing_deg["p50"] <= 30.0, q.row()
         assert pair.meta["timing_score"] > 0.0
+
+
+def test_the_interaction_set_holds_answered_attacks_at_reach(built):
+    """Exchange pairs: attacks within reach, most of them met (the figure the report prints)."""
+    from aip.motion import exchange
+
+    _, result = built
+    ex = [p for p, _ in result.pairs if "exchange" in p.meta]
+    assert len(ex) >= 6 and {p.meta["exchange"]["attacker"] for p in ex} == {"red", "blue"}
+    stats = exchange.response_stats([e for p in ex for e in exchange.pair_exchanges(p)])
+    assert stats["within_reach"] >= len(ex) // 2 and stats["response_frac"] >= 0.6, stats
+    assert "data_response_frac" in result.report and "data_distance_median_m" in result.report
 
 
 def test_sets_load_back_from_the_cache(built):

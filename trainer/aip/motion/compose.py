@@ -41,6 +41,9 @@ class ComposeConfig:
     """Largest heading error of either fighter toward the other, on any frame."""
     step_s: float = 0.25
     """Spacing of the blue window start times tried."""
+    exchanges: bool = True
+    """Also compose exchange pairs (aip.motion.exchange): every attack of the single-actor set
+    against a defender window that meets it, at the distance the punch needs."""
 
 
 def _mean_heading(clip: MotionClip) -> float:

@@ -23,7 +23,9 @@ import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from aip.motion import bvh, deepmimic, labels, quality
+import numpy as np
+
+from aip.motion import bvh, deepmimic, exchange, labels, quality
 from aip.motion.clip import ClipError, MotionClip, PairClip
 from aip.motion.compose import ComposeConfig, compose_pairs
 from aip.motion.retarget import RetargetConfig, retarget, retarget_pair
@@ -232,6 +234,9 @@ def build(
     if manifest.compose is not None:
         for pair in compose_pairs(compose_sources, manifest.compose):
             result.pairs.append((pair, manifest.compose_weight))
+        if manifest.compose.exchanges:
+            for pair in exchange.compose_exchanges(compose_sources):
+                result.pairs.append((pair, manifest.compose_weight))
         progress(f"[data] composed {sum(p.meta.get('composed', False) for p, _ in result.pairs)} pairs")
     if not result.single and result.skipped:
         raise MotionImportError(f"{manifest.path}: no single-actor clip could be built; the cache is unchanged")
@@ -247,6 +252,7 @@ def build(
     lines.append(f"interaction set: {len(result.pairs)} pairs ({n_composed} composed), "
                  f"{sum(p.duration_s for p, _ in result.pairs):.1f} s")  # fmt: skip
     lines += ["  " + q.row() for q in result.pair_quality]
+    lines += exchange_report([p for p, _ in result.pairs])
     if result.warnings:
         lines.append(f"warnings ({len(result.warnings)}):")
         lines += [f"  {w}" for w in result.warnings]
@@ -263,6 +269,31 @@ def build(
     finally:
         shutil.rmtree(staging, ignore_errors=True)
     return result
+
+
+def exchange_report(pairs: list[PairClip]) -> list[str]:
+    """The interaction set's exchanges (aip.motion.exchange): per exchange pair its timing and
+    distance, and over the set the attacks within reach and how many were met."""
+    from aip.motion.quality import facing_errors
+
+    lines, found = [], []
+    for pair in pairs:
+        ex = exchange.pair_exchanges(pair)
+        found += ex
+        if "exchange" in pair.meta:
+            first = next((e for e in ex if e.attacker == (0 if pair.meta["exchange"]["attacker"] == "red" else 1)), None)
+            if first is not None:
+                lines.append(f"  {pair.name:<44} attack at {first.onset / pair.fps:.2f} s, {first.distance_m:.2f} m, "
+                             f"met: {first.met or 'no'}")  # fmt: skip
+    stats = exchange.response_stats(found)
+    dist = np.concatenate([facing_errors(p)[0] for p in pairs]) if pairs else np.zeros(1)
+    return [
+        f"exchanges: {stats['attacks']} attack onsets, {stats['within_reach']} within reach "
+        f"({exchange.ATTACK_REACH_M} m), {stats['met']} met within {exchange.RESPONSE_WINDOW_S} s "
+        f"({stats['met_by_moving']} by moving away): data_response_frac {stats['response_frac']:.2f}; "
+        f"data_distance_median_m {float(np.median(dist)):.2f}",
+        *lines,
+    ]
 
 
 def _write_cache(cache: Path, manifest: Manifest, result: BuildResult, sheets: bool) -> None:
