@@ -47,6 +47,7 @@ import torch
 
 from aip import features as feat
 from aip.agent import AIPAgent
+from aip.bout_figures import frechet as frechet_distance
 from aip.config import load_config
 from aip.env import observations, swap_fighters
 from aip.runlog import read_metrics
@@ -80,17 +81,6 @@ def glove_speed_toward_head(
 # ---------------------------------------------------------------------------------------------
 # Statistics
 # ---------------------------------------------------------------------------------------------
-
-
-def frechet_distance(a: np.ndarray, b: np.ndarray) -> float:
-    """Frechet distance between Gaussians fitted to samples a (n, d) and b (m, d)."""
-    mu_a, mu_b = a.mean(0), b.mean(0)
-    ca, cb = np.cov(a, rowvar=False), np.cov(b, rowvar=False)
-    w, v = np.linalg.eigh(ca)
-    sqrt_a = (v * np.sqrt(np.clip(w, 0, None))) @ v.T
-    m = sqrt_a @ cb @ sqrt_a
-    tr_sqrt = np.sqrt(np.clip(np.linalg.eigvalsh((m + m.T) / 2), 0, None)).sum()
-    return float(((mu_a - mu_b) ** 2).sum() + np.trace(ca) + np.trace(cb) - 2 * tr_sqrt)
 
 
 def glove_contacts(env, data: mujoco.MjData) -> np.ndarray:
