@@ -271,3 +271,23 @@ def test_shipped_tracker_matches_its_weights():
             want = tracker(*(torch.from_numpy(a) for a in feed.values())).numpy()
         assert np.allclose(got, want, atol=1e-5)
         assert np.allclose(got, v[114 + 35 * R :][None], atol=1e-5), "the fixture's ctrl"
+
+
+def test_references_wait_for_a_body_held_back(library):
+    """hold_within: a reference root more than hold_within_m from its body is moved toward it
+    (the runtime's Puppet::hold_within), and not at all within that distance."""
+    model, lib = library
+    env = TrackerEnv(config("tracker.push_prob=0.0"), model, lib)
+    env.reset(seed=0)
+    a = env.arena
+    before = env.place.copy()
+    env.hold_within(np.arange(4))
+    assert np.allclose(env.place, before), "a reference at its body is left alone"
+    q = a.qpos.copy()
+    q[0, a._qpos_idx[0][0]] += 1.0  # red of copy 0 pushed 1 m along x
+    a.qpos[:] = q
+    env.hold_within(np.arange(4))
+    ref = env.reference_now(np.array([0])).qpos.reshape(1, 2, -1)[0, 0]
+    body = a.qpos[0, a._qpos_idx[0][0:2]]
+    assert np.isclose(np.hypot(*(ref[0:2] - body)), 0.25, atol=1e-6)
+    assert np.allclose(env.place[1:], before[1:]) and np.allclose(env.place[0, 1], before[0, 1])

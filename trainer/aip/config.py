@@ -194,6 +194,8 @@ class TrackerConfig:
     """chance per policy step that a fighter's torso or pelvis is pushed"""
     push_impulse_ns: list[float] = field(default_factory=lambda: [5.0, 35.0])
     """[min, max] horizontal impulse of a push, delivered over one policy step"""
+    hold_within_m: float = 0.25
+    """a reference root farther than this from the body's is moved toward it, as the runtime's clip player holds its clip within reach of a pushed body (aip.partner.MAX_LAG_M); 0: off"""
     max_body_error_m: float = 0.5
     """a body farther than this from the reference's ends the fighter's episode"""
     w_pose: float = 0.5
@@ -372,6 +374,7 @@ RANGES: dict[str, tuple[str, Any]] = {
     "tracker.start_qvel_noise": _NON_NEGATIVE,
     "tracker.push_prob": _FRACTION,
     "tracker.max_body_error_m": _POSITIVE,
+    "tracker.hold_within_m": _NON_NEGATIVE,
     **{f"tracker.{w}": _NON_NEGATIVE for w in ("w_pose", "w_vel", "w_end", "w_root", "w_com")},
     **{f"tracker.{k}": _POSITIVE for k in ("k_pose", "k_vel", "k_end", "k_root_pos", "k_root_rot", "k_com")},
     "run.seed": _COUNT_OR_ZERO,

@@ -161,6 +161,7 @@ class TrackerAgent:
             "perf/rollout_env_steps_per_s": T * env.num_envs / elapsed,
             "env/sim_failures": float(env.sim_failures),
             "env/pushes": float(env.pushes),
+            "env/holds": float(env.holds),
             "tracking/pose_error_cm": 100.0 * err_sum / max(n_rows, 1),
             "tracking/root_drift_cm": 100.0 * drift_sum / max(n_rows, 1),
             "episode/count": float(len(ep_len)),

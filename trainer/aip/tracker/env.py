@@ -93,6 +93,7 @@ class TrackerEnv:
         )
         self.sim_failures = 0
         self.pushes = 0
+        self.holds = 0  # fighter-steps in which hold_within moved a reference
 
     # --- the reference ---------------------------------------------------------------------
 
@@ -168,6 +169,25 @@ class TrackerEnv:
             a.qpos[c], a.qvel[c], a.ctrl[c] = rq, rv, rc
         touched = np.unique(envs)
         a.batch.forward(touched, stage=mujoco.mjtStage.mjSTAGE_VEL)
+
+    def hold_within(self, ids: np.ndarray) -> None:
+        """Move the references along the floor so that each root stands at most
+        tracker.hold_within_m from its body's (the runtime's clip player does the same for a
+        pushed body: Puppet::hold_within); 0: off."""
+        most = self.cfg.tracker.hold_within_m
+        if most <= 0:
+            return
+        a = self.arena
+        body = a.qpos[ids][:, a._qpos_idx[:, 0:2]]  # (n, F, 2)
+        fr, at = self.frame[ids], self.place[ids]
+        ref = self.lib.placed_qpos(fr, at)[..., 0:2]
+        gap = ref - body
+        dist = np.linalg.norm(gap, axis=-1, keepdims=True)
+        shift = np.where(dist > most, gap * (1 - most / np.maximum(dist, 1e-12)), 0.0)
+        at = at.copy()
+        at[..., 1:3] -= shift
+        self.place[ids] = at
+        self.holds += int((dist[..., 0] > most).sum())
 
     def reset(self, seed: int | None = None) -> TrackState:
         if seed is not None:
@@ -252,6 +272,7 @@ class TrackerEnv:
         left = self.lib.remaining(self.frame.reshape(-1)).reshape(N, F)
         self.frame += (left > 0).astype(np.int64)
         self.steps += 1
+        self.hold_within(ids)
         next_raw = a.gather()
         sim, refs = self.simulated(ids), self.reference_now(ids)
         terms = rw.reward_terms(sim, refs, self._key_rows, self.cfg.tracker)
