@@ -26,6 +26,9 @@ STRIKES = ("jab", "cross", "hook", "dodge")
 START_S = 0.5  # the first entry starts after the bout has settled
 FACE_GAIN = 3.0
 FACE_MAX_RAD_S = 2.5
+# times are compared with this slack, so that clocks summed in other steps (physics steps here,
+# game ticks in spar_bench, frame deltas in the demo) fire an entry on the same tick
+CLOCK_TOL_S = 1e-9
 
 
 @dataclass(frozen=True)
@@ -89,9 +92,9 @@ class ScriptPlayer:
         self.held = ""
 
     def play(self, player: ClipPlayer, t: float, tick_s: float, distance_m: float = 0.0) -> None:
-        if t >= self.release:
+        if t >= self.release - CLOCK_TOL_S:
             self.held = ""
-        if t >= self.next:
+        if t >= self.next - CLOCK_TOL_S:
             e = self.script[self.index]
             self.index = (self.index + 1) % len(self.script)
             if e.command in STRIKES:
@@ -117,14 +120,14 @@ class PressingPlayer:
         self.start_index = start_index
 
     def play(self, player: ClipPlayer, t: float, tick_s: float, distance_m: float = 0.0) -> None:
-        if t < START_S:
+        if t < START_S - CLOCK_TOL_S:
             return
         if self.combo is not None:
             self.combo.play(player, t, tick_s)
-            if t >= self.combo_end:
+            if t >= self.combo_end - CLOCK_TOL_S:
                 self.combo, self.back_until = None, t + 0.6
             return
-        if t < self.back_until:
+        if t < self.back_until - CLOCK_TOL_S:
             if player.current_command not in STRIKES and player.current_command != "step_back":
                 player.command("step_back")
             return

@@ -72,8 +72,8 @@ ScriptPlayer::ScriptPlayer(Script p_script, size_t p_start_index, double p_first
 void ScriptPlayer::play(Puppet& p_puppet, double p_t, double p_tick_s) {
   if (script_.empty()) return;
   std::string error;  // the commands come from the clips' own list or a checked script
-  if (p_t >= release_s_) held_.clear();
-  if (p_t >= next_s_) {
+  if (p_t >= release_s_ - kClockTolS) held_.clear();
+  if (p_t >= next_s_ - kClockTolS) {
     const ScriptEntry& e = script_[index_];
     index_ = (index_ + 1) % script_.size();
     if (is_strike(e.command)) {
@@ -91,7 +91,7 @@ void ScriptPlayer::play(Puppet& p_puppet, double p_t, double p_tick_s) {
 PressingPlayer::PressingPlayer(double p_reach_m, size_t p_start_index) : reach_m(p_reach_m), start_index_(p_start_index) {}
 
 void PressingPlayer::play(Puppet& p_puppet, double p_t, double p_tick_s, double p_distance_m) {
-  if (p_t < kPlayerStartS) return;
+  if (p_t < kPlayerStartS - kClockTolS) return;
   std::string error;
   // A step is commanded again whenever the one before it has ended (a punch plays out first).
   const auto keep = [&](const char* p_step) {
@@ -99,13 +99,13 @@ void PressingPlayer::play(Puppet& p_puppet, double p_t, double p_tick_s, double 
   };
   if (combo_) {
     combo_->play(p_puppet, p_t, p_tick_s);
-    if (p_t >= combo_end_s_) {
+    if (p_t >= combo_end_s_ - kClockTolS) {
       combo_.reset();
       back_until_s_ = p_t + kBackS;
     }
     return;
   }
-  if (p_t < back_until_s_) {
+  if (p_t < back_until_s_ - kClockTolS) {
     keep("step_back");
     return;
   }

@@ -33,6 +33,10 @@ using Script = std::vector<ScriptEntry>;
 extern const Script kDemoScript;
 
 constexpr double kPlayerStartS = 0.5;  // nothing is commanded before the bout has settled
+// Times are compared with this slack, so that clocks summed in other steps (the trainer sums physics
+// steps, spar_bench game ticks, the demo frame deltas) fire an entry on the same tick
+// (aip.command_player.CLOCK_TOL_S).
+constexpr double kClockTolS = 1e-9;
 constexpr double kFaceGain = 3.0;       // turn rate per radian of heading error
 constexpr double kFaceMaxRadS = 2.5;
 
