@@ -3,7 +3,7 @@
 # software) renderer. Writes a video, a screenshot and a contact sheet of the video (twelve
 # frames) and prints their paths.
 #
-#   tools/render_demo.sh [OUT_DIR] [SECONDS] [SCENE] [MODE]
+#   tools/render_demo.sh [OUT_DIR] [SECONDS] [SCENE] [MODE]      (DEMO_ARGS="--opt=..." adds options)
 #
 # The main scene is recorded in MODE (default watch: AI against AI, no menu; spar: the scripted
 # player of --autoplay drives the blue puppet); the screenshot is the middle frame. SCENE picks another scene (e.g. res://scenes/arena_preview.tscn).
@@ -16,6 +16,9 @@ SCENE="${3:-}"
 MODE="${4:-watch}"
 EXTRA=()
 [ "$MODE" = spar ] && EXTRA=(--autoplay)
+# DEMO_ARGS: more of main.gd's options, e.g. DEMO_ARGS=--player-drive=tracked
+read -r -a MORE <<< "${DEMO_ARGS:-}"
+EXTRA+=("${MORE[@]}")
 source "$TOP/tools/godot_env.sh"
 
 XVFB_PID=""

@@ -9,6 +9,9 @@
 #                            same input actions (steps and punches) until a key is pressed
 #   --render-scale=F         draw the 3D view at F times the window's resolution (the HUD stays
 #                            sharp); software rendering records faster with F below 1
+#   --player-drive=physical|tracked|kinematic   how the player's boxer follows its clips in spar
+#                            mode (tracked: the motor layer's tracker, policies/tracker.onnx, a
+#                            boxer with no help that can be knocked down; default physical)
 extends Node3D
 
 enum Mode { MENU, WATCH, SPAR }
@@ -29,6 +32,11 @@ var assist_on := true
 ## Red's policy in spar mode, where the file exists: an actor trained against partners with the
 ## spar mode's balance help (policies/spar/README.md). Otherwise red keeps its watch policy.
 @export_file("*.onnx") var spar_policy_path := "res://policies/spar/red.onnx"
+## The motor layer's tracker for the player's boxer on the tracked drive (--player-drive=tracked).
+@export_file("*.onnx") var tracker_path := "res://policies/tracker.onnx"
+## The player's boxer's drive in spar mode; physical until the tracker keeps a boxer up
+## (docs/trainer.md "The tracker": its figures against their goals).
+@export_enum("kinematic", "physical", "tracked") var player_drive := 1
 var watch_policy_path := ""
 
 var mode := Mode.MENU
@@ -67,6 +75,12 @@ func _ready() -> void:
 			spar_assist = clampf(float(arg.trim_prefix("--spar-assist=")), 0.0, 1.0)
 		elif arg == "--autoplay":
 			autoplay_requested = true
+		elif arg.begins_with("--player-drive="):
+			var drive := ["kinematic", "physical", "tracked"].find(arg.trim_prefix("--player-drive="))
+			if drive < 0:
+				push_warning("demo: unknown %s (expected kinematic, physical or tracked)" % arg)
+			else:
+				player_drive = drive
 		elif arg.begins_with("--render-scale="):
 			get_viewport().scaling_3d_scale = clampf(float(arg.trim_prefix("--render-scale=")), 0.25, 2.0)
 	if not arena.is_loaded():
@@ -122,6 +136,7 @@ func set_mode(p_mode: Mode) -> void:
 			+ "`.venv/bin/python -m aip.motion puppet -o demo_project/puppet/clips.txt`")
 		mode = Mode.WATCH
 	_apply_red_policy()
+	_apply_player_drive(warnings)
 	_apply_assist()
 	for f: AIPFighter in [red, blue]:
 		if f.get_active_mode() == AIPFighter.CONTROL_PASSIVE:
@@ -187,6 +202,16 @@ func _apply_red_policy() -> void:
 
 
 ## The red AI gets its balance help in spar mode only (watch mode is the pair as trained).
+func _apply_player_drive(r_warnings: PackedStringArray) -> void:
+	if player_drive == AIPFighter.PUPPET_DRIVE_TRACKED:
+		if not FileAccess.file_exists(tracker_path):
+			r_warnings.append("--player-drive=tracked needs %s (make ship-tracker); the drive stays physical" % tracker_path)
+			blue.puppet_drive = AIPFighter.PUPPET_DRIVE_PHYSICAL
+			return
+		blue.tracker_path = tracker_path
+	blue.puppet_drive = player_drive
+
+
 func _apply_assist() -> void:
 	red.balance_assist = spar_assist if mode == Mode.SPAR and assist_on else 0.0
 	blue.balance_assist = 0.0
