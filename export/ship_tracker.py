@@ -12,7 +12,7 @@
    policy payload; no optimiser or simulator state: a new machine continues the run with
    `train.py --config trainer/configs/tracker.toml --init-from WEIGHTS/checkpoint.pt`),
    policy.pt, config.toml, training.json (steps and measured hours to this snapshot),
-   tracking_sheet.png and README.md. Every replaced file is printed. Nothing changes unless
+   tracking_sheet.png, curves.png and README.md. Every replaced file is printed. Nothing changes unless
    export and evaluation succeed.
 
 `make bench` reads the shipped files: the tracker figures come from evaluating WEIGHTS, the
@@ -80,7 +80,8 @@ Figures of this snapshot (`trainer/evaluate.py trainer/weights/tracker`, docs/tr
 | lost tracks per minute (falls {t['falls']}, drifts {t['drifts']} in {t['tracked_minutes']:.2f} min) | {t['lost_per_min']:.2f} | <= 0.5 |
 | torso push survived by every direction in 90% of trials | {p['survived_ns']:g} N s | >= 25 |
 
-`tracking_sheet.png`: tracked (red) beside the reference played kinematically (blue).
+`tracking_sheet.png`: tracked (red) beside the reference played kinematically (blue);
+`curves.png`: the run's learning curves to this snapshot.
 """
 
 
@@ -99,6 +100,7 @@ def ship(checkpoint: Path, dest: Path, weights: Path, trials: int) -> list[str]:
     atomic_save(state["policy"], policy)
     (out / "config.toml").write_bytes((run_dir / "config.toml").read_bytes())
     evaluation_report = evaluation.evaluate_run(out, out / "eval", policy, None, trials)
+    evaluation.plot_curves(run_dir, out / "eval" / "curves.png")
     info = training_time(run_dir, int(state["iteration"]))
     meta = ex_meta(out / "tracker.onnx")
 
@@ -113,6 +115,7 @@ def ship(checkpoint: Path, dest: Path, weights: Path, trials: int) -> list[str]:
         (policy, weights / "policy.pt"),
         (run_dir / "config.toml", weights / "config.toml"),
         (out / "eval" / "tracking_sheet.png", weights / "tracking_sheet.png"),
+        (out / "eval" / "curves.png", weights / "curves.png"),
     ]
     for src, dst in copies:
         shutil.copyfile(src, dst)

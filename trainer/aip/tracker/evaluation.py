@@ -222,6 +222,44 @@ def load_clip(path: Path, fps: float):
     raise ValueError(f"{path}: a clip must be an aip.motion .npz or a .bvh, not {path.suffix!r}")
 
 
+CURVES = (
+    ("reward/total", "reward per step"),
+    ("episode/length_s", "episode length (s)"),
+    ("episode/drift_rate", "episodes ended by drift"),
+    ("tracking/pose_error_cm", "body-position error (cm)"),
+    ("tracking/root_drift_cm", "root drift (cm)"),
+    ("ppo/tracker/approx_kl", "PPO approx. KL"),
+)
+
+
+def plot_curves(run_dir: Path, path: Path, smooth: int = 25) -> Path:
+    """Learning curves of a tracker run against env steps (moving averages of `smooth` iterations)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from aip.runlog import read_metrics
+
+    rows = read_metrics(run_dir)
+    steps = np.array([r["env_steps"] for r in rows], dtype=float)
+    fig, axes = plt.subplots(2, 3, figsize=(12, 6.5))
+    for ax, (key, title) in zip(axes.ravel(), CURVES):
+        v = np.array([r.get(key, np.nan) for r in rows], dtype=float)
+        ok = np.isfinite(v)
+        if ok.sum() >= smooth:
+            v_s = np.convolve(v[ok], np.ones(smooth) / smooth, "valid")
+            ax.plot(steps[ok][smooth - 1:] / 1e6, v_s, lw=1.2)
+        ax.set_title(title, fontsize=11)
+        ax.set_xlabel("env steps (M)")
+        ax.grid(alpha=0.3)
+    fig.suptitle(f"{run_dir.name}: {len(rows)} iterations, {steps[-1] / 1e6:.2f} M env steps" if rows else run_dir.name)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
 def train_hours(run_dir: Path) -> float | None:
     """Measured training hours of a run folder (metrics.jsonl) or a shipped one (training.json)."""
     import json
@@ -272,5 +310,7 @@ def evaluate_run(run_dir: Path, out: Path, policy: Path | None = None, clip: Pat
     }
     if sheet:
         report["sheet"] = str(contact_sheet(agent, out / "tracking_sheet.png"))
+    if (run_dir / "metrics.jsonl").is_file():
+        report["curves"] = str(plot_curves(run_dir, out / "curves.png"))
     (out / "eval.json").write_text(json.dumps(report, indent=2) + "\n")
     return report
