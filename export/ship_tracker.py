@@ -44,16 +44,30 @@ KEEP = ("format", "run_id", "iteration", "env_steps", "config", "config_hash", "
 
 
 def training_time(run_dir: Path, iteration: int) -> dict:
-    """Env steps and measured hours (the iterations' own wall time) up to `iteration`."""
-    rows = [r for r in read_metrics(run_dir) if r.get("iter", 0) <= iteration]
-    seconds = sum(float(r.get("perf/iteration_s", 0.0)) for r in rows)
+    """Env steps and measured hours (the iterations' own wall time) up to `iteration`, summed
+    over the runs this one started from (`--init-from`, recorded in run.json)."""
+    hours, steps, runs = 0.0, 0, []
+    first = {"run_id": run_dir.name, "iteration": iteration}
+    while run_dir is not None:
+        rows = [r for r in read_metrics(run_dir) if r.get("iter", 0) <= iteration]
+        hours += sum(float(r.get("perf/iteration_s", 0.0)) for r in rows) / 3600.0
+        steps += int(rows[-1]["env_steps"]) if rows else 0
+        runs.append(f"{run_dir.name} to iteration {iteration}")
+        info = run_dir / "run.json"
+        parent = json.loads(info.read_text()).get("init_from") if info.is_file() else None
+        if not parent:
+            break
+        run_dir, iteration = Path(parent["checkpoint"]).parent, int(parent["iteration"])
+        if not (run_dir / "metrics.jsonl").is_file():
+            runs.append(f"{run_dir.name} (its metrics are not on this machine: not counted)")
+            break
     return {
-        "run_id": run_dir.name,
-        "iteration": iteration,
-        "env_steps": int(rows[-1]["env_steps"]) if rows else 0,
-        "samples": 2 * int(rows[-1]["env_steps"]) if rows else 0,
-        "train_hours": seconds / 3600.0,
-        "measured": "sum of perf/iteration_s in metrics.jsonl (collection + update), this machine kind",
+        **first,
+        "env_steps": steps,
+        "samples": 2 * steps,
+        "train_hours": hours,
+        "lineage": runs,
+        "measured": "sum of perf/iteration_s in metrics.jsonl (collection + update) over the lineage, this machine kind",
     }
 
 
@@ -61,9 +75,9 @@ def readme(info: dict, report: dict, meta: dict) -> str:
     t, p = report["tracking"], report["pushes"]
     return f"""# The tracker (motor layer): weights to continue its training
 
-Run `{info['run_id']}`, iteration {info['iteration']}, {info['env_steps']} env steps
-({info['samples']} samples: both boxers track), {info['train_hours']:.2f} h of training on a 2-core
-machine. Exported as `demo_project/policies/tracker.onnx` (sha256 of the arena
+Run `{info['run_id']}`, iteration {info['iteration']}; with the runs it started from
+({'; '.join(info['lineage'])}): {info['env_steps']} env steps ({info['samples']} samples: both boxers
+track), {info['train_hours']:.2f} h of training on a 2-core machine. Exported as `demo_project/policies/tracker.onnx` (sha256 of the arena
 `{meta.get('aip/arena_sha256', '')[:16]}...`, reference offsets `{meta.get('aip/ref_offsets', '')}`).
 
 Continue on any machine (fresh optimisers, same networks and normalisers):
