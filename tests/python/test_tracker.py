@@ -188,15 +188,20 @@ def test_agent_iteration_and_exact_resume(library):
         assert torch.equal(va, vb), k
 
 
-def test_train_py_and_export(tmp_path):
-    """train.py on the smoke tracker config, then export_onnx.py: parity with torch, the metadata
-    that tells a tracker from a fighter policy, and a zero-residual check of the graph."""
+def smoke_checkpoint(tmp_path: Path) -> Path:
+    """checkpoint.pt of train.py on the smoke tracker config (2 iterations, synthetic clips)."""
     runs = tmp_path / "runs"
     subprocess.run([sys.executable, str(REPO / "trainer/train.py"), "--config", str(REPO / "trainer/configs/smoke_tracker.toml"),
                     "--set", "run.iterations=2", "--set", "run.checkpoint_every_iters=2", "--set", "env.data_source=synthetic",
                     "--set", f"run.runs_dir={runs}", "--set", "run.progress_bar=false"],
                    check=True, capture_output=True, timeout=600)  # fmt: skip
-    ckpt = next(runs.glob("*/checkpoint.pt"))
+    return next(runs.glob("*/checkpoint.pt"))
+
+
+def test_train_py_and_export(tmp_path):
+    """train.py on the smoke tracker config, then export_onnx.py: parity with torch, the metadata
+    that tells a tracker from a fighter policy, and a zero-residual check of the graph."""
+    ckpt = smoke_checkpoint(tmp_path)
     out = tmp_path / "export"
     proc = subprocess.run([sys.executable, str(REPO / "export/export_onnx.py"), str(ckpt), "-o", str(out)],
                           capture_output=True, text=True, timeout=600)  # fmt: skip
@@ -220,12 +225,7 @@ def test_train_py_and_export(tmp_path):
 def test_ship_tracker_replaces_only_after_export_and_evaluation(tmp_path):
     """export/ship_tracker.py on a smoke run: the shipped model, fixtures, evaluation and the
     weights to continue (stripped of optimiser and simulator state), every file named."""
-    runs = tmp_path / "runs"
-    subprocess.run([sys.executable, str(REPO / "trainer/train.py"), "--config", str(REPO / "trainer/configs/smoke_tracker.toml"),
-                    "--set", "run.iterations=2", "--set", "run.checkpoint_every_iters=2", "--set", "env.data_source=synthetic",
-                    "--set", f"run.runs_dir={runs}", "--set", "run.progress_bar=false"],
-                   check=True, capture_output=True, timeout=600)  # fmt: skip
-    ckpt = next(runs.glob("*/checkpoint.pt"))
+    ckpt = smoke_checkpoint(tmp_path)
     dest, weights = tmp_path / "policies", tmp_path / "weights"
     proc = subprocess.run([sys.executable, str(REPO / "export/ship_tracker.py"), str(ckpt), "--dest", str(dest),
                            "--weights", str(weights), "--trials", "1"], capture_output=True, text=True, timeout=900)  # fmt: skip

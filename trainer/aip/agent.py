@@ -46,6 +46,31 @@ def pick_device(name: str) -> torch.device:
     return torch.device(name)
 
 
+def checkpoint_header(agent, fmt: str) -> dict:
+    """What every checkpoint of the project starts with: its format, run, counters, config and
+    the arena it trained on (AIPAgent and TrackerAgent)."""
+    return {
+        "format": fmt,
+        "run_id": agent.run_id,
+        "iteration": agent.iteration,
+        "env_steps": agent.env_steps,
+        "config": agent.cfg.to_dict(),
+        "config_hash": agent.cfg.hash(),
+        "arena_sha256": agent.arena_sha256,
+    }
+
+
+def check_checkpoint(state: dict, fmt: str, what: str, arena_sha256: str) -> None:
+    """Refuse what is not a checkpoint of format fmt (`what`: its name for people), or one trained
+    on another arena."""
+    if state.get("format") != fmt:
+        raise ValueError(f"not {what}: format {state.get('format')!r}, expected {fmt!r}")
+    if state["arena_sha256"] != arena_sha256:
+        raise ValueError(
+            f"the checkpoint was trained on arena {state['arena_sha256'][:12]}, this arena is {arena_sha256[:12]}"
+        )
+
+
 LOG_SQRT_2PI = 0.5 * float(np.log(2 * np.pi))
 
 
@@ -483,13 +508,7 @@ class AIPAgent:
 
     def state_dict(self) -> dict:
         return {
-            "format": CHECKPOINT_FORMAT,
-            "run_id": self.run_id,
-            "iteration": self.iteration,
-            "env_steps": self.env_steps,
-            "config": self.cfg.to_dict(),
-            "config_hash": self.cfg.hash(),
-            "arena_sha256": self.arena_sha256,
+            **checkpoint_header(self, CHECKPOINT_FORMAT),
             "actors": [a.state_dict() for a in self.actors],
             "critic": self.critic.state_dict(),
             "value_norm": self.value_norm.state_dict(),
@@ -510,15 +529,7 @@ class AIPAgent:
         }
 
     def _check_checkpoint(self, state: dict) -> None:
-        """Refuse what is not a checkpoint of this project, or one trained on another arena."""
-        if state.get("format") != CHECKPOINT_FORMAT:
-            raise ValueError(
-                f"not an AIP checkpoint: format {state.get('format')!r}, expected {CHECKPOINT_FORMAT!r}"
-            )
-        if state["arena_sha256"] != self.arena_sha256:
-            raise ValueError(
-                f"the checkpoint was trained on arena {state['arena_sha256'][:12]}, this arena is {self.arena_sha256[:12]}"
-            )
+        check_checkpoint(state, CHECKPOINT_FORMAT, "an AIP checkpoint", self.arena_sha256)
 
     def load_state_dict(self, state: dict) -> None:
         self._check_checkpoint(state)

@@ -20,7 +20,7 @@ import numpy as np
 import torch
 
 from aip import names
-from aip.agent import gaussian_logp, pick_device
+from aip.agent import check_checkpoint, checkpoint_header, gaussian_logp, pick_device
 from aip.config import TrainConfig
 from aip.demo_data import load_sets
 from aip.env import ArenaLayout, load_arena
@@ -232,13 +232,7 @@ class TrackerAgent:
 
     def state_dict(self) -> dict:
         return {
-            "format": CHECKPOINT_FORMAT,
-            "run_id": self.run_id,
-            "iteration": self.iteration,
-            "env_steps": self.env_steps,
-            "config": self.cfg.to_dict(),
-            "config_hash": self.cfg.hash(),
-            "arena_sha256": self.arena_sha256,
+            **checkpoint_header(self, CHECKPOINT_FORMAT),
             "actor": self.actor.state_dict(),
             "critic": self.critic.state_dict(),
             "value_norm": self.value_norm.state_dict(),
@@ -250,14 +244,7 @@ class TrackerAgent:
         }
 
     def _check_checkpoint(self, state: dict) -> None:
-        if state.get("format") != CHECKPOINT_FORMAT:
-            raise ValueError(
-                f"not a tracker checkpoint: format {state.get('format')!r}, expected {CHECKPOINT_FORMAT!r}"
-            )
-        if state["arena_sha256"] != self.arena_sha256:
-            raise ValueError(
-                f"the checkpoint was trained on arena {state['arena_sha256'][:12]}, this arena is {self.arena_sha256[:12]}"
-            )
+        check_checkpoint(state, CHECKPOINT_FORMAT, "a tracker checkpoint", self.arena_sha256)
 
     def load_state_dict(self, state: dict) -> None:
         self._check_checkpoint(state)
