@@ -42,7 +42,8 @@ demo: setup-pictures build puppet
 	@if [ -n "$$DISPLAY" ] && [ -z "$$CI" ]; then \
 	  source tools/godot_env.sh && "$$GODOT_BIN" --path demo_project; \
 	else \
-	  tools/render_demo.sh out 10 && tools/render_demo.sh out/spar 10 "" spar; \
+	  tools/render_demo.sh out 10 && tools/render_demo.sh out/spar 10 "" spar && \
+	  if [ -f demo_project/policies/tracker.onnx ]; then DEMO_ARGS=--player-drive=tracked tools/render_demo.sh out/spar_tracked 10 "" spar; fi; \
 	fi
 
 test: setup-pictures build puppet
