@@ -291,3 +291,20 @@ def test_references_wait_for_a_body_held_back(library):
     body = a.qpos[0, a._qpos_idx[0][0:2]]
     assert np.isclose(np.hypot(*(ref[0:2] - body)), 0.25, atol=1e-6)
     assert np.allclose(env.place[1:], before[1:]) and np.allclose(env.place[0, 1], before[0, 1])
+
+
+def test_resets_weigh_clips_by_duration_or_equally(library):
+    model, _ = library
+    single, _ = synthetic_sets(0)
+    single = [(c.slice(0.0, s), w) for (c, w), s in zip(single, (4.0, 2.0, 1.0))]  # 121, 61, 31 frames
+    lib = ReferenceLibrary.build(model, ArenaLayout.from_model(model, names), single, 30.0, mirror=False)
+    counts = {}
+    for how in ("duration", "clip"):
+        env = TrackerEnv(config(f"tracker.reset_weighting={how}"), model, lib)
+        frames = env._draw_frames(20000)
+        counts[how] = np.bincount(lib.clip_of[frames], minlength=len(lib.names)) / 20000
+    usable = lib.clip_len - min(10, lib.clip_len.max() - 1)  # frames with 10 left to go
+    assert np.allclose(counts["duration"], usable / usable.sum(), atol=0.02)
+    by_clip = usable / lib.clip_len
+    assert np.allclose(counts["clip"], by_clip / by_clip.sum(), atol=0.02)
+    assert counts["duration"][0] > 0.6 and abs(counts["clip"][0] - 1 / 3) < 0.05

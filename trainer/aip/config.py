@@ -21,7 +21,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, get_type_hints
 
-from aip import names
+from aip import names, rules
 
 
 class ConfigError(ValueError):
@@ -63,7 +63,7 @@ class EnvConfig:
     """fraction of resets from the arena's 'stand' keyframe (both in guard on their marks, where the demo starts its bouts)"""
     rsi_keyframe_qvel_noise: float = 0.05
     """std of the Gaussian joint-velocity noise of keyframe resets"""
-    fall_contact_margin_m: float = 0.01
+    fall_contact_margin_m: float = rules.FALL_MARGIN_M
     """a non-foot geom whose lowest point is below this height touches the floor: the bout ends"""
     task_w_facing: float = 0.0
     """weight of the optional task term: cosine of the angle between heading and opponent"""
@@ -83,8 +83,8 @@ class EnvConfig:
     """weight of the optional penalty for a hit taken"""
     task_hit_onset_only: bool = False
     """pay the hit terms only in the first step of a touch, as the demo counts hits (else in every touching step)"""
-    hit_speed_m_s: float = 2.0
-    """closing speed above which a glove touching head or torso is a hit (the demo's Bout.hit_speed_mps)"""
+    hit_speed_m_s: float = rules.HIT_SPEED_M_S
+    """closing speed at which a new touch of a glove on head or torso is a hit (aip.rules, the runtime's; docs/rules.md)"""
     partner_frac: float = 0.0
     """fraction of episodes in which one fighter, drawn at random, does not act but plays single-actor clips, held up like the demo's physical puppet and turned to face the opponent (aip.partner)"""
     partner_fighters: list[str] = field(default_factory=lambda: ["red", "blue"])
@@ -184,6 +184,8 @@ class TrackerConfig:
     """PD-target residual on the reference's hinge angles at a normalised action of 1"""
     mirror_clips: bool = True
     """also track the mirror of every single-actor clip the set does not already mirror"""
+    reset_weighting: str = "duration"
+    """how resets draw frames: 'duration' (every second of the data as likely as any other: long clips by their length, as the evaluation tracks the set) or 'clip' (each clip as likely as its weight)"""
     min_frames_left: int = 10
     """a reset starts at a frame with at least this many frames left in its clip"""
     start_qvel_noise: float = 0.1
@@ -389,6 +391,7 @@ CHOICES: dict[str, tuple[str, ...]] = {
     "env.data_source": ("dataset", "synthetic"),
     "run.kind": ("aip", "tracker"),
     "env.partner_drive": ("physical", "tracked"),
+    "tracker.reset_weighting": ("duration", "clip"),
     "run.device": ("cpu", "cuda", "auto"),
 }
 

@@ -84,7 +84,10 @@ class TrackerEnv:
         self.steps = np.zeros((N, F), dtype=np.int64)
         self.rng = np.random.default_rng(cfg.run.seed)
         ok = lib.remaining(np.arange(lib.num_frames)) >= min(t.min_frames_left, lib.clip_len.max() - 1)
-        w = np.where(ok, lib.weight, 0.0)
+        # "clip": each clip as likely as its weight says; "duration": each clip by its weight
+        # times its length, so that every second of the data is as likely as every other
+        per_frame = lib.weight * (lib.clip_len[lib.clip_of] if t.reset_weighting == "duration" else 1.0)
+        w = np.where(ok, per_frame, 0.0)
         self._cdf = np.cumsum(w)
         self._key_rows = a.spec.key_body_ids
         self._roots = a._body_idx[:, 0]
