@@ -1,7 +1,8 @@
 # Rounds, clock, score and knockdowns of a fight between the arena's two boxers.
 #
-# A hit is the arena's `hit_landed` signal (a glove on the opponent's head or torso faster than
-# `hit_speed_mps`); a knockdown is `fighter_fell`, followed by a count after which the bout is
+# A hit is the arena's `hit_landed` signal (a new touch of a glove on the opponent's head or torso,
+# closing at the arena's `hit_speed` or faster: the rule the policies trained with, docs/rules.md);
+# a knockdown is `fighter_fell`, followed by a count after which the bout is
 # reset (both boxers back on their marks). The round clock keeps running during a count, as in a
 # real fight. After the last round the result is shown and a new fight starts.
 extends Node
@@ -20,8 +21,6 @@ enum Phase { FIGHT, COUNT, BREAK, OVER }
 @export var break_length_s := 4.0
 ## Seconds a knocked-down boxer is counted before the bout resets.
 @export var count_s := 3.0
-## Glove speed relative to the struck body above which a touch scores (m/s).
-@export var hit_speed_mps := 2.0
 ## Seconds the result stays up before the next fight starts.
 @export var result_s := 6.0
 
@@ -44,7 +43,6 @@ var _silent_reset_s := -1.0  # a fall outside the fight (break, result) resets w
 
 func _ready() -> void:
 	arena.reset_after_fall_s = 0.0  # the count below decides when to reset
-	arena.hit_speed = hit_speed_mps
 	arena.hit_landed.connect(_on_hit_landed)
 	arena.fighter_fell.connect(_on_fighter_fell)
 	arena.bout_reset.connect(_on_bout_reset)

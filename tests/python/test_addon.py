@@ -23,7 +23,7 @@ POLICIES = REPO / "demo_project" / "policies"
 LIBRARIES = {"template_debug": "libaip.linux.template_debug.x86_64.so",
              "template_release": "libaip.linux.template_release.x86_64.so"}  # fmt: skip
 EXTENSION_LINE = "res://addons/aip/aip.gdextension"
-TICKS = 300
+TICKS = 420  # 7 s: the shipped pair lands its first hit 5.1 s into the bout (trainer/aip/closed_loop.py)
 
 # Prints what a project sees of the extension: which AIP library the process mapped, the classes.
 LOAD_PROBE = """extends SceneTree
@@ -195,7 +195,7 @@ def test_the_documented_install_imports_without_the_first_import_abort(fresh_pro
     assert (project / ".godot" / "imported").is_dir(), "the import did not run"
 
 
-def test_the_documented_scene_runs_300_ticks_with_its_signals(fresh_project):
+def test_the_documented_scene_runs_420_ticks_with_its_signals(fresh_project):
     _, _, run = fresh_project
     assert run.returncode == 0, run.stdout[-3000:] + run.stderr[-3000:]
     assert "arena loaded: [\"red\", \"blue\"]" in run.stdout, run.stdout[-3000:]

@@ -181,8 +181,7 @@ def test_partner_assist_pushes_on_the_acting_fighter_only_in_partner_episodes():
     for _ in range(25):  # actuators at mid range (action 0): they sag and lean over
         env.step(acts)
         ids = np.arange(8)
-        env._drive_partners(ids)
-        env._assist_acting(ids)
+        env._apply_help(ids)
         for f in range(env.num_fighters):
             root = env._body_idx[f, 0]
             com = env.subtree_com[:, root]

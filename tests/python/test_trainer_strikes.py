@@ -8,6 +8,7 @@ import torch
 from test_trainer_env import make_env
 
 from aip import strikes
+from aip.env import StrikeStep
 from aip.strikes import GeomPoses, StrikeGeometry
 
 DT = 1 / 30
@@ -40,38 +41,72 @@ def test_strike_rewards_a_glove_moving_toward_the_head_relative_to_the_own_root(
     assert 0.0 < far < 0.75 * np.exp(-0.7**2 / (2 * 0.3**2)) * 1.0001
 
 
+def landed(before, after, speed=2.0, touching_before=None):
+    """(n, F) the rule's hits of a step from before to after (aip.strikes)."""
+    touching, closing = strikes.touches(before, after, GEO, DT)
+    was = np.zeros_like(touching) if touching_before is None else touching_before
+    return strikes.new_hits(touching, closing, was, speed).any(axis=(-1, -2)), touching, closing
+
+
 def test_hits_need_touch_and_speed_on_head_or_torso():
     # 3 m/s, but 14 cm from the head's surface: no hit
-    landed, _ = strikes.hits(poses((0.6, 0.0, 1.6)), poses((0.7, 0.0, 1.6)), GEO, DT, 2.0)
-    assert not landed.any()
+    hit, _, _ = landed(poses((0.6, 0.0, 1.6)), poses((0.7, 0.0, 1.6)))
+    assert not hit.any()
     # the glove surface reaches the head surface (0.84 = 1.0 - 0.10 - 0.06) at 3 m/s: a hit
-    landed, speed = strikes.hits(poses((0.74, 0.0, 1.6)), poses((0.84, 0.0, 1.6)), GEO, DT, 2.0)
-    assert landed.tolist() == [[True, False]]
-    assert speed[0, 0] == pytest.approx(3.0, rel=1e-6)
+    hit, touching, closing = landed(poses((0.74, 0.0, 1.6)), poses((0.84, 0.0, 1.6)))
+    assert hit.tolist() == [[True, False]]
+    assert closing[0, 0, 0, 0] == pytest.approx(3.0, rel=1e-6)
+    # the same touch a step later, the glove still pressing at 3 m/s: it scored already
+    again, _, _ = landed(poses((0.74, 0.0, 1.6)), poses((0.84, 0.0, 1.6)), touching_before=touching)
+    assert not again.any()
+    assert strikes.pressing(touching, closing).tolist() == [[True, False]]
     # touching but slow (1.5 m/s): no hit
-    slow, _ = strikes.hits(poses((0.79, 0.0, 1.6)), poses((0.84, 0.0, 1.6)), GEO, DT, 2.0)
+    slow, _, _ = landed(poses((0.79, 0.0, 1.6)), poses((0.84, 0.0, 1.6)))
     assert not slow.any()
     # fast but stopping 5 cm short: no hit
-    short, _ = strikes.hits(poses((0.69, 0.0, 1.6)), poses((0.79, 0.0, 1.6)), GEO, DT, 2.0)
+    short, _, _ = landed(poses((0.69, 0.0, 1.6)), poses((0.79, 0.0, 1.6)))
     assert not short.any()
     # the side of the torso capsule, 10 cm below its centre (on the segment, not the centre)
-    body0, body1 = poses((0.73, 0.0, 1.2)), poses((0.83, 0.0, 1.2))
-    landed, _ = strikes.hits(body0, body1, GEO, DT, 2.0)
-    assert landed.tolist() == [[True, False]]
+    hit, _, _ = landed(poses((0.73, 0.0, 1.2)), poses((0.83, 0.0, 1.2)))
+    assert hit.tolist() == [[True, False]]
     # the target moving away as fast as the glove: no closing speed
     moving = poses((0.84, 0.0, 1.6), blue_head=(1.1, 0.0, 1.6))
     moving.target[0, 1, 1] += (0.1, 0.0, 0.0)
-    landed, _ = strikes.hits(poses((0.74, 0.0, 1.6)), moving, GEO, DT, 2.0)
-    assert not landed.any()
+    hit, _, _ = landed(poses((0.74, 0.0, 1.6)), moving)
+    assert not hit.any()
+    # grazing: 5 m/s across the head's surface, closing at nothing: no hit
+    graze0, graze1 = poses((0.84, -0.08, 1.6)), poses((0.84, 0.08, 1.6))
+    hit, touching, _ = landed(graze0, graze1)
+    assert touching[0, 0, 0, 0] and not hit.any()
+    # exactly at the threshold scores (closing at least hit_speed)
+    at, _, _ = landed(poses((0.84 - 2.0 * DT, 0.0, 1.6)), poses((0.84, 0.0, 1.6)), speed=2.0 - 1e-9)
+    assert at.tolist() == [[True, False]]
+
+
+def test_a_touch_of_several_geoms_of_one_body_scores_once():
+    # two target geoms of one body (torso and chest), the glove touching both at once
+    geo = StrikeGeometry(np.array([0.06, 0.06]), np.array([0.10, 0.11, 0.11]), np.array([0.0, 0.12, 0.12]),
+                         target_body=np.array([0, 1, 1]))
+    def two(red_glove):
+        p = poses(red_glove)
+        target = np.concatenate([p.target, p.target[:, :, 1:2] + (0.0, 0.0, 0.05)], axis=2)
+        axis = np.concatenate([p.target_axis, p.target_axis[:, :, 1:2]], axis=2)
+        return GeomPoses(p.root, p.glove, target, axis)
+    touching, closing = strikes.touches(two((0.73, 0.0, 1.25)), two((0.83, 0.0, 1.25)), geo, DT)
+    assert touching.shape == (1, 2, 2, 2)
+    assert touching[0, 0, 0].tolist() == [False, True]
+    assert strikes.new_hits(touching, closing, np.zeros_like(touching)).sum() == 1
 
 
 def test_arena_reads_glove_and_target_geoms_and_scores_a_hit():
     env, _ = make_env("env.task_w_hit=1.0", "env.task_w_hit_taken=0.5", n=2)
     env.reset(seed=0)
     geo = env.strike_geometry
+    # the head, then the torso bodies' geoms: pelvis, torso and chest (docs/rules.md)
     assert geo.glove_radius.tolist() == pytest.approx([0.06, 0.06])
-    assert geo.target_radius.tolist() == pytest.approx([0.10, 0.11])
-    assert geo.target_half_length.tolist() == pytest.approx([0.0, 0.12])
+    assert geo.target_radius.tolist() == pytest.approx([0.10, 0.09, 0.11, 0.075])
+    assert geo.target_half_length.tolist() == pytest.approx([0.0, 0.07, 0.12, 0.12])
+    assert geo.bodies().tolist() == [0, 1, 2, 2]
     ids = np.arange(2)
     now = env.geom_poses(ids)
     glove = env.layout.fighters[0].glove_geom_ids[0]
@@ -79,7 +114,7 @@ def test_arena_reads_glove_and_target_geoms_and_scores_a_hit():
     assert np.allclose(now.glove[:, 0, 0], env.geom_xpos[:, glove])
     assert np.allclose(now.target[:, 1, 0], env.geom_xpos[:, head])
     # the torso capsule's axis (either sign: a segment) is about vertical in a standing reset
-    assert abs(now.target_axis[0, 0, 1, 2]) > 0.9
+    assert abs(now.target_axis[0, 0, 2, 2]) > 0.9
 
     # copy 1: red's right glove on blue's head surface, arriving at 3 m/s (everything else still);
     # copy 0 as it was
@@ -94,11 +129,16 @@ def test_arena_reads_glove_and_target_geoms_and_scores_a_hit():
     env.batch.forward()
     env._remember_poses(ids)
     env._poses_before.glove[1, 0, 0] = env.geom_xpos[1, glove] - direction * 3.0 * DT
-    strike, landed, taken = env._strike_terms(ids)
-    assert landed.tolist() == [[False, False], [True, False]]
-    assert taken.tolist() == [[False, False], [False, True]]
-    r = env.task_reward(env.gather(), strike, landed, taken)
+    terms = env._strike_terms(ids)
+    assert terms.landed.tolist() == [[False, False], [True, False]]
+    taken = strikes.opponent(terms.landed).copy()
+    r = env.task_reward(env.gather(), terms.strike, terms.landed, taken)
     assert r.tolist() == [[0.0, 0.0], [1.0, -0.5]]
+    # the glove stays on the head: the touch scored already
+    env.touching[ids] = terms.touching
+    env._remember_poses(ids)
+    env._poses_before.glove[1, 0, 0] = env.geom_xpos[1, glove] - direction * 3.0 * DT
+    assert not env._strike_terms(ids).landed.any()
 
 
 def test_step_reports_hits_and_strike_terms():
@@ -113,22 +153,24 @@ def test_step_reports_hits_and_strike_terms():
 
 
 @pytest.mark.parametrize("onset_only", [False, True])
-def test_hit_terms_pay_every_touching_step_or_only_its_first(onset_only):
+def test_hit_terms_pay_every_pressing_step_or_only_the_rules_hits(onset_only):
     env, _ = make_env(
         "env.task_w_hit=1.0", "env.task_w_hit_taken=0.5",
         f"env.task_hit_onset_only={'true' if onset_only else 'false'}", n=2,
     )
     env.reset(seed=0)
-    # red's glove lands on blue in copy 0 for two steps, lets go, and lands again
-    touching = [True, True, False, True]
+    # red's glove lands on blue in copy 0 and presses for a second step, lets go, and lands again
+    pressing = [True, True, False, True]
+    hits = [True, False, False, True]
     paid = []
-    for now in touching:
-        landed = np.array([[now, False], [False, False]])
-        env._strike_terms = lambda ids, landed=landed: (
-            np.zeros((2, 2)), landed.copy(), strikes.opponent(landed).copy()
+    for now, hit in zip(pressing, hits):
+        press = np.array([[now, False], [False, False]])
+        landed = np.array([[hit, False], [False, False]])
+        env._strike_terms = lambda ids, press=press, landed=landed: StrikeStep(
+            np.zeros((2, 2)), landed.copy(), press.copy(), env.touching[ids]
         )
         state = env.step(torch.zeros(2, 2, env.act_size))
-        assert state.hits[0].tolist() == [now, False]  # the evaluation's hits are the touches
+        assert state.hits[0].tolist() == [hit, False]  # the evaluation's hits are the rule's
         paid.append(state.task[0].tolist())
     if onset_only:
         assert paid == [[1.0, -0.5], [0.0, 0.0], [0.0, 0.0], [1.0, -0.5]]

@@ -1,24 +1,25 @@
 """Balance assist: the game-side help the runtime can give a fighter on its policy
-(`BalanceAssist` in godot_plugin/src/core/arena.h), mirrored here so that a policy can be trained
-with the help it will have at runtime.
+(`BalanceAssist` and `balance_torque` in godot_plugin/src/core/rules.h), implemented here too so
+that a policy can be trained with the help it will have at runtime: one definition
+(docs/rules.md), the constants of aip.rules, the BalanceAssistParity test.
 
 While the fighter leans further than FREE_LEAN_DEG (its centre of mass off the midpoint of its
 feet), an external torque on its root body cancels a fraction `strength` of gravity's toppling
 moment beyond that lean and damps the root's tipping rate (only while it tips further). Within the
 free lean, where a policy steps and punches, it does nothing; below strength 1 a fighter pushed or
-thrown far enough still falls. The runtime applies it before every physics step, the trainer once
-per policy step (held over the physics steps between), as it does the partners' drive.
+thrown far enough still falls. Both sides apply it before every physics step, from the state then
+(aip.env ArenaEnv._apply_help, core Arena::tick).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
+from aip import rules
 from aip.motion import rotations as rot
 
-# The runtime's BalanceAssist defaults (godot_plugin/src/core/arena.h).
-FREE_LEAN_DEG = 8.0
-DAMPING_RATIO = 1.0
+FREE_LEAN_DEG = rules.ASSIST_FREE_LEAN_DEG
+DAMPING_RATIO = rules.ASSIST_DAMPING_RATIO
 
 
 def balance_torque(
@@ -39,7 +40,7 @@ def balance_torque(
     if strength <= 0:
         return out
     d = com[:, 0:2] - support[:, 0:2]
-    height = np.maximum(0.1, com[:, 2] - support[:, 2])
+    height = np.maximum(rules.ASSIST_MIN_HEIGHT_M, com[:, 2] - support[:, 2])
     off = np.linalg.norm(d, axis=-1)
     free = height * np.tan(np.radians(FREE_LEAN_DEG))
     leaning = off > free

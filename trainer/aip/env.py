@@ -72,7 +72,8 @@ class FighterIds:
     ctrl_high: np.ndarray  # (A,)
     fall_geom_ids: np.ndarray  # geoms of the non-foot bodies
     glove_geom_ids: np.ndarray  # geoms named in names.GLOVE_GEOMS (may be empty)
-    target_geom_ids: np.ndarray  # geoms named in names.TARGET_GEOMS (may be empty)
+    target_geom_ids: np.ndarray  # every geom of the head body, then of the torso bodies (hits)
+    target_body_ids: np.ndarray  # the body of each target geom
 
 
 @dataclass(frozen=True)
@@ -109,8 +110,12 @@ class ArenaLayout:
             )
             gloves = [names.prefixed(f, g) for g in getattr(names, "GLOVE_GEOMS", ())]
             glove_ids = np.array([lookup("geom", g) for g in gloves], dtype=int)
-            targets = [names.prefixed(f, g) for g in getattr(names, "TARGET_GEOMS", ())]
-            target_ids = np.array([lookup("geom", g) for g in targets], dtype=int)
+            # what a glove scores on (docs/rules.md): the head, then the torso bodies
+            scored = [names.HEAD_BODY, *names.TORSO_BODIES] if hasattr(names, "HEAD_BODY") else []
+            scored_ids = [lookup("body", names.prefixed(f, b)) for b in scored]
+            target_ids = np.array(
+                [g for b in scored_ids for g in range(model.ngeom) if model.geom_bodyid[g] == b], dtype=int
+            )
             lo, hi = model.actuator_ctrlrange[act_ids].T
             fighters.append(
                 FighterIds(
@@ -124,6 +129,7 @@ class ArenaLayout:
                     fall_geoms,
                     glove_ids,
                     target_ids,
+                    model.geom_bodyid[target_ids].copy(),
                 )
             )
         spec = FeatureSpec(
@@ -223,8 +229,9 @@ class EnvState:
     truncated: torch.Tensor
     episode_steps: torch.Tensor
     sim_failed: torch.Tensor
-    hits: torch.Tensor | None = None  # (n, F) bool: fighter f landed a hit (aip.strikes) this step
+    hits: torch.Tensor | None = None  # (n, F) bool: fighter f landed a hit (aip.strikes' rule) this step
     acting: torch.Tensor | None = None  # (n, F) bool: fighter f acted (False: a partner, aip.partner)
+    hits_by_body: np.ndarray | None = None  # (n, F, G, Tb) bool: which glove of f hit which target body
 
 
 class ArenaEnv:
@@ -313,8 +320,10 @@ class ArenaEnv:
 
             e = cfg.env
             self.tracked = TrackedPartners(self, e.partner_tracker, e.partner_clips, e.partner_players)
-        # whether each fighter's glove was landing in the copy's last step (hit onsets)
-        self.landing = np.zeros((self.num_envs, self.num_fighters), dtype=bool)
+        # which glove touched which target body of the opponent at the copy's last step (a touch
+        # scores once, aip.strikes)
+        G, Tb = self._glove_geoms.shape[1], len(np.unique(L[0].target_body_ids))
+        self.touching = np.zeros((self.num_envs, self.num_fighters, G, Tb), dtype=bool)
 
     # --- raw state ------------------------------------------------------------------------
 
@@ -335,36 +344,10 @@ class ArenaEnv:
     def lowest_point(self, geom_ids: np.ndarray, ids: np.ndarray | None = None) -> np.ndarray:
         """(n, G) height of the lowest point of each geom, from its shape and pose."""
         rows = slice(None) if ids is None else ids
-        z = self.geom_xpos[rows][:, geom_ids, 2]
-        R = self.geom_xmat[rows][:, geom_ids]  # (n, G, 9) row-major: R[6:9] is the world-z row
-        size = self._geom_size[geom_ids]
-        gtype = self._geom_type[geom_ids]
-        rz = np.abs(R[..., 6:9])  # |world z . local axis j|
-        G = mujoco.mjtGeom
-        sphere, capsule, box = (
-            (gtype == G.mjGEOM_SPHERE),
-            (gtype == G.mjGEOM_CAPSULE),
-            (gtype == G.mjGEOM_BOX),
-        )
-        # spheres, capsules and boxes: extent below the centre = const + sum_j |R_zj| w_j
-        const = np.where(sphere | capsule, size[:, 0], 0.0)
-        w = np.where(box[:, None], size, 0.0)
-        w[:, 2] += np.where(capsule, size[:, 1], 0.0)
-        ext = const + (rz * w).sum(-1)
-        other = ~(sphere | capsule | box)
-        if other.any():
-            ro, so, to = rz[:, other], size[other], gtype[other]
-            cylinder = (
-                so[:, 0] * np.sqrt(np.clip(1 - ro[..., 2] ** 2, 0, 1)) + so[:, 1] * ro[..., 2]
-            )
-            ellipsoid = np.sqrt(((ro * so) ** 2).sum(-1))
-            bound = np.broadcast_to(self._geom_rbound[geom_ids][other], cylinder.shape)
-            ext[:, other] = np.where(
-                to == G.mjGEOM_CYLINDER,
-                cylinder,
-                np.where(to == G.mjGEOM_ELLIPSOID, ellipsoid, bound),
-            )
-        return z - ext
+        return lowest_point(
+            self.geom_xpos[rows][:, geom_ids, 2], self.geom_xmat[rows][:, geom_ids],
+            self._geom_size[geom_ids], self._geom_type[geom_ids], self._geom_rbound[geom_ids],
+        )  # fmt: skip
 
     def fallen(self, ids: np.ndarray | None = None) -> np.ndarray:
         """(n, F) bool: a non-foot geom of fighter f touches the floor."""
@@ -448,7 +431,7 @@ class ArenaEnv:
         self.ctrl[ids] = rows_c
         self.batch.forward(ids, stage=STAGE)
         self.steps[ids] = 0
-        self.landing[ids] = False
+        self.touching[ids] = False
         if self.tracked is not None:
             self.tracked.start(ids, self.rng)
 
@@ -507,7 +490,8 @@ class ArenaEnv:
             self._start_partner_clips(np.arange(self.num_envs))
 
     def _drive_partners(self, ids: np.ndarray) -> None:
-        """Write the partners' actuator targets and applied forces for the coming step."""
+        """Move the partners' targets on by a policy step and write their actuator targets (the
+        physical drive's forces follow every physics step: _apply_help)."""
         who = self.partner[ids]
         if (who < 0).all():
             return
@@ -519,9 +503,8 @@ class ArenaEnv:
             c = ids[who == f]
             if not len(c):
                 continue
-            q, v = self.qpos[c], self.qvel[c]
+            q = self.qpos[c]
             me, opp = q[:, self._qpos_idx[f]], q[:, self._qpos_idx[1 - f]]
-            vel = v[:, self._qvel_idx[f]]
             self._advance_partner_clips(c)
             pose = self.partner_pose[c]
             held = partner.hold_within(pose[:, 0:2], me[:, 0:2])
@@ -536,41 +519,63 @@ class ArenaEnv:
             self.partner_place[c] = at
             pose[:, 0:2], pose[:, 3:7] = held, turned
             self.partner_pose[c] = pose
-            force, torque = partner.root_wrench(
-                me[:, 0:3], me[:, 3:7], vel[:, 0:3], vel[:, 3:6], pose[:, 0:3], pose[:, 3:7],
-                self._fighter_mass[f], self._gravity,
-            )
-            x = self.xfrc[c]
-            x[:] = 0.0
-            x[:, self._subtree[f], 2] = self._gravity * self.model.body_mass[self._subtree[f]]
-            root = self._body_idx[f, 0]
-            x[:, root, 0:3] += force
-            x[:, root, 3:6] += torque
-            self.xfrc[c] = x
             lo, hi = self.layout.fighters[f].ctrl_low, self.layout.fighters[f].ctrl_high
             rows = self.ctrl[c]
             rows[:, self._act_idx[f]] = np.clip(pose[:, feat.QPOS_JOINTS_START :], lo, hi)
             self.ctrl[c] = rows
 
-    def _assist_acting(self, ids: np.ndarray) -> None:
-        """The balance assist (aip.assist) on the acting fighter of copies ids with a partner,
-        as the demo's spar mode helps its AI against the player's puppet."""
-        strength = self.cfg.env.partner_assist
+    def partner_wrench(self, c: np.ndarray, f: int, target_qpos: np.ndarray,
+                       target_qvel: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """(k, 3) world force and torque of the physical drive (aip.partner.root_wrench) on
+        fighter f's root in copies c, toward target_qpos (k, 35) moving at target_qvel (k, 34;
+        None: at rest, as the partners' held targets), for the state the copies are in now."""
+        me, vel = self.qpos[c][:, self._qpos_idx[f]], self.qvel[c][:, self._qvel_idx[f]]
+        tv = np.zeros((len(c), self._qvel_idx.shape[1])) if target_qvel is None else target_qvel
+        return partner.root_wrench(
+            me[:, 0:3], me[:, 3:7], vel[:, 0:3], vel[:, 3:6], target_qpos[:, 0:3], target_qpos[:, 3:7],
+            self._fighter_mass[f], self._gravity, tv[:, 0:3], tv[:, 3:6],
+        )  # fmt: skip
+
+    def assist_torque(self, c: np.ndarray, f: int, strength: float) -> np.ndarray:
+        """(k, 3) the balance assist's world torque (aip.assist) on fighter f's root in copies c,
+        for the state the copies are in now."""
+        q, v = self.qpos[c][:, self._qpos_idx[f]], self.qvel[c][:, self._qvel_idx[f]]
+        feet = self.xpos[c][:, self._foot_idx[f]].mean(1)
+        root = self._body_idx[f, 0]
+        return assist.balance_torque(
+            self.subtree_com[c, root], feet, q[:, 3:7], v[:, 3:6], self._fighter_mass[f], self._gravity, strength
+        )
+
+    def _apply_help(self, ids: np.ndarray, partners: bool = True) -> None:
+        """The applied forces of the coming physics step of copies ids, from their state now: the
+        physical drive of partners (gravity cancelled on their bodies, the root spring toward the
+        held target) and the balance assist of the fighter acting against a partner, as the
+        runtime applies them before every physics step (core Arena::tick)."""
         who = self.partner[ids]
-        if strength <= 0 or (who < 0).all():
+        if partners and self.tracked is None:
+            for f in range(self.num_fighters):
+                c = ids[who == f]
+                if not len(c):
+                    continue
+                force, torque = self.partner_wrench(c, f, self.partner_pose[c])
+                x = self.xfrc[c]
+                x[:] = 0.0
+                x[:, self._subtree[f], 2] = self._gravity * self.model.body_mass[self._subtree[f]]
+                root = self._body_idx[f, 0]
+                x[:, root, 0:3] += force
+                x[:, root, 3:6] += torque
+                self.xfrc[c] = x
+        strength = self.cfg.env.partner_assist
+        if strength <= 0:
             return
         for f in range(self.num_fighters):
             c = ids[(who >= 0) & (who != f)]
             if not len(c):
                 continue
+            torque = self.assist_torque(c, f, strength)
             root = self._body_idx[f, 0]
-            q, v = self.qpos[c][:, self._qpos_idx[f]], self.qvel[c][:, self._qvel_idx[f]]
-            feet = self.xpos[c][:, self._foot_idx[f]].mean(1)
-            torque = assist.balance_torque(
-                self.subtree_com[c, root], feet, q[:, 3:7], v[:, 3:6],
-                self._fighter_mass[f], self._gravity, strength,
-            )
             x = self.xfrc[c]
+            x[:, root] = 0.0
             x[:, root, 3:6] = torque
             self.xfrc[c] = x
 
@@ -594,7 +599,7 @@ class ArenaEnv:
         self.partner_frame[ids] = -1
         self.batch.forward(ids, stage=STAGE)
         self.steps[ids] = 0
-        self.landing[ids] = False
+        self.touching[ids] = False
         return self.gather()
 
     def reset(self, seed: int | None = None) -> EnvState:
@@ -621,18 +626,21 @@ class ArenaEnv:
             return
         G = mujoco.mjtGeom
         t = self._target_geoms[0]
-        sphere, capsule = int(G.mjGEOM_SPHERE), int(G.mjGEOM_CAPSULE)
-        bad = [int(g) for g in t if int(model.geom_type[g]) not in (sphere, capsule)]
-        if bad:
-            raise ValueError(f"target geoms must be spheres or capsules, not geom(s) {bad}")
+        kind = model.geom_type[t]
+        sphere, capsule = kind == G.mjGEOM_SPHERE, kind == G.mjGEOM_CAPSULE
+        bodies = L[0].target_body_ids
         self.strike_geometry = strikes.StrikeGeometry(
             glove_radius=model.geom_size[self._glove_geoms[0], 0].copy(),
-            target_radius=model.geom_size[t, 0].copy(),
-            target_half_length=np.where(
-                model.geom_type[t] == capsule, model.geom_size[t, 1], 0.0
-            ),
+            # other shapes than spheres and capsules: the sphere of their bounding radius
+            target_radius=np.where(sphere | capsule, model.geom_size[t, 0], model.geom_rbound[t]),
+            target_half_length=np.where(capsule, model.geom_size[t, 1], 0.0),
+            target_body=np.array([list(dict.fromkeys(bodies.tolist())).index(b) for b in bodies]),
         )
         self._poses_before: strikes.GeomPoses | None = None
+
+    def target_body_ids(self, fighter: int) -> list[int]:
+        """The MuJoCo ids of fighter's target bodies, in the order of the touches' last axis."""
+        return list(dict.fromkeys(self.layout.fighters[fighter].target_body_ids.tolist()))
 
     def geom_poses(self, ids: np.ndarray) -> strikes.GeomPoses:
         """Glove and target poses of copies ids as they are now."""
@@ -654,12 +662,12 @@ class ArenaEnv:
         for k in ("root", "glove", "target", "target_axis"):
             getattr(self._poses_before, k)[ids] = getattr(now, k)
 
-    def _strike_terms(self, ids: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(strike term, hit landed, hit taken), each (n, F), for copies ids after their step."""
+    def _strike_terms(self, ids: np.ndarray) -> StrikeStep:
+        """The strike term, the rule's hits and the touches of copies ids after their step."""
         n, F = len(ids), self.num_fighters
         if not self.strikes_known:
-            zeros = np.zeros((n, F))
-            return zeros, zeros.astype(bool), zeros.astype(bool)
+            no = np.zeros((n, F), dtype=bool)
+            return StrikeStep(np.zeros((n, F)), no, no.copy(), self.touching[ids])
         e, dt = self.cfg.env, self.cfg.derived.policy_dt_s
         b = self._poses_before
         before = strikes.GeomPoses(b.root[ids], b.glove[ids], b.target[ids], b.target_axis[ids])
@@ -669,8 +677,11 @@ class ArenaEnv:
             if e.task_w_strike
             else np.zeros((n, F))
         )
-        landed, _ = strikes.hits(before, after, self.strike_geometry, dt, e.hit_speed_m_s)
-        return strike, landed, strikes.opponent(landed).copy()
+        touching, closing = strikes.touches(before, after, self.strike_geometry, dt)
+        landed = strikes.new_hits(touching, closing, self.touching[ids], e.hit_speed_m_s)
+        return StrikeStep(
+            strike, landed.any(axis=(-1, -2)), strikes.pressing(touching, closing, e.hit_speed_m_s), touching, landed
+        )
 
     # --- task terms (default weight 0) ------------------------------------------------------
 
@@ -705,21 +716,28 @@ class ArenaEnv:
     #   handle = env.step_async(actions_g, ids_g); ...; state_g = env.step_wait(handle)
     # state_g then holds the rows of ids_g only. Groups must not overlap while in flight.
 
+    def step_ctrl(self, ctrl: np.ndarray) -> EnvState:
+        """step() with actuator targets (N, F, A) instead of normalised actions: what an exported
+        policy gives (its graph ends in action_to_ctrl), written as the runtime writes it."""
+        return self.step_wait(self.step_async(None, inline=True, ctrl=ctrl))
+
     def step_async(
-        self, actions: torch.Tensor, ids: np.ndarray | None = None, inline: bool = False
+        self, actions: torch.Tensor | None, ids: np.ndarray | None = None, inline: bool = False,
+        ctrl: np.ndarray | None = None,
     ) -> _StepHandle:
-        """Write the actions of copies ids and start their physics (on the worker thread, or
-        here and now if inline)."""
+        """Write the actions (or the actuator targets ctrl, (n, F, A)) of copies ids and start
+        their physics (on the worker thread, or here and now if inline)."""
         ids = np.arange(self.num_envs) if ids is None else np.asarray(ids)
-        ctrl = feat.action_to_ctrl(
-            actions.detach().cpu().float(), self.ctrl_low, self.ctrl_high
-        ).numpy()
+        if ctrl is None:
+            ctrl = feat.action_to_ctrl(actions.detach().cpu().float(), self.ctrl_low, self.ctrl_high).numpy()
         rows = self.ctrl[ids]
         for f in range(self.num_fighters):
             rows[:, self._act_idx[f]] = ctrl[:, f]
         self.ctrl[ids] = rows
         self._drive_partners(ids)
-        self._assist_acting(ids)
+        if self.tracked is not None:
+            # aip.tracked_partner steps these copies itself: their assist is held over the step
+            self._apply_help(ids[self.partner[ids] >= 0], partners=False)
         warnings_before = self.batch.warning[ids][:, BAD_STATE_WARNINGS, 1].copy()
         self._remember_poses(ids)
         if inline:
@@ -735,17 +753,30 @@ class ArenaEnv:
         return self._pool
 
     def _physics(self, ids: np.ndarray) -> np.ndarray:
-        """Step copies ids (runs on the worker thread); the ids whose simulation raised."""
-        try:
-            if self.tracked is not None and (self.partner[ids] >= 0).any():
+        """Step copies ids (runs on the worker thread); the ids whose simulation raised. Copies
+        with a partner step one physics step at a time, their help recomputed before each."""
+        if self.tracked is not None and (self.partner[ids] >= 0).any():
+            try:
                 self.tracked.physics(ids, STAGE)
-            else:
-                self.batch.step(
-                    ids=ids if len(ids) < self.num_envs else None, nstep=self.substeps, stage=STAGE
-                )
-        except mujoco.batch.SimulationError as err:
-            return np.asarray(err.ids)
-        return np.zeros(0, dtype=int)
+            except mujoco.batch.SimulationError as err:
+                return np.asarray(err.ids)
+            return np.zeros(0, dtype=int)
+        helped = ids[self.partner[ids] >= 0]
+        plain = ids[self.partner[ids] < 0]
+        raised: list[np.ndarray] = []
+
+        def step(rows: np.ndarray, nstep: int) -> None:
+            try:
+                self.batch.step(ids=rows if len(rows) < self.num_envs else None, nstep=nstep, stage=STAGE)
+            except mujoco.batch.SimulationError as err:
+                raised.append(np.asarray(err.ids))
+
+        if len(plain):
+            step(plain, self.substeps)
+        for _ in range(self.substeps if len(helped) else 0):
+            self._apply_help(helped)
+            step(helped, 1)
+        return np.unique(np.concatenate(raised)) if raised else np.zeros(0, dtype=int)
 
     def step_wait(self, handle: _StepHandle, then=None) -> EnvState:
         """Finish a step_async; `then()` (if given) runs as soon as the physics has finished,
@@ -768,14 +799,14 @@ class ArenaEnv:
         fell = self.fallen(ids) | failed[:, None]
         truncated = (steps >= self.episode_steps_max) & ~fell.any(-1)
         done = fell.any(-1) | truncated
-        strike, landed, taken = self._strike_terms(ids)
-        landed &= ~failed[:, None]
-        taken &= ~failed[:, None]
-        paid_landed, paid_taken = landed, taken
-        if self.cfg.env.task_hit_onset_only:
-            onset = landed & ~self.landing[ids]
-            paid_landed, paid_taken = onset, strikes.opponent(onset).copy()
-        self.landing[ids] = landed & ~done[:, None]
+        terms = self._strike_terms(ids)
+        strike = terms.strike
+        landed = terms.landed & ~failed[:, None]
+        # the hit terms pay the rule's hits (env.task_hit_onset_only) or every pressing step
+        paid_landed = landed if self.cfg.env.task_hit_onset_only else terms.pressing & ~failed[:, None]
+        paid_taken = strikes.opponent(paid_landed).copy()
+        # a copy that ends here starts its next episode untouched
+        self.touching[ids] = terms.touching & ~done[:, None, None, None]
         acting = self.partner[ids][:, None] != np.arange(self.num_fighters)[None]
         scale = self.cfg.env.partner_task_scale
         if scale != 1.0:
@@ -807,6 +838,7 @@ class ArenaEnv:
             sim_failed=torch.from_numpy(failed),
             hits=torch.from_numpy(landed),
             acting=torch.from_numpy(acting),
+            hits_by_body=None if terms.hits is None else terms.hits & ~failed[:, None, None, None],
         )
 
     # --- resume ---------------------------------------------------------------------------
@@ -815,7 +847,7 @@ class ArenaEnv:
         return {
             "sim_state": self.batch.state.copy(),
             "steps": self.steps.copy(),
-            "landing": self.landing.copy(),
+            "touching": self.touching.copy(),
             "partner": self.partner.copy(),
             "partner_pose": self.partner_pose.copy(),
             "partner_frame": self.partner_frame.copy(),
@@ -835,7 +867,7 @@ class ArenaEnv:
         self.batch.forward(stage=STAGE)
         self.steps[:] = state["steps"]
         # absent in checkpoints written before they existed
-        self.landing[:] = state.get("landing", False)
+        self.touching[:] = state.get("touching", False)
         self.partner[:] = state.get("partner", -1)
         self.partner_pose[:] = state.get("partner_pose", 0.0)
         self.partner_frame[:] = state.get("partner_frame", -1)
@@ -847,10 +879,46 @@ class ArenaEnv:
 
 
 @dataclass
+class StrikeStep:
+    """What the strike and hit rules found in a step, for n copies (aip.strikes)."""
+
+    strike: np.ndarray  # (n, F) the strike term
+    landed: np.ndarray  # (n, F) bool: fighter f landed a hit (the rule's)
+    pressing: np.ndarray  # (n, F) bool: some touch of f closed at the hit speed (the every-step term)
+    touching: np.ndarray  # (n, F, G, Tb) bool: the touches now
+    hits: np.ndarray | None = None  # (n, F, G, Tb) bool: the hits, glove by glove and body by body
+
+
+@dataclass
 class _StepHandle:
     ids: np.ndarray
     future: object
     warnings_before: np.ndarray
+
+
+def lowest_point(z: np.ndarray, xmat: np.ndarray, size: np.ndarray, gtype: np.ndarray, rbound: np.ndarray) -> np.ndarray:
+    """(n, G) height of the lowest point of G geoms in n copies (the fall rule, docs/rules.md; the
+    runtime's geom_lowest_point): their centres' heights z (n, G), row-major rotations xmat
+    (n, G, 9), sizes (G, 3), MuJoCo types (G,) and bounding radii (G,). Spheres, capsules, boxes,
+    cylinders and ellipsoids exactly, other shapes by their bounding radius."""
+    rz = np.abs(xmat[..., 6:9])  # |world z . local axis j|: row 2 of R
+    G = mujoco.mjtGeom
+    sphere, capsule, box = (gtype == G.mjGEOM_SPHERE), (gtype == G.mjGEOM_CAPSULE), (gtype == G.mjGEOM_BOX)
+    # spheres, capsules and boxes: extent below the centre = const + sum_j |R_zj| w_j
+    const = np.where(sphere | capsule, size[:, 0], 0.0)
+    w = np.where(box[:, None], size, 0.0)
+    w[:, 2] += np.where(capsule, size[:, 1], 0.0)
+    ext = const + (rz * w).sum(-1)
+    other = ~(sphere | capsule | box)
+    if other.any():
+        ro, so, to = rz[:, other], size[other], gtype[other]
+        cylinder = so[:, 0] * np.sqrt(np.clip(1 - ro[..., 2] ** 2, 0, 1)) + so[:, 1] * ro[..., 2]
+        ellipsoid = np.sqrt(((ro * so) ** 2).sum(-1))
+        bound = np.broadcast_to(rbound[other], cylinder.shape)
+        ext[:, other] = np.where(
+            to == G.mjGEOM_CYLINDER, cylinder, np.where(to == G.mjGEOM_ELLIPSOID, ellipsoid, bound)
+        )
+    return z - ext
 
 
 def _cdf(weights: np.ndarray) -> np.ndarray:

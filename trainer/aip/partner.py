@@ -8,11 +8,13 @@ knockdowns a minute against a puppet that only stands in guard, none in watch mo
 fraction `env.partner_frac` of the episodes one fighter, drawn at random, is a partner: it plays
 the single-actor clips (the material the puppet's clips are cut from) on from a drawn frame,
 placed where it stands, turned to face the opponent as the demo's auto-face turns the player,
-with the next clip starting where the last one ended. It follows its clip as the runtime's
-physical puppet drive does (`PuppetDrive::kPhysical` in godot_plugin/src/core/arena.cpp, the same
-gains): its actuators track the clip's joint angles, gravity is cancelled on its bodies and a
-bounded spring-damper pulls its pelvis toward the clip's root. Here that happens once per policy
-step (forces held over the physics steps between), at runtime once per physics step. Without
+with the next clip starting where the last one ended. It follows its clip by the runtime's
+physical puppet drive (`PuppetDrive::kPhysical`, `puppet_root_wrench` in
+godot_plugin/src/core/rules.h; one definition in docs/rules.md, the constants of aip.rules, the
+PuppetDriveParity test): its actuators track the clip's joint angles, gravity is cancelled on its
+bodies and a bounded spring-damper pulls its pelvis toward the clip's root, recomputed before
+every physics step as at runtime. The targets are the data's frames at the policy rate, held
+over each policy step (the runtime's clip player moves its target every physics step). Without
 single-actor clips (`ResetPool.single_next` None) a partner holds its starting pose.
 
 A partner's steps are not data for its own policy or discriminators: `EnvState.acting` says
@@ -24,17 +26,18 @@ from __future__ import annotations
 
 import numpy as np
 
+from aip import rules
 from aip.motion import rotations as rot
 
-# The runtime's PuppetDriveGains (godot_plugin/src/core/arena.h).
-ROOT_HZ = 3.0  # natural frequency of the root spring: stiffness M (2 pi f)^2
-DAMPING_RATIO = 1.0
-MAX_FORCE_G = 1.0  # the spring's force is at most this many times the fighter's weight
-TURN_RADIUS_M = 0.2  # rotation gains and torque cap: the linear ones times r^2 and r
-MAX_LAG_M = 0.25  # a target pulled farther than this from the body waits for it
-# The demo's auto-face (demo_project/scenes/player_input.gd): turn rate 3 x heading error, capped.
-TURN_GAIN = 3.0
-MAX_TURN_RAD_S = 2.5
+# The drive's constants (aip.rules, the runtime's PuppetDriveGains defaults).
+ROOT_HZ = rules.PUPPET_ROOT_HZ
+DAMPING_RATIO = rules.PUPPET_DAMPING_RATIO
+MAX_FORCE_G = rules.PUPPET_MAX_FORCE_G
+TURN_RADIUS_M = rules.PUPPET_TURN_RADIUS_M
+MAX_LAG_M = rules.PUPPET_MAX_LAG_M
+# Auto-face (aip.rules; the runtime's command players and the demo's player input turn the same way).
+TURN_GAIN = rules.FACE_GAIN
+MAX_TURN_RAD_S = rules.FACE_MAX_RAD_S
 
 
 def _cap(v: np.ndarray, most: float) -> np.ndarray:
@@ -51,19 +54,30 @@ def root_wrench(
     target_quat: np.ndarray,
     mass: float,
     gravity: float,
+    target_lin_vel: np.ndarray | None = None,
+    target_ang_vel_local: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """(k, 3) world force and (k, 3) world torque pulling root bodies at rest toward targets.
+    """(k, 3) world force and (k, 3) world torque pulling root bodies toward targets
+    (docs/rules.md; the runtime's puppet_root_wrench):
 
-    pos, target_pos (k, 3); quat, target_quat (k, 4) wxyz; lin_vel world (k, 3); ang_vel_local
-    (k, 3) in the body frame (MuJoCo's free joint); mass of the whole fighter; gravity > 0."""
+        force  = cap(kp (x* - x) + kd (v* - v), MAX_FORCE_G M g)
+        torque = cap(r^2 (kp R(q) log(q^-1 q*) + kd (w*_world - w_world)), MAX_FORCE_G M g r)
+
+    pos, target_pos (k, 3); quat, target_quat (k, 4) wxyz; lin_vel, target_lin_vel world (k, 3);
+    ang_vel_local, target_ang_vel_local (k, 3) in their own body frames (MuJoCo's free joint);
+    target velocities None: at rest; mass of the whole fighter; gravity > 0."""
     omega = 2 * np.pi * ROOT_HZ
     kp, kd = mass * omega**2, 2 * DAMPING_RATIO * mass * omega
     r2 = TURN_RADIUS_M**2
     most = MAX_FORCE_G * mass * gravity
-    force = kp * (target_pos - pos) - kd * lin_vel
-    turn = rot.quat_diff_local(quat, target_quat)  # the turn from body to target, body frame
-    torque_local = r2 * (kp * turn - kd * ang_vel_local)
-    torque = rot.quat_rotate(quat, torque_local)
+    v_target = np.zeros_like(lin_vel) if target_lin_vel is None else target_lin_vel
+    force = kp * (target_pos - pos) + kd * (v_target - lin_vel)
+    turn = rot.quat_rotate(quat, rot.quat_diff_local(quat, target_quat))  # body to target, world
+    w = rot.quat_rotate(quat, ang_vel_local)
+    w_target = (
+        np.zeros_like(w) if target_ang_vel_local is None else rot.quat_rotate(target_quat, target_ang_vel_local)
+    )
+    torque = r2 * (kp * turn + kd * (w_target - w))
     return _cap(force, most), _cap(torque, most * TURN_RADIUS_M)
 
 

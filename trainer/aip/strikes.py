@@ -1,17 +1,30 @@
 """Punches and hits, measured on the glove and target geoms of the arena.
 
-One rule for the trainer's strike and hit task terms and the evaluation's hit figures, and the
-same rule as the demo's bout logic: a hit is a glove touching the opponent's head or torso while
-closing on it faster than a speed threshold. Plain numpy on gathered geom poses (the copies'
-axis first, then the fighter axis), so that it can be tested without a simulator.
+The hit rule is one of the rules trainer and runtime both implement (docs/rules.md): this module
+is the trainer's side, `Arena::detect_hits` with `glove_touch` (godot_plugin/src/core/rules.h)
+the runtime's, held equal by the HitRuleParity test; the constants are aip.rules'. Plain numpy
+on gathered geom poses (the copies' axis first, then the fighter axis), evaluated at the end of
+every policy step on the poses then and at the end of the step before:
+
+    touch(g, b)  glove g of fighter f and a target body b of the opponent (the head and torso
+                 bodies: every geom of aip:head_body and aip:torso_bodies) touch when the
+                 surfaces of g and of one of b's geoms are closer than HIT_TOUCH_MARGIN_M; the
+                 touch's closing speed is the fastest, over b's touching geoms, of the glove's
+                 velocity relative to the geom's centre along the line from the glove's centre to
+                 the nearest point of the geom's axis segment (velocities: finite differences
+                 over the policy step)
+    hit(g, b)    touch(g, b) has begun since the last evaluation and closes at HIT_SPEED_M_S or
+                 faster: a touch scores once, when it begins (a glove resting on the head scores
+                 nothing more; one that starts slowly and then pushes scores nothing)
+
+and, for the optional task terms,
 
     strike(f)  = max over f's gloves of clip(v / v_max, 0, 1) * fade(d)
                  v: the glove's velocity relative to f's own root, along the line to the
                  opponent's head; d: the glove's distance to that head;
                  fade(d) = exp(-max(0, d - reach)^2 / (2 * 0.3^2))
-    hit(f)     = some glove of f is within `margin` of the surface of the opponent's head or
-                 torso and closes on it faster than `hit_speed` (glove velocity minus the
-                 target's, along the line between them)
+    pressing(f) = some touch of f's gloves closes at the hit speed or faster in this step
+                 (the every-step hit term; not the rule's hits)
 """
 
 from __future__ import annotations
@@ -19,6 +32,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+
+from aip import rules
 
 FADE_SIGMA_M = 0.3
 
@@ -29,17 +44,25 @@ class GeomPoses:
 
     root: np.ndarray  # (n, F, 3) root body position
     glove: np.ndarray  # (n, F, G, 3) glove centres
-    target: np.ndarray  # (n, F, T, 3) target geom centres (head first)
+    target: np.ndarray  # (n, F, T, 3) target geom centres (the head's first)
     target_axis: np.ndarray  # (n, F, T, 3) each target's local z axis (a capsule's axis)
 
 
 @dataclass(frozen=True)
 class StrikeGeometry:
-    """Shapes of the gloves and targets (spheres and capsules), the same for every fighter."""
+    """Shapes of the gloves and targets, the same for every fighter: spheres and capsules (other
+    shapes count as the sphere of their bounding radius)."""
 
     glove_radius: np.ndarray  # (G,)
     target_radius: np.ndarray  # (T,)
     target_half_length: np.ndarray  # (T,) 0 for spheres
+    target_body: np.ndarray | None = None  # (T,) which target body each geom belongs to (None: its own)
+
+    def bodies(self) -> np.ndarray:
+        """(T,) the target body index of each target geom, 0 .. num_bodies - 1."""
+        if self.target_body is None:
+            return np.arange(len(self.target_radius))
+        return np.asarray(self.target_body)
 
 
 def opponent(x: np.ndarray) -> np.ndarray:
@@ -68,10 +91,10 @@ def closest_on_targets(p: np.ndarray, poses: GeomPoses, geo: StrikeGeometry) -> 
     return centre + np.clip(along, -half, half) * axis
 
 
-def hits(before: GeomPoses, after: GeomPoses, geo: StrikeGeometry, dt: float, speed: float,
-         margin: float = 0.02) -> tuple[np.ndarray, np.ndarray]:
-    """(n, F) whether fighter f lands a hit in this step, and (n, F) the fastest closing speed
-    of f's touching gloves (0 where none touches)."""
+def touches(before: GeomPoses, after: GeomPoses, geo: StrikeGeometry, dt: float,
+            margin: float = rules.HIT_TOUCH_MARGIN_M) -> tuple[np.ndarray, np.ndarray]:
+    """(n, F, G, Tb) whether glove g of fighter f touches target body b of the opponent now, and
+    (n, F, G, Tb) the touch's closing speed (0 where it does not touch); module doc."""
     c1 = closest_on_targets(after.glove, after, geo)  # (n, F, G, T, 3)
     gap_vec = c1 - after.glove[:, :, :, None]
     gap_len = np.linalg.norm(gap_vec, axis=-1)
@@ -79,5 +102,23 @@ def hits(before: GeomPoses, after: GeomPoses, geo: StrikeGeometry, dt: float, sp
     v_glove = (after.glove - before.glove)[:, :, :, None] / dt
     v_target = (opponent(after.target) - opponent(before.target))[:, :, None] / dt
     closing = ((v_glove - v_target) * gap_vec).sum(-1) / np.maximum(gap_len, 1e-6)
-    closing = np.where(touching, closing, 0.0).max(axis=(-1, -2))
-    return closing > speed, np.maximum(closing, 0.0)
+    body = geo.bodies()
+    per_body_touch, per_body_closing = [], []
+    for b in range(int(body.max()) + 1):
+        t, c = touching[..., body == b], closing[..., body == b]
+        per_body_touch.append(t.any(-1))
+        per_body_closing.append(np.where(t, c, -np.inf).max(-1))
+    touch = np.stack(per_body_touch, -1)
+    return touch, np.where(touch, np.stack(per_body_closing, -1), 0.0)
+
+
+def new_hits(touching: np.ndarray, closing: np.ndarray, touching_before: np.ndarray,
+             speed: float = rules.HIT_SPEED_M_S) -> np.ndarray:
+    """(n, F, G, Tb) the rule's hits: touches begun since the last evaluation that close at
+    `speed` or faster."""
+    return touching & ~touching_before & (closing >= speed)
+
+
+def pressing(touching: np.ndarray, closing: np.ndarray, speed: float = rules.HIT_SPEED_M_S) -> np.ndarray:
+    """(n, F) some touch of fighter f closes at `speed` or faster in this step."""
+    return (touching & (closing >= speed)).any(axis=(-1, -2))

@@ -144,6 +144,9 @@ bool Arena::build_layouts(std::string* r_error) {
       int id;
       if (id_of(mjOBJ_GEOM, f + "/" + g, &id)) L.glove_geom_ids.push_back(id);
     }
+    for (int g = 0; g < m->ngeom; ++g)
+      if (std::find(L.target_body_ids.begin(), L.target_body_ids.end(), m->geom_bodyid[g]) != L.target_body_ids.end())
+        L.target_geom_ids.push_back(g);
     for (int b = 1; b < m->nbody; ++b)
       if (m->body_rootid[b] == root) fighter.subtree_bodies.push_back(b);
     fighter.mass = m->body_subtreemass[root];
@@ -154,6 +157,7 @@ bool Arena::build_layouts(std::string* r_error) {
     fighters_.push_back(std::move(fighter));
   }
   touching_.assign(size_t(m->ngeom), std::vector<bool>(size_t(m->nbody), false));
+  hit_geom_xpos_.assign(size_t(3 * m->ngeom), 0.0);
   return true;
 }
 
@@ -320,6 +324,20 @@ bool Arena::track_puppet(int p_fighter, std::vector<double>* r_ctrl, std::string
   return F.tracker->act(self, frames, r_ctrl, r_error);
 }
 
+void Arena::puppet_root_wrench(int p_fighter, const double* p_qpos, const double* p_qvel, double* r_force,
+                               double* r_torque) const {
+  const Fighter& F = fighters_[size_t(p_fighter)];
+  const FighterLayout& L = F.layout;
+  const mjData* d = world_->data();
+  double x[3], v[3], quat[4], w_local[3];
+  for (int k = 0; k < 3; ++k) x[k] = d->qpos[L.qpos_index[size_t(k)]];
+  for (int k = 0; k < 4; ++k) quat[k] = d->qpos[L.qpos_index[size_t(3 + k)]];
+  for (int k = 0; k < 3; ++k) v[k] = d->qvel[L.qvel_index[size_t(k)]];
+  for (int k = 0; k < 3; ++k) w_local[k] = d->qvel[L.qvel_index[size_t(3 + k)]];
+  aip::puppet_root_wrench(puppet_gains, F.mass, std::fabs(world_->model()->opt.gravity[2]), x, quat, v, w_local, p_qpos,
+                          p_qpos + 3, p_qvel, p_qvel + 3, r_force, r_torque);
+}
+
 void Arena::drive_puppet(Fighter& p_f, const double* p_qpos, const double* p_qvel) {
   const mjModel* m = world_->model();
   mjData* d = world_->data();
@@ -334,72 +352,43 @@ void Arena::drive_puppet(Fighter& p_f, const double* p_qpos, const double* p_qve
     for (int k = 0; k < 3; ++k) f[k] = -m->body_mass[b] * m->opt.gravity[k];
   }
   // Root: a bounded spring-damper toward the clip's root position and orientation.
-  double x[3], v[3], quat[4], w_local[3];
-  for (int k = 0; k < 3; ++k) x[k] = d->qpos[L.qpos_index[size_t(k)]];
-  for (int k = 0; k < 4; ++k) quat[k] = d->qpos[L.qpos_index[size_t(3 + k)]];
-  for (int k = 0; k < 3; ++k) v[k] = d->qvel[L.qvel_index[size_t(k)]];
-  for (int k = 0; k < 3; ++k) w_local[k] = d->qvel[L.qvel_index[size_t(3 + k)]];
-  const PuppetDriveGains& g = puppet_gains;
-  const double omega = 2 * M_PI * g.root_hz;
-  const double kp = p_f.mass * omega * omega, kd = 2 * g.damping_ratio * p_f.mass * omega;
-  const double r2 = g.turn_radius_m * g.turn_radius_m;
-  const double max_force = g.max_force_g * p_f.mass * std::fabs(m->opt.gravity[2]);
-  double force[3], torque[3], err_local[3], err[3], w[3], w_target[3];
-  for (int k = 0; k < 3; ++k) force[k] = kp * (p_qpos[k] - x[k]) + kd * (p_qvel[k] - v[k]);
-  mju_subQuat(err_local, p_qpos + 3, quat);  // the turn from the body to the clip, body frame
-  mju_rotVecQuat(err, err_local, quat);
-  mju_rotVecQuat(w, w_local, quat);
-  mju_rotVecQuat(w_target, p_qvel + 3, p_qpos + 3);
-  for (int k = 0; k < 3; ++k) torque[k] = r2 * (kp * err[k] + kd * (w_target[k] - w[k]));
-  const auto cap = [](double* p_vec, double p_max) {
-    const double n = mju_norm3(p_vec);
-    if (n > p_max) mju_scl3(p_vec, p_vec, p_max / n);
-  };
-  cap(force, max_force);
-  cap(torque, max_force * g.turn_radius_m);
+  double force[3], torque[3];
+  puppet_root_wrench(int(&p_f - fighters_.data()), p_qpos, p_qvel, force, torque);
   double* root = d->xfrc_applied + 6 * L.body_ids[0];
   for (int k = 0; k < 3; ++k) root[k] += force[k];
   for (int k = 0; k < 3; ++k) root[3 + k] += torque[k];
   // A clip held back (the opponent stands in the way) waits for the body instead of walking
   // on through the opponent and pulling ever harder.
-  p_f.puppet->hold_within(x, g.max_lag_m);
+  const double xy[2] = {d->qpos[L.qpos_index[0]], d->qpos[L.qpos_index[1]]};
+  p_f.puppet->hold_within(xy, puppet_gains.max_lag_m);
+}
+
+void Arena::balance_assist_torque(int p_fighter, double* r_torque) const {
+  const Fighter& F = fighters_[size_t(p_fighter)];
+  const FighterLayout& L = F.layout;
+  const mjModel* m = world_->model();
+  const mjData* d = world_->data();
+  r_torque[0] = r_torque[1] = r_torque[2] = 0;
+  if (F.assist.strength <= 0 || L.foot_body_ids.empty()) return;
+  // The midpoint of the feet, and the centre of mass of the current poses (xipos: mj_kinematics).
+  double support[3] = {0, 0, 0}, com[3] = {0, 0, 0}, mass = 0;
+  for (int b : L.foot_body_ids)
+    for (int k = 0; k < 3; ++k) support[k] += d->xpos[3 * b + k] / double(L.foot_body_ids.size());
+  for (int b : F.subtree_bodies) {
+    mass += m->body_mass[b];
+    for (int k = 0; k < 3; ++k) com[k] += m->body_mass[b] * d->xipos[3 * b + k];
+  }
+  for (int k = 0; k < 3; ++k) com[k] /= mass;
+  double quat[4], w_local[3];
+  for (int k = 0; k < 4; ++k) quat[k] = d->qpos[L.qpos_index[size_t(3 + k)]];
+  for (int k = 0; k < 3; ++k) w_local[k] = d->qvel[L.qvel_index[size_t(3 + k)]];
+  balance_torque(F.assist, F.mass, std::fabs(m->opt.gravity[2]), com, support, quat, w_local, r_torque);
 }
 
 void Arena::assist_balance(const Fighter& p_f) {
-  const mjModel* m = world_->model();
-  mjData* d = world_->data();
-  const FighterLayout& L = p_f.layout;
-  const int root = L.body_ids[0];
-  double* out = d->xfrc_applied + 6 * root;
+  double* out = world_->data()->xfrc_applied + 6 * p_f.layout.body_ids[0];
   std::fill(out, out + 6, 0.0);
-  const BalanceAssist& A = p_f.assist;
-  if (A.strength <= 0 || L.foot_body_ids.empty()) return;
-  // The lean: from the midpoint of the feet to the centre of mass (of the last forward pass).
-  double support[3] = {0, 0, 0};
-  for (int b : L.foot_body_ids)
-    for (int k = 0; k < 3; ++k) support[k] += d->xpos[3 * b + k] / double(L.foot_body_ids.size());
-  const double* com = d->subtree_com + 3 * root;
-  const double dx = com[0] - support[0], dy = com[1] - support[1];
-  const double height = std::max(0.1, com[2] - support[2]);
-  const double off = std::hypot(dx, dy);
-  const double free_off = height * std::tan(A.free_lean_deg * M_PI / 180.0);
-  if (off <= free_off) return;
-  // Gravity's moment about the support of the weight's part beyond the free lean is
-  // (off - free_off) M g about the horizontal axis across the lean: (-dy, dx) / off.
-  const double g = std::fabs(m->opt.gravity[2]);
-  const double moment = A.strength * (off - free_off) * p_f.mass * g;
-  const double axis[2] = {-dy / off, dx / off};
-  // Tipping rate: the root's angular velocity about that axis, damped as a pendulum of mass M and
-  // length h held by the assist's stiffness s M g h would be: c = 2 zeta sqrt(s M g h * M h^2).
-  double w_local[3], w[3], quat[4];
-  for (int k = 0; k < 4; ++k) quat[k] = d->qpos[L.qpos_index[size_t(3 + k)]];
-  for (int k = 0; k < 3; ++k) w_local[k] = d->qvel[L.qvel_index[size_t(3 + k)]];
-  mju_rotVecQuat(w, w_local, quat);
-  const double tipping = w[0] * axis[0] + w[1] * axis[1];
-  const double c = 2 * A.damping_ratio * p_f.mass * height * std::sqrt(A.strength * g * height);
-  const double torque = -moment - c * std::max(0.0, tipping);  // resist tipping further, not recovering
-  out[3] = torque * axis[0];
-  out[4] = torque * axis[1];
+  balance_assist_torque(int(&p_f - fighters_.data()), out + 3);
 }
 
 TickStats Arena::tick(int p_substeps, std::string* r_error) {
@@ -453,7 +442,7 @@ TickStats Arena::tick(int p_substeps, std::string* r_error) {
     }
     steps_ += chunk;
     remaining -= chunk;
-    detect_hits();
+    if (steps_ % decimation_ == 0) detect_hits(double(steps_ - hit_step_) * dt);
   }
   const double total = std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count();
   stats.physics_usec = total - stats.policy_usec;
@@ -472,6 +461,7 @@ void Arena::reset_bout() {
   steps_ = 0;
   ++bouts_;
   for (auto& row : touching_) std::fill(row.begin(), row.end(), false);
+  rebase_hits();
   std::vector<double> q;
   for (Fighter& f : fighters_) {
     if (!f.puppet) continue;
@@ -484,58 +474,64 @@ void Arena::reset_bout() {
 bool Arena::fallen(int p_fighter) const {
   const mjModel* m = world_->model();
   const mjData* d = world_->data();
-  for (int g : fighters_[size_t(p_fighter)].layout.fall_geom_ids) {
-    const double* R = d->geom_xmat + 9 * g;  // row 2 is the world-z row
-    const double* s = m->geom_size + 3 * g;
-    const double rz[3] = {std::fabs(R[6]), std::fabs(R[7]), std::fabs(R[8])};
-    double extent;
-    switch (m->geom_type[g]) {
-      case mjGEOM_SPHERE: extent = s[0]; break;
-      case mjGEOM_CAPSULE: extent = s[0] + s[1] * rz[2]; break;
-      case mjGEOM_BOX: extent = rz[0] * s[0] + rz[1] * s[1] + rz[2] * s[2]; break;
-      case mjGEOM_CYLINDER: extent = s[0] * std::sqrt(std::max(0.0, 1 - rz[2] * rz[2])) + s[1] * rz[2]; break;
-      case mjGEOM_ELLIPSOID:
-        extent = std::sqrt(rz[0] * rz[0] * s[0] * s[0] + rz[1] * rz[1] * s[1] * s[1] + rz[2] * rz[2] * s[2] * s[2]);
-        break;
-      default: extent = m->geom_rbound[g];
-    }
-    if (d->geom_xpos[3 * g + 2] - extent < fall_margin_m) return true;
-  }
+  for (int g : fighters_[size_t(p_fighter)].layout.fall_geom_ids)
+    if (geom_lowest_point(m, d, g) < fall_margin_m) return true;
   return false;
 }
 
-void Arena::detect_hits() {
+void Arena::rebase_hits() {
+  const mjData* d = world_->data();
+  std::copy(d->geom_xpos, d->geom_xpos + hit_geom_xpos_.size(), hit_geom_xpos_.begin());
+  hit_step_ = steps_;
+}
+
+const std::vector<HitEvent>& Arena::evaluate_hits(double p_dt_s) {
+  hits_.clear();
+  detect_hits(p_dt_s);
+  return hits_;
+}
+
+void Arena::detect_hits(double p_dt_s) {
   const mjModel* m = world_->model();
-  mjData* d = world_->data();
-  std::vector<std::pair<int, int>> now;  // (glove geom, struck body) touching now
-  for (int c = 0; c < d->ncon; ++c) {
-    const int g1 = d->contact[c].geom[0], g2 = d->contact[c].geom[1];
-    for (int a = 0; a < fighter_count(); ++a) {
-      const FighterLayout& A = fighters_[size_t(a)].layout;
-      for (int glove : A.glove_geom_ids) {
-        if (glove != g1 && glove != g2) continue;
-        const int other_body = m->geom_bodyid[glove == g1 ? g2 : g1];
-        for (int t = 0; t < fighter_count(); ++t) {
-          if (t == a) continue;
-          const FighterLayout& T = fighters_[size_t(t)].layout;
-          if (std::find(T.target_body_ids.begin(), T.target_body_ids.end(), other_body) == T.target_body_ids.end()) continue;
-          // The same touch scores once: across ticks (touching_) and across the several contact
-          // points one touch can have within a tick (now).
-          const bool seen = std::find(now.begin(), now.end(), std::make_pair(glove, other_body)) != now.end();
-          now.emplace_back(glove, other_body);
-          if (seen || touching_[size_t(glove)][size_t(other_body)]) continue;
-          double vg[6], vt[6];
-          mj_objectVelocity(m, d, mjOBJ_GEOM, glove, vg, 0);
-          mj_objectVelocity(m, d, mjOBJ_BODY, other_body, vt, 0);
-          const double dv[3] = {vg[3] - vt[3], vg[4] - vt[4], vg[5] - vt[5]};
-          const double speed = std::sqrt(dv[0] * dv[0] + dv[1] * dv[1] + dv[2] * dv[2]);
-          if (speed >= hit_speed_mps) hits_.push_back({a, t, other_body, speed});
+  const mjData* d = world_->data();
+  const double dt = p_dt_s;
+  if (!(dt > 0)) return;
+  std::vector<std::pair<int, int>> now;  // (glove geom, target body) touching now
+  for (int a = 0; a < fighter_count(); ++a) {
+    for (int glove : fighters_[size_t(a)].layout.glove_geom_ids) {
+      const double* g_now = d->geom_xpos + 3 * glove;
+      const double* g_before = hit_geom_xpos_.data() + 3 * glove;
+      for (int t = 0; t < fighter_count(); ++t) {
+        if (t == a) continue;
+        const FighterLayout& T = fighters_[size_t(t)].layout;
+        for (int body : T.target_body_ids) {
+          // The touch of the glove and this body: its fastest closing over the body's touching geoms.
+          bool touching = false;
+          double closing = 0;
+          for (int tg : T.target_geom_ids) {
+            if (m->geom_bodyid[tg] != body) continue;
+            const bool capsule = m->geom_type[tg] == mjGEOM_CAPSULE;
+            const double radius = capsule || m->geom_type[tg] == mjGEOM_SPHERE ? m->geom_size[3 * tg] : m->geom_rbound[tg];
+            const double axis[3] = {d->geom_xmat[9 * tg + 2], d->geom_xmat[9 * tg + 5], d->geom_xmat[9 * tg + 8]};
+            const GloveTouch touch = glove_touch(g_now, g_before, m->geom_size[3 * glove], d->geom_xpos + 3 * tg,
+                                                 hit_geom_xpos_.data() + 3 * tg, axis, radius,
+                                                 capsule ? m->geom_size[3 * tg + 1] : 0.0, dt, rules::kHitTouchMarginM);
+            if (!touch.touching) continue;
+            closing = touching ? std::max(closing, touch.closing_mps) : touch.closing_mps;
+            touching = true;
+          }
+          if (!touching) continue;
+          now.emplace_back(glove, body);
+          // A touch scores once, when it begins, if the glove closes fast enough.
+          if (!touching_[size_t(glove)][size_t(body)] && closing >= hit_speed_mps)
+            hits_.push_back({a, t, glove, body, closing});
         }
       }
     }
   }
   for (auto& row : touching_) std::fill(row.begin(), row.end(), false);
   for (const auto& [g, b] : now) touching_[size_t(g)][size_t(b)] = true;
+  rebase_hits();
 }
 
 }  // namespace aip

@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "mujoco_world.h"
+#include "rules.h"
 
 namespace aip {
 
@@ -29,6 +30,7 @@ struct FighterLayout {
   std::vector<int> foot_body_ids;
   std::vector<int> glove_geom_ids;
   std::vector<int> target_body_ids;  // head and torso: where a glove scores a hit
+  std::vector<int> target_geom_ids;  // every geom of those bodies
 };
 
 // Everything a policy must agree with to drive a fighter of this arena.
@@ -60,33 +62,12 @@ const char* control_mode_name(ControlMode p_mode);
 enum class PuppetDrive { kKinematic, kPhysical, kTracked };
 const char* puppet_drive_name(PuppetDrive p_drive);
 
-// The physical drive's root spring-damper, in terms of the fighter's own mass M.
-struct PuppetDriveGains {
-  double root_hz = 3.0;          // natural frequency of the root spring (stiffness M (2 pi f)^2)
-  double damping_ratio = 1.0;    // 1: critically damped
-  double max_force_g = 1.0;      // the spring's force is at most this many times M g
-  double turn_radius_m = 0.2;    // rotation gains and torque cap are the linear ones times r^2, r
-  double max_lag_m = 0.25;       // a clip farther than this from the body waits for it (kPhysical, kTracked)
-};
-
-// A game-side help for a fighter on its policy (or passive; never a puppet), off unless asked
-// for. While the fighter leans (its centre of mass off the midpoint of its feet) further than
-// free_lean_deg, an external torque on its root body cancels a fraction of gravity's toppling
-// moment beyond that lean and damps the root's tipping rate. Within free_lean_deg, where the
-// policy steps and punches, it does nothing. At strength s below 1 the fighter still falls when
-// pushed or thrown far enough. The trainer mirrors it (trainer/aip/assist.py) so that a policy can
-// be trained with the help it will have, as the demo's spar policy was.
-struct BalanceAssist {
-  double strength = 0;         // 0: off; 1: the toppling moment beyond the free lean fully cancelled
-  double free_lean_deg = 8.0;  // lean left wholly to the policy
-  double damping_ratio = 1.0;  // of the tipping-rate damping, for a pendulum of the fighter's size
-};
-
 struct HitEvent {
   int attacker = -1;
   int target = -1;
+  int glove_geom = -1;   // MuJoCo geom id of the glove that struck
   int target_body = -1;  // MuJoCo body id that was struck
-  double speed_mps = 0;  // glove speed relative to the struck body
+  double speed_mps = 0;  // the glove's closing speed on it (docs/rules.md)
 };
 
 struct TickStats {
@@ -150,13 +131,31 @@ class Arena {
   int bout_count() const { return bouts_; }
 
   // A fighter has fallen when a geom of a body other than its feet is within fall_margin_m of the
-  // floor (its lowest point, from shape and pose: the training's early-termination rule).
+  // floor (its lowest point, from shape and pose: geom_lowest_point, the training's
+  // early-termination rule; docs/rules.md).
   bool fallen(int p_fighter) const;
-  double fall_margin_m = 0.01;
-  // Hits found during the last tick: a glove touching the other fighter's head or torso faster
-  // than hit_speed_mps.
+  double fall_margin_m = rules::kFallMarginM;
+  // Hits found during the last tick (docs/rules.md, the trainer's aip.strikes): at the end of
+  // every policy step, a glove that has begun to touch a head or torso body of another fighter
+  // since the last policy step, closing on it at hit_speed_mps or faster (finite differences
+  // over the policy step), scores once.
   const std::vector<HitEvent>& hits() const { return hits_; }
-  double hit_speed_mps = 2.0;
+  double hit_speed_mps = rules::kHitSpeedMS;
+  // After the state was written from outside (qpos set by hand, then kinematics): the glove and
+  // target poses the next hit evaluation measures speeds from are these. Touches are kept.
+  void rebase_hits();
+  // The hit rule now, against the poses of the last evaluation p_dt_s ago (what tick() does at the
+  // end of every policy step): its hits replace hits(). For replays of recorded states.
+  const std::vector<HitEvent>& evaluate_hits(double p_dt_s);
+
+  // The balance assist's world torque on the fighter's root for the current state (zero when it
+  // is off or the fighter leans within the free lean): rules.h balance_torque on the fighter's
+  // centre of mass, the midpoint of its feet and its root's rotation and angular velocity.
+  void balance_assist_torque(int p_fighter, double* r_torque) const;
+  // The physical puppet drive's world force and torque on the fighter's root toward the clip's
+  // pose p_qpos (fighter qpos layout) moving at p_qvel (qvel layout), for the current state.
+  void puppet_root_wrench(int p_fighter, const double* p_qpos, const double* p_qvel, double* r_force,
+                          double* r_torque) const;
 
  private:
   struct Fighter {
@@ -183,7 +182,8 @@ class Arena {
   // One physics step of balance help for a fighter that is not a puppet.
   void assist_balance(const Fighter& p_fighter);
   void clear_applied_forces(const Fighter& p_fighter);
-  void detect_hits();
+  // The hit rule at the end of a policy step, p_dt_s after the last evaluation: adds to hits_.
+  void detect_hits(double p_dt_s);
 
   std::unique_ptr<World> world_;
   std::string sha256_;
@@ -195,7 +195,9 @@ class Arena {
   int decimation_ = 4;
   long steps_ = 0;
   int bouts_ = 0;
-  std::vector<std::vector<bool>> touching_;  // [glove geom][body]: contact last tick (hits count once)
+  std::vector<std::vector<bool>> touching_;  // [glove geom][body]: touching at the last evaluation (hits count once)
+  std::vector<double> hit_geom_xpos_;        // geom positions at the last hit evaluation
+  long hit_step_ = 0;                        // step_count() at the last hit evaluation
 };
 
 }  // namespace aip

@@ -17,6 +17,8 @@
 #include <string>
 #include <vector>
 
+#include "aip_rules.gen.h"
+
 namespace aip {
 
 class Puppet;
@@ -37,8 +39,8 @@ constexpr double kPlayerStartS = 0.5;  // nothing is commanded before the bout h
 // steps, spar_bench game ticks, the demo frame deltas) fire an entry on the same tick
 // (aip.command_player.CLOCK_TOL_S).
 constexpr double kClockTolS = 1e-9;
-constexpr double kFaceGain = 3.0;       // turn rate per radian of heading error
-constexpr double kFaceMaxRadS = 2.5;
+constexpr double kFaceGain = rules::kFaceGain;        // turn rate per radian of heading error (trainer/aip/rules.py)
+constexpr double kFaceMaxRadS = rules::kFaceMaxRadS;
 
 // Punches and the dodge are tapped; the other commands are steps, held.
 bool is_strike(const std::string& p_command);

@@ -307,6 +307,7 @@ bool AIPArena::set_qpos(const gdx::PackedFloat64Array& p_qpos) {
   }
   std::copy(q.begin(), q.end(), arena_->world().data()->qpos);
   arena_->world().forward_kinematics();
+  arena_->rebase_hits();  // hit speeds are measured from the pose written, not from before it
   update_visuals();
   return true;
 }

@@ -86,7 +86,7 @@ class AIPArena : public gdx::Wrapped {
   bool running_ = true;
   bool show_geoms_ = true;
   double reset_after_fall_s_ = 2.0;
-  double hit_speed_mps_ = 2.0;
+  double hit_speed_mps_ = rules::kHitSpeedMS;  // the rule's (trainer/aip/rules.py, docs/rules.md)
   std::unique_ptr<Arena> arena_;
   std::string last_error_;
   double physics_usec_ = 0.0;
