@@ -76,8 +76,5 @@ func _turn_rate(delta: float) -> float:
 		by_hand += _mouse_turn_rad / delta
 	if absf(by_hand) > 0.01 or not auto_face or opponent == null:
 		return by_hand
-	# Turn towards the opponent; heading is the yaw of the boxer's forward axis (Godot frame).
-	var to_opponent := opponent.global_position - fighter.get_root_position()
-	var wanted := atan2(-to_opponent.z, to_opponent.x)
-	var error := wrapf(wanted - fighter.get_heading(), -PI, PI)
-	return clampf(error * 3.0, -turn_speed, turn_speed)
+	# Turn towards the opponent by the auto-face rule (the trainer's partners turn the same way).
+	return fighter.face_turn_rate(opponent.global_position)

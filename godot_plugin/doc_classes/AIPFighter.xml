@@ -28,6 +28,11 @@
 			<return type="String" />
 			<description>The puppet move playing now.</description>
 		</method>
+		<method name="face_turn_rate" qualifiers="const">
+			<return type="float" />
+			<param index="0" name="target" type="Vector3" />
+			<description>Auto-face: the turn rate (radians per second, positive to the left) that turns the boxer toward [param target] (world position), 3 times the heading error, at most 2.5 rad/s: the rule the trainer's partners and the command players turn by (trainer/aip/rules.py). Pass it to [method set_turn_rate].</description>
+		</method>
 		<method name="get_heading" qualifiers="const">
 			<return type="float" />
 			<description>Yaw of the boxer's forward direction in radians about Godot's +y.</description>

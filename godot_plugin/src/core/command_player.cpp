@@ -120,12 +120,16 @@ void PressingPlayer::play(Puppet& p_puppet, double p_t, double p_tick_s, double 
   combo_end_s_ = p_t + length_s;
 }
 
-void face(Puppet& p_puppet, const double* p_root_qpos, const double* p_target_xy) {
+double face_turn_rate(const double* p_root_qpos, const double* p_target_xy) {
   const double* q = p_root_qpos + 3;
   const double heading = std::atan2(2 * (q[1] * q[2] + q[0] * q[3]), 1 - 2 * (q[2] * q[2] + q[3] * q[3]));
   const double wanted = std::atan2(p_target_xy[1] - p_root_qpos[1], p_target_xy[0] - p_root_qpos[0]);
   const double err = std::remainder(wanted - heading, 2 * M_PI);
-  p_puppet.turn_rate = std::clamp(err * kFaceGain, -kFaceMaxRadS, kFaceMaxRadS);
+  return std::clamp(err * kFaceGain, -kFaceMaxRadS, kFaceMaxRadS);
+}
+
+void face(Puppet& p_puppet, const double* p_root_qpos, const double* p_target_xy) {
+  p_puppet.turn_rate = face_turn_rate(p_root_qpos, p_target_xy);
 }
 
 }  // namespace aip

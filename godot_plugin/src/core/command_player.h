@@ -88,8 +88,10 @@ class PressingPlayer : public CommandPlayer {
   double combo_end_s_ = -1, back_until_s_ = -1;
 };
 
-// Auto-face: turns the puppet's clips toward p_target_xy from the body's root pose p_root_qpos
-// (pos 3, quat wxyz 4).
+// Auto-face: the turn rate (radians per second, + = left) toward p_target_xy from the body's root
+// pose p_root_qpos (pos 3, quat wxyz 4): clip(kFaceGain x heading error, +-kFaceMaxRadS).
+double face_turn_rate(const double* p_root_qpos, const double* p_target_xy);
+// Turns the puppet's clips at that rate.
 void face(Puppet& p_puppet, const double* p_root_qpos, const double* p_target_xy);
 
 }  // namespace aip

@@ -14,6 +14,13 @@ inline gdx::Vector3 position_to_godot(const double* p_mj) {
   return {float(p_mj[0]), float(p_mj[2]), float(-p_mj[1])};
 }
 
+// The inverse: a Godot position in MuJoCo's frame (r_mj: 3 values).
+inline void position_from_godot(const gdx::Vector3& p_godot, double* r_mj) {
+  r_mj[0] = p_godot.x;
+  r_mj[1] = -p_godot.z;
+  r_mj[2] = p_godot.y;
+}
+
 // p_mat: MuJoCo row-major 3x3 rotation (xmat, geom_xmat).
 inline gdx::Basis rotation_to_godot(const double* p_mat) {
   static constexpr double C[3][3] = {{1, 0, 0}, {0, 0, 1}, {0, -1, 0}};

@@ -6,6 +6,7 @@
 
 #include "arena_node.h"
 #include "convert.h"
+#include "core/command_player.h"
 #include "core/policy.h"
 #include "core/puppet.h"
 #include "core/tracker.h"
@@ -65,6 +66,7 @@ void AIPFighter::bind() {
   gdx::bind_method<&F::is_fallen>(c, "is_fallen");
   gdx::bind_method<&F::get_root_position>(c, "get_root_position");
   gdx::bind_method<&F::get_heading>(c, "get_heading");
+  gdx::bind_method<&F::face_turn_rate>(c, "face_turn_rate", {"target"});
   gdx::bind_method<&F::get_last_error>(c, "get_last_error");
   gdx::bind_method<&F::get_policy_metadata>(c, "get_policy_metadata");
   gdx::bind_method<&F::get_policy_usec>(c, "get_policy_usec");
@@ -331,6 +333,17 @@ double AIPFighter::get_heading() const {
   const double w = qpos[q[3]], x = qpos[q[4]], y = qpos[q[5]], z = qpos[q[6]];
   // Yaw about MuJoCo's +z is yaw about Godot's +y (convert.h maps z-up to y-up by a rotation).
   return std::atan2(2 * (x * y + w * z), 1 - 2 * (y * y + z * z));
+}
+
+double AIPFighter::face_turn_rate(const gdx::Vector3& p_target) const {
+  AIPArena* a = arena();
+  if (!a || !a->core() || index_ < 0) return 0.0;
+  const auto& q = a->core()->layout(index_).qpos_index;
+  const double* qpos = a->core()->world().data()->qpos;
+  double root[7], target[3];
+  for (int k = 0; k < 7; ++k) root[k] = qpos[q[size_t(k)]];
+  convert::position_from_godot(p_target, target);
+  return aip::face_turn_rate(root, target);
 }
 
 void AIPFighter::follow_root() {

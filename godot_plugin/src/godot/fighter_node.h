@@ -46,6 +46,8 @@ class AIPFighter : public gdx::Wrapped {
   bool is_fallen() const;
   gdx::Vector3 get_root_position() const;
   double get_heading() const;  // yaw of the boxer's forward axis, Godot frame (radians about +y)
+  // Auto-face: the turn rate toward p_target (Godot frame), the rule the trainer's partners turn by.
+  double face_turn_rate(const gdx::Vector3& p_target) const;
   std::string get_last_error() const { return last_error_; }
   gdx::Dictionary get_policy_metadata() const;
   double get_policy_usec() const;
