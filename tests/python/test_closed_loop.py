@@ -7,9 +7,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from godot_env import make_project, run_godot
-
 from aip import closed_loop
+from godot_env import make_project, run_godot
 
 REPO = Path(__file__).resolve().parents[2]
 ARENA = REPO / "trainer" / "aip" / "assets" / "arena.xml"
