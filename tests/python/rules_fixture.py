@@ -329,7 +329,8 @@ def assist_cases(scene: Scene) -> list[Case]:
             "free_lean_beyond": leaning(scene, scene.stand, f, side, free * (1 + 1e-6)),
             "lean_15deg": leaning(scene, scene.stand, f, side, np.tan(np.radians(15))),
         }
-        lying = turned(scene, scene.stand, f, rot.quat_from_axis_angle(np.array([0.0, 1.0, 0.0]), 1.4))
+        # lying past flat: the centre of mass below the feet, its height taken as ASSIST_MIN_HEIGHT_M
+        lying = turned(scene, scene.stand, f, rot.quat_from_axis_angle(np.array([0.0, 1.0, 0.0]), 1.62))
         poses["lying_low_com"] = at_height(scene, lying, f, 0.0)
         for name, q in poses.items():
             for strength in (0.0, 0.3, 1.0):
