@@ -39,9 +39,9 @@ SKELETON = [
 ]
 
 
-def bvh_text(frames: np.ndarray, frame_time: float = 1 / 30, end_sites: bool = True) -> str:
+def bvh_text(frames: np.ndarray, frame_time: float = 1 / 30, end_sites: bool = True, skeleton=SKELETON) -> str:
     children: dict[str, list] = {}
-    for j in SKELETON:
+    for j in skeleton:
         children.setdefault(j[1], []).append(j)
     lines = ["HIERARCHY"]
 
@@ -64,12 +64,16 @@ def bvh_text(frames: np.ndarray, frame_time: float = 1 / 30, end_sites: bool = T
     return "\n".join(lines) + "\n"
 
 
-N_CHANNELS = 6 + 3 * (len(SKELETON) - 1)
+def n_channels(skeleton=SKELETON) -> int:
+    return sum(len(channels.split()) for *_, channels in skeleton)
 
 
-def column(joint: str, channel: str) -> int:
+N_CHANNELS = n_channels()
+
+
+def column(joint: str, channel: str, skeleton=SKELETON) -> int:
     col = 0
-    for name, _, _, channels in SKELETON:
+    for name, _, _, channels in skeleton:
         for ch in channels.split():
             if name == joint and ch == channel:
                 return col
@@ -77,9 +81,9 @@ def column(joint: str, channel: str) -> int:
     raise KeyError((joint, channel))
 
 
-def rest_frames(n: int = 4) -> np.ndarray:
-    f = np.zeros((n, N_CHANNELS))
-    f[:, column("Hips", "Yposition")] = 90.0
+def rest_frames(n: int = 4, skeleton=SKELETON) -> np.ndarray:
+    f = np.zeros((n, n_channels(skeleton)))
+    f[:, column("Hips", "Yposition", skeleton)] = 90.0
     return f
 
 
@@ -196,6 +200,69 @@ def test_retarget_known_angles(tmp_path):
 
     q = quality.clip_quality(clip)
     assert q.penetration_max_m < 1e-3 and q.foot_slide_mean_m_s < 0.05
+
+
+def lower_back_skeleton(lower_back_cm: float) -> list:
+    """SKELETON with a LowerBack joint between the hips and the spine, `lower_back_cm` above the
+    hips, and hip joints 6 cm below and 2 cm in front of the hips joint (as in CMU-like
+    skeletons), so that a spine point at the hips tilts the pelvis by atan(2/6) = 18 degrees."""
+    out = [SKELETON[0], ("LowerBack", "Hips", (0, lower_back_cm, 0), ROT),
+           ("Spine", "LowerBack", (0, 10, 0), ROT)]  # fmt: skip
+    for name, parent, offset, channels in SKELETON[2:]:
+        if parent == "Hips":  # the hip joints
+            offset = (offset[0], -6, 2)
+        out.append((name, parent, offset, channels))
+    return out
+
+
+def _pelvis_tilt_deg(clip) -> np.ndarray:
+    q = clip.root_quat
+    return np.rad2deg(np.arccos(np.clip(1.0 - 2.0 * (q[:, 1] ** 2 + q[:, 2] ** 2), -1.0, 1.0)))
+
+
+def test_guessed_spine_skips_a_lower_back_at_the_hips(tmp_path, monkeypatch):
+    """A zero-offset LowerBack at the hips: the guessed map takes the Spine 10 cm above, the
+    pelvis stands up (the LowerBack would tilt it 18 degrees) and the choice is reported."""
+    skeleton = lower_back_skeleton(0.0)
+    path = tmp_path / "lowerback.bvh"
+    path.write_text(bvh_text(rest_frames(6, skeleton), skeleton=skeleton))
+    motion = bvh.load(path)
+    guessed = retarget.guess_map(motion)
+    assert guessed["spine"] == "Spine"
+    clip = retarget.retarget(motion, "lowerback")
+    info = clip.meta["retarget"]
+    assert info["skeleton_map"] == "guessed" and info["joint_map"]["spine"] == "Spine"
+    assert "Spine (10.0 cm)" in info["spine_choice"] and "skipped LowerBack (0.0 cm)" in info["spine_choice"]
+    assert any("LowerBack" in w for w in clip.meta["import"]["warnings"])
+    tilt = _pelvis_tilt_deg(clip)
+    assert tilt.max() < 10.0, tilt
+    abdomen_y = clip.hinges[:, names.JOINTS.index("abdomen_y")]
+    assert np.all(np.abs(np.rad2deg(abdomen_y)) < 10.0)
+    # The old choice, the first joint above the hips, on the same file: the pelvis tilts.
+    monkeypatch.setitem(retarget.SKELETON_MAPS, "lower_back_spine", dict(guessed, spine="LowerBack"))
+    tilted = retarget.retarget(motion, "lowerback", skeleton="lower_back_spine")
+    assert _pelvis_tilt_deg(tilted).min() > 15.0
+
+
+def test_guessed_spine_keeps_a_lower_back_away_from_the_hips(tmp_path):
+    skeleton = lower_back_skeleton(10.0)
+    path = tmp_path / "lowerback.bvh"
+    path.write_text(bvh_text(rest_frames(6, skeleton), skeleton=skeleton))
+    clip = retarget.retarget(bvh.load(path), "lowerback")
+    info = clip.meta["retarget"]
+    assert info["joint_map"]["spine"] == "LowerBack" and "skipped" not in info["spine_choice"]
+    assert clip.meta["import"]["warnings"] == []
+    assert _pelvis_tilt_deg(clip).max() < 10.0
+
+
+def test_guessed_spine_with_no_joint_far_from_the_hips_warns(tmp_path):
+    skeleton = lower_back_skeleton(0.0)
+    skeleton[2] = ("Spine", "LowerBack", (0, 2, 0), ROT)
+    path = tmp_path / "short.bvh"
+    path.write_text(bvh_text(rest_frames(3, skeleton), skeleton=skeleton))
+    clip = retarget.retarget(bvh.load(path), "short")
+    assert clip.meta["retarget"]["joint_map"]["spine"] == "Spine"
+    assert any("no joint between the hips and the neck" in w for w in clip.meta["import"]["warnings"])
 
 
 # ---------------------------------------------------------------------------------------------

@@ -4,8 +4,11 @@ Labels: "punch_right", "punch_left", "step_forward", "step_back", "step_left", "
 "guard". Measured in the boxer's heading frame (pelvis forward projected on the floor):
 
 - punch: the glove is far from its shoulder (more than `PUNCH_EXTENSION` of the arm's reach) and
-  well in front of it (`PUNCH_FORWARD_M`); the label is widened by `PUNCH_PAD_S` on both sides so
-  that the wind-up and the retraction belong to the punch.
+  well in front of it (`PUNCH_FORWARD_M`), in a run of far-glove frames that is a thrown punch,
+  not a reach: the glove moved away from the shoulder faster than `PUNCH_SPEED_M_S` at some
+  frame of the run (or within `PUNCH_PAD_S` before it) and came back (the run ends within
+  `PUNCH_RETURN_S`, before the clip does). The label is widened by `PUNCH_PAD_S` on both sides
+  so that the wind-up and the retraction belong to the punch.
 - step: the root's horizontal speed, smoothed over `STEP_SMOOTH_S`, exceeds `STEP_SPEED_M_S`;
   the direction is the larger of its forward and sideways components.
 - guard: everything else.
@@ -23,12 +26,17 @@ from aip import names
 from aip.motion import rotations as rot
 from aip.motion.clip import MotionClip
 from aip.motion.quality import boxer_model
+from aip.motion.retarget import true_runs
 
 LABELS = ("guard", "step_forward", "step_back", "step_left", "step_right", "punch_right", "punch_left")
 ARM_REACH_M = 0.28 + 0.25 + 0.05  # shoulder to glove centre, arm straight
 PUNCH_EXTENSION = 0.82
 PUNCH_FORWARD_M = 0.30
 PUNCH_PAD_S = 0.1
+# Thrown punches of this set extend at 2.4-4.1 m/s, slow reaches and held arms at most 0.4 m/s
+# (docs/motion_data.md "Labels"); far-glove runs of punches last 0.17-0.43 s.
+PUNCH_SPEED_M_S = 1.5
+PUNCH_RETURN_S = 0.6
 STEP_SPEED_M_S = 0.3
 STEP_SMOOTH_S = 0.2
 MIN_RUN_S = 0.1
@@ -68,13 +76,23 @@ def label_clip(clip: MotionClip) -> np.ndarray:
     fwd = np.stack([np.cos(yaw), np.sin(yaw)], -1)
     left = np.stack([-np.sin(yaw), np.cos(yaw)], -1)
 
-    # Punches.
+    # Punches: reach frames of far-glove runs that went out fast and came back.
     arm = glove - shoulder
-    extension = np.linalg.norm(arm, axis=-1) / ARM_REACH_M
+    reach_m = np.linalg.norm(arm, axis=-1)
+    extension = reach_m / ARM_REACH_M
+    out_speed = np.gradient(reach_m, 1.0 / fps, axis=0) if T > 1 else np.zeros((T, 2))
     forward = np.einsum("tsk,tk->ts", arm[..., :2], fwd)
-    punching = (extension > PUNCH_EXTENSION) & (forward > PUNCH_FORWARD_M)
+    reach = (extension > PUNCH_EXTENSION) & (forward > PUNCH_FORWARD_M)
     pad = round(PUNCH_PAD_S * fps)
-    punching = np.stack([_dilate(punching[:, k], pad) for k in range(2)], -1)
+    longest = round(PUNCH_RETURN_S * fps)
+    punching = np.zeros((T, 2), bool)
+    for k in range(2):
+        for a, b in true_runs(extension[:, k] > PUNCH_EXTENSION):
+            fast = out_speed[max(0, a - pad) : b, k].max() > PUNCH_SPEED_M_S
+            back = b < T and b - a <= longest
+            if fast and back:
+                punching[a:b, k] = reach[a:b, k]
+        punching[:, k] = _dilate(punching[:, k], pad)
 
     # Steps.
     vel = np.gradient(clip.root_pos[:, :2], 1.0 / fps, axis=0) if T > 1 else np.zeros((T, 2))

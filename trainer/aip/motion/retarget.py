@@ -86,6 +86,14 @@ CENTRE_STEMS = {
 }
 
 
+# A guessed spine point sits at least this far from the hips joint. The pelvis' up axis is
+# hips-to-spine: a lower-back joint at the hips (zero or tiny offset) leaves only the hip joints'
+# offset from it to set that axis, which tilted the pelvis 20-26 degrees with the abdomen bent
+# back 40 to make up for it. Real spine joints sit well above it (this set: Boxing_Toes' Ab
+# 8.3 cm, Bandai-Namco's Spine 15.7 cm).
+SPINE_MIN_DISTANCE_M = 0.05
+
+
 class RetargetError(MotionImportError):
     """A source motion that cannot be mapped onto the boxer."""
 
@@ -135,15 +143,10 @@ def guess_map(motion: SkeletonMotion) -> dict[str, str]:
             children = [motion.joint_names[j] for j, p in enumerate(motion.parents) if p == ankle]
             if children:
                 mapping[f"{side}_toe"] = children[0]
-    # Spine: the first joint after the hips on the way to the neck.
     if "hips" in mapping and "neck" in mapping:
-        hips, j = motion.index(mapping["hips"]), motion.index(mapping["neck"])
-        path = []
-        while j >= 0 and j != hips:
-            path.append(j)
-            j = motion.parents[j]
-        if j == hips and path:
-            mapping["spine"] = motion.joint_names[path[-1]]
+        spine = guess_spine(motion, mapping["hips"], mapping["neck"])
+        if spine is not None:
+            mapping["spine"] = spine[0]
     missing = [p for p in CANONICAL if p not in mapping]
     if missing:
         raise RetargetError(
@@ -151,6 +154,33 @@ def guess_map(motion: SkeletonMotion) -> dict[str, str]:
             f"(joints: {', '.join(motion.joint_names)}); pass an explicit map"
         )
     return mapping
+
+
+def guess_spine(motion: SkeletonMotion, hips: str, neck: str) -> tuple[str, str, bool] | None:
+    """The spine point of a guessed map: (joint, why, worth a warning). The first joint on the way
+    from the hips to the neck more than `SPINE_MIN_DISTANCE_M` from the hips joint (median over
+    the frames), else the farthest one; a warning when a nearer joint was passed over or none is
+    far enough. None when the neck does not descend from the hips."""
+    h, j = motion.index(hips), motion.index(neck)
+    path = []  # from the neck down
+    while j >= 0 and j != h:
+        path.append(j)
+        j = motion.parents[j]
+    if j != h or not path:
+        return None
+    between = path[:0:-1] or path  # the neck itself only when it is the hips' child
+    dist = np.median(np.linalg.norm(motion.positions[:, between] - motion.positions[:, [h]], axis=-1), axis=0)
+    joint = [motion.joint_names[k] for k in between]
+    limit = f"{SPINE_MIN_DISTANCE_M * 100:g} cm"
+    near = [f"{n} ({d * 100:.1f} cm)" for n, d in zip(joint, dist, strict=True)]
+    far = np.flatnonzero(dist > SPINE_MIN_DISTANCE_M)
+    if far.size:
+        k = int(far[0])
+        why = f"spine {near[k]}: the first joint above the hips more than {limit} from them"
+        return joint[k], why + (f"; skipped {', '.join(near[:k])}" if k else ""), k > 0
+    k = int(np.argmax(dist))
+    return joint[k], (f"spine {near[k]}: no joint between the hips and the neck is more than {limit} "
+                      f"from the hips, the farthest taken (the pelvis tilt may be off)"), True  # fmt: skip
 
 
 def find_map(motion: SkeletonMotion, skeleton: str | None = None) -> tuple[str, dict[str, str]]:
@@ -262,14 +292,14 @@ def _phases(mask: np.ndarray, min_len: int) -> np.ndarray:
     """Close gaps shorter than min_len, then drop runs shorter than min_len."""
     mask = mask.copy()
     for value in (False, True):
-        runs = _runs(mask == value)
+        runs = true_runs(mask == value)
         for s, e in runs:
             if e - s < min_len and s > 0 and e < len(mask):
                 mask[s:e] = not value
     return mask
 
 
-def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
+def true_runs(mask: np.ndarray) -> list[tuple[int, int]]:
     """[start, end) of each run of True."""
     edges = np.diff(np.concatenate([[0], mask.astype(int), [0]]))
     return list(zip(np.flatnonzero(edges == 1), np.flatnonzero(edges == -1), strict=True))
@@ -291,6 +321,7 @@ def retarget(
     """The source motion as a boxer clip at `config.fps`; `scale` overrides the leg-length
     ratio (two actors of one capture share one scale so that their distance scales alike)."""
     map_name, mapping = find_map(motion, skeleton)
+    spine = guess_spine(motion, mapping["hips"], mapping["neck"]) if map_name == "guessed" else None
     P = {point: motion.position(joint) for point, joint in mapping.items()}
     T = motion.num_frames
     if T < 2:
@@ -380,7 +411,7 @@ def retarget(
         contact[s] = c
         pinned = ankle.copy()
         weight = np.zeros(T)
-        for a, b in _runs(c):
+        for a, b in true_runs(c):
             spot = np.median(ankle[a:b, :2], axis=0)
             for t in range(max(0, a - blend), min(T, b + blend)):
                 w = 1.0 if a <= t < b else 1.0 - (a - t if t < a else t - b + 1) / (blend + 1)
@@ -459,11 +490,15 @@ def retarget(
         "pelvis_drop_max_m": round(float(drop.max()), 3),
         "clamped_joints": excess,
     }
+    if spine is not None:
+        info["spine_choice"] = spine[1]
     clip_meta = dict(meta or {})
     clip_meta.setdefault("source_file", motion.source)
     clip_meta.setdefault("composed", False)
     clip_meta["source_fps"] = float(motion.fps)
     clip_meta["import"] = {k: v for k, v in motion.meta.items() if k not in ("source_fps", "time_range_s")}
+    if spine is not None and spine[2]:
+        clip_meta["import"]["warnings"] = [*clip_meta["import"].get("warnings", []), f"guessed joint map: {spine[1]}"]
     clip_meta["time_range_s"] = motion.meta.get("time_range_s", [0.0, (T - 1) / motion.fps])
     clip_meta["retarget"] = info
     clip = MotionClip(name, motion.fps, qpos, clip_meta).resample(config.fps)
