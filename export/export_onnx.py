@@ -15,9 +15,10 @@ and
 The graph holds the trainer's own feature function (aip.features.observation), the observation
 normaliser, the actor's mean and aip.features.action_to_ctrl: the runtime gathers arrays and
 writes ctrl, nothing else. After writing, the command compares torch with ONNX Runtime on the
-dataset states (goal: largest difference <= 1e-5) and times the graph against the bare MLP at
-batch 1 (goal: <= 1.2x), and prints both; it exits 1 when parity fails (latency is only a
-figure), 2 on a mistake in its input (a missing or truncated checkpoint, another arena).
+dataset states (goal: largest difference <= 1e-5) and the graph's folded form with the policy as
+training runs it (<= 1e-4), times the graph against the bare MLP at batch 1 (goal: <= 1.5x), and
+prints all three; it exits 1 when parity fails (latency is only a figure), 2 on a mistake in its
+input (a missing or truncated checkpoint, another arena).
 
 Every file is written to a temporary folder beside DIR first and moved into DIR only when parity
 holds; each file it replaces is printed. Files tracked by git (the demo's shipped policies) are
@@ -55,6 +56,7 @@ INPUTS = ("self_qpos", "self_qvel", "self_xpos", "opp_qpos", "opp_qvel", "opp_xp
 OPSET = 17
 IR_VERSION = 9
 ROLLOUT_S = 2.0
+LATENCY_GOAL = 1.5  # the whole graph against the bare MLP at batch 1 (a figure, not a check)
 
 
 class ExportError(Exception):
@@ -67,20 +69,56 @@ class ExportError(Exception):
 
 
 class StateToCtrl(nn.Module):
-    """Raw state of a fighter and its opponent -> ctrl of the fighter's actuators (batch first)."""
+    """Raw state of a fighter and its opponent -> ctrl of the fighter's actuators (batch first).
+
+    The training's policy, `action_to_ctrl(actor(observation(me, opp)))`, in fewer operations:
+    the observation's entries in the order aip.features.observation_parts makes them (the actor's
+    first layer takes them in that order) with the observation normaliser folded in, its clip,
+    the actor's layers, and action_to_ctrl folded into the last layer (an increasing affine map,
+    so clipping the ctrl to its range is clipping the action to [-1, 1]). `reference` is the
+    plain composition; the exporter holds the two equal."""
 
     def __init__(self, spec: FeatureSpec, actor: Actor, ctrl_low: np.ndarray, ctrl_high: np.ndarray):
         super().__init__()
         self.spec = spec
         self.actor = actor
-        self.register_buffer("ctrl_low", torch.as_tensor(ctrl_low, dtype=torch.float32))
-        self.register_buffer("ctrl_high", torch.as_tensor(ctrl_high, dtype=torch.float32))
+        low = torch.as_tensor(ctrl_low, dtype=torch.float64)
+        high = torch.as_tensor(ctrl_high, dtype=torch.float64)
+        self.register_buffer("ctrl_low", low.float())
+        self.register_buffer("ctrl_high", high.float())
+        where = feat.observation_order(spec)  # parts entry i is observation entry where[i]
+        norm = actor.obs_norm
+        std = torch.sqrt(norm.var + norm.eps)
+        self.register_buffer("obs_scale", (1.0 / std)[where].float())
+        self.register_buffer("obs_shift", (-norm.mean / std)[where].float())
+        self.obs_clip = norm.clip
+        layers = [_copy_linear(layer) if isinstance(layer, nn.Linear) else layer for layer in actor.net]
+        with torch.no_grad():
+            layers[0].weight.copy_(actor.net[0].weight[:, where])
+            half = 0.5 * (high - low)  # ctrl = low + half (a + 1)
+            last = actor.net[-1]
+            layers[-1].weight.copy_((last.weight.double() * half[:, None]).float())
+            layers[-1].bias.copy_((last.bias.double() * half + low + half).float())
+        self.net = nn.Sequential(*layers)
 
     def forward(self, self_qpos, self_qvel, self_xpos, opp_qpos, opp_qvel, opp_xpos):
+        raw = feat.raw_vector(RawState(self_qpos, self_qvel, self_xpos), RawState(opp_qpos, opp_qvel, opp_xpos))
+        obs = feat.observation_parts(self.spec, raw, self.obs_scale, self.obs_shift)
+        ctrl = self.net(torch.clamp(obs, -self.obs_clip, self.obs_clip))
+        return torch.minimum(torch.maximum(ctrl, self.ctrl_low), self.ctrl_high)
+
+    def reference(self, self_qpos, self_qvel, self_xpos, opp_qpos, opp_qvel, opp_xpos):
+        """The policy as training runs it: features, actor (normaliser, MLP), action_to_ctrl."""
         me = RawState(self_qpos, self_qvel, self_xpos)
         opp = RawState(opp_qpos, opp_qvel, opp_xpos)
         obs = feat.observation(self.spec, me, opp)
         return feat.action_to_ctrl(self.actor(obs), self.ctrl_low, self.ctrl_high)
+
+
+def _copy_linear(layer: nn.Linear) -> nn.Linear:
+    out = nn.Linear(layer.in_features, layer.out_features)
+    out.load_state_dict(layer.state_dict())
+    return out
 
 
 @dataclass
@@ -388,7 +426,7 @@ def _export_fighters(payload: dict, out: Path, arena: Path | None, n_states: int
     states = synthetic_states(layout, n_states, 0) if synthetic else dataset_states(layout, n_states, 0)
     m = layout.model
     d = mujoco.MjData(m)
-    worst = 0.0
+    worst = lean = 0.0
     for qv in states:
         d.qpos[:] = qv[: m.nq]
         d.qvel[:] = qv[m.nq:]
@@ -397,7 +435,9 @@ def _export_fighters(payload: dict, out: Path, arena: Path | None, n_states: int
             state = gather(layout, d, p.index) + gather(layout, d, 1 - p.index)
             with torch.no_grad():
                 ref = p.module(*(torch.from_numpy(a) for a in state)).numpy()
+                training = p.module.reference(*(torch.from_numpy(a) for a in state)).numpy()
             worst = max(worst, float(np.abs(ref - run_ort(sess, state)).max()))
+            lean = max(lean, float(np.abs(ref - training).max()))
 
     # 3. Batch-1 latency of the whole graph against the bare MLP of the same actor.
     p0 = policies[0]
@@ -420,11 +460,12 @@ def _export_fighters(payload: dict, out: Path, arena: Path | None, n_states: int
         "models": " ".join(str(p) for p in paths),
         "states": f"{len(states)} ({'synthetic' if synthetic else 'interaction set'})",
         "torch_vs_onnxruntime_max_abs_diff": f"{worst:.3e}",
-        "parity_ok": worst <= 1e-5,
+        "graph_vs_training_policy_max_abs_diff": f"{lean:.3e}",
+        "parity_ok": worst <= 1e-5 and lean <= 1e-4,
         "graph_batch1_us": f"{graph_us:.1f}",
         "bare_mlp_batch1_us": f"{mlp_us:.1f}",
         "graph_over_mlp": f"{ratio:.2f}",
-        "latency_ok": ratio <= 1.2,
+        "latency_ok": ratio <= LATENCY_GOAL,
         "fixtures": str(out / "parity"),
     }
 

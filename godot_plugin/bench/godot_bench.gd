@@ -1,0 +1,93 @@
+# The runtime's cost where it is paid: the demo's scene (scenes/main.tscn, watch mode) in headless
+# Godot, TICKS physics ticks with both boxers passive (MuJoCo alone), then TICKS with both on their
+# policies, as runtime_bench measures the core alone. Run by tools/godot_bench.py (make bench) in a
+# copy of the demo project, with --fixed-fps 60 (one physics tick per frame, no waiting):
+#   godot --headless --fixed-fps 60 --script res://godot_bench.gd -- TICKS
+# Per tick it reads the arena's own clocks (AIPArena.get_physics_usec, get_policy_usec: the core's
+# tick, MuJoCo and the controllers) and the wall time from one tick to the next (with --fixed-fps
+# the frames run back to back: the whole frame, the arena's tick with its mesh and fighter
+# transforms and signals, every script, the engine's own work), and prints `name: value`.
+extends SceneTree
+
+var ticks := 600
+var main: Node3D
+var arena: AIPArena
+var phase := "warm"
+var count := 0
+var sums := {}
+var last_usec := 0
+
+
+func _initialize() -> void:
+	var args := OS.get_cmdline_user_args()
+	if args.size() > 0:
+		ticks = int(args[0])
+	main = (load("res://scenes/main.tscn") as PackedScene).instantiate()
+	main.start_mode = "watch"
+	root.add_child(main)
+	arena = main.get_node("Arena")
+
+
+func fighters() -> Array:
+	return arena.get_children().filter(func(c: Node) -> bool: return c is AIPFighter)
+
+
+func set_mode(mode: int) -> void:
+	for f: AIPFighter in fighters():
+		f.control_mode = mode
+	arena.reset()
+
+
+func _physics_process(_delta: float) -> bool:
+	# This script's tick runs before the scene's: what it reads is the previous tick's.
+	count += 1
+	if phase == "warm":
+		if count == 1:
+			set_mode(AIPFighter.CONTROL_PASSIVE)
+		if count > 60:
+			next("physics")
+		return false
+	var now := Time.get_ticks_usec()
+	add(phase + "_physics", arena.get_physics_usec())
+	add(phase + "_policy", arena.get_policy_usec())
+	if count > 1:
+		add(phase + "_frame", now - last_usec)
+	last_usec = now
+	if count < ticks:
+		return false
+	if phase == "physics":
+		set_mode(AIPFighter.CONTROL_POLICY)
+		next("full_warm")
+		return false
+	if phase == "full_warm":
+		next("full")
+		return false
+	report()
+	quit(0)
+	return true
+
+
+func next(p_phase: String) -> void:
+	phase = p_phase
+	count = 0
+
+
+func add(key: String, value: float) -> void:
+	sums[key] = sums.get(key, 0.0) + value
+
+
+func report() -> void:
+	var fighter: AIPFighter = fighters()[0]
+	var hz := float(fighter.get_policy_metadata().get("aip/policy_hz", "30"))
+	var calls_per_tick := arena.substeps * arena.get_timestep() * hz * fighters().size()
+	var physics: float = sums["physics_physics"] / ticks
+	var full: float = (sums["full_physics"] + sums["full_policy"]) / ticks
+	print("godot_ticks: %d" % ticks)
+	print("godot_tick_substeps: %d" % arena.substeps)
+	print("godot_physics_us_per_tick: %.1f" % physics)
+	print("godot_full_tick_us_per_tick: %.1f" % full)
+	print("godot_policy_us_per_tick: %.1f" % (sums["full_policy"] / ticks))
+	print("godot_policy_us_per_call: %.1f" % (sums["full_policy"] / (ticks * calls_per_tick)))
+	print("godot_full_over_physics: %.2f" % (full / physics))
+	print("godot_frame_physics_only_us_per_tick: %.1f" % (sums["physics_frame"] / (ticks - 1)))
+	print("godot_frame_full_us_per_tick: %.1f" % (sums["full_frame"] / (ticks - 1)))
