@@ -3,7 +3,8 @@
 
   godot_*           the demo's scene in headless Godot (godot_plugin/bench/godot_bench.gd): TICKS
                     physics ticks with both boxers passive, then TICKS on their policies; the
-                    arena's own clocks and the engine's physics-frame time (docs/godot_runtime.md)
+                    arena's own clocks and the whole frame's time (docs/godot_runtime.md)
+  godot_bare_*      the same for an arena and its two fighters alone (the addon's minimal scene)
   trainer_godot_*   the closed-loop bout of the shipped watch pair from the stand keyframe, in the
                     trainer's environment and in headless Godot (aip.closed_loop): the largest body
                     deviation after 2 s and after SECONDS, the first event that differs
@@ -46,10 +47,14 @@ def demo_copy(root: Path, script: Path) -> Path:
 
 def godot_costs(root: Path, ticks: int) -> list[str]:
     project = demo_copy(root, REPO / "godot_plugin" / "bench" / "godot_bench.gd")
-    run = run_godot(project, ["--fixed-fps", "60", "--script", "res://godot_bench.gd", "--", str(ticks)], timeout_s=600)
-    lines = [line for line in run.stdout.splitlines() if line.startswith("godot_")]
-    if run.returncode != 0 or not lines:
-        raise SystemExit(f"godot_bench.gd failed ({run.returncode}):\n{run.stdout[-3000:]}\n{run.stderr[-3000:]}")
+    lines = []
+    for extra in ([], ["bare"]):  # the demo's scene, then an arena with its fighters alone
+        run = run_godot(project, ["--fixed-fps", "60", "--script", "res://godot_bench.gd", "--", str(ticks), *extra],
+                        timeout_s=600)  # fmt: skip
+        found = [line for line in run.stdout.splitlines() if line.startswith("godot_")]
+        if run.returncode != 0 or not found:
+            raise SystemExit(f"godot_bench.gd failed ({run.returncode}):\n{run.stdout[-3000:]}\n{run.stderr[-3000:]}")
+        lines += found
     return lines
 
 

@@ -2,7 +2,9 @@
 # Godot, TICKS physics ticks with both boxers passive (MuJoCo alone), then TICKS with both on their
 # policies, as runtime_bench measures the core alone. Run by tools/godot_bench.py (make bench) in a
 # copy of the demo project, with --fixed-fps 60 (one physics tick per frame, no waiting):
-#   godot --headless --fixed-fps 60 --script res://godot_bench.gd -- TICKS
+#   godot --headless --fixed-fps 60 --script res://godot_bench.gd -- TICKS [bare]
+# `bare`: an AIPArena with two AIPFighter and nothing else (the addon's minimal scene) instead of
+# the demo's scene; its figures are printed as godot_bare_*.
 # Per tick it reads the arena's own clocks (AIPArena.get_physics_usec, get_policy_usec: the core's
 # tick, MuJoCo and the controllers) and the wall time from one tick to the next (with --fixed-fps
 # the frames run back to back: the whole frame, the arena's tick with its mesh and fighter
@@ -16,12 +18,24 @@ var phase := "warm"
 var count := 0
 var sums := {}
 var last_usec := 0
+var prefix := "godot_"
 
 
 func _initialize() -> void:
 	var args := OS.get_cmdline_user_args()
 	if args.size() > 0:
 		ticks = int(args[0])
+	if args.size() > 1 and args[1] == "bare":
+		prefix = "godot_bare_"
+		arena = AIPArena.new()
+		arena.model_path = "res://addons/aip/models/arena.xml"
+		for name in ["red", "blue"]:
+			var f := AIPFighter.new()
+			f.fighter = name
+			f.policy_path = "res://policies/%s.onnx" % name
+			arena.add_child(f)
+		root.add_child(arena)
+		return
 	main = (load("res://scenes/main.tscn") as PackedScene).instantiate()
 	main.start_mode = "watch"
 	root.add_child(main)
@@ -82,12 +96,12 @@ func report() -> void:
 	var calls_per_tick := arena.substeps * arena.get_timestep() * hz * fighters().size()
 	var physics: float = sums["physics_physics"] / ticks
 	var full: float = (sums["full_physics"] + sums["full_policy"]) / ticks
-	print("godot_ticks: %d" % ticks)
-	print("godot_tick_substeps: %d" % arena.substeps)
-	print("godot_physics_us_per_tick: %.1f" % physics)
-	print("godot_full_tick_us_per_tick: %.1f" % full)
-	print("godot_policy_us_per_tick: %.1f" % (sums["full_policy"] / ticks))
-	print("godot_policy_us_per_call: %.1f" % (sums["full_policy"] / (ticks * calls_per_tick)))
-	print("godot_full_over_physics: %.2f" % (full / physics))
-	print("godot_frame_physics_only_us_per_tick: %.1f" % (sums["physics_frame"] / (ticks - 1)))
-	print("godot_frame_full_us_per_tick: %.1f" % (sums["full_frame"] / (ticks - 1)))
+	print(prefix + "ticks: %d" % ticks)
+	print(prefix + "tick_substeps: %d" % arena.substeps)
+	print(prefix + "physics_us_per_tick: %.1f" % physics)
+	print(prefix + "full_tick_us_per_tick: %.1f" % full)
+	print(prefix + "policy_us_per_tick: %.1f" % (sums["full_policy"] / ticks))
+	print(prefix + "policy_us_per_call: %.1f" % (sums["full_policy"] / (ticks * calls_per_tick)))
+	print(prefix + "full_over_physics: %.2f" % (full / physics))
+	print(prefix + "frame_physics_only_us_per_tick: %.1f" % (sums["physics_frame"] / (ticks - 1)))
+	print(prefix + "frame_full_us_per_tick: %.1f" % (sums["full_frame"] / (ticks - 1)))
