@@ -226,3 +226,21 @@ def test_partner_task_scale_multiplies_the_strike_terms_of_the_fighter_facing_a_
                 elif who[c] < 0:
                     assert b[c, f] == pytest.approx(a[c, f], abs=1e-6)
     assert checked > 0
+
+
+def test_partner_help_is_recomputed_before_every_physics_step():
+    """The physical partners' drive and the assist follow the body step by step, as the runtime's
+    Arena::tick applies them (docs/rules.md); copies without a partner step a policy step at once."""
+    env, _ = make_env("env.partner_frac=0.5", "env.partner_assist=0.6", "env.fall_contact_margin_m=-1", n=8)
+    env.reset(seed=3)
+    helped = np.flatnonzero(env.partner >= 0)
+    assert 0 < len(helped) < 8
+    calls, steps = [], []
+    apply_help, batch_step = env._apply_help, env.batch.step
+    env._apply_help = lambda ids, partners=True: (calls.append(ids.copy()), apply_help(ids, partners))[1]
+    env.batch.step = lambda ids=None, nstep=1, stage=None: (steps.append(nstep), batch_step(ids=ids, nstep=nstep, stage=stage))[1]
+    env.step(torch.zeros(8, 2, env.act_size))
+    assert len(calls) == env.substeps and all((c == helped).all() for c in calls)
+    assert sorted(steps) == [1] * env.substeps + [env.substeps]
+    root = env._body_idx[:, 0]  # and help was applied
+    assert np.abs(env.xfrc[helped][:, root]).max() > 0.0

@@ -63,8 +63,7 @@ KEY_BODIES: tuple[str, ...] = (HEAD_BODY, *HAND_BODIES, *FOOT_BODIES)
 
 # Geoms the other code may need by name (the glove is the striking surface).
 GLOVE_GEOMS: tuple[str, str] = ("right_glove", "left_glove")
-# What a glove may score on (the demo's bout logic and the trainer's hit term): head and torso.
-TARGET_GEOMS: tuple[str, str] = ("head", "torso")
+# What a glove scores on (the hit rule, docs/rules.md) is every geom of HEAD_BODY and TORSO_BODIES.
 FOOT_GEOMS: tuple[str, str] = ("right_foot", "left_foot")
 FLOOR_GEOM = "floor"
 
