@@ -47,7 +47,7 @@ def _normaliser(model: onnx.ModelProto, init: dict[str, np.ndarray]) -> tuple[np
     try:
         sub, div, clip = (by_name[f"/actor/obs_norm/{op}"] for op in ("Sub", "Div", "Clip"))
     except KeyError as e:
-        raise SystemExit(f"no observation normaliser node {e} in the graph: not an export of this exporter's first form")
+        raise SystemExit(f"no observation normaliser node {e} in the graph: not an export of the first form") from None
     return values[sub.input[1]], values[div.input[1]], float(values[clip.input[2]])
 
 
