@@ -127,12 +127,6 @@ class FirstEpisodes:
         return np.where(self.length < 0, self.steps, self.length)
 
 
-def hit_onsets(state, touching: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-    """(N, F) hits that start in this step (rising edges of state.hits, aip.strikes' rule, as the
-    demo counts them), and what counts as touching at the next step (a reset copy starts free)."""
-    return state.hits & ~touching, state.hits & ~state.done[:, None]
-
-
 @torch.no_grad()
 def rollout(agent: AIPAgent, policy, seed: int, contacts: bool) -> dict:
     """One episode length of steps from a reset of every copy. Fall rate and time standing come
@@ -143,7 +137,7 @@ def rollout(agent: AIPAgent, policy, seed: int, contacts: bool) -> dict:
     raw = env.reset(seed=seed).raw
     data = mujoco.MjData(env.model)
     self_feats, dist, facing, contact, attack_onsets, attack_steps = [], [], [], [], 0, 0
-    hits, hitting = 0, torch.zeros(env.num_envs, env.num_fighters, dtype=torch.bool)
+    hits = 0
     attacking = torch.zeros(env.num_envs, env.num_fighters, 2, dtype=torch.bool)
     dt = agent.cfg.derived.policy_dt_s
     steps = agent.cfg.derived.episode_steps
@@ -162,8 +156,7 @@ def rollout(agent: AIPAgent, policy, seed: int, contacts: bool) -> dict:
         attack_onsets += int((now & ~attacking).sum())
         attack_steps += int(now.any(-1).sum())
         attacking = now
-        new, hitting = hit_onsets(state, hitting)
-        hits += int(new.sum())
+        hits += int(state.hits.sum())  # the rule's hits: a touch scores once, when it begins
         if contacts:
             contact.append(glove_contacts(env, data))
         first.record(state)
@@ -211,11 +204,10 @@ def demo_start_rollout(
     if partner is not None:
         env.hold_as_partner(partner)
     first = FirstEpisodes(env.num_envs, env.num_fighters, agent.cfg.derived.episode_steps)
-    hits, hitting = 0, torch.zeros(env.num_envs, env.num_fighters, dtype=torch.bool)
+    hits = 0
     for _ in range(first.steps):
         state = env.step(policy(observations(agent.spec, raw).to(agent.device)))
-        new, hitting = hit_onsets(state, hitting)
-        hits += int((new & torch.from_numpy(first.length < 0)[:, None]).sum())
+        hits += int((state.hits & torch.from_numpy(first.length < 0)[:, None]).sum())
         first.record(state)
         raw = state.raw
         if first.all_ended():
