@@ -23,7 +23,7 @@ POLICIES = REPO / "demo_project" / "policies"
 LIBRARIES = {"template_debug": "libaip.linux.template_debug.x86_64.so",
              "template_release": "libaip.linux.template_release.x86_64.so"}  # fmt: skip
 EXTENSION_LINE = "res://addons/aip/aip.gdextension"
-TICKS = 420  # 7 s: the shipped pair lands its first hit 5.1 s into the bout (trainer/aip/closed_loop.py)
+TICKS = 420  # 7 s: the shipped pair lands its first hit 4.8 s into the bout (trainer/aip/closed_loop.py)
 
 # Prints what a project sees of the extension: which AIP library the process mapped, the classes.
 LOAD_PROBE = """extends SceneTree
