@@ -74,25 +74,25 @@ def test_observation_both_equals_per_fighter(arena):
         torch.testing.assert_close(both[:, f], feat.observation(layout.spec, me, opp))
 
 
-def test_observation_is_the_blocks(arena):
-    """observation's few large operations (raw_observation) give self | self(opp) | relative."""
+def test_the_exporters_form_is_the_observation(arena):
+    """observation_parts / raw_observation (the exporter's few large operations) give the
+    observation: self | self(opp) | relative, in float32 and to rounding in float64."""
     model, layout = arena
     spec = layout.spec
     raw = raw_of(model, layout, *random_states(layout, n=64, seed=4))
     me, opp = (RawState(*(t[:, f] for t in raw)) for f in (0, 1))
     blocks = torch.cat([feat.self_features(spec, me), feat.self_features(spec, opp), feat.relative_features(spec, me, opp)], -1)
-    torch.testing.assert_close(feat.observation(spec, me, opp), blocks, atol=2e-5, rtol=1e-5)
-    # in float64 the two are the same function to rounding
+    torch.testing.assert_close(feat.observation(spec, me, opp), blocks)
+    torch.testing.assert_close(feat.raw_observation(spec, feat.raw_vector(me, opp)), blocks, atol=2e-5, rtol=1e-5)
     me64, opp64 = (RawState(*(t.double() for t in r)) for r in (me, opp))
     blocks64 = torch.cat([feat.self_features(spec, me64), feat.self_features(spec, opp64), feat.relative_features(spec, me64, opp64)], -1)
-    torch.testing.assert_close(feat.observation(spec, me64, opp64), blocks64, atol=1e-6, rtol=1e-6)
+    torch.testing.assert_close(feat.raw_observation(spec, feat.raw_vector(me64, opp64)), blocks64, atol=1e-6, rtol=1e-6)
     # observation_parts: the same entries in their own order, a scale and shift folded in
     where = feat.observation_order(spec)
     assert sorted(where.tolist()) == list(range(spec.obs_size))
     scale, shift = torch.linspace(0.5, 2.0, spec.obs_size), torch.linspace(-1.0, 1.0, spec.obs_size)
     folded = feat.observation_parts(spec, feat.raw_vector(me, opp), scale[where], shift[where])
-    want = (feat.observation(spec, me, opp) * scale + shift)[:, where]
-    torch.testing.assert_close(folded, want, atol=1e-4, rtol=1e-5)
+    torch.testing.assert_close(folded, (blocks * scale + shift)[:, where], atol=1e-4, rtol=1e-5)
 
 
 def test_heading_invariance(arena):

@@ -281,20 +281,27 @@ def relative_features(
 def observation(spec: FeatureSpec, me: RawState, opp: RawState) -> torch.Tensor:
     """Policy observation o_s (..., spec.obs_size): self | opponent's self | relative.
 
-    The blocks of self_features and relative_features, computed by the few large operations of
-    `raw_observation` (what keeps the exported graph lean; equal to the blocks, tested)."""
-    return raw_observation(spec, raw_vector(me, opp))
+    Both fighters go through the feature functions together (a fighter axis): each operation runs
+    once for the pair. The exporter writes the same function in fewer operations
+    (`observation_parts`, below)."""
+    both = RawState(
+        torch.stack([me.qpos, opp.qpos], dim=-2),
+        torch.stack([me.qvel, opp.qvel], dim=-2),
+        torch.stack([me.xpos, opp.xpos], dim=-3),
+    )
+    return observation_both(spec, both)[..., 0, :]
 
 
 def observation_both(spec: FeatureSpec, raw: RawState) -> torch.Tensor:
     """Observations of both fighters at once from a RawState with a fighter axis (..., 2, ...)
-    at dim -2 of qpos: (..., 2, obs_size), each fighter against the other (the training loop's
-    path; the same function as `observation`)."""
-    xpos = raw.xpos.flatten(-2)
-    own = torch.cat([raw.qpos, raw.qvel, xpos], dim=-1)  # (..., 2, n)
-    one = torch.ones(own.shape[:-1] + (1,), dtype=own.dtype)
-    both = torch.cat([own, own.flip(-2), one], dim=-1)  # fighter f: its own state, the other's, 1
-    return raw_observation(spec, both)
+    at dim -2 of qpos: (..., 2, obs_size). Equal to `observation` per fighter (tested), but
+    computes each fighter's self block once (the training loop's fast path)."""
+    frames = root_frames(raw)
+    self_f = self_features(spec, raw, frames)  # (..., 2, S)
+    opp = RawState(raw.qpos.flip(-2), raw.qvel.flip(-2), raw.xpos.flip(-3))
+    opp_frames = (frames[0].flip(-3), frames[1].flip(-3))
+    rel = relative_features(spec, raw, opp, frames, opp_frames)
+    return torch.cat([self_f, self_f.flip(-2), rel], dim=-1)
 
 
 def raw_vector(me: RawState, opp: RawState) -> torch.Tensor:
@@ -304,9 +311,18 @@ def raw_vector(me: RawState, opp: RawState) -> torch.Tensor:
     return torch.cat([me.qpos, me.qvel, me.xpos.flatten(-2), opp.qpos, opp.qvel, opp.xpos.flatten(-2), one], dim=-1)
 
 
+# ---------------------------------------------------------------------------------------------
+# The observation in few operations: the exporter's form
+# ---------------------------------------------------------------------------------------------
+# `observation` above is the definition (and what training computes, on batches). At batch 1 an
+# exported graph pays per operation rather than per multiply, so the exporter writes the same
+# function as the few large operations below, held equal to the blocks by the tests and by the
+# exporter's own parity check (docs/policy_format.md "The graph").
+
+
 def raw_observation(spec: FeatureSpec, raw: torch.Tensor) -> torch.Tensor:
-    """The observation (..., obs_size) of `raw_vector(me, opp)`: observation_parts in the
-    observation's order."""
+    """`observation` (..., obs_size) of `raw_vector(me, opp)`, computed as observation_parts and
+    put in the observation's order."""
     return torch.index_select(observation_parts(spec, raw), -1, _observation_maps(spec)["order"])
 
 
