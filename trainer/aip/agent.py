@@ -46,6 +46,18 @@ def pick_device(name: str) -> torch.device:
     return torch.device(name)
 
 
+def start_agent(agent, cfg: TrainConfig) -> None:
+    """What every agent does first: its config, device, seeds (torch, numpy, its own generator)
+    and the arena model with the SHA-256 of its file (AIPAgent and TrackerAgent)."""
+    agent.cfg = cfg
+    agent.device = pick_device(cfg.run.device)
+    torch.manual_seed(cfg.run.seed)
+    np.random.seed(cfg.run.seed)
+    agent.gen = torch.Generator().manual_seed(cfg.run.seed + 1)
+    agent.model, arena_bytes = load_arena(cfg)
+    agent.arena_sha256 = hashlib.sha256(arena_bytes).hexdigest()
+
+
 def checkpoint_header(agent, fmt: str) -> dict:
     """What every checkpoint of the project starts with: its format, run, counters, config and
     the arena it trained on (AIPAgent and TrackerAgent)."""
@@ -98,15 +110,9 @@ class Rollout:
 
 class AIPAgent:
     def __init__(self, cfg: TrainConfig, demo: DemoData | None = None):
-        self.cfg = cfg
-        self.device = pick_device(cfg.run.device)
-        torch.manual_seed(cfg.run.seed)
-        np.random.seed(cfg.run.seed)
-        self.gen = torch.Generator().manual_seed(cfg.run.seed + 1)
+        start_agent(self, cfg)
 
         # --- arena, data, environment -------------------------------------------------------
-        self.model, arena_bytes = load_arena(cfg)
-        self.arena_sha256 = hashlib.sha256(arena_bytes).hexdigest()
         self.fighters = tuple(names.FIGHTERS)
         layout = ArenaLayout.from_model(self.model, names)
         if demo is None:

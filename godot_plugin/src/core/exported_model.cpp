@@ -1,5 +1,6 @@
 #include "exported_model.h"
 
+#include <chrono>
 #include <cmath>
 #include <cstdlib>
 #include <sstream>
@@ -72,6 +73,22 @@ std::string check_exported_metadata(const OnnxModel& p_model, ModelKind p_kind, 
   r_rates->policy_hz = hz;
   r_rates->decimation = int(std::lround(ratio));
   return "";
+}
+
+bool run_for_ctrl(OnnxModel& p_model, int p_output, const char* p_what, double* r_usec, std::vector<double>* r_ctrl,
+                  std::string* r_error) {
+  const auto t0 = std::chrono::steady_clock::now();
+  const bool ok = p_model.run(r_error);
+  *r_usec = std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count();
+  if (!ok) return false;
+  const std::vector<float>& ctrl = p_model.output(p_output);
+  r_ctrl->assign(ctrl.begin(), ctrl.end());
+  for (double v : *r_ctrl)
+    if (!std::isfinite(v)) {
+      if (r_error) *r_error = std::string(p_what) + " '" + p_model.path() + "' returned a non-finite ctrl";
+      return false;
+    }
+  return true;
 }
 
 }  // namespace aip

@@ -32,6 +32,11 @@ std::string check_exported_metadata(const OnnxModel& p_model, ModelKind p_kind, 
 // Value of a metadata key, or "" when absent.
 std::string metadata_value(const std::map<std::string, std::string>& p_metadata, const char* p_key);
 
+// Runs p_model (inputs already written), times it into r_usec and copies output p_output into
+// r_ctrl; false and r_error ("<p_what> '<path>' ...") on a failed run or a non-finite ctrl.
+bool run_for_ctrl(OnnxModel& p_model, int p_output, const char* p_what, double* r_usec, std::vector<double>* r_ctrl,
+                  std::string* r_error);
+
 // Splits "a b c" (custom text, metadata lists) into words, and joins them back.
 std::vector<std::string> split_words(const std::string& p_text);
 std::string join_words(const std::vector<std::string>& p_words);

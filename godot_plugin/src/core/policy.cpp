@@ -58,18 +58,7 @@ bool Policy::act(const RawState& p_self, const RawState& p_opponent, std::vector
     }
     std::copy(sources[i]->begin(), sources[i]->end(), buffer.begin());
   }
-  const auto t0 = std::chrono::steady_clock::now();
-  const bool ok = model_->run(r_error);
-  last_usec_ = std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count();
-  if (!ok) return false;
-  const std::vector<float>& ctrl = model_->output(out_);
-  r_ctrl->assign(ctrl.begin(), ctrl.end());
-  for (double v : *r_ctrl)
-    if (!std::isfinite(v)) {
-      if (r_error) *r_error = "policy '" + path() + "' returned a non-finite ctrl";
-      return false;
-    }
-  return true;
+  return run_for_ctrl(*model_, out_, "policy", &last_usec_, r_ctrl, r_error);
 }
 
 }  // namespace aip

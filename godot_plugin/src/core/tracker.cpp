@@ -76,18 +76,7 @@ bool Tracker::act(const RawState& p_self, const std::vector<double>& p_ref_frame
   std::vector<float>& ref = model_->input(in_[3]);
   if (p_ref_frames.size() != ref.size()) return wrong_size(3, p_ref_frames.size());
   for (size_t i = 0; i < ref.size(); ++i) ref[i] = float(p_ref_frames[i]);
-  const auto t0 = std::chrono::steady_clock::now();
-  const bool ok = model_->run(r_error);
-  last_usec_ = std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count();
-  if (!ok) return false;
-  const std::vector<float>& ctrl = model_->output(out_);
-  r_ctrl->assign(ctrl.begin(), ctrl.end());
-  for (double v : *r_ctrl)
-    if (!std::isfinite(v)) {
-      if (r_error) *r_error = "tracker '" + path() + "' returned a non-finite ctrl";
-      return false;
-    }
-  return true;
+  return run_for_ctrl(*model_, out_, "tracker", &last_usec_, r_ctrl, r_error);
 }
 
 }  // namespace aip

@@ -13,17 +13,16 @@ load_state_dict, load_weights, policy_payload, iteration, env_steps).
 
 from __future__ import annotations
 
-import hashlib
 import time
 
 import numpy as np
 import torch
 
 from aip import names
-from aip.agent import check_checkpoint, checkpoint_header, gaussian_logp, pick_device
+from aip.agent import check_checkpoint, checkpoint_header, gaussian_logp, start_agent
 from aip.config import TrainConfig
 from aip.demo_data import load_sets
-from aip.env import ArenaLayout, load_arena
+from aip.env import ArenaLayout
 from aip.networks import Actor, CentralCritic, ValueNorm
 from aip.ppo import PPOHyper, gae, ppo_update
 from aip.tracker import reward as rw
@@ -44,14 +43,7 @@ class TrackerAgent:
     kind = "tracker"
 
     def __init__(self, cfg: TrainConfig, library: ReferenceLibrary | None = None):
-        self.cfg = cfg
-        self.device = pick_device(cfg.run.device)
-        torch.manual_seed(cfg.run.seed)
-        np.random.seed(cfg.run.seed)
-        self.gen = torch.Generator().manual_seed(cfg.run.seed + 1)
-
-        self.model, arena_bytes = load_arena(cfg)
-        self.arena_sha256 = hashlib.sha256(arena_bytes).hexdigest()
+        start_agent(self, cfg)
         layout = ArenaLayout.from_model(self.model, names)
         self.library = library if library is not None else build_library(cfg, self.model, layout)
         self.env = TrackerEnv(cfg, self.model, self.library)
