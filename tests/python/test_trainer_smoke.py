@@ -241,6 +241,11 @@ def test_evaluate_writes_report_and_plots(smoke_run):
             assert r["copies"] == 4 and 0 < r["mean_time_standing_s"] <= r["episode_s"]
     for name in ("eval.json", "curves.png", "distance.png", "facing.png", "summary.png"):
         assert (run_dir / "eval" / name).stat().st_size > 0, name
+    # the summary is a grid a person reads, not a strip: about 1320 x 715 pixels
+    import imageio.v3 as iio
+
+    h, w = iio.imread(run_dir / "eval" / "summary.png").shape[:2]
+    assert h >= 600 and w / h < 2.5, (w, h)
 
 
 def test_keyframe_reset_puts_every_copy_on_its_marks(smoke_run):
