@@ -83,6 +83,29 @@ def check_checkpoint(state: dict, fmt: str, what: str, arena_sha256: str) -> Non
         )
 
 
+def load_parts(parts) -> None:
+    """Load (name, module, state dict) parts of another run, each refused in one line naming the
+    part when its sizes do not fit this config's (--init-from)."""
+    for what, module, s in parts:
+        try:
+            module.load_state_dict(s)
+        except RuntimeError as err:
+            first = " ".join(str(err).strip().splitlines()[:3])
+            raise ValueError(
+                f"the checkpoint's {what} does not fit this config's (network sizes must match): {first}"
+            ) from None
+
+
+def weights_origin(state: dict) -> dict:
+    """Where --init-from weights came from (for run.json)."""
+    return {
+        "run_id": state.get("run_id"),
+        "iteration": int(state["iteration"]),
+        "env_steps": int(state["env_steps"]),
+        "config_hash": state.get("config_hash"),
+    }
+
+
 LOG_SQRT_2PI = 0.5 * float(np.log(2 * np.pi))
 
 
@@ -579,24 +602,11 @@ class AIPAgent:
             ),
             ("motion prior", self.disc_common, state["disc_common"]),
         ]
-        for what, module, s in parts:
-            try:
-                module.load_state_dict(s)
-            except RuntimeError as err:
-                first = str(err).strip().splitlines()
-                raise ValueError(
-                    f"the checkpoint's {what} does not fit this config's "
-                    f"(network sizes must match): {' '.join(first[:3])}"
-                ) from None
+        load_parts(parts)
         # the source's agent transitions seed the replay buffers (the newest rows if they are smaller)
         for r, s in zip([*self.replay_int, self.replay_common], [*state["replay_int"], state["replay_common"]]):
             r.add(s["data"])
-        return {
-            "run_id": state.get("run_id"),
-            "iteration": int(state["iteration"]),
-            "env_steps": int(state["env_steps"]),
-            "config_hash": state.get("config_hash"),
-        }
+        return weights_origin(state)
 
     def policy_payload(self) -> dict:
         """Everything the exporter needs, and nothing to train with (small)."""

@@ -19,7 +19,14 @@ import numpy as np
 import torch
 
 from aip import names
-from aip.agent import check_checkpoint, checkpoint_header, gaussian_logp, start_agent
+from aip.agent import (
+    check_checkpoint,
+    checkpoint_header,
+    gaussian_logp,
+    load_parts,
+    start_agent,
+    weights_origin,
+)
 from aip.config import TrainConfig
 from aip.demo_data import load_sets
 from aip.env import ArenaLayout
@@ -255,19 +262,9 @@ class TrackerAgent:
     def load_weights(self, state: dict) -> dict:
         """Start from another tracker run's actor, critic and normalisers (same sizes)."""
         self._check_checkpoint(state)
-        for what, module, key in (("actor", self.actor, "actor"), ("critic", self.critic, "critic"),
-                                  ("value normaliser", self.value_norm, "value_norm")):  # fmt: skip
-            try:
-                module.load_state_dict(state[key])
-            except RuntimeError as err:
-                first = " ".join(str(err).strip().splitlines()[:3])
-                raise ValueError(f"the checkpoint's {what} does not fit this config's: {first}") from None
-        return {
-            "run_id": state.get("run_id"),
-            "iteration": int(state["iteration"]),
-            "env_steps": int(state["env_steps"]),
-            "config_hash": state.get("config_hash"),
-        }
+        load_parts([("actor", self.actor, state["actor"]), ("critic", self.critic, state["critic"]),
+                    ("value normaliser", self.value_norm, state["value_norm"])])
+        return weights_origin(state)
 
     def policy_payload(self) -> dict:
         """What the exporter and the evaluation need (small)."""
