@@ -623,6 +623,10 @@ def main_tracker(args) -> None:
     print(f"tracker_root_drift_cm_mean: {t['root_drift_cm_mean']:.2f}")
     print(f"tracker_falls_per_min: {t['lost_per_min']:.2f}  (falls {t['falls']}, drifts {t['drifts']} in {t['tracked_minutes']:.2f} min)")
     print(f"tracker_push_survived_ns: {p['survived_ns']:g}")
+    if "commanded" in r:
+        c = r["commanded"]
+        print(f"tracker_commanded_lost_per_min: {c['lost_per_min']:.2f}  (falls {c['falls']}, drifts {c['drifts']} "
+              f"in {c['tracked_minutes']:.1f} min on the demo's script, both boxers)")
     hours = evaluation.train_hours(args.run_dir)
     if hours is not None:
         print(f"tracker_train_hours: {hours:.2f}  (measured wall time of the run's iterations to this snapshot)")

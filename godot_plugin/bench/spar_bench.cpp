@@ -113,7 +113,7 @@ void spar(aip::Arena& p_arena, Opponent p_opponent, aip::PuppetDrive p_drive, co
     const double* me = d->qpos + Lp.qpos_index[0];
     const double* opp = d->qpos + La.qpos_index[0];
     if (scripted) player->play(P, t, tick_s, std::hypot(opp[0] - me[0], opp[1] - me[1]));
-    aip::face(P, me, opp);
+    aip::face(P, opp);
 
     p_arena.tick(kSubsteps, &error);
     t += tick_s;
@@ -179,7 +179,7 @@ void player_alone(aip::Arena& p_arena, const PlayerKind& p_player, double p_seco
   while (t < p_seconds) {
     const double* me = d->qpos + Lp.qpos_index[0];
     player->play(P, t, tick_s, std::hypot(face_xy[0] - me[0], face_xy[1] - me[1]));
-    aip::face(P, me, face_xy);
+    aip::face(P, face_xy);
     p_arena.tick(kSubsteps, &error);
     t += tick_s;
     if (p_arena.fallen(puppet)) {

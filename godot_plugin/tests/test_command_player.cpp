@@ -115,12 +115,13 @@ TEST(CommandPlayer, FaceTurnsTowardTheTargetAtABoundedRate) {
   aip::Puppet p = puppet();
   const double root[7] = {0, 0, 1, 1, 0, 0, 0};  // facing +x
   const double left[2] = {1, 0.1}, behind[2] = {-1, -0.01}, ahead[2] = {5, 0};
-  aip::face(p, root, left);
-  EXPECT_NEAR(p.turn_rate, 3.0 * std::atan2(0.1, 1.0), 1e-12);
-  aip::face(p, root, behind);
-  EXPECT_DOUBLE_EQ(p.turn_rate, -2.5);
-  aip::face(p, root, ahead);
-  EXPECT_DOUBLE_EQ(p.turn_rate, 0.0);
+  EXPECT_NEAR(aip::face_turn_rate(root, left), 3.0 * std::atan2(0.1, 1.0), 1e-12);
+  EXPECT_DOUBLE_EQ(aip::face_turn_rate(root, behind), -2.5);
+  EXPECT_DOUBLE_EQ(aip::face_turn_rate(root, ahead), 0.0);
+  // face() takes the error from the puppet's own pose (its clips), wherever a body is.
+  const double target[2] = {p.pose()[0] + 1.0, p.pose()[1] + 0.3};
+  aip::face(p, target);
+  EXPECT_DOUBLE_EQ(p.turn_rate, aip::face_turn_rate(p.pose(), target));
 }
 
 TEST(CommandPlayer, ScriptFilesAreCheckedWithFileAndLine) {
@@ -211,7 +212,7 @@ TEST(CommandPlayerParity, TicksMatchThePythonPlayers) {
       std::string command;
       row >> t >> distance >> command >> turn;
       player->play(puppet, t, tick_substeps * dt, distance);
-      aip::face(puppet, puppet.pose(), target);
+      aip::face(puppet, target);
       if (puppet.current_command() != command) {
         ++command_mismatches;
         if (first_mismatch < 0) first_mismatch = i;

@@ -85,10 +85,9 @@ TEST(TrackedPartnerParity, BodyPositionsMatchTheTrainersTrackedPartner) {
   const int step_half = int(std::lround(0.5 / (substeps * dt))), step_one = int(std::lround(1.0 / (substeps * dt)));
   for (int s = 1; s <= steps; ++s) {
     for (int k = 0; k < substeps / tick_substeps; ++k) {
-      const double* me = d->qpos + Lb.qpos_index[0];
       const double* opp = d->qpos + Lr.qpos_index[0];
       player.play(puppet, t, tick_s);
-      aip::face(puppet, me, opp);
+      aip::face(puppet, opp);
       arena->tick(tick_substeps, &error);
       ASSERT_TRUE(error.empty()) << error;
       ASSERT_TRUE(arena->take_fighter_error(blue).empty());

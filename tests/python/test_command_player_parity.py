@@ -58,7 +58,7 @@ def trace(kind: str, start: int) -> tuple[list[str], list[str]]:
     for _ in range(TICKS):
         d = distance_at(t)
         commander.play(player, t, TICK_SUBSTEPS * DT, d)
-        cp.face(player, player.pose[0:7], np.array(TARGET))
+        cp.face(player, np.array(TARGET))
         command, turn = player.current_command, player.turn_rate
         for _ in range(TICK_SUBSTEPS):
             player.step(DT)

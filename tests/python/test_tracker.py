@@ -3,6 +3,7 @@ environment, a smoke training through train.py, resume, and its ONNX export."""
 
 from __future__ import annotations
 
+import copy
 import io
 import subprocess
 import sys
@@ -308,3 +309,44 @@ def test_resets_weigh_clips_by_duration_or_equally(library):
     by_clip = usable / lib.clip_len
     assert np.allclose(counts["clip"], by_clip / by_clip.sum(), atol=0.02)
     assert counts["duration"][0] > 0.6 and abs(counts["clip"][0] - 1 / 3) < 0.05
+
+
+def test_commanded_episodes_follow_the_clip_player(library):
+    """command_frac = 1: every fighter starts at the stand keyframe facing the other, its
+    reference is the runtime's clip player under a command player (tracker.commanded), the
+    episode outlives the clips it plays, and the env resumes it exactly."""
+    if not (REPO / "demo_project/puppet/clips.txt").exists():
+        pytest.fail("demo_project/puppet/clips.txt missing: run `make puppet` first")
+    model, lib = library
+    cfg = config("tracker.push_prob=0.0", "tracker.start_qvel_noise=0.0", "tracker.command_frac=1.0",
+                 "tracker.command_players=['script', 'pressing']", "env.episode_s=3.0")  # fmt: skip
+    env = TrackerEnv(cfg, model, lib)
+    state = env.reset(seed=2)
+    a = env.arena
+    assert env.cmd.active.all()
+    key = model.key_qpos[0][a._qpos_idx]  # (F, 35)
+    for f in range(2):
+        assert np.allclose(a.qpos[:, a._qpos_idx[f]][:, 7:], key[f, 7:]), "a commanded start is the stand keyframe"
+    # what the tracker sees is the clip player's peek; the reward's reference is its pose now
+    assert torch.allclose(state.ref, torch.from_numpy(env.cmd.frames).float())
+    players = [env.cmd.clip_player[e][f] for e in range(4) for f in range(2)]
+    steps, ended_early = int(3.0 * cfg.sim.policy_hz), False
+    for i in range(steps):
+        if i == steps // 2:
+            saved = env.state_dict()
+            twin = TrackerEnv(cfg, model, lib)
+            twin.reset(seed=9)
+            twin.load_state_dict(copy.deepcopy(saved))
+            twin_state = copy.copy(state)
+        state = env.step(torch.zeros(4, 2, 28), state.ref)
+        now = env.reference_now(np.arange(4))
+        live = env.cmd.active.reshape(-1) & ~state.done.numpy().reshape(-1)
+        assert np.allclose(now.qpos[live], np.stack([p.pose for p in players])[live])
+        ended_early |= bool((state.truncated & (state.episode_steps < cfg.derived.episode_steps)).any())
+        if i >= steps // 2:
+            twin_state = twin.step(torch.zeros(4, 2, 28), twin_state.ref)
+            assert torch.equal(twin_state.ref, state.ref) and torch.equal(twin_state.reward, state.reward)
+        players = [env.cmd.clip_player[e][f] for e in range(4) for f in range(2)]
+    assert not ended_early, "a commanded episode ends by the clock or a lost track, not at a clip's end"
+    commands = {p.current_command for p in players}
+    assert commands - {"guard"} or any(p.counter > 1 for p in players), "the command players played"

@@ -28,8 +28,6 @@ from pathlib import Path
 
 import numpy as np
 
-from aip.motion import rotations as rot
-
 HEADER = "aip-puppet-clips 1"
 BLEND_S = 0.2
 
@@ -78,10 +76,23 @@ def _heading(q: np.ndarray) -> float:
     return math.atan2(fy, fx)
 
 
-def _nlerp(a: np.ndarray, b: np.ndarray, t: float) -> np.ndarray:
-    sign = -1.0 if float(a @ b) < 0 else 1.0
-    r = (1 - t) * a + t * sign * b
-    return r / np.linalg.norm(r)
+def _nlerp(a, b, t: float) -> tuple[float, float, float, float]:
+    """Normalised lerp of two quaternions (4 floats each), along the shorter way."""
+    aw, ax, ay, az = a
+    bw, bx, by, bz = b
+    k = -t if aw * bw + ax * bx + ay * by + az * bz < 0 else t
+    u = 1 - t
+    w, x, y, z = u * aw + k * bw, u * ax + k * bx, u * ay + k * by, u * az + k * bz
+    n = math.sqrt(w * w + x * x + y * y + z * z)
+    return w / n, x / n, y / n, z / n
+
+
+def _yaw_mul(yaw: float, q) -> tuple[float, float, float, float]:
+    """The rotation about world z by yaw, then q (wxyz): quat_mul(yaw_quat(yaw), q), unrolled
+    in floats (the clip player samples poses every physics step and every peek)."""
+    c, s = math.cos(0.5 * yaw), math.sin(0.5 * yaw)
+    w, x, y, z = q
+    return c * w - s * z, c * x - s * y, c * y + s * x, c * z + s * w
 
 
 @dataclass
@@ -106,6 +117,9 @@ class ClipPlayer:
         self.last_pose = self.pose.copy()
         self.start_pose: np.ndarray | None = None
         self.counter = 0
+        # the roots (xy, z, quat) of every frame as floats, for the per-step sampling
+        self._root_rows = [c.frames[:, 0:7].tolist() for c in self.clips]
+        self._first_xy = [tuple(c.frames[0, 0:2].tolist()) for c in self.clips]
 
     def commands(self) -> list[str]:
         return list(dict.fromkeys(c.command for c in self.clips))
@@ -158,16 +172,16 @@ class ClipPlayer:
         i0 = int(math.floor(f))
         i1 = i0 + 1 if i0 + 1 < n else i0
         t = f - i0
-        a, b, first = c.frames[i0], c.frames[i1], c.frames[0]
-        out = np.empty(self.nq)
-        d = (1 - t) * a[0:2] + t * b[0:2] - first[0:2]
+        out = (1 - t) * c.frames[i0] + t * c.frames[i1]  # root height and hinges; xy, rotation below
+        rows, (x0, y0) = self._root_rows[p.clip], self._first_xy[p.clip]
+        ra, rb = rows[i0], rows[i1]
+        dx = (1 - t) * ra[0] + t * rb[0] - x0
+        dy = (1 - t) * ra[1] + t * rb[1] - y0
         cy, sy = math.cos(p.anchor_yaw), math.sin(p.anchor_yaw)
-        out[0] = p.anchor_xy[0] + cy * d[0] - sy * d[1]
-        out[1] = p.anchor_xy[1] + sy * d[0] + cy * d[1]
-        out[2] = (1 - t) * a[2] + t * b[2]
-        q = _nlerp(a[3:7], b[3:7], t)
-        out[3:7] = rot.quat_mul(rot.yaw_quat(np.array(p.anchor_yaw)), q)
-        out[7:] = (1 - t) * a[7:] + t * b[7:]
+        ax, ay = p.anchor_xy
+        out[0] = ax + cy * dx - sy * dy
+        out[1] = ay + sy * dx + cy * dy
+        out[3:7] = _yaw_mul(p.anchor_yaw, _nlerp(ra[3:7], rb[3:7], t))
         return out
 
     def step(self, dt: float) -> None:
@@ -176,9 +190,10 @@ class ClipPlayer:
             return
         turn = self.turn_rate * dt
         if turn != 0:
-            o = self.now.anchor_xy - self.pose[0:2]
+            (px, py), (ax, ay) = self.pose[0:2].tolist(), self.now.anchor_xy.tolist()
+            ox, oy = ax - px, ay - py
             c, s = math.cos(turn), math.sin(turn)
-            self.now.anchor_xy = self.pose[0:2] + np.array([c * o[0] - s * o[1], s * o[0] + c * o[1]])
+            self.now.anchor_xy = np.array([px + (c * ox - s * oy), py + (s * ox + c * oy)])
             self.now.anchor_yaw += turn
         self.now.time += dt
         clip = self.clips[self.now.clip]
@@ -191,7 +206,7 @@ class ClipPlayer:
                 old = self.start_pose
             self.blend_left = max(0.0, self.blend_left - dt)
             w = 1.0 - self.blend_left / self.blend_s if self.blend_s > 0 else 1.0
-            q = _nlerp(old[3:7], target[3:7], w)
+            q = _nlerp(old[3:7].tolist(), target[3:7].tolist(), w)
             target = (1 - w) * old + w * target
             target[3:7] = q
         self.pose = target

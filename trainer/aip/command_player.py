@@ -7,7 +7,9 @@ demo's PlayerInput under `--autoplay`):
 - a script is entries `<command> <hold_s> <next_s>`: the first starts 0.5 s in, each next one
   `next_s` after the last; a punch or dodge is one tap (the command once); a step is held for
   `hold_s` and commanded again whenever the step before it has ended while it is held;
-- auto-face turns the boxer toward a point: turn rate = clip(3 x heading error, +-2.5 rad/s).
+- auto-face turns the boxer toward a point: turn rate = clip(3 x heading error, +-2.5 rad/s), the
+  error taken from the clip player's own pose (the reference), not the body's: a tracked body
+  that lags its reference would otherwise keep the reference turning past the target.
 
 Script files use the same format as `spar_bench --script FILE` ('#' starts a comment).
 """
@@ -140,8 +142,9 @@ class PressingPlayer:
         self.combo_end = t + sum(e.next_s for e in self.COMBO)
 
 
-def face(player: ClipPlayer, root_qpos: np.ndarray, target_xy: np.ndarray) -> None:
-    """Auto-face: turn the clips toward target_xy from the body's root pose (pos, quat wxyz)."""
+def face(player: ClipPlayer, target_xy: np.ndarray) -> None:
+    """Auto-face: turn the clips toward target_xy from the clip player's pose."""
+    root_qpos = player.pose
     q = root_qpos[3:7]
     heading = math.atan2(2 * (q[1] * q[2] + q[0] * q[3]), 1 - 2 * (q[2] * q[2] + q[3] * q[3]))
     wanted = math.atan2(target_xy[1] - root_qpos[1], target_xy[0] - root_qpos[0])

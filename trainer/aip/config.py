@@ -200,6 +200,12 @@ class TrackerConfig:
     """a reference root farther than this from the body's is moved toward it, as the runtime's clip player holds its clip within reach of a pushed body (aip.partner.MAX_LAG_M); 0: off"""
     max_body_error_m: float = 0.5
     """a body farther than this from the reference's ends the fighter's episode"""
+    command_frac: float = 0.0
+    """share of episodes that follow the runtime's clip player driven by a command player (the player's boxer of spar mode: stand-keyframe start, blends, guard loops, auto-face turns; aip.tracker.commanded) instead of a data clip"""
+    command_players: list[str] = field(default_factory=lambda: ["script", "random", "pressing"])
+    """command players of those episodes, drawn evenly: 'script' (the demo's), 'random', 'pressing'"""
+    command_clips: str = ""
+    """clip library of the command players (the runtime's format); empty: demo_project/puppet/clips.txt (`make puppet`)"""
     w_pose: float = 0.5
     """weight of the hinge-angle term"""
     w_vel: float = 0.05
@@ -377,6 +383,7 @@ RANGES: dict[str, tuple[str, Any]] = {
     "tracker.push_prob": _FRACTION,
     "tracker.max_body_error_m": _POSITIVE,
     "tracker.hold_within_m": _NON_NEGATIVE,
+    "tracker.command_frac": _FRACTION,
     **{f"tracker.{w}": _NON_NEGATIVE for w in ("w_pose", "w_vel", "w_end", "w_root", "w_com")},
     **{f"tracker.{k}": _POSITIVE for k in ("k_pose", "k_vel", "k_end", "k_root_pos", "k_root_rot", "k_com")},
     "run.seed": _COUNT_OR_ZERO,
@@ -434,6 +441,8 @@ def validate(cfg: TrainConfig) -> None:
     players = ("script", "random", "pressing")
     if not cfg.env.partner_players or not set(cfg.env.partner_players) <= set(players):
         raise _fail("env.partner_players", cfg.env.partner_players, f"a non-empty list of {list(players)}")
+    if not cfg.tracker.command_players or not set(cfg.tracker.command_players) <= set(players):
+        raise _fail("tracker.command_players", cfg.tracker.command_players, f"a non-empty list of {list(players)}")
     if cfg.env.partner_drive == "tracked" and cfg.env.partner_frac > 0 and not cfg.env.partner_tracker:
         raise _fail("env.partner_tracker", "", "a tracker run's policy.pt when env.partner_drive = 'tracked'")
     if cfg.sim.pipeline_groups > cfg.env.num_envs:

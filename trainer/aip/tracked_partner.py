@@ -71,7 +71,7 @@ class TrackedPartners:
         player = self.clip_player[c]
         distance = float(np.hypot(*(opp[0:2] - me[0:2])))
         self.command_player[c].play(player, self.time[c], TICK_SUBSTEPS * self.dt, distance)
-        cp.face(player, me[0:7], opp[0:2])
+        cp.face(player, opp[0:2])
 
     def write_ctrl(self, ids: np.ndarray) -> None:
         """The first tick of the policy step, then the tracker's ctrl for the partners of ids."""

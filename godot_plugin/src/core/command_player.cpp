@@ -128,8 +128,8 @@ double face_turn_rate(const double* p_root_qpos, const double* p_target_xy) {
   return std::clamp(err * kFaceGain, -kFaceMaxRadS, kFaceMaxRadS);
 }
 
-void face(Puppet& p_puppet, const double* p_root_qpos, const double* p_target_xy) {
-  p_puppet.turn_rate = face_turn_rate(p_root_qpos, p_target_xy);
+void face(Puppet& p_puppet, const double* p_target_xy) {
+  p_puppet.turn_rate = face_turn_rate(p_puppet.pose(), p_target_xy);
 }
 
 }  // namespace aip

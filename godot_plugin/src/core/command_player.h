@@ -8,7 +8,8 @@
 //    bout, each next one next_s after the last; a punch or dodge is one tap (the command once); a
 //    step is held for hold_s and commanded again whenever the step before it has ended while it is
 //    still held; the script loops;
-//  - auto-face turns the clips toward a point: turn rate = clip(3 x heading error, +-2.5 rad/s).
+//  - auto-face turns the clips toward a point: turn rate = clip(3 x heading error, +-2.5 rad/s),
+//    the error from the clips' own pose.
 //
 // Script file: one entry a line, `<command> <hold_s> <next_s>`, '#' starts a comment.
 #pragma once
@@ -88,10 +89,11 @@ class PressingPlayer : public CommandPlayer {
   double combo_end_s_ = -1, back_until_s_ = -1;
 };
 
-// Auto-face: the turn rate (radians per second, + = left) toward p_target_xy from the body's root
-// pose p_root_qpos (pos 3, quat wxyz 4): clip(kFaceGain x heading error, +-kFaceMaxRadS).
+// Auto-face: the turn rate (radians per second, + = left) toward p_target_xy from a root pose
+// p_root_qpos (pos 3, quat wxyz 4): clip(kFaceGain x heading error, +-kFaceMaxRadS).
 double face_turn_rate(const double* p_root_qpos, const double* p_target_xy);
-// Turns the puppet's clips at that rate.
-void face(Puppet& p_puppet, const double* p_root_qpos, const double* p_target_xy);
+// Turns the puppet's clips at that rate, the error taken from the puppet's own pose (its
+// reference), not the body's: a tracked body that lags would keep the clips turning past the target.
+void face(Puppet& p_puppet, const double* p_target_xy);
 
 }  // namespace aip

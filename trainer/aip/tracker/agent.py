@@ -165,6 +165,8 @@ class TrackerAgent:
             "tracking/root_drift_cm": 100.0 * drift_sum / max(n_rows, 1),
             "episode/count": float(len(ep_len)),
         }
+        if env.cmd is not None:  # the fighters following command players at the rollout's end
+            metrics["env/commanded_frac"] = float(env.cmd.active.mean())
         for k in rw.TERMS:
             metrics[f"reward/{k}"] = sums[k] / T
         metrics["reward/total"] = roll["reward"].mean().item()

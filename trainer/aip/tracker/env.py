@@ -20,6 +20,10 @@ a body drifts past `max_body_error_m` (terminated). The other boxer keeps going,
 boxer tracking a punch land on one tracking something else. Pushes: with `push_prob` per policy
 step a fighter's torso or pelvis gets a horizontal impulse from `push_impulse_ns`, in a random
 direction, delivered over one policy step.
+
+With `command_frac`, that share of the episodes follows the runtime's clip player driven by a
+command player instead of a data clip (aip.tracker.commanded): the fighter starts at the stand
+keyframe, as the player's boxer does, and the episode ends only by the clock or a lost track.
 """
 
 from __future__ import annotations
@@ -33,9 +37,10 @@ import torch
 from aip import features as feat
 from aip import names
 from aip.config import TrainConfig
-from aip.env import BAD_STATE_WARNINGS, ArenaEnv, ResetPool, heading_np
+from aip.env import BAD_STATE_WARNINGS, ArenaEnv, ResetPool, heading_np, place
 from aip.features import RawState
 from aip.tracker import reward as rw
+from aip.tracker.commanded import CommandedReferences
 from aip.tracker.features import TrackerSpec, residual_to_ctrl
 from aip.tracker.reference import PLACE_SIZE, ReferenceLibrary
 
@@ -94,6 +99,12 @@ class TrackerEnv:
         self._push_bodies = np.array(
             [[a.layout.fighters[f].body_ids[names.BODIES.index(b)] for b in names.TORSO_BODIES] for f in range(F)]
         )
+        self.cmd = None
+        if t.command_frac > 0:
+            self.cmd = CommandedReferences(
+                model, a.layout, t.command_clips, t.command_players, model.opt.timestep, a.substeps,
+                self.tspec.ref_offsets, N, F,
+            )  # fmt: skip
         self.sim_failures = 0
         self.pushes = 0
         self.holds = 0  # fighter-steps in which hold_within moved a reference
@@ -106,19 +117,32 @@ class TrackerEnv:
         fr, at = self.frame[rows], self.place[rows]
         idx = self.lib.ahead(fr.reshape(-1), self.tspec.ref_offsets).reshape(fr.shape + (-1,))
         at_r = np.broadcast_to(at[:, :, None, :], idx.shape + (PLACE_SIZE,))
-        return torch.from_numpy(self.lib.placed_qpos(idx, at_r)).float()
+        out = self.lib.placed_qpos(idx, at_r)
+        if self.cmd is not None:
+            on = self.cmd.active[rows]
+            out[on] = self.cmd.frames[rows][on]
+        return torch.from_numpy(out).float()
 
     def reference_now(self, ids: np.ndarray) -> rw.Sample:
         """The reference at the current frame of every fighter of copies ids, flattened (n*F)."""
         fr = self.frame[ids].reshape(-1)
         at = self.place[ids].reshape(-1, PLACE_SIZE)
         lib = self.lib
-        return rw.Sample(
+        out = rw.Sample(
             qpos=lib.placed_qpos(fr, at),
             qvel=lib.placed_qvel(fr, at),
             xpos=lib.placed_points(lib.xpos[fr], at),
             com=lib.placed_points(lib.com[fr][:, None], at)[:, 0],
         )
+        if self.cmd is not None:
+            on = self.cmd.active[ids].reshape(-1)
+            if on.any():
+                rows = np.stack(np.nonzero(self.cmd.active[ids]), -1)
+                rows[:, 0] = np.asarray(ids)[rows[:, 0]]
+                got = self.cmd.sample(rows)
+                for k in ("qpos", "qvel", "xpos", "com"):
+                    getattr(out, k)[on] = getattr(got, k)
+        return out
 
     def simulated(self, ids: np.ndarray) -> rw.Sample:
         a = self.arena
@@ -136,12 +160,17 @@ class TrackerEnv:
         return np.minimum(np.searchsorted(self._cdf, u, side="right"), self.lib.num_frames - 1)
 
     def reset_fighters(self, envs: np.ndarray, fighters: np.ndarray, frames: np.ndarray | None = None) -> None:
-        """Fresh episodes for fighter fighters[i] of copy envs[i]: a drawn frame (or frames[i])
-        placed at a drawn distance from the other boxer, facing it. Other fighters are untouched."""
+        """Fresh episodes for fighter fighters[i] of copy envs[i], placed at a drawn distance from
+        the other boxer, facing it: at a drawn frame (or frames[i]) of the library, or, drawn with
+        tracker.command_frac when frames is None, at the stand keyframe under a command player.
+        Other fighters are untouched."""
         if not len(envs):
             return
         a, t, rng, lib = self.arena, self.cfg.tracker, self.rng, self.lib
         n = len(envs)
+        commanded = np.zeros(n, dtype=bool)
+        if self.cmd is not None and frames is None:
+            commanded = rng.random(n) < t.command_frac
         frames = self._draw_frames(n) if frames is None else np.asarray(frames)
         other = 1 - fighters
         q_all = a.qpos[envs]
@@ -154,6 +183,13 @@ class TrackerEnv:
         at = np.concatenate([yaw[:, None], xy, lib.qpos[frames, 0:2]], -1)
         qpos = lib.placed_qpos(frames, at)
         qvel = lib.placed_qvel(frames, at)
+        if commanded.any():
+            key = self.model.key_qpos[0] if self.model.nkey else self.model.qpos0
+            stand = key[a._qpos_idx[fighters[commanded]]]
+            turn = facing[commanded] - heading_np(stand[:, 3:7])
+            qpos[commanded], qvel[commanded] = place(
+                stand, np.zeros((len(stand), qvel.shape[1])), turn, xy[commanded], stand[:, 0:2]
+            )
         qvel = qvel + rng.normal(0.0, t.start_qvel_noise, qvel.shape)
         self.frame[envs, fighters] = frames
         self.place[envs, fighters] = at
@@ -172,6 +208,25 @@ class TrackerEnv:
             a.qpos[c], a.qvel[c], a.ctrl[c] = rq, rv, rc
         touched = np.unique(envs)
         a.batch.forward(touched, stage=mujoco.mjtStage.mjSTAGE_VEL)
+        if self.cmd is not None:
+            for i in range(n):
+                e, f = int(envs[i]), int(fighters[i])
+                if not commanded[i]:
+                    self.cmd.stop(e, f)
+                    continue
+                self.cmd.start(e, f, qpos[i], int(rng.integers(1 << 30)))
+                self._tick_and_peek(e, f)
+
+    def _root_pair(self, e: int, f: int) -> tuple[np.ndarray, np.ndarray]:
+        """The root qpos (7) of fighter f of copy e and of the other boxer."""
+        a = self.arena
+        q = a.qpos[e]
+        return q[a._qpos_idx[f][0:7]], q[a._qpos_idx[1 - f][0:7]]
+
+    def _tick_and_peek(self, e: int, f: int) -> None:
+        me, opp = self._root_pair(e, f)
+        self.cmd.tick(e, f, me, opp)
+        self.cmd.peek(e, f)
 
     def hold_within(self, ids: np.ndarray) -> None:
         """Move the references along the floor so that each root stands at most
@@ -186,11 +241,14 @@ class TrackerEnv:
         ref = self.lib.placed_qpos(fr, at)[..., 0:2]
         gap = ref - body
         dist = np.linalg.norm(gap, axis=-1, keepdims=True)
-        shift = np.where(dist > most, gap * (1 - most / np.maximum(dist, 1e-12)), 0.0)
+        far = dist > most
+        if self.cmd is not None:  # commanded references hold themselves (CommandedReferences.advance)
+            far &= ~self.cmd.active[ids][..., None]
+        shift = np.where(far, gap * (1 - most / np.maximum(dist, 1e-12)), 0.0)
         at = at.copy()
         at[..., 1:3] -= shift
         self.place[ids] = at
-        self.holds += int((dist[..., 0] > most).sum())
+        self.holds += int(far.sum())
 
     def reset(self, seed: int | None = None) -> TrackState:
         if seed is not None:
@@ -276,6 +334,10 @@ class TrackerEnv:
         self.frame += (left > 0).astype(np.int64)
         self.steps += 1
         self.hold_within(ids)
+        if self.cmd is not None:
+            for e, f in zip(*np.nonzero(self.cmd.active)):
+                me, opp = self._root_pair(e, f)
+                self.holds += self.cmd.advance(e, f, me, opp, self.cfg.tracker.hold_within_m)
         next_raw = a.gather()
         sim, refs = self.simulated(ids), self.reference_now(ids)
         terms = rw.reward_terms(sim, refs, self._key_rows, self.cfg.tracker)
@@ -286,6 +348,8 @@ class TrackerEnv:
         fell = a.fallen(ids)
         terminated = fell | (drift > self.cfg.tracker.max_body_error_m) | failed[:, None]
         clip_over = self.lib.remaining(self.frame.reshape(-1)).reshape(N, F) == 0
+        if self.cmd is not None:
+            clip_over &= ~self.cmd.active  # a command player plays on until the clock ends it
         truncated = ~terminated & (clip_over | (self.steps >= self.cfg.derived.episode_steps))
         done = terminated | truncated
         next_ref = self.reference()
@@ -322,6 +386,7 @@ class TrackerEnv:
             "rng": self.rng.bit_generator.state,
             "sim_failures": self.sim_failures,
             "pushes": self.pushes,
+            "commanded": None if self.cmd is None else self.cmd.state_dict(),
         }
 
     def load_state_dict(self, state: dict) -> None:
@@ -332,4 +397,6 @@ class TrackerEnv:
         self.rng.bit_generator.state = state["rng"]
         self.sim_failures = state["sim_failures"]
         self.pushes = state["pushes"]
+        if self.cmd is not None and state.get("commanded") is not None:
+            self.cmd.load_state_dict(state["commanded"])
 

@@ -11,6 +11,9 @@ push it takes. `trainer/evaluate.py RUN_DIR` calls this for runs of `run.kind = 
                 over one policy step, from 8 directions, then 2 s more; survived = no fall (the
                 drift rule is off here). The figure is the largest impulse of the ladder that every
                 direction survives in at least 90% of its trials (and every smaller one too)
+    commanded   both boxers on the demo's script through the runtime's clip player (stand-keyframe
+                start, blends, auto-face), 4 arenas x 60 s: lost tracks per minute (the trainer's
+                counterpart of spar_bench's tracked_player_falls_per_min)
     sheet       tracked (red) beside the reference played kinematically (blue, 1.2 m to its
                 side), frames of a few clips, as a PNG contact sheet
 """
@@ -39,6 +42,7 @@ def eval_env(agent, lib, num_envs: int, distance_m: float, max_body_error_m: flo
     cfg.tracker.opponent_distance_m = [distance_m, distance_m]
     cfg.tracker.push_prob = 0.0
     cfg.tracker.start_qvel_noise = 0.0
+    cfg.tracker.command_frac = 0.0  # the data clips only (track_commanded does the rest)
     if max_body_error_m is not None:
         cfg.tracker.max_body_error_m = max_body_error_m
     return TrackerEnv(cfg, agent.model, lib)
@@ -103,6 +107,43 @@ def track_set(agent, lib=None) -> dict:
         "drifts": lost,
         "falls_per_min": falls / minutes,
         "lost_per_min": (falls + lost) / minutes,
+    }
+
+
+def track_commanded(agent, players=("script",), copies: int = 4, seconds: float = 60.0, seed: int = 3) -> dict:
+    """Both boxers of `copies` arenas on command players (the player's boxer of spar mode: the
+    stand keyframe, the clip player's blends and turns, auto-face), 2 m apart, no pushes, for
+    `seconds`: lost tracks per minute (falls and drifts), each lost boxer restarting at once."""
+    cfg = copy.deepcopy(agent.cfg)
+    cfg.env.num_envs = copies
+    cfg.env.episode_s = seconds + 1.0
+    cfg.tracker.opponent_distance_m = [2.0, 2.0]
+    cfg.tracker.push_prob = 0.0
+    cfg.tracker.start_qvel_noise = 0.0
+    cfg.tracker.command_frac = 1.0
+    cfg.tracker.command_players = list(players)
+    env = TrackerEnv(cfg, agent.model, agent.library)
+    state = env.reset(seed=seed)
+    steps = int(round(seconds * cfg.sim.policy_hz))
+    falls = drifts = 0
+    errors = []
+    for _ in range(steps):
+        state = env.step(act(agent, state), state.ref)
+        live = ~state.sim_failed.numpy()[:, None]
+        term = state.terminated.numpy() & live
+        falls += int((term & state.fell.numpy()).sum())
+        drifts += int((term & ~state.fell.numpy()).sum())
+        errors.append(state.body_error_m.numpy()[np.broadcast_to(live, term.shape)].ravel())
+    minutes = copies * 2 * seconds / 60.0
+    err = np.concatenate(errors) * 100.0
+    return {
+        "players": list(players),
+        "tracked_minutes": minutes,
+        "falls": falls,
+        "drifts": drifts,
+        "lost_per_min": (falls + drifts) / minutes,
+        "falls_per_min": falls / minutes,
+        "body_error_cm_mean": float(err.mean()),
     }
 
 
@@ -307,6 +348,7 @@ def evaluate_run(run_dir: Path, out: Path, policy: Path | None = None, clip: Pat
         "clips": str(clip) if clip else "the single-actor set and mirrors",
         "tracking": track_set(agent),
         "pushes": push_trials(agent, trials_per_direction=trials_per_direction),
+        "commanded": track_commanded(agent),
     }
     if sheet:
         report["sheet"] = str(contact_sheet(agent, out / "tracking_sheet.png"))
