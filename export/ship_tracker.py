@@ -71,6 +71,14 @@ def training_time(run_dir: Path, iteration: int) -> dict:
     }
 
 
+def commanded_row(report: dict) -> str:
+    c = report.get("commanded")
+    if not c:
+        return ""
+    return (f"| lost tracks per minute on the demo's script through the clip player (falls {c['falls']}, drifts "
+            f"{c['drifts']} in {c['tracked_minutes']:.1f} min) | {c['lost_per_min']:.2f} | |\n")
+
+
 def readme(info: dict, report: dict, meta: dict) -> str:
     t, p = report["tracking"], report["pushes"]
     return f"""# The tracker (motor layer): weights to continue its training
@@ -93,7 +101,7 @@ Figures of this snapshot (`trainer/evaluate.py trainer/weights/tracker`, docs/tr
 | root drift, mean | {t['root_drift_cm_mean']:.2f} cm | |
 | lost tracks per minute (falls {t['falls']}, drifts {t['drifts']} in {t['tracked_minutes']:.2f} min) | {t['lost_per_min']:.2f} | <= 0.5 |
 | torso push survived by every direction in 90% of trials | {p['survived_ns']:g} N s | >= 25 |
-
+{commanded_row(report)}
 `tracking_sheet.png`: tracked (red) beside the reference played kinematically (blue);
 `curves.png`: the run's learning curves to this snapshot.
 """

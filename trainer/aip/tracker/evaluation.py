@@ -1,7 +1,8 @@
 """Evaluation of a tracker: how well it follows the clips, how often it loses them, how hard a
 push it takes. `trainer/evaluate.py RUN_DIR` calls this for runs of `run.kind = "tracker"`.
 
-    tracking    every clip of the library tracked from its first frame to its last, the two
+    tracking    every clip of the library tracked from its first frame to its last, 3 times, each
+                time beside other clips and from another start (5 min of the set), the two
                 boxers 4 m apart, no pushes, the deterministic policy: body-position error (each
                 body relative to its root, cm, mean and p95 over bodies and steps), root drift
                 (cm), and lost tracks per minute: falls (a non-foot body on the floor) and drifts
@@ -53,15 +54,38 @@ def act(agent, state) -> torch.Tensor:
     return agent.act(obs, deterministic=True)[0].cpu()
 
 
-def track_set(agent, lib=None) -> dict:
-    """Every clip once, start to end (see the module doc)."""
+def track_set(agent, lib=None, loops: int = 3) -> dict:
+    """Every clip `loops` times, start to end, each loop beside other clips (see the module doc)."""
     lib = lib or agent.library
+    parts = [_track_set_once(agent, lib, k) for k in range(loops)]
+    steps = sum(p["steps"] for p in parts)
+    err = np.concatenate([p["errors"] for p in parts]) * 100.0
+    drift = np.concatenate([p["drifts"] for p in parts]) * 100.0
+    falls, lost = sum(p["falls"] for p in parts), sum(p["lost"] for p in parts)
+    minutes = steps / agent.cfg.sim.policy_hz / 60.0
+    return {
+        "clips": len(lib.names),
+        "loops": loops,
+        "tracked_minutes": minutes,
+        "body_error_cm_mean": float(err.mean()),
+        "body_error_cm_p95": float(np.percentile(err, 95)),
+        "root_drift_cm_mean": float(drift.mean()),
+        "root_drift_cm_p95": float(np.percentile(drift, 95)),
+        "falls": falls,
+        "drifts": lost,
+        "falls_per_min": falls / minutes,
+        "lost_per_min": (falls + lost) / minutes,
+    }
+
+
+def _track_set_once(agent, lib, loop: int) -> dict:
     C = len(lib.names)
     N = math.ceil(C / 2)
     env = eval_env(agent, lib, N, 4.0)
-    state = env.reset(seed=0)
-    # fighter f of copy e plays clip 2e + f (the last copy's blue replays clip 0 if C is odd)
-    clip = (2 * np.arange(N)[:, None] + np.arange(2)[None]) % C
+    state = env.reset(seed=loop)
+    # fighter f of copy e plays clip 2e + f, turned by `loop` places (the last copy's blue
+    # replays a clip if C is odd: not counted)
+    clip = (2 * np.arange(N)[:, None] + np.arange(2)[None] + loop) % C
     counted = np.ones((N, 2), dtype=bool)
     counted[-1, 1] = C % 2 == 0
     start = lib.clip_start[clip]
@@ -93,21 +117,8 @@ def track_set(agent, lib=None) -> dict:
                                                      + lib.clip_len[clip[e, f]] - 2), start[e, f])
             env.reset_fighters(e, f, frames)
             state.raw, state.ref = env.arena.gather(), env.reference()
-    err = np.concatenate(errors) * 100.0
-    drift = np.concatenate(drifts) * 100.0
-    minutes = steps / agent.cfg.sim.policy_hz / 60.0
-    return {
-        "clips": C,
-        "tracked_minutes": minutes,
-        "body_error_cm_mean": float(err.mean()),
-        "body_error_cm_p95": float(np.percentile(err, 95)),
-        "root_drift_cm_mean": float(drift.mean()),
-        "root_drift_cm_p95": float(np.percentile(drift, 95)),
-        "falls": falls,
-        "drifts": lost,
-        "falls_per_min": falls / minutes,
-        "lost_per_min": (falls + lost) / minutes,
-    }
+    return {"steps": steps, "errors": np.concatenate(errors), "drifts": np.concatenate(drifts),
+            "falls": falls, "lost": lost}
 
 
 def track_commanded(agent, players=("script",), copies: int = 4, seconds: float = 60.0, seed: int = 3) -> dict:
