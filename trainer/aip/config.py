@@ -103,6 +103,16 @@ class EnvConfig:
     """balance assist strength (aip.assist, the runtime's BalanceAssist) for the acting fighter of a partner episode: the help the demo's spar mode gives the AI (0: none)"""
     data_source: str = "dataset"
     """'dataset': aip.motion.dataset sets (built if the cache is empty); 'synthetic': made-up clips"""
+    fighter_drive: str = "policy"
+    """how the AIP fighters move: 'policy' (each policy's Gaussian actions are the PD targets of its actuators) or 'commanded' (each policy chooses clip-player commands, and the tracker of env.fighter_tracker makes its boxer follow its own clip player: aip.commanded_fighters)"""
+    fighter_tracker: str = ""
+    """tracker file (policy.pt or checkpoint.pt of a tracker run) of commanded fighters; empty: the shipped trainer/weights/tracker/policy.pt"""
+    fighter_clips: str = ""
+    """clip library of commanded fighters (the runtime's puppet clip file); empty: demo_project/puppet/clips.txt (`make puppet`)"""
+    decision_steps: int = 1
+    """policy steps from one decision of a commanded fighter to its next (in between its clip player plays on)"""
+    fighter_keep_logit: float = 0.0
+    """initial logit of a commanded fighter's action 0 (no new command) over the commands' 0, so that a fresh policy does not restart clips at every decision"""
 
 
 @dataclass
@@ -172,6 +182,8 @@ class PPOConfig:
     """weight of the penalty on action means outside [-1, 1]"""
     max_grad_norm: float = 1.0
     """gradient norm clip of actors and critic"""
+    entropy_coef: float = 0.0
+    """weight of the entropy bonus of commanded fighters' categorical policies (the Gaussian policies' is constant: unused)"""
     value_norm_beta: float = 0.995
     """decay of the running return mean/variance of the value normaliser"""
 
@@ -347,6 +359,7 @@ RANGES: dict[str, tuple[str, Any]] = {
     "env.partner_frac": ("in [0, 1)", lambda v: 0 <= v < 1),
     "env.partner_task_scale": _NON_NEGATIVE,
     "env.partner_assist": _FRACTION,
+    "env.decision_steps": _COUNT,
     "disc.hidden": _WIDTHS,
     "disc.lr": _POSITIVE,
     "disc.reward_max": _POSITIVE,
@@ -375,6 +388,7 @@ RANGES: dict[str, tuple[str, Any]] = {
     "ppo.value_coef": _NON_NEGATIVE,
     "ppo.bound_coef": _NON_NEGATIVE,
     "ppo.max_grad_norm": _POSITIVE,
+    "ppo.entropy_coef": _NON_NEGATIVE,
     "ppo.value_norm_beta": _DISCOUNT,
     "tracker.ref_offsets_steps": ("a non-empty list of steps >= 1", lambda v: len(v) > 0 and min(v) >= 1),
     "tracker.residual_scale_rad": _POSITIVE,
@@ -398,6 +412,7 @@ CHOICES: dict[str, tuple[str, ...]] = {
     "env.data_source": ("dataset", "synthetic"),
     "run.kind": ("aip", "tracker"),
     "env.partner_drive": ("physical", "tracked"),
+    "env.fighter_drive": ("policy", "commanded"),
     "tracker.reset_weighting": ("duration", "clip"),
     "run.device": ("cpu", "cuda", "auto"),
 }
@@ -445,6 +460,15 @@ def validate(cfg: TrainConfig) -> None:
         raise _fail("tracker.command_players", cfg.tracker.command_players, f"a non-empty list of {list(players)}")
     if cfg.env.partner_drive == "tracked" and cfg.env.partner_frac > 0 and not cfg.env.partner_tracker:
         raise _fail("env.partner_tracker", "", "a tracker run's policy.pt when env.partner_drive = 'tracked'")
+    if cfg.env.fighter_drive == "commanded":
+        # both fighters act through their own clip players: no partner, no cloning of PD targets
+        why = "when env.fighter_drive = 'commanded'"
+        if cfg.env.partner_frac > 0:
+            raise _fail("env.partner_frac", cfg.env.partner_frac, f"0 {why} (both fighters are commanded)")
+        if cfg.ppo.bc_pretrain_iters > 0:
+            raise _fail("ppo.bc_pretrain_iters", cfg.ppo.bc_pretrain_iters, f"0 {why} (it clones PD targets)")
+        if cfg.run.kind != "aip":
+            raise _fail("run.kind", cfg.run.kind, f"'aip' {why}")
     if cfg.sim.pipeline_groups > cfg.env.num_envs:
         raise _fail(
             "sim.pipeline_groups",

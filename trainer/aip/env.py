@@ -232,6 +232,7 @@ class EnvState:
     hits: torch.Tensor | None = None  # (n, F) bool: fighter f landed a hit (aip.strikes' rule) this step
     acting: torch.Tensor | None = None  # (n, F) bool: fighter f acted (False: a partner, aip.partner)
     hits_by_body: np.ndarray | None = None  # (n, F, G, Tb) bool: which glove of f hit which target body
+    decided: torch.Tensor | None = None  # (n, F) bool: commanded fighters: f's action of this step was issued
 
 
 class ArenaEnv:
@@ -320,6 +321,14 @@ class ArenaEnv:
 
             e = cfg.env
             self.tracked = TrackedPartners(self, e.partner_tracker, e.partner_clips, e.partner_players)
+        # both fighters choosing clip-player commands, moved by the tracker (aip.commanded_fighters)
+        self.commanded = None
+        if cfg.env.fighter_drive == "commanded":
+            from aip.commanded_fighters import CommandedFighters
+
+            if self._stand_key < 0:
+                raise ValueError("env.fighter_drive = 'commanded' starts from the arena's stand keyframe: the arena has none")
+            self.commanded = CommandedFighters(self)
         # which glove touched which target body of the opponent at the copy's last step (a touch
         # scores once, aip.strikes)
         G, Tb = self._glove_geoms.shape[1], len(np.unique(L[0].target_body_ids))
@@ -366,6 +375,8 @@ class ArenaEnv:
 
     def _sample_reset(self, n: int) -> tuple[np.ndarray, np.ndarray]:
         """(n, F, 35) qpos and (n, F, 34) qvel of fresh episodes."""
+        if self.commanded is not None:
+            return self._sample_stand_reset(n)
         pool, rng, F = self.pool, self.rng, self.num_fighters
         qpos = np.zeros((n, F, self._qpos_idx.shape[1]))
         qvel = np.zeros((n, F, self._qvel_idx.shape[1]))
@@ -409,6 +420,27 @@ class ArenaEnv:
         qpos[:, :, 2] += self.cfg.env.rsi_root_height_offset_m
         return qpos, qvel
 
+    def _sample_stand_reset(self, n: int) -> tuple[np.ndarray, np.ndarray]:
+        """Fresh episodes of commanded fighters: both in the stand keyframe's pose (where the clip
+        players and the tracker's commanded episodes start), face to face at a distance drawn from
+        env.rsi_distance_m, turned as a pair by a random yaw; joint-velocity noise of
+        env.rsi_keyframe_qvel_noise."""
+        rng, F, e = self.rng, self.num_fighters, self.cfg.env
+        qpos = np.zeros((n, F, self._qpos_idx.shape[1]))
+        qvel = np.zeros((n, F, self._qvel_idx.shape[1]))
+        base_yaw = rng.uniform(-np.pi, np.pi, n)
+        dist = rng.uniform(*e.rsi_distance_m, n)
+        key_qpos = self.model.key_qpos[self._stand_key]
+        for f in range(F):
+            q = np.tile(key_qpos[self._qpos_idx[f]], (n, 1))
+            facing = base_yaw + (0.0 if f == 0 else np.pi)
+            side = -0.5 if f == 0 else 0.5
+            xy = np.stack([np.cos(base_yaw), np.sin(base_yaw)], -1) * (side * dist)[:, None]
+            qpos[:, f], _ = place(q, qvel[:, f], facing - heading_np(q[:, 3:7]), xy, q[:, 0:2])
+            qvel[:, f, 6:] = rng.normal(0.0, e.rsi_keyframe_qvel_noise, (n, qvel.shape[2] - 6))
+        qpos[:, :, 2] += e.rsi_root_height_offset_m
+        return qpos, qvel
+
     def _reset_ids(self, ids: np.ndarray) -> None:
         if len(ids) == 0:
             return
@@ -434,6 +466,8 @@ class ArenaEnv:
         self.touching[ids] = False
         if self.tracked is not None:
             self.tracked.start(ids, self.rng)
+        if self.commanded is not None:
+            self.commanded.start(ids)
 
     def _draw_partners(self, ids: np.ndarray, qpos: np.ndarray) -> None:
         """Whether each fresh episode of copies ids has a partner, and which fighter it is."""
@@ -600,6 +634,8 @@ class ArenaEnv:
         self.batch.forward(ids, stage=STAGE)
         self.steps[ids] = 0
         self.touching[ids] = False
+        if self.commanded is not None:
+            self.commanded.start(ids)
         return self.gather()
 
     def reset(self, seed: int | None = None) -> EnvState:
@@ -708,7 +744,8 @@ class ArenaEnv:
     # --- step -----------------------------------------------------------------------------
 
     def step(self, actions: torch.Tensor) -> EnvState:
-        """Apply normalised actions (N, F, A), step substeps physics steps, auto-reset."""
+        """Apply normalised actions (N, F, A) (commanded fighters: (N, F) action indices), step
+        substeps physics steps, auto-reset."""
         return self.step_wait(self.step_async(actions, inline=True))
 
     # The CPU backend can also step a group of copies on a worker thread while the caller
@@ -728,6 +765,8 @@ class ArenaEnv:
         """Write the actions (or the actuator targets ctrl, (n, F, A)) of copies ids and start
         their physics (on the worker thread, or here and now if inline)."""
         ids = np.arange(self.num_envs) if ids is None else np.asarray(ids)
+        if self.commanded is not None:
+            return self._step_commanded_async(actions, ids, inline, ctrl)
         if ctrl is None:
             ctrl = feat.action_to_ctrl(actions.detach().cpu().float(), self.ctrl_low, self.ctrl_high).numpy()
         rows = self.ctrl[ids]
@@ -747,6 +786,28 @@ class ArenaEnv:
             future = self._worker().submit(self._physics, ids)
         return _StepHandle(ids, future, warnings_before)
 
+    def _step_commanded_async(self, actions, ids: np.ndarray, inline: bool, ctrl) -> _StepHandle:
+        """step_async of commanded fighters: actions (n, F) are command indices
+        (aip.commanded_fighters); the tracker writes the ctrl."""
+        if actions is None or ctrl is not None:
+            raise ValueError("env.fighter_drive = 'commanded' steps on action indices (n, F), not on ctrl")
+        actions = np.asarray(actions.detach().cpu() if isinstance(actions, torch.Tensor) else actions, dtype=np.int64)
+        if actions.shape != (len(ids), self.num_fighters):
+            raise ValueError(f"commanded actions have shape {actions.shape}, expected {(len(ids), self.num_fighters)}")
+        K = self.commanded.num_actions
+        if ((actions < 0) | (actions >= K)).any():
+            raise ValueError(f"commanded actions {actions[(actions < 0) | (actions >= K)].tolist()}: must be in [0, {K})")
+        decided = self.commanded.decides(ids)
+        self.commanded.write_ctrl(ids, actions, decided)
+        warnings_before = self.batch.warning[ids][:, BAD_STATE_WARNINGS, 1].copy()
+        self._remember_poses(ids)
+        if inline:
+            future = Future()
+            future.set_result(self._physics(ids))
+        else:
+            future = self._worker().submit(self._physics, ids)
+        return _StepHandle(ids, future, warnings_before, decided)
+
     def _worker(self):
         if getattr(self, "_pool", None) is None:
             self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="arena")
@@ -755,6 +816,12 @@ class ArenaEnv:
     def _physics(self, ids: np.ndarray) -> np.ndarray:
         """Step copies ids (runs on the worker thread); the ids whose simulation raised. Copies
         with a partner step one physics step at a time, their help recomputed before each."""
+        if self.commanded is not None:
+            try:
+                self.commanded.physics(ids, STAGE)
+            except mujoco.batch.SimulationError as err:
+                return np.asarray(err.ids)
+            return np.zeros(0, dtype=int)
         if self.tracked is not None and (self.partner[ids] >= 0).any():
             try:
                 self.tracked.physics(ids, STAGE)
@@ -839,6 +906,7 @@ class ArenaEnv:
             hits=torch.from_numpy(landed),
             acting=torch.from_numpy(acting),
             hits_by_body=None if terms.hits is None else terms.hits & ~failed[:, None, None, None],
+            decided=None if handle.decided is None else torch.from_numpy(handle.decided),
         )
 
     # --- resume ---------------------------------------------------------------------------
@@ -855,6 +923,7 @@ class ArenaEnv:
             "rng": self.rng.bit_generator.state,
             "sim_failures": self.sim_failures,
             "tracked": self.tracked.state_dict() if self.tracked is not None else None,
+            "commanded": self.commanded.state_dict() if self.commanded is not None else None,
         }
 
     def load_state_dict(self, state: dict) -> None:
@@ -876,6 +945,10 @@ class ArenaEnv:
         self.sim_failures = state["sim_failures"]
         if self.tracked is not None and state.get("tracked") is not None:
             self.tracked.load_state_dict(state["tracked"])
+        if self.commanded is not None:
+            if state.get("commanded") is None:
+                raise ValueError("the checkpoint has no commanded fighters' state: it was not a run of env.fighter_drive = 'commanded'")
+            self.commanded.load_state_dict(state["commanded"])
 
 
 @dataclass
@@ -894,6 +967,7 @@ class _StepHandle:
     ids: np.ndarray
     future: object
     warnings_before: np.ndarray
+    decided: np.ndarray | None = None  # commanded fighters: whose actions were issued
 
 
 def lowest_point(z: np.ndarray, xmat: np.ndarray, size: np.ndarray, gtype: np.ndarray, rbound: np.ndarray) -> np.ndarray:

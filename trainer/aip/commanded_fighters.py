@@ -1,0 +1,98 @@
+"""Commanded fighters (`env.fighter_drive = "commanded"`): both boxers of every copy follow their
+own clip player (aip.clip_player) by the tracker (aip.tracked_drive), and each fighter's policy
+acts by choosing the clip player's commands, motion-matching style: every reference is capture.
+
+Action of a fighter: an index in [0, K), K = 1 + len(commands); 0 issues nothing (the clip player
+plays on), k issues commands[k - 1] (the clip player's own rules decide what a repeated command
+does: the guard loops on, a move restarts). A fighter decides every `env.decision_steps` policy
+steps of its episode (its action at the other steps is not issued). Auto-face turns both clip
+players toward the other boxer, from the clip player's own pose (aip.command_player.face).
+
+Order per policy step (aip.tracked_drive, the runtime's): the first tick issues the decision and
+turns, the tracker's ctrl from the peeked reference, the physics with the clip players stepped
+every physics step and held within reach of the body, the second tick (turning only) halfway.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from aip.clip_player import ClipPlayer
+from aip.tracked_drive import TrackedDrive, sha256_of
+
+KEEP = 0  # the action that issues no new command
+
+
+class CommandedFighters:
+    def __init__(self, env):
+        e = env.cfg.env
+        self.env = env
+        self.drive = TrackedDrive(env, e.fighter_tracker, e.fighter_clips, "the commanded fighters")
+        self.commands = ClipPlayer(self.drive.clips, self.drive.nq).commands()
+        self.num_actions = 1 + len(self.commands)
+        self.decision_steps = e.decision_steps
+        N, F = env.num_envs, env.num_fighters
+        self.clip_player: list[list[ClipPlayer | None]] = [[None] * F for _ in range(N)]
+        self.pending = np.zeros((N, F), dtype=np.int64)  # the action issued at the coming first tick
+        self.tracker_sha256 = sha256_of(self.drive.tracker_path)
+
+    def describe(self) -> dict:
+        """What a policy of these fighters was trained with (for its payload)."""
+        return {
+            "commands": list(self.commands),
+            "keep_index": KEEP,
+            "decision_steps": self.decision_steps,
+            "tracker": str(self.drive.tracker_path),
+            "tracker_sha256": self.tracker_sha256,
+            "clips": str(self.drive.clips_path),
+            "clips_sha256": sha256_of(self.drive.clips_path),
+        }
+
+    def start(self, ids: np.ndarray) -> None:
+        """Fresh clip players for both fighters of copies ids, where their bodies stand."""
+        env = self.env
+        for c in ids:
+            for f in range(env.num_fighters):
+                self.clip_player[c][f] = self.drive.new_player(env.qpos[c, env._qpos_idx[f]])
+        self.pending[ids] = KEEP
+
+    def decides(self, ids: np.ndarray) -> np.ndarray:
+        """(n, F) bool: whether the fighters of copies ids decide at their coming step."""
+        d = (self.env.steps[ids] % self.decision_steps) == 0
+        return np.repeat(d[:, None], self.env.num_fighters, 1)
+
+    def issue(self, player: ClipPlayer, action: int) -> None:
+        """Action index -> the clip player's command (0: nothing)."""
+        if action != KEEP:
+            player.command(self.commands[action - 1])
+
+    def _slots(self, ids: np.ndarray) -> list:
+        return [(c, f, self.clip_player[c][f]) for c in ids for f in range(self.env.num_fighters)]
+
+    def _first_tick(self, c: int, f: int, player: ClipPlayer) -> None:
+        self.issue(player, int(self.pending[c, f]))
+        self.pending[c, f] = KEEP
+        self.drive.face(c, f, player)
+
+    def write_ctrl(self, ids: np.ndarray, actions: np.ndarray, decided: np.ndarray) -> None:
+        """Issue the decisions (actions (n, F) ints where decided (n, F)) at the first tick, then
+        the tracker's ctrl of both fighters of copies ids."""
+        self.pending[ids] = np.where(decided, actions, KEEP)
+        self.drive.write_ctrl(self._slots(ids), self._first_tick)
+
+    def physics(self, ids: np.ndarray, stage) -> None:
+        self.drive.physics(ids, self._slots(ids), self.drive.face, stage)
+
+    # --- resume ----------------------------------------------------------------------------
+
+    def state_dict(self) -> dict:
+        players = [[self.drive.player_state(p) for p in row] for row in self.clip_player]
+        return {"players": players, "tracker_sha256": self.tracker_sha256}
+
+    def load_state_dict(self, state: dict) -> None:
+        if state["tracker_sha256"] != self.tracker_sha256:
+            raise ValueError(
+                f"the checkpoint's commanded fighters followed tracker {state['tracker_sha256'][:12]}, "
+                f"env.fighter_tracker {self.drive.tracker_path} is {self.tracker_sha256[:12]}"
+            )
+        self.clip_player = [[self.drive.restore_player(s) for s in row] for row in state["players"]]
