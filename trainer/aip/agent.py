@@ -30,7 +30,7 @@ from aip.demo_data import DemoData, build_demo_data, load_sets
 from aip.discriminator import Discriminator, disc_loss, style_reward
 from aip.env import ArenaEnv, ArenaLayout, load_arena, observations
 from aip.features import RawState
-from aip.networks import Actor, CentralCritic, ValueNorm
+from aip.networks import Actor, CentralCritic, CommandActor, ValueNorm
 from aip.ppo import PPOHyper, gae, ppo_update
 from aip.replay import ReplayBuffer
 
@@ -118,7 +118,7 @@ def gaussian_logp(a: torch.Tensor, mean: torch.Tensor, log_std: torch.Tensor) ->
 @dataclass
 class Rollout:
     obs: torch.Tensor  # (T, N, F, O)
-    actions: torch.Tensor  # (T, N, F, A)
+    actions: torch.Tensor  # (T, N, F, A); commanded fighters: (T, N, F) action indices
     logp: torch.Tensor  # (T, N, F)
     values: torch.Tensor  # (T, N, F) denormalised
     next_values: torch.Tensor  # (T, N, F) denormalised V(s_{t+1}) before reset
@@ -129,6 +129,7 @@ class Rollout:
     acting: torch.Tensor  # (T, N, F) False for partners (aip.partner): not the fighter's own data
     disc_int: list[torch.Tensor]  # per fighter (T, N, disc_int_size)
     disc_common: torch.Tensor  # (T, N, F, disc_common_size)
+    decides: torch.Tensor | None = None  # (T, N, F) commanded fighters: the action was issued
 
 
 class AIPAgent:
@@ -148,9 +149,15 @@ class AIPAgent:
 
         # --- networks -----------------------------------------------------------------------
         dev, p, d = self.device, cfg.ppo, cfg.disc
-        self.actors = [Actor(obs_size, A, p.actor_hidden, p.action_std).to(dev) for _ in range(F)]
-        if p.init_stand_pose:
-            self._init_stand_pose()
+        # commanded fighters choose among K clip-player commands (aip.commanded_fighters)
+        self.commanded = self.env.commanded
+        if self.commanded is not None:
+            K, keep = self.commanded.num_actions, cfg.env.fighter_keep_logit
+            self.actors = [CommandActor(obs_size, K, p.actor_hidden, keep).to(dev) for _ in range(F)]
+        else:
+            self.actors = [Actor(obs_size, A, p.actor_hidden, p.action_std).to(dev) for _ in range(F)]
+            if p.init_stand_pose:
+                self._init_stand_pose()
         self.critic = CentralCritic(obs_size, p.critic_hidden, F).to(dev)
         self.value_norm = ValueNorm(F, p.value_norm_beta).to(dev)
         self.disc_int = [Discriminator(self.spec.disc_int_size, d.hidden).to(dev) for _ in range(F)]
@@ -168,7 +175,7 @@ class AIPAgent:
         self.replay_int = [ReplayBuffer(d.replay_size, self.spec.disc_int_size) for _ in range(F)]
         self.replay_common = ReplayBuffer(d.replay_size, self.spec.disc_common_size)
         self.hp = PPOHyper(
-            p.clip, p.epochs, p.minibatches, p.bound_coef, p.value_coef, p.max_grad_norm
+            p.clip, p.epochs, p.minibatches, p.bound_coef, p.value_coef, p.max_grad_norm, p.entropy_coef
         )
 
         # --- state ---------------------------------------------------------------------------
@@ -196,6 +203,8 @@ class AIPAgent:
         regresses the normalised next-frame joint angles of the motion data. The observation
         normalisers first take the data's statistics. Returns the final loss per fighter."""
         p, dev = self.cfg.ppo, self.device
+        if self.commanded is not None:
+            raise ValueError("ppo.bc_pretrain_iters: behaviour cloning of PD targets needs env.fighter_drive = 'policy'")
         obs = self.demo.bc_obs.to(dev)
         results = {}
         for f, actor in enumerate(self.actors):
@@ -237,6 +246,8 @@ class AIPAgent:
         self, obs: torch.Tensor, deterministic: bool = False
     ) -> tuple[torch.Tensor, torch.Tensor]:
         """Actions and log-probabilities (N, F, A), (N, F) for observations (N, F, O)."""
+        if self.commanded is not None:
+            return self._act_commanded(obs, deterministic)
         actions, logps = [], []
         for f, actor in enumerate(self.actors):
             mean = actor(obs[:, f])
@@ -246,6 +257,20 @@ class AIPAgent:
             else:
                 a = mean + std * torch.randn(mean.shape, generator=self.gen).to(mean.device)
             logps.append(gaussian_logp(a, mean, actor.log_std))
+            actions.append(a)
+        return torch.stack(actions, 1), torch.stack(logps, 1)
+
+    def _act_commanded(self, obs: torch.Tensor, deterministic: bool) -> tuple[torch.Tensor, torch.Tensor]:
+        """Action indices and log-probabilities (N, F), (N, F) of commanded fighters."""
+        actions, logps = [], []
+        for f, actor in enumerate(self.actors):
+            logp_all = torch.log_softmax(actor(obs[:, f]), -1)
+            if deterministic:
+                a = logp_all.argmax(-1)
+            else:
+                probs = logp_all.exp().cpu()
+                a = torch.multinomial(probs, 1, generator=self.gen).squeeze(-1).to(logp_all.device)
+            logps.append(logp_all.gather(-1, a[:, None]).squeeze(-1))
             actions.append(a)
         return torch.stack(actions, 1), torch.stack(logps, 1)
 
@@ -267,7 +292,7 @@ class AIPAgent:
         T, N, F = cfg.ppo.horizon_steps, env.num_envs, env.num_fighters
         G = cfg.sim.pipeline_groups
         groups = np.array_split(np.arange(N), G)
-        keys = ("obs", "act", "logp", "task", "term", "done", "valid", "acting", "di", "dc")
+        keys = ("obs", "act", "logp", "task", "term", "done", "valid", "acting", "di", "dc", "decides")
         buf = [{k: [] for k in keys} for _ in range(G)]  # per group, per step
         final_obs, final_at = [], []  # pre-reset observations of ended episodes, (t, env ids)
         ep_len, ep_fell, ep_fell_f, ep_trunc = [], 0, torch.zeros(F), 0
@@ -309,6 +334,8 @@ class AIPAgent:
                 if acting is None:
                     acting = torch.ones(len(state.done), F, dtype=torch.bool)
                 b["acting"].append(acting.to(dev))
+                if state.decided is not None:
+                    b["decides"].append(state.decided.to(dev))
                 b["di"].append(
                     [feat.disc_int_input(spec, o[:, f], next_obs[:, f]) for f in range(F)]
                 )
@@ -372,6 +399,7 @@ class AIPAgent:
             acting=cat("acting"),
             disc_int=di,
             disc_common=cat("dc"),
+            decides=cat("decides") if self.commanded is not None else None,
         )
         self.env_steps += T * N
         n_ep = len(ep_len)
@@ -486,6 +514,8 @@ class AIPAgent:
             "returns": flat(ret),
             "acting": flat(roll.acting),
         }
+        if roll.decides is not None:
+            batch["decides"] = flat(roll.decides)
         if batch["obs"].shape[0] < p.minibatches:
             return {}
         return ppo_update(
@@ -611,8 +641,23 @@ class AIPAgent:
     def policy_payload(self) -> dict:
         """Everything the exporter needs, and nothing to train with (small)."""
         L = self.env.layout
+        if self.commanded is not None:
+            # index 0: no new command, k: commands[k - 1] (aip.commanded_fighters), the tracker
+            # and clip library it was trained with
+            mapping = {"function": "aip.commanded_fighters.CommandedFighters.issue", **self.commanded.describe()}
+            act_size = self.commanded.num_actions
+        else:
+            mapping = {
+                "function": "aip.features.action_to_ctrl",
+                "ctrl_low": {f.name: f.ctrl_low.tolist() for f in L.fighters},
+                "ctrl_high": {f.name: f.ctrl_high.tolist() for f in L.fighters},
+                "actuators": list(names.ACTUATORS),
+            }
+            act_size = self.env.act_size
         return {
             "format": POLICY_FORMAT,
+            "drive": self.cfg.env.fighter_drive,
+            "commands": None if self.commanded is None else list(self.commanded.commands),
             "run_id": self.run_id,
             "fighters": list(self.fighters),
             "iteration": self.iteration,
@@ -620,7 +665,7 @@ class AIPAgent:
             "actors": [{k: v.cpu() for k, v in a.state_dict().items()} for a in self.actors],
             "actor_hidden": list(self.cfg.ppo.actor_hidden),
             "obs_size": self.spec.obs_size,
-            "act_size": self.env.act_size,
+            "act_size": act_size,
             "feature_spec": self.spec.to_dict(),
             "feature_layout": self.spec.layout(),
             "raw_layout": {
@@ -632,12 +677,7 @@ class AIPAgent:
                 }
                 for f in L.fighters
             },
-            "action_mapping": {
-                "function": "aip.features.action_to_ctrl",
-                "ctrl_low": {f.name: f.ctrl_low.tolist() for f in L.fighters},
-                "ctrl_high": {f.name: f.ctrl_high.tolist() for f in L.fighters},
-                "actuators": list(names.ACTUATORS),
-            },
+            "action_mapping": mapping,
             "bodies": list(names.BODIES),
             "joints": list(names.JOINTS),
             "policy_hz": self.cfg.sim.policy_hz,

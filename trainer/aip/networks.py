@@ -122,6 +122,28 @@ class Actor(nn.Module):
         return torch.distributions.Normal(mean, torch.exp(self.log_std).expand_as(mean))
 
 
+class CommandActor(nn.Module):
+    """Categorical policy of a commanded fighter (aip.commanded_fighters): logits over its K
+    actions (0: no new command, k: command k - 1) = MLP(norm(obs))."""
+
+    def __init__(self, obs_size: int, num_actions: int, hidden: list[int], keep_logit: float = 0.0):
+        super().__init__()
+        self.obs_norm = RunningNorm(obs_size)
+        self.net = mlp(obs_size, hidden, num_actions)
+        # small last layer: the first policy is near its initial preference, keep_logit for action 0
+        nn.init.uniform_(self.net[-1].weight, -0.01, 0.01)
+        nn.init.zeros_(self.net[-1].bias)
+        with torch.no_grad():
+            self.net[-1].bias[0] = keep_logit
+
+    def forward(self, obs: torch.Tensor) -> torch.Tensor:
+        """The logits (..., K)."""
+        return self.net(self.obs_norm(obs))
+
+    def dist(self, obs: torch.Tensor) -> torch.distributions.Categorical:
+        return torch.distributions.Categorical(logits=self(obs))
+
+
 class CentralCritic(nn.Module):
     """MAPPO critic: sees both fighters' observations, outputs one (normalised) value each.
 

@@ -63,6 +63,7 @@ class PPOHyper:
     bound_coef: float
     value_coef: float
     max_grad_norm: float
+    entropy_coef: float = 0.0  # categorical policies only (commanded fighters)
 
 
 def action_bound_loss(mean: torch.Tensor, bound: float = 1.0) -> torch.Tensor:
@@ -87,13 +88,17 @@ def ppo_update(
 
     batch holds (B, F, ...) tensors: obs, actions, logp, advantages, returns (denormalised),
     and optionally acting (B, F) bool: rows where fighter f did not act (a partner, aip.partner)
-    are left out of f's policy and value losses.
+    are left out of f's policy and value losses, and decides (B, F) bool: rows where f's action
+    was not issued (commanded fighters between decisions) are left out of its policy loss.
+    Actors whose dist is Categorical (aip.networks.CommandActor) take integer actions (B, F),
+    have no bound loss and get the entropy bonus hp.entropy_coef.
     Returns metrics keyed `ppo/<fighter>/<name>` and `ppo/critic/<name>`, averaged over steps.
     """
     B = batch["obs"].shape[0]
     mb = B // hp.minibatches
     acting = batch.get("acting")
     acting = torch.ones_like(batch["logp"], dtype=torch.bool) if acting is None else acting
+    decides = batch.get("decides")
     n = acting.sum(0).clamp(min=1).float()
     adv = torch.where(acting, batch["advantages"], 0.0)
     mean = adv.sum(0) / n
@@ -110,18 +115,29 @@ def ppo_update(
             idx = perm[k * mb : (k + 1) * mb]
             obs = batch["obs"][idx]
             own = acting[idx]
+            # the policy loss's rows: the critic still learns from steps between decisions
+            pi_own = own if decides is None else own & decides[idx]
             for f, (actor, opt) in enumerate(zip(actors, actor_opts)):
                 dist = actor.dist(obs[:, f])
-                logp = dist.log_prob(batch["actions"][idx, f]).sum(-1)
+                categorical = isinstance(dist, torch.distributions.Categorical)
+                if categorical:
+                    logp = dist.log_prob(batch["actions"][idx, f])
+                else:
+                    logp = dist.log_prob(batch["actions"][idx, f]).sum(-1)
                 # rows f did not act in: ratio 1 and no weight (masked before exp, so that
                 # nothing there can reach the gradient as 0 * inf)
-                ratio = torch.exp(torch.where(own[:, f], logp - batch["logp"][idx, f], 0.0))
+                ratio = torch.exp(torch.where(pi_own[:, f], logp - batch["logp"][idx, f], 0.0))
                 a = adv[idx, f]
                 surrogate = torch.min(ratio * a, torch.clamp(ratio, 1 - hp.clip, 1 + hp.clip) * a)
-                nf = own[:, f].sum().clamp(min=1)
-                policy_loss = -torch.where(own[:, f], surrogate, 0.0).sum() / nf
-                bound = torch.where(own[:, f], action_bound_loss(dist.mean), 0.0).sum() / nf
-                loss = policy_loss + hp.bound_coef * bound
+                nf = pi_own[:, f].sum().clamp(min=1)
+                policy_loss = -torch.where(pi_own[:, f], surrogate, 0.0).sum() / nf
+                if categorical:
+                    bound = torch.zeros(())
+                    entropy = torch.where(pi_own[:, f], dist.entropy(), 0.0).sum() / nf
+                    loss = policy_loss - hp.entropy_coef * entropy
+                else:
+                    bound = torch.where(pi_own[:, f], action_bound_loss(dist.mean), 0.0).sum() / nf
+                    loss = policy_loss + hp.bound_coef * bound
                 opt.zero_grad(set_to_none=True)
                 loss.backward()
                 grad_norm = nn.utils.clip_grad_norm_(actor.parameters(), hp.max_grad_norm)
@@ -138,6 +154,8 @@ def ppo_update(
                         f"ppo/{fighters[f]}/approx_kl": ((ratio - 1) - log_ratio).mean().item(),
                         f"ppo/{fighters[f]}/grad_norm": grad_norm.item(),
                     }
+                    if categorical:
+                        stats[f"ppo/{fighters[f]}/entropy"] = entropy.item()
                 for key, v in stats.items():
                     sums[key] = sums.get(key, 0.0) + v
 
