@@ -1,0 +1,156 @@
+"""Commanded fighters (env.fighter_drive = "commanded"): both boxers choose clip-player commands
+and the tracker moves them (aip.commanded_fighters); the categorical MAPPO route through
+train.py, its policy file and its exact resume."""
+
+from __future__ import annotations
+
+import json
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+
+from aip import command_player as cp
+from aip import names
+from aip.config import ConfigError, load_config
+from aip.demo_data import build_demo_data, synthetic_sets
+from aip.env import ArenaEnv, ArenaLayout, load_arena
+from aip.runlog import read_metrics
+from aip.tracked_drive import DEFAULT_CLIPS, DEFAULT_TRACKER
+from aip.tracker.policy import load_tracker
+
+ROOT = Path(__file__).resolve().parents[2]
+sys.path.insert(0, str(ROOT / "trainer"))
+import train  # noqa: E402  (trainer/train.py, the CLI, after its folder is on sys.path)
+
+SMOKE = ROOT / "trainer" / "configs" / "smoke_commanded.toml"
+
+
+def overrides(tmp_path: Path, iterations: int) -> list[str]:
+    return ["env.data_source=synthetic", f"run.runs_dir={json.dumps(str(tmp_path))}",
+            f"run.iterations={iterations}", "run.progress_bar=false"]  # fmt: skip
+
+
+def make_env(*more, n=2):
+    if not DEFAULT_CLIPS.exists():
+        pytest.fail(f"{DEFAULT_CLIPS} missing: run `make puppet` first")
+    cfg = load_config(SMOKE, [f"env.num_envs={n}", "env.data_source=synthetic", *more])
+    model, _ = load_arena(cfg)
+    layout = ArenaLayout.from_model(model, names)
+    single, pairs = synthetic_sets(0)
+    return ArenaEnv(cfg, model, build_demo_data(model, layout, single, pairs, cfg.sim.policy_hz).pool, names)
+
+
+def test_action_indices_issue_commands_at_decisions():
+    env = make_env()  # decision_steps = 2: decisions at steps 0, 2, ...
+    env.reset(seed=0)
+    t = env.commanded
+    assert t.num_actions == 1 + len(t.commands) and "guard" in t.commands
+    jab, hook = 1 + t.commands.index("jab"), 1 + t.commands.index("hook")
+    before = [(p.now.clip, p.counter) for p in t.clip_player[0]]
+    env.step(torch.tensor([[0, jab], [hook, 0]]))
+    red, blue = t.clip_player[0]
+    assert red.current_command == "guard" and (red.now.clip, red.counter) == before[0], "index 0 issues nothing"
+    assert blue.current_command == "jab" and t.clip_player[1][0].current_command == "hook"
+    assert t.clip_player[1][1].current_command == "guard"
+    # step 1 is no decision: its actions are not issued, and the moves play on
+    state = env.step(torch.tensor([[hook, 0], [0, jab]]))
+    assert state.decided.tolist() == [[False, False], [False, False]]
+    assert red.current_command == "guard" and t.clip_player[1][1].current_command == "guard"
+    state = env.step(torch.tensor([[hook, 0], [0, jab]]))
+    assert state.decided.all() and red.current_command == "hook" and t.clip_player[1][1].current_command == "jab"
+    with pytest.raises(ValueError, match=r"commanded actions \[10\]: must be in \[0, 10\)"):
+        env.step(torch.tensor([[t.num_actions, 0], [0, 0]]))
+
+
+def test_both_fighters_ctrl_come_from_the_tracker():
+    env = make_env()
+    env.reset(seed=1)
+    for _ in range(4):  # to a decision step (decision_steps = 2)
+        env.step(torch.zeros(2, 2, dtype=torch.long))
+    t = env.commanded
+    tracker, payload = load_tracker(DEFAULT_TRACKER)  # the shipped tracker, loaded on its own
+    ahead = np.array(payload["tracker_spec"]["ref_offsets"]) * env.substeps * env.model.opt.timestep
+    actions = np.array([[1 + t.commands.index("cross"), 0], [0, 1 + t.commands.index("step_back")]])
+    ids = np.arange(2)
+    decided = t.decides(ids)
+    assert decided.all()
+    want = {}
+    for c in ids:
+        for f in range(2):
+            player = t.clip_player[c][f].clone()
+            if actions[c, f]:
+                player.command(t.commands[actions[c, f] - 1])
+            cp.face(player, env.qpos[c, env._qpos_idx[1 - f][0:2]])
+            refs = player.peek(ahead, env.model.opt.timestep)
+            q, v = env.qpos[c, env._qpos_idx[f]], env.qvel[c, env._qvel_idx[f]]
+            x = env.xpos[c, env._body_idx[f]]
+            with torch.no_grad():
+                want[c, f] = tracker(*(torch.from_numpy(np.asarray(a)[None]).float() for a in (q, v, x, refs)))[0]
+    env.ctrl[:] = 0.0
+    t.write_ctrl(ids, actions, decided)
+    for (c, f), ctrl in want.items():
+        assert np.allclose(env.ctrl[c, env._act_idx[f]], ctrl.numpy(), atol=1e-5), (c, f)
+    assert np.allclose(env.xfrc, 0.0), "no help of any kind"
+
+
+def test_smoke_training_writes_a_self_describing_policy(tmp_path):
+    assert train.main(["--config", str(SMOKE), *sum((["--set", o] for o in overrides(tmp_path, 2)), [])]) == 0
+    (run_dir,) = tmp_path.glob("smoke_commanded-*")
+    policy = torch.load(run_dir / "policy.pt", weights_only=False)
+    assert policy["drive"] == "commanded"
+    commands = policy["commands"]
+    assert commands == policy["action_mapping"]["commands"] and "jab" in commands and "guard" in commands
+    assert policy["act_size"] == 1 + len(commands) and policy["action_mapping"]["keep_index"] == 0
+    assert policy["action_mapping"]["decision_steps"] == 2 and len(policy["action_mapping"]["tracker_sha256"]) == 64
+    assert policy["actors"][0]["net.2.bias"].shape == (1 + len(commands),)
+    rows = read_metrics(run_dir)
+    assert len(rows) == 2
+    for k in ("reward/int/red", "reward/style/blue", "ppo/red/policy_loss", "ppo/blue/entropy", "disc/common/loss"):
+        assert all(math.isfinite(r[k]) for r in rows), k
+
+
+def test_resume_continues_exactly(tmp_path):
+    """4 iterations straight == 2 iterations, resume, 2 more (clip players and all, bit for bit)."""
+    over = overrides(tmp_path, 4) + ["run.checkpoint_every_iters=2", "sim.pipeline_groups=2"]
+    straight_dir = tmp_path / "straight"
+    straight_dir.mkdir()
+    straight = train.train(load_config(SMOKE, over), straight_dir, resume=False)
+    split_dir = tmp_path / "split"
+    split_dir.mkdir()
+    train.train(load_config(SMOKE, over + ["run.iterations=2"]), split_dir, resume=False)
+    train.main(["--resume", str(split_dir), "--set", "run.iterations=4"])
+    resumed = torch.load(split_dir / "checkpoint.pt", weights_only=False)
+    assert resumed["iteration"] == 4
+    expect = straight.state_dict()
+    for key in ("actors", "disc_int"):
+        for a, b in zip(expect[key], resumed[key]):
+            for name in a:
+                assert torch.equal(a[name], b[name]), f"{key}.{name} differs after resume"
+    for key in ("critic", "disc_common", "value_norm"):
+        for name in expect[key]:
+            assert torch.equal(expect[key][name], resumed[key][name]), f"{key}.{name} differs after resume"
+    assert np.array_equal(expect["env"]["sim_state"], resumed["env"]["sim_state"])
+    rows_a, rows_b = read_metrics(straight_dir), read_metrics(split_dir)
+    assert [r["reward/total/red"] for r in rows_a] == [r["reward/total/red"] for r in rows_b]
+
+
+def test_config_errors_name_key_value_and_what_is_allowed(tmp_path):
+    with pytest.raises(ConfigError, match=r"env.fighter_drive = \"puppet\": must be one of 'policy', 'commanded'"):
+        load_config(None, ["env.fighter_drive=puppet"])
+    with pytest.raises(ConfigError, match=r"env.decision_steps = 0: must be a whole number >= 1"):
+        load_config(None, ["env.decision_steps=0"])
+    with pytest.raises(ConfigError, match=r"env.partner_frac = 0.5: must be 0 when env.fighter_drive = 'commanded'"):
+        load_config(SMOKE, ["env.partner_frac=0.5"])
+    with pytest.raises(ConfigError, match=r"ppo.bc_pretrain_iters = 10: must be 0 when"):
+        load_config(SMOKE, ["ppo.bc_pretrain_iters=10"])
+    with pytest.raises(ConfigError, match=r"ppo.entropy_coef = -0.1: must be >= 0"):
+        load_config(SMOKE, ["ppo.entropy_coef=-0.1"])
+    missing = tmp_path / "none.pt"
+    with pytest.raises(FileNotFoundError, match="none.pt: no such tracker file"):
+        make_env(f"env.fighter_tracker={json.dumps(str(missing))}")
+    with pytest.raises(FileNotFoundError, match="no clip library for the commanded fighters"):
+        make_env(f"env.fighter_clips={json.dumps(str(tmp_path / 'clips.txt'))}")
