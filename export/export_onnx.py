@@ -141,6 +141,9 @@ def load_payload(checkpoint: Path, kinds=tuple(POLICY_KINDS)) -> dict:
     if not isinstance(payload, dict) or payload.get("format") not in kinds:
         raise ExportError(f"{checkpoint}: not an AIP checkpoint (no 'policy' payload of format "
                           f"{' or '.join(kinds)})")
+    if payload.get("drive", "policy") != "policy":
+        raise ExportError(f"{checkpoint}: a policy of env.fighter_drive = {payload['drive']!r}; "
+                          "only 'policy' (PD targets) is exported yet")
     return payload
 
 

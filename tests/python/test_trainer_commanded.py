@@ -111,6 +111,12 @@ def test_smoke_training_writes_a_self_describing_policy(tmp_path):
     assert len(rows) == 2
     for k in ("reward/int/red", "reward/style/blue", "ppo/red/policy_loss", "ppo/blue/entropy", "disc/common/loss"):
         assert all(math.isfinite(r[k]) for r in rows), k
+    # the export is not built yet: the exporter says so in one line
+    sys.path.insert(0, str(ROOT / "export"))
+    import export_onnx
+
+    with pytest.raises(export_onnx.ExportError, match="env.fighter_drive = 'commanded'; only 'policy'"):
+        export_onnx.load_payload(run_dir / "policy.pt")
 
 
 def test_resume_continues_exactly(tmp_path):
@@ -154,3 +160,4 @@ def test_config_errors_name_key_value_and_what_is_allowed(tmp_path):
         make_env(f"env.fighter_tracker={json.dumps(str(missing))}")
     with pytest.raises(FileNotFoundError, match="no clip library for the commanded fighters"):
         make_env(f"env.fighter_clips={json.dumps(str(tmp_path / 'clips.txt'))}")
+
