@@ -35,6 +35,7 @@ class CommandedFighters:
         self.clip_player: list[list[ClipPlayer | None]] = [[None] * F for _ in range(N)]
         self.pending = np.zeros((N, F), dtype=np.int64)  # the action issued at the coming first tick
         self.tracker_sha256 = sha256_of(self.drive.tracker_path)
+        self.clips_sha256 = sha256_of(self.drive.clips_path)
 
     def describe(self) -> dict:
         """What a policy of these fighters was trained with (for its payload)."""
@@ -45,7 +46,7 @@ class CommandedFighters:
             "tracker": str(self.drive.tracker_path),
             "tracker_sha256": self.tracker_sha256,
             "clips": str(self.drive.clips_path),
-            "clips_sha256": sha256_of(self.drive.clips_path),
+            "clips_sha256": self.clips_sha256,
         }
 
     def start(self, ids: np.ndarray) -> None:

@@ -436,8 +436,10 @@ class ArenaEnv:
             facing = base_yaw + (0.0 if f == 0 else np.pi)
             side = -0.5 if f == 0 else 0.5
             xy = np.stack([np.cos(base_yaw), np.sin(base_yaw)], -1) * (side * dist)[:, None]
-            qpos[:, f], _ = place(q, qvel[:, f], facing - heading_np(q[:, 3:7]), xy, q[:, 0:2])
-            qvel[:, f, 6:] = rng.normal(0.0, e.rsi_keyframe_qvel_noise, (n, qvel.shape[2] - 6))
+            turn = facing - heading_np(q[:, feat.QPOS_ROOT_QUAT])
+            qpos[:, f], _ = place(q, qvel[:, f], turn, xy, q[:, 0:2])
+            hinges = qvel.shape[2] - feat.QVEL_JOINTS_START
+            qvel[:, f, feat.QVEL_JOINTS_START :] = rng.normal(0.0, e.rsi_keyframe_qvel_noise, (n, hinges))
         qpos[:, :, 2] += e.rsi_root_height_offset_m
         return qpos, qvel
 
