@@ -22,6 +22,14 @@ give the same weights. On resume only `run.*` fields may be changed with --set.
 replay buffers (fine-tuning: the config may add task terms or change step sizes, not network
 sizes or the arena); optimisers, simulator state and counters start fresh, and run.json records
 which checkpoint it came from.
+
+Several processes (aip.distributed), each with its own arena copies and seed, train as one:
+
+    torchrun --nproc_per_node=N trainer/train.py --config trainer/configs/<name>.toml
+
+Rank 0 alone reads and writes the run folder (it hands the config and checkpoints to the other
+ranks); its checkpoint.pt holds every rank's arena and generator state under "ranks", so that a
+resume with as many processes continues every rank where it stopped.
 """
 
 from __future__ import annotations
@@ -38,6 +46,7 @@ import torch
 from aip import cli
 from aip.agent import AIPAgent
 from aip.config import TrainConfig, load_config, write_config
+from aip.distributed import SINGLE, Ranks
 from aip.runlog import (
     CheckpointError,
     RunLog,
@@ -135,18 +144,44 @@ def resolve(args: argparse.Namespace) -> tuple[TrainConfig, Path, bool, str | No
     return cfg, run_dir, False, init_from
 
 
-def make_agent(cfg: TrainConfig):
+def make_agent(cfg: TrainConfig, ranks: Ranks = SINGLE):
     """The agent of the config's run.kind: AIPAgent, or TrackerAgent for the motor layer."""
     if cfg.run.kind == "tracker":
         from aip.tracker.agent import TrackerAgent
 
-        return TrackerAgent(cfg)
-    return AIPAgent(cfg)
+        return TrackerAgent(cfg, ranks=ranks)
+    return AIPAgent(cfg, ranks=ranks)
 
 
-def save_checkpoint(agent, run_dir: Path) -> None:
-    """checkpoint.pt, then policy.pt: one consistent pair (runlog.save_checkpoint_pair)."""
-    save_checkpoint_pair(agent.state_dict(), run_dir)
+def save_checkpoint(agent, run_dir: Path, ranks: Ranks = SINGLE) -> None:
+    """checkpoint.pt, then policy.pt: one consistent pair (runlog.save_checkpoint_pair), written
+    by rank 0; with several ranks it also holds each rank's own state (`agent.local_state()`:
+    arena copies and generators) as state["ranks"][rank]. Every rank calls it."""
+    parts = ranks.gather_object(agent.local_state()) if ranks.distributed else None
+    if not ranks.is_main:
+        return
+    state = agent.state_dict()
+    if parts is not None:
+        state["ranks"] = parts
+    save_checkpoint_pair(state, run_dir)
+
+
+def read_checkpoint(path: Path, world_size: int) -> dict:
+    """The checkpoint at path, refused unless it was written by a run of world_size processes
+    (each rank resumes its own arena copies)."""
+    state = load_checkpoint(path)
+    saved = len(state["ranks"]) if "ranks" in state else 1
+    if saved != world_size:
+        raise CheckpointError(
+            f"checkpoint {path} was written by {saved} process(es) and this run has {world_size}: "
+            f"resume it with {saved} (torchrun --nproc_per_node and --nnodes; 1: plain python)"
+        )
+    return state
+
+
+def rank_view(state: dict, ranks: Ranks) -> dict:
+    """The checkpoint as this rank resumes it: the shared parts, with its own arena and generators."""
+    return {**state, **state["ranks"][ranks.rank]} if ranks.distributed else state
 
 
 class _SignalStop:
@@ -179,68 +214,85 @@ class _SignalStop:
 
 
 def train(
-    cfg: TrainConfig, run_dir: Path, resume: bool, init_from: str | None = None
+    cfg: TrainConfig, run_dir: Path, resume: bool, init_from: str | None = None,
+    ranks: Ranks = SINGLE,
 ) -> AIPAgent:
     """Train (or resume) to cfg.run.iterations; returns the agent (an AIPAgent or TrackerAgent).
     A checkpoint is written after the first iteration, every run.checkpoint_every_iters and at
-    the end; SIGINT or SIGTERM (from the start on) writes one and raises Stopped."""
+    the end; SIGINT or SIGTERM (from the start on) writes one and raises Stopped. With several
+    ranks every rank calls it; rank 0 alone logs, prints and writes."""
+    main = ranks.is_main
     with _SignalStop() as stop:
-        agent, start = _prepare(cfg, run_dir, resume, init_from)
-        log = RunLog(run_dir, cfg.run.iterations, agent.iteration, cfg.run.progress_bar)
-        if not cfg.run.progress_bar:
+        agent, start = _prepare(cfg, run_dir, resume, init_from, ranks)
+        log = RunLog(run_dir, cfg.run.iterations, agent.iteration, cfg.run.progress_bar) if main else None
+        if main and not cfg.run.progress_bar:
             print(f"run {run_dir} from iteration {agent.iteration} to {cfg.run.iterations}", flush=True)
         metrics: dict = {}
         saved_at = agent.iteration if resume else None
+        signum = None
+
+        def stopping() -> bool:  # a signal to any rank stops every rank after the same iteration
+            nonlocal signum
+            signum = ranks.max_int(stop.signum or 0) or None
+            return signum is not None
+
         try:
-            while agent.iteration < cfg.run.iterations and stop.signum is None:
+            while agent.iteration < cfg.run.iterations and not stopping():
                 metrics = agent.train_iteration()
                 it = agent.iteration
-                log.log(it, agent.env_steps, metrics, write_tb=it % cfg.run.log_every_iters == 0)
+                if log is not None:
+                    log.log(it, agent.env_steps, metrics, write_tb=it % cfg.run.log_every_iters == 0)
                 if it == 1 or it % cfg.run.checkpoint_every_iters == 0 or it == cfg.run.iterations:
-                    save_checkpoint(agent, run_dir)
+                    save_checkpoint(agent, run_dir, ranks)
                     saved_at = it
-                if cfg.run.snapshot_every_iters and it % cfg.run.snapshot_every_iters == 0:
+                if main and cfg.run.snapshot_every_iters and it % cfg.run.snapshot_every_iters == 0:
                     atomic_save(agent.policy_payload(), run_dir / f"policy_{it:06d}.pt")
-            if stop.signum is not None and saved_at != agent.iteration:
-                save_checkpoint(agent, run_dir)
+            if stopping() and saved_at != agent.iteration:
+                save_checkpoint(agent, run_dir, ranks)
         finally:
-            log.close()
-    print_summary(agent, run_dir, *start, metrics, stop.signum)
-    if stop.signum is not None:
-        raise Stopped(stop.signum, agent)
+            if log is not None:
+                log.close()
+    if main:
+        print_summary(agent, run_dir, *start, metrics, signum)
+    if signum is not None:
+        raise Stopped(signum, agent)
     return agent
 
 
-def _prepare(cfg: TrainConfig, run_dir: Path, resume: bool, init_from: str | None):
+def _prepare(cfg: TrainConfig, run_dir: Path, resume: bool, init_from: str | None, ranks: Ranks = SINGLE):
     """The agent, loaded from the checkpoint or started (from --init-from, or the warm start),
-    with the run folder's config.toml and run.json written; and (iteration, env steps, time) at
-    the start of this session."""
+    with the run folder's config.toml and run.json written (by rank 0, which hands checkpoints
+    to the other ranks); and (iteration, env steps, time) at the start of this session."""
     started = time.time()
+    main = ranks.is_main
     torch.set_num_threads(cfg.run.torch_threads)
-    for stale in remove_stale_temporaries(run_dir):
-        print(f"removed {stale} (left by a save that did not finish)", flush=True)
     info_path = run_dir / "run.json"
-    if not resume:  # written first, so that a run stopped before its first checkpoint can restart
+    if main:
+        for stale in remove_stale_temporaries(run_dir):
+            print(f"removed {stale} (left by a save that did not finish)", flush=True)
+    if main and not resume:  # written first, so that a run stopped before its first checkpoint can restart
         write_config(cfg, run_dir / "config.toml")
         stub = {"run_id": run_dir.name, "config_hash": cfg.hash(), "command": sys.argv}
         if init_from:
             stub["init_from"] = {"checkpoint": str(init_from)}
         atomic_write_text(json.dumps(stub, indent=2) + "\n", info_path)
-    agent = make_agent(cfg)
+    agent = make_agent(cfg, ranks)
     agent.run_id = run_dir.name
+    info: dict = {}
     if resume:
-        state = load_checkpoint(run_dir / "checkpoint.pt")
+        state = ranks.from_main(lambda: read_checkpoint(run_dir / "checkpoint.pt", ranks.world_size))
         try:
-            agent.load_state_dict(state)
+            agent.load_state_dict(rank_view(state, ranks))
         except (ValueError, KeyError) as e:
             raise CheckpointError(f"checkpoint {run_dir / 'checkpoint.pt'}: does not fit this run ({e})") from e
-        if repair_policy(run_dir, state):
+        if main and repair_policy(run_dir, state):
             print(f"policy.pt rewritten from checkpoint.pt (iteration {agent.iteration})", flush=True)
         del state
-        info = json.loads(info_path.read_text())
-        info.setdefault("resumed_at", []).append(
-            {"time": time.strftime("%Y-%m-%dT%H:%M:%S"), "iteration": agent.iteration}
-        )
+        if main:
+            info = json.loads(info_path.read_text())
+            info.setdefault("resumed_at", []).append(
+                {"time": time.strftime("%Y-%m-%dT%H:%M:%S"), "iteration": agent.iteration}
+            )
     else:
         info = {
             "run_id": run_dir.name,
@@ -254,24 +306,30 @@ def _prepare(cfg: TrainConfig, run_dir: Path, resume: bool, init_from: str | Non
             "started_at": time.strftime("%Y-%m-%dT%H:%M:%S"),
             "command": sys.argv,
         }
+        if ranks.distributed:
+            info["world_size"] = ranks.world_size
         if init_from:
-            source = load_checkpoint(init_from)
+            source = ranks.from_main(lambda: load_checkpoint(init_from))
             try:
                 info["init_from"] = {"checkpoint": str(init_from), **agent.load_weights(source)}
             except (ValueError, KeyError) as e:
                 raise CheckpointError(f"--init-from {init_from}: {e}") from e
             del source
-            print(
-                f"networks from {init_from} (run {info['init_from']['run_id']}, "
-                f"iteration {info['init_from']['iteration']})",
-                flush=True,
-            )
-        elif cfg.ppo.bc_pretrain_iters and cfg.run.kind == "aip":
+            if main:
+                print(
+                    f"networks from {init_from} (run {info['init_from']['run_id']}, "
+                    f"iteration {info['init_from']['iteration']})",
+                    flush=True,
+                )
+        elif cfg.ppo.bc_pretrain_iters and cfg.run.kind == "aip" and main:
             print(f"behaviour-cloning warm start: {cfg.ppo.bc_pretrain_iters} steps", flush=True)
             info["bc_pretrain"] = agent.pretrain_actors()
             print(f"  final loss {info['bc_pretrain']}", flush=True)
-    write_config(cfg, run_dir / "config.toml")
-    atomic_write_text(json.dumps(info, indent=2) + "\n", info_path)
+        # every rank from rank 0's networks (initialised from its own seed, warm-started there)
+        ranks.broadcast_modules(agent.networks())
+    if main:
+        write_config(cfg, run_dir / "config.toml")
+        atomic_write_text(json.dumps(info, indent=2) + "\n", info_path)
     return agent, (agent.iteration, agent.env_steps, started)
 
 
@@ -290,8 +348,15 @@ def print_summary(agent, run_dir: Path, start_iter: int, start_steps: int, start
     if shown:
         print("last iteration: " + ", ".join(shown))
     print(f"checkpoint: {run_dir / 'checkpoint.pt'} (iteration {agent.iteration}; policy.pt beside it)")
+    world = agent.ranks.world_size
+    if world > 1:  # a resume needs as many processes
+        command = f"torchrun ... (as this run, {world} processes) trainer/train.py --resume {run_dir}"
+    else:
+        command = f"make train ARGS=\"--resume {run_dir}\""
     if signum or agent.iteration < agent.cfg.run.iterations:
-        print(f"resume with: make train ARGS=\"--resume {run_dir}\"")
+        print(f"resume with: {command}")
+    elif world > 1:
+        print(f"resume for more: {command} --set run.iterations=N")
     else:
         print(f"resume for more: make train ARGS=\"--resume {run_dir} --set run.iterations=N\"")
     print(f"export next:  make export CHECKPOINT={run_dir / 'checkpoint.pt'}   (ONNX into {run_dir / 'export'})")
@@ -302,13 +367,18 @@ def print_summary(agent, run_dir: Path, start_iter: int, start_steps: int, start
 
 def main(argv=None) -> int:
     args = parse_args(argv)
-    cfg, run_dir, resume, init_from = resolve(args)
-    print(f"run dir: {run_dir}", flush=True)
+    ranks = Ranks.start()  # one process, or one of torchrun's
     try:
-        train(cfg, run_dir, resume, init_from)
-    except Stopped as e:
-        return e.exit_status
-    return 0
+        cfg, run_dir, resume, init_from = ranks.from_main(lambda: resolve(args))
+        if ranks.is_main:
+            print(f"run dir: {run_dir}", flush=True)
+        try:
+            train(cfg, run_dir, resume, init_from, ranks)
+        except Stopped as e:
+            return e.exit_status
+        return 0
+    finally:
+        ranks.close()
 
 
 if __name__ == "__main__":

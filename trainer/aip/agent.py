@@ -28,6 +28,7 @@ from aip import names
 from aip.config import TrainConfig
 from aip.demo_data import DemoData, build_demo_data, load_sets
 from aip.discriminator import Discriminator, disc_loss, style_reward
+from aip.distributed import SINGLE, Ranks
 from aip.env import ArenaEnv, ArenaLayout, load_arena, observations
 from aip.features import RawState
 from aip.networks import Actor, CentralCritic, ValueNorm
@@ -46,14 +47,20 @@ def pick_device(name: str) -> torch.device:
     return torch.device(name)
 
 
-def start_agent(agent, cfg: TrainConfig) -> None:
-    """What every agent does first: its config, device, seeds (torch, numpy, its own generator)
-    and the arena model with the SHA-256 of its file (AIPAgent and TrackerAgent)."""
+def start_agent(agent, cfg: TrainConfig, ranks: Ranks = SINGLE) -> None:
+    """What every agent does first: its config, ranks (aip.distributed), device, seeds (torch,
+    numpy, its own generator, the arena's resets: run.seed + rank, so that each rank of a
+    torchrun run draws its own) and the arena model with the SHA-256 of its file (AIPAgent and
+    TrackerAgent)."""
     agent.cfg = cfg
+    agent.ranks = ranks
     agent.device = pick_device(cfg.run.device)
-    torch.manual_seed(cfg.run.seed)
-    np.random.seed(cfg.run.seed)
-    agent.gen = torch.Generator().manual_seed(cfg.run.seed + 1)
+    if agent.device.type == "cuda":
+        agent.device = ranks.cuda_device()
+    agent.seed = cfg.run.seed + ranks.rank
+    torch.manual_seed(agent.seed)
+    np.random.seed(agent.seed)
+    agent.gen = torch.Generator().manual_seed(agent.seed + 1)
     agent.model, arena_bytes = load_arena(cfg)
     agent.arena_sha256 = hashlib.sha256(arena_bytes).hexdigest()
 
@@ -132,8 +139,8 @@ class Rollout:
 
 
 class AIPAgent:
-    def __init__(self, cfg: TrainConfig, demo: DemoData | None = None):
-        start_agent(self, cfg)
+    def __init__(self, cfg: TrainConfig, demo: DemoData | None = None, ranks: Ranks = SINGLE):
+        start_agent(self, cfg, ranks)
 
         # --- arena, data, environment -------------------------------------------------------
         self.fighters = tuple(names.FIGHTERS)
@@ -175,7 +182,7 @@ class AIPAgent:
         self.iteration = 0
         self.env_steps = 0
         self.run_id = ""  # the run folder's name, set by train.py
-        self.raw = self.env.reset(cfg.run.seed).raw
+        self.raw = self.env.reset(self.seed).raw
 
     @torch.no_grad()
     def _init_stand_pose(self) -> None:
@@ -227,6 +234,10 @@ class AIPAgent:
     @property
     def disc_names(self) -> list[str]:
         return [f"int_{f}" for f in self.fighters] + ["common"]
+
+    def networks(self) -> list[torch.nn.Module]:
+        """Every module whose weights and statistics all ranks share (aip.distributed)."""
+        return [*self.actors, self.critic, self.value_norm, *self.disc_int, self.disc_common]
 
     # =========================================================================================
     # Step 1: rollout
@@ -373,12 +384,12 @@ class AIPAgent:
             disc_int=di,
             disc_common=cat("dc"),
         )
-        self.env_steps += T * N
+        self.env_steps += T * N * self.ranks.world_size  # every rank steps as many
         n_ep = len(ep_len)
         metrics = {
             "perf/rollout_s": elapsed,
             "perf/critic_s": t_critic,
-            "perf/rollout_env_steps_per_s": T * N / elapsed,
+            "perf/rollout_env_steps_per_s": T * N * self.ranks.world_size / elapsed,
             "episode/count": float(n_ep),
             "env/sim_failures": float(self.env.sim_failures),
         }
@@ -422,13 +433,16 @@ class AIPAgent:
     # =========================================================================================
 
     def update_discriminators(self, roll: Rollout) -> dict[str, float]:
-        d, dev = self.cfg.disc, self.device
+        """With several ranks every rank's new transitions go into every rank's replay buffers,
+        and each step's gradients are averaged over the ranks' minibatches."""
+        d, dev, ranks = self.cfg.disc, self.device, self.ranks
         F = len(self.fighters)
         own = (roll.valid[..., None] & roll.acting).reshape(-1, F)  # the fighters' own steps
         for f in range(F):
-            self.replay_int[f].add(roll.disc_int[f].reshape(-1, self.spec.disc_int_size)[own[:, f]])
+            rows = roll.disc_int[f].reshape(-1, self.spec.disc_int_size)[own[:, f]]
+            self.replay_int[f].add(ranks.gather_rows(rows))
         common = roll.disc_common.reshape(-1, F, self.spec.disc_common_size)
-        self.replay_common.add(common[own])
+        self.replay_common.add(ranks.gather_rows(common[own]))
 
         discs = self.disc_int + [self.disc_common]
         replays = self.replay_int + [self.replay_common]
@@ -442,21 +456,22 @@ class AIPAgent:
                 else:
                     real = self.demo.sample_common(d.batch_size, self.gen)
                 fake = replay.sample(d.batch_size, self.gen)
-                loss, m = disc_loss(
-                    disc,
-                    real.to(dev),
-                    fake.to(dev),
-                    d.reward_form,
-                    d.w_gp,
-                    d.w_logit_reg,
-                    d.w_weight_decay,
-                )
-                opt.zero_grad(set_to_none=True)
-                loss.backward()
-                opt.step()
+                m = self.disc_step(disc, opt, real.to(dev), fake.to(dev))
                 for key, v in m.items():
                     sums[f"disc/{name}/{key}"] = sums.get(f"disc/{name}/{key}", 0.0) + v.item()
         return {k: v / d.updates_per_iter for k, v in sums.items()}
+
+    def disc_step(self, disc: Discriminator, opt, real: torch.Tensor, fake: torch.Tensor) -> dict:
+        """One optimiser step of a discriminator on a minibatch of dataset (real) and agent
+        (fake) inputs; its metrics. Every rank's batch is as large, so the ranks' mean gradient
+        is the gradient of the union of their minibatches."""
+        d = self.cfg.disc
+        loss, m = disc_loss(disc, real, fake, d.reward_form, d.w_gp, d.w_logit_reg, d.w_weight_decay)
+        opt.zero_grad(set_to_none=True)
+        loss.backward()
+        self.ranks.average_grads(disc)
+        opt.step()
+        return m
 
     # =========================================================================================
     # Step 4: MAPPO update
@@ -486,7 +501,7 @@ class AIPAgent:
             "returns": flat(ret),
             "acting": flat(roll.acting),
         }
-        if batch["obs"].shape[0] < p.minibatches:
+        if self.ranks.min_int(batch["obs"].shape[0]) < p.minibatches:
             return {}
         return ppo_update(
             self.actors,
@@ -498,15 +513,17 @@ class AIPAgent:
             self.hp,
             self.fighters,
             self.gen,
+            self.ranks,
         )
 
     def update_normalizers(self, roll: Rollout) -> None:
+        """The observation normalisers take in the rollout (of every rank, with several)."""
         valid = roll.valid.reshape(-1)
         obs = roll.obs.reshape(-1, len(self.fighters), self.spec.obs_size)[valid]
         acting = roll.acting.reshape(-1, len(self.fighters))[valid]
         for f, actor in enumerate(self.actors):
-            actor.obs_norm.update(obs[acting[:, f], f])
-        self.critic.obs_norm.update(obs.reshape(-1, self.spec.obs_size))
+            actor.obs_norm.update(obs[acting[:, f], f], self.ranks)
+        self.critic.obs_norm.update(obs.reshape(-1, self.spec.obs_size), self.ranks)
 
     # =========================================================================================
     # One iteration
@@ -528,7 +545,8 @@ class AIPAgent:
         metrics["perf/disc_update_s"] = t2 - t1
         metrics["perf/ppo_update_s"] = t3 - t2
         metrics["perf/iteration_s"] = total
-        metrics["perf/env_steps_per_s"] = roll.obs.shape[0] * roll.obs.shape[1] / total
+        steps = roll.obs.shape[0] * roll.obs.shape[1] * self.ranks.world_size  # of every rank
+        metrics["perf/env_steps_per_s"] = steps / total
         return metrics
 
     # =========================================================================================
@@ -548,13 +566,20 @@ class AIPAgent:
             "disc_opts": [o.state_dict() for o in self.disc_opts],
             "replay_int": [r.state_dict() for r in self.replay_int],
             "replay_common": self.replay_common.state_dict(),
+            **self.local_state(),
+            "policy": self.policy_payload(),
+        }
+
+    def local_state(self) -> dict:
+        """What is this rank's own: its arena copies and random generators (with several ranks
+        the checkpoint keeps every rank's, train.save_checkpoint)."""
+        return {
             "env": self.env.state_dict(),
             "rng": {
                 "gen": self.gen.get_state(),
                 "torch": torch.get_rng_state(),
                 "numpy": np.random.get_state(),
             },
-            "policy": self.policy_payload(),
         }
 
     def _check_checkpoint(self, state: dict) -> None:

@@ -5,6 +5,8 @@ from __future__ import annotations
 import torch
 from torch import nn
 
+from aip.distributed import SINGLE, Ranks
+
 
 def mlp(in_size: int, hidden: list[int], out_size: int) -> nn.Sequential:
     """Linear-ReLU stack: in -> hidden[0] -> ... -> hidden[-1] -> out (no output activation)."""
@@ -38,13 +40,12 @@ class RunningNorm(nn.Module):
         self.eps = eps
 
     @torch.no_grad()
-    def update(self, x: torch.Tensor) -> None:
+    def update(self, x: torch.Tensor, ranks: Ranks = SINGLE) -> None:
+        """Take in the rows of x (..., size): of every rank's x together when there are several."""
         x = x.reshape(-1, x.shape[-1]).to(torch.float64)
-        n = x.shape[0]
+        n, batch_mean, batch_var = ranks.moments(x)
         if n == 0:
             return
-        batch_mean = x.mean(0)
-        batch_var = x.var(0, unbiased=False)
         total = self.count + n
         delta = batch_mean - self.mean
         self.mean += delta * n / total
@@ -70,10 +71,13 @@ class ValueNorm(nn.Module):
         self.eps = eps
 
     @torch.no_grad()
-    def update(self, x: torch.Tensor) -> None:
+    def update(self, x: torch.Tensor, ranks: Ranks = SINGLE) -> None:
+        """One EMA step with the returns x (..., size): of every rank's x together when there
+        are several."""
         x = x.reshape(-1, x.shape[-1]).to(torch.float64)
-        self.mean.mul_(self.beta).add_(x.mean(0) * (1 - self.beta))
-        self.mean_sq.mul_(self.beta).add_((x**2).mean(0) * (1 - self.beta))
+        mean, mean_sq = ranks.row_means(x, x**2)
+        self.mean.mul_(self.beta).add_(mean * (1 - self.beta))
+        self.mean_sq.mul_(self.beta).add_(mean_sq * (1 - self.beta))
         self.debias.mul_(self.beta).add_(1 - self.beta)
 
     def stats(self) -> tuple[torch.Tensor, torch.Tensor]:

@@ -16,6 +16,7 @@ from dataclasses import dataclass
 import torch
 from torch import nn
 
+from aip.distributed import SINGLE, Ranks
 from aip.networks import Actor, CentralCritic, ValueNorm
 
 # ---------------------------------------------------------------------------------------------
@@ -65,6 +66,14 @@ class PPOHyper:
     max_grad_norm: float
 
 
+def minibatch_indices(rows: int, minibatches: int, generator: torch.Generator) -> list[torch.Tensor]:
+    """One epoch's minibatches: a random partition of the rows into `minibatches` parts of
+    rows // minibatches (the remainder sits the epoch out)."""
+    perm = torch.randperm(rows, generator=generator)
+    mb = rows // minibatches
+    return [perm[k * mb : (k + 1) * mb] for k in range(minibatches)]
+
+
 def action_bound_loss(mean: torch.Tensor, bound: float = 1.0) -> torch.Tensor:
     """Penalty on action means outside [-bound, bound] (AMP), per sample (...,)."""
     over = torch.clamp(mean - bound, min=0.0) ** 2
@@ -82,6 +91,7 @@ def ppo_update(
     hp: PPOHyper,
     fighters: tuple[str, ...],
     generator: torch.Generator,
+    ranks: Ranks = SINGLE,
 ) -> dict[str, float]:
     """Epochs of minibatch updates on a flattened rollout.
 
@@ -89,25 +99,34 @@ def ppo_update(
     and optionally acting (B, F) bool: rows where fighter f did not act (a partner, aip.partner)
     are left out of f's policy and value losses.
     Returns metrics keyed `ppo/<fighter>/<name>` and `ppo/critic/<name>`, averaged over steps.
+
+    With several ranks (aip.distributed) each holds its own batch, and the update is the one of
+    the union of the batches: advantage and return statistics are taken over all of them, and
+    minibatch k is the union of the ranks' minibatches k (each rank shuffles its own rows), its
+    gradients combined so that the step is the one of the mean loss over the union's rows.
+    The metrics are this rank's.
     """
     B = batch["obs"].shape[0]
-    mb = B // hp.minibatches
     acting = batch.get("acting")
     acting = torch.ones_like(batch["logp"], dtype=torch.bool) if acting is None else acting
-    n = acting.sum(0).clamp(min=1).float()
+    n = acting.sum(0).float()
     adv = torch.where(acting, batch["advantages"], 0.0)
-    mean = adv.sum(0) / n
-    std = (torch.where(acting, adv - mean, 0.0) ** 2).sum(0).div((n - 1).clamp(min=1.0)).sqrt()
-    adv = (adv - mean) / (std + 1e-8)  # per fighter, over its own steps
-    value_norm.update(batch["returns"])
+    adv_sum = adv.sum(0)
+    ranks.sum_(n, adv_sum)
+    n = n.clamp(min=1)
+    mean = adv_sum / n
+    sq = (torch.where(acting, adv - mean, 0.0) ** 2).sum(0)
+    ranks.sum_(sq)
+    std = sq.div((n - 1).clamp(min=1.0)).sqrt()
+    adv = (adv - mean) / (std + 1e-8)  # per fighter, over its own steps (of every rank)
+    value_norm.update(batch["returns"], ranks)
     returns_n = value_norm.normalize(batch["returns"])
 
     sums: dict[str, float] = {}
     steps = 0
     for _ in range(hp.epochs):
-        perm = torch.randperm(B, generator=generator).to(batch["obs"].device)
-        for k in range(hp.minibatches):
-            idx = perm[k * mb : (k + 1) * mb]
+        for idx in minibatch_indices(B, hp.minibatches, generator):
+            idx = idx.to(batch["obs"].device)
             obs = batch["obs"][idx]
             own = acting[idx]
             for f, (actor, opt) in enumerate(zip(actors, actor_opts)):
@@ -123,7 +142,8 @@ def ppo_update(
                 bound = torch.where(own[:, f], action_bound_loss(dist.mean), 0.0).sum() / nf
                 loss = policy_loss + hp.bound_coef * bound
                 opt.zero_grad(set_to_none=True)
-                loss.backward()
+                (loss * ranks.share(own[:, f].sum())).backward()
+                ranks.average_grads(actor)
                 grad_norm = nn.utils.clip_grad_norm_(actor.parameters(), hp.max_grad_norm)
                 opt.step()
                 with torch.no_grad():
@@ -145,7 +165,8 @@ def ppo_update(
             v_err = torch.where(own, v_pred - returns_n[idx], 0.0)
             value_loss = 0.5 * (v_err**2).sum() / own.sum().clamp(min=1)
             critic_opt.zero_grad(set_to_none=True)
-            (hp.value_coef * value_loss).backward()
+            (hp.value_coef * value_loss * ranks.share(own.sum())).backward()
+            ranks.average_grads(critic)
             grad_norm = nn.utils.clip_grad_norm_(critic.parameters(), hp.max_grad_norm)
             critic_opt.step()
             sums["ppo/critic/value_loss"] = (

@@ -29,6 +29,7 @@ from aip.agent import (
 )
 from aip.config import TrainConfig
 from aip.demo_data import load_sets
+from aip.distributed import SINGLE, Ranks
 from aip.env import ArenaLayout
 from aip.networks import Actor, CentralCritic, ValueNorm
 from aip.ppo import PPOHyper, gae, ppo_update
@@ -49,8 +50,8 @@ def build_library(cfg: TrainConfig, model, layout) -> ReferenceLibrary:
 class TrackerAgent:
     kind = "tracker"
 
-    def __init__(self, cfg: TrainConfig, library: ReferenceLibrary | None = None):
-        start_agent(self, cfg)
+    def __init__(self, cfg: TrainConfig, library: ReferenceLibrary | None = None, ranks: Ranks = SINGLE):
+        start_agent(self, cfg, ranks)
         layout = ArenaLayout.from_model(self.model, names)
         self.library = library if library is not None else build_library(cfg, self.model, layout)
         self.env = TrackerEnv(cfg, self.model, self.library)
@@ -74,7 +75,7 @@ class TrackerAgent:
         self.iteration = 0
         self.env_steps = 0
         self.run_id = ""
-        state = self.env.reset(cfg.run.seed)
+        state = self.env.reset(self.seed)
         self.raw, self.ref = state.raw, state.ref
 
     # the train.py interface shared with AIPAgent
@@ -84,6 +85,10 @@ class TrackerAgent:
 
     def feature_layout(self) -> dict:
         return self.tspec.layout(self.spec)
+
+    def networks(self) -> list[torch.nn.Module]:
+        """Every module whose weights and statistics all ranks share (aip.distributed)."""
+        return [self.actor, self.critic, self.value_norm]
 
     def observe(self, raw, ref) -> torch.Tensor:
         return tracker_observation(self.spec, raw, ref).to(self.device)
@@ -153,11 +158,11 @@ class TrackerAgent:
         for t, done, v in final:
             next_values[t] = torch.where(done, v, next_values[t])
         roll["next_values"] = next_values
-        self.env_steps += T * env.num_envs
+        self.env_steps += T * env.num_envs * self.ranks.world_size  # every rank steps as many
 
         metrics = {
             "perf/rollout_s": elapsed,
-            "perf/rollout_env_steps_per_s": T * env.num_envs / elapsed,
+            "perf/rollout_env_steps_per_s": T * env.num_envs * self.ranks.world_size / elapsed,
             "env/sim_failures": float(env.sim_failures),
             "env/pushes": float(env.pushes),
             "env/holds": float(env.holds),
@@ -198,19 +203,19 @@ class TrackerAgent:
             "advantages": flat(adv),
             "returns": flat(ret),
         }
-        if batch["obs"].shape[0] < p.minibatches:
+        if self.ranks.min_int(batch["obs"].shape[0]) < p.minibatches:
             return {}
         m = ppo_update(
             [self.actor], self.critic, [self.actor_opt], self.critic_opt, self.value_norm,
-            batch, self.hp, ("tracker",), self.gen,
+            batch, self.hp, ("tracker",), self.gen, self.ranks,
         )  # fmt: skip
         return m
 
     def update_normalizers(self, roll: dict) -> None:
         valid = roll["valid"][..., None].expand_as(roll["reward"]).reshape(-1)
         obs = roll["obs"].reshape(-1, self.obs_size)[valid]
-        self.actor.obs_norm.update(obs)
-        self.critic.obs_norm.update(obs)
+        self.actor.obs_norm.update(obs, self.ranks)
+        self.critic.obs_norm.update(obs, self.ranks)
 
     def train_iteration(self) -> dict[str, float]:
         t0 = time.perf_counter()
@@ -222,7 +227,8 @@ class TrackerAgent:
         self.iteration += 1
         metrics["perf/ppo_update_s"] = t2 - t1
         metrics["perf/iteration_s"] = t2 - t0
-        metrics["perf/env_steps_per_s"] = roll["obs"].shape[0] * roll["obs"].shape[1] / (t2 - t0)
+        steps = roll["obs"].shape[0] * roll["obs"].shape[1] * self.ranks.world_size  # of every rank
+        metrics["perf/env_steps_per_s"] = steps / (t2 - t0)
         return metrics
 
     # =========================================================================================
@@ -237,9 +243,16 @@ class TrackerAgent:
             "value_norm": self.value_norm.state_dict(),
             "actor_opt": self.actor_opt.state_dict(),
             "critic_opt": self.critic_opt.state_dict(),
+            **self.local_state(),
+            "policy": self.policy_payload(),
+        }
+
+    def local_state(self) -> dict:
+        """What is this rank's own: its arena copies and random generators (with several ranks
+        the checkpoint keeps every rank's, train.save_checkpoint)."""
+        return {
             "env": self.env.state_dict(),
             "rng": {"gen": self.gen.get_state(), "torch": torch.get_rng_state(), "numpy": np.random.get_state()},
-            "policy": self.policy_payload(),
         }
 
     def _check_checkpoint(self, state: dict) -> None:
