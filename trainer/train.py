@@ -36,6 +36,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import signal
 import sys
 import time
@@ -112,7 +113,8 @@ def parse_args(argv=None) -> argparse.Namespace:
         ap.error("give exactly one of --config or --resume")
     if args.init_from and not args.config:
         ap.error("--init-from starts a new run: give it with --config, not --resume")
-    if args.init_from and not Path(args.init_from).is_file():
+    # (rank 0 of a torchrun run reads the file and hands it on: other machines need no copy)
+    if args.init_from and os.environ.get("RANK", "0") == "0" and not Path(args.init_from).is_file():
         ap.error(f"--init-from {args.init_from}: no such file")
     return args
 
