@@ -276,12 +276,17 @@ def start_ranks(fn, args: tuple, world_size: int = 2):
     return queue.get()
 
 
-def run_check(kinds: list[str], world_size: int = 2) -> dict[str, float]:
-    """The figures of the module doc, from world_size gloo processes on this machine."""
-    figures = start_ranks(check_kinds, (kinds,), world_size)
+def with_totals(figures: dict[str, float], kinds: list[str]) -> dict[str, float]:
+    """The figures per kind and each one's largest over the kinds."""
+    figures = dict(figures)
     for name in ("ddp_update_max_diff", "ddp_ranks_max_diff", "ddp_unsynced_diff"):
         figures[name] = max(figures[f"{name}/{k}"] for k in kinds)
     return figures
+
+
+def run_check(kinds: list[str], world_size: int = 2) -> dict[str, float]:
+    """The figures of the module doc, from world_size gloo processes on this machine."""
+    return with_totals(start_ranks(check_kinds, (kinds,), world_size), kinds)
 
 
 def main(argv=None) -> int:

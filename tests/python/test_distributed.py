@@ -22,7 +22,7 @@ import ddp_check  # noqa: E402  (trainer/ddp_check.py)
 import train  # noqa: E402  (trainer/train.py)
 
 SMOKE = ROOT / "trainer" / "configs" / "smoke_tracker.toml"
-TORCHRUN = Path(sys.executable).with_name("torchrun")
+TORCHRUN = [sys.executable, "-m", "torch.distributed.run"]  # what .venv/bin/torchrun runs
 # a small tracker run (its pushes are each rank's own draws)
 SMALL_RUN = [
     "env.data_source=synthetic",
@@ -36,7 +36,33 @@ SMALL_RUN = [
 pytestmark = pytest.mark.slow
 
 
-def test_one_update_on_two_ranks_equals_the_update_of_the_union():
+def _sets(overrides: list[str]) -> list[str]:
+    return [a for o in overrides for a in ("--set", o)]
+
+
+def _two_ranks(split_runs: str, ports: tuple[int, int]) -> dict[str, float]:
+    """A rank's work: the update check of trainer/ddp_check.py, then a 2-rank run of one
+    iteration and its resume to two (train.main, as torchrun starts it, each start on a port of
+    its own); the check's figures on rank 0."""
+    figures = ddp_check.check_kinds(["aip", "tracker"])
+    os.environ["MASTER_PORT"] = str(ports[0])
+    train.main(["--config", str(SMOKE), *_sets(SMALL_RUN + ["run.iterations=1", f"run.runs_dir={json.dumps(split_runs)}"])])
+    (run_dir,) = Path(split_runs).iterdir()
+    os.environ["MASTER_PORT"] = str(ports[1])
+    train.main(["--resume", str(run_dir), "--set", "run.iterations=2"])
+    return figures
+
+
+@pytest.fixture(scope="module")
+def two_ranks(tmp_path_factory) -> tuple[dict[str, float], Path]:
+    """One start of two local gloo processes for both tests below (starting them is most of
+    the cost): the check's figures, and the folder of the split run."""
+    split = tmp_path_factory.mktemp("split")
+    ports = (ddp_check.free_port(), ddp_check.free_port())
+    return ddp_check.start_ranks(_two_ranks, (str(split), ports), world_size=2), split
+
+
+def test_one_update_on_two_ranks_equals_the_update_of_the_union(two_ranks):
     """Two gloo ranks, each with its own arena copies and seed, run one training iteration of
     the AIP agent (actors, centralised critic, interaction discriminators and motion prior) and
     of the tracker agent; rank 0 repeats the update in one process on the union of the two
@@ -51,25 +77,12 @@ def test_one_update_on_two_ranks_equals_the_update_of_the_union():
     fake minibatches of that step. A repeat on rank 0's batch alone must differ by far more
     (the check can fail), and the two ranks must hold identical networks, optimisers and
     replay buffers afterwards."""
-    figures = ddp_check.run_check(["aip", "tracker"], world_size=2)
+    figures = ddp_check.with_totals(two_ranks[0], ["aip", "tracker"])
     for name, value in figures.items():
         print(f"{name}: {value:.3g}")
     assert figures["ddp_update_max_diff"] <= ddp_check.GOAL
     assert figures["ddp_ranks_max_diff"] == 0.0
     assert figures["ddp_unsynced_diff"] > 100 * ddp_check.GOAL
-
-
-def _split_run(runs: str, second_port: int) -> None:
-    """A rank of a 2-rank run of one iteration, then of its resume to two (train.main, as
-    torchrun would start it)."""
-    train.main(["--config", str(SMOKE), *_sets(SMALL_RUN + ["run.iterations=1", f"run.runs_dir={json.dumps(runs)}"])])
-    (run_dir,) = Path(runs).iterdir()
-    os.environ["MASTER_PORT"] = str(second_port)  # a fresh process group for the second start
-    train.main(["--resume", str(run_dir), "--set", "run.iterations=2"])
-
-
-def _sets(overrides: list[str]) -> list[str]:
-    return [a for o in overrides for a in ("--set", o)]
 
 
 def _assert_same(a, b, path: str = "") -> None:
@@ -91,16 +104,15 @@ def _assert_same(a, b, path: str = "") -> None:
         assert a == b, f"{path}: {a!r} != {b!r}"
 
 
-def test_torchrun_writes_one_run_folder_and_resumes_every_rank(tmp_path):
+def test_torchrun_writes_one_run_folder_and_resumes_every_rank(two_ranks, tmp_path):
     """`torchrun --nproc_per_node=2 trainer/train.py` for two iterations writes one run folder
     (rank 0's; rank 1 writes nothing) whose checkpoint holds both ranks' arena and generator
     state; one iteration, a resume on two ranks and one more iteration give it bit for bit;
     a plain single-process resume of a two-rank checkpoint is refused in one line."""
     straight = tmp_path / "straight"
-    env = {**os.environ, "PYTHONPATH": str(ROOT / "trainer")}
-    cmd = [str(TORCHRUN), "--standalone", "--nproc_per_node=2", str(ROOT / "trainer" / "train.py"),
+    cmd = [*TORCHRUN, "--standalone", "--nproc_per_node=2", str(ROOT / "trainer" / "train.py"),
            "--config", str(SMOKE), *_sets(SMALL_RUN + ["run.iterations=2", f"run.runs_dir={json.dumps(str(straight))}"])]  # fmt: skip
-    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=300, cwd=tmp_path, env=env)
+    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=300, cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr[-3000:]
     assert proc.stdout.count("run dir:") == 1, proc.stdout  # rank 0 alone prints
     (run_dir,) = straight.iterdir()  # one run folder
@@ -120,9 +132,7 @@ def test_torchrun_writes_one_run_folder_and_resumes_every_rank(tmp_path):
     assert not np.array_equal(a["arena"]["sim_state"], b["arena"]["sim_state"])
     assert a["rng"] != b["rng"]
 
-    split = tmp_path / "split"
-    ddp_check.start_ranks(_split_run, (str(split), ddp_check.free_port()), world_size=2)
-    (split_dir,) = split.iterdir()
+    (split_dir,) = two_ranks[1].iterdir()
     _assert_same(expect, torch.load(split_dir / "checkpoint.pt", weights_only=False))
 
     with pytest.raises(CheckpointError, match="written by 2 process"):
