@@ -176,7 +176,7 @@ def read_checkpoint(path: Path, world_size: int) -> dict:
     if saved != world_size:
         raise CheckpointError(
             f"checkpoint {path} was written by {saved} process(es) and this run has {world_size}: "
-            f"resume it with {saved} (torchrun --nproc_per_node and --nnodes; 1: plain python)"
+            f"resume it on {saved} (torchrun's --nnodes times --nproc_per_node; 1 is a plain python run)"
         )
     return state
 
