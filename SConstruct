@@ -9,6 +9,7 @@
 # Outputs (demo_project/addons/aip/bin/):
 #   libaip.linux.<target>.x86_64.so   the extension (rpath $ORIGIN)
 #   libmujoco.so.4.0.1, libonnxruntime.so.1   the native libraries it loads, copied beside it
+# and demo_project/addons/aip/models/boxer_body.bin, the skinned boxer (tools/boxer_mesh.py),
 # and build/<target>/:
 #   libaip_core.a      the plain C++ core (MuJoCo world, ONNX models, puppet, command players, rules, arena; no Godot headers)
 #   gen/aip_rules.gen.h  the rule constants of trainer/aip/rules.py (docs/rules.md), generated here
@@ -106,6 +107,12 @@ def generate_doc_source(target, source, env):
 doc_source = env.Command(os.path.join(gen_dir, "doc_classes.gen.cpp"), sorted(Glob("#godot_plugin/doc_classes/*.xml")),
                          generate_doc_source)
 
+# The skinned boxer body AIPArena draws, made from the arena's geoms by tools/boxer_mesh.py
+# (docs/godot_runtime.md, "The body view"): generated, git-ignored, remade when either changes.
+body_mesh = env.Command("#demo_project/addons/aip/models/boxer_body.bin",
+                        ["#demo_project/addons/aip/models/arena.xml", "#tools/boxer_mesh.py"],
+                        f'"{sys.executable}" ${{SOURCES[1]}} ${{SOURCES[0]}} -o $TARGET')
+
 # --- flags -----------------------------------------------------------------------------------
 env.Append(CXXFLAGS=["-std=c++17", "-Wall", "-Wextra", "-fPIC", "-fvisibility=hidden"])
 if target == "template_debug":
@@ -125,7 +132,7 @@ if env["compiledb"]:
 # --- the core: plain C++ ---------------------------------------------------------------------
 core_env = env.Clone()
 core_sources = ["mujoco_world.cpp", "onnx_model.cpp", "sha256.cpp", "exported_model.cpp", "policy.cpp", "tracker.cpp",
-                "puppet.cpp", "command_player.cpp", "rules.cpp", "arena.cpp"]
+                "puppet.cpp", "command_player.cpp", "rules.cpp", "arena.cpp", "body_mesh.cpp"]
 core_objs = [core_env.SharedObject(os.path.join(build, "core", s.replace(".cpp", ".os")), "#godot_plugin/src/core/" + s)
              for s in core_sources]
 core_env.Depends(core_objs, rules_header)
@@ -151,8 +158,8 @@ glue_env.Append(LIBPATH=[bin_dir], LIBS=[core_lib, File(os.path.join(bin_dir, "l
                 LINKFLAGS=["-Wl,-rpath,'$$ORIGIN'", "-Wl,--no-undefined", "-Wl,-z,origin"])
 extension = glue_env.SharedLibrary(os.path.join(bin_dir, f"libaip.linux.{target}.x86_64.so"), glue_objs, SHLIBPREFIX="", SHLIBSUFFIX="")
 glue_env.Depends(extension, libs)
-Default(extension)
-Alias("extension", extension)  # `scons target=... extension`: the library alone (make build's second flavour)
+Default(extension, body_mesh)
+Alias("extension", [extension, body_mesh])  # `scons target=... extension`: the library alone (make build's second flavour)
 
 # --- core tests --------------------------------------------------------------------------------
 if env["tests"]:

@@ -5,6 +5,7 @@
 	</brief_description>
 	<description>
 		Loads an MJCF model ([member model_path]), steps it [member substeps] times per physics tick and shows its geoms as [MeshInstance3D] children. When the model is the AIP arena (it names its fighters in MuJoCo custom text fields), each [AIPFighter] child drives one boxer with an ONNX policy, a puppet or nothing. A model that cannot be loaded is reported through Godot's error output and the node stays inert; MuJoCo never exits the game, and a diverging simulation resets the bout and is counted. Invalid values are refused with a message in Godot's error output and [method get_last_error] (a [member substeps] below 1, [method step] of fewer than 1 step, a negative [member hit_speed] or [member reset_after_fall_s], a body index the model lacks), and the node's configuration warnings ([method get_configuration_warnings]) say when it has no model, a refused one, or no [AIPFighter] child.
+		Each boxer is drawn as one continuous skinned body ([member body_view]): a [Skeleton3D] child per fighter ([method get_body_skeleton]), one bone per MuJoCo body, whose bone poses are set every frame so that each bone's global pose is its body's pose, and a [MeshInstance3D] below it with the mesh of [member body_mesh_path], coloured from the fighter's MuJoCo materials (gloves, trunks, boots, skin). [constant BODY_VIEW_CAPSULES] shows MuJoCo's geoms instead, one mesh each.
 		Positions returned as [Transform3D] are in Godot's frame (y up); [method get_body_positions] and [method get_qpos] are in MuJoCo's frame (z up, metres, double precision).
 	</description>
 	<tutorials>
@@ -27,6 +28,11 @@
 		<method name="get_body_positions" qualifiers="const">
 			<return type="PackedFloat64Array" />
 			<description>World positions of all bodies, MuJoCo frame, three numbers per body.</description>
+		</method>
+		<method name="get_body_skeleton" qualifiers="const">
+			<return type="Variant" />
+			<param index="0" name="fighter" type="String" />
+			<description>The [Skeleton3D] that draws fighter [param fighter]'s skinned body (its bones named after the fighter's bodies without the prefix, e.g. "right_hand"), or [code]null[/code] when it has none (no such fighter, [member show_geoms] off, or the body mesh refused).</description>
 		</method>
 		<method name="get_body_transform" qualifiers="const">
 			<return type="Transform3D" />
@@ -111,6 +117,12 @@
 		</method>
 	</methods>
 	<members>
+		<member name="body_mesh_path" type="String" setter="set_body_mesh_path" getter="get_body_mesh_path" default="&quot;res://addons/aip/models/boxer_body.bin&quot;">
+			The skinned body mesh, generated from the arena's geoms by [code]tools/boxer_mesh.py[/code] ([code]make build[/code] writes it). Read when the model loads; a missing or refused file (one made for another character) is reported with the reason in Godot's warnings, and the boxers are drawn as capsules.
+		</member>
+		<member name="body_view" type="int" setter="set_body_view" getter="get_body_view" enum="AIPArena.BodyView" default="0">
+			How the boxers are drawn: [constant BODY_VIEW_SKINNED] (default) or [constant BODY_VIEW_CAPSULES]. It can change at any time; another value is refused with a message and the view stays.
+		</member>
 		<member name="hit_speed" type="float" setter="set_hit_speed" getter="get_hit_speed" default="2.0">
 			Glove speed relative to the struck body (m/s) above which a touch of the opponent's head or torso counts as a hit; a negative speed is refused.
 		</member>
@@ -153,4 +165,12 @@
 			<description>The simulation diverged; the bout was reset.</description>
 		</signal>
 	</signals>
+	<constants>
+		<constant name="BODY_VIEW_SKINNED" value="0" enum="BodyView">
+			Each boxer is one continuous skinned mesh whose skeleton follows its MuJoCo bodies.
+		</constant>
+		<constant name="BODY_VIEW_CAPSULES" value="1" enum="BodyView">
+			Each boxer is drawn as MuJoCo's geoms, one capsule, sphere or box mesh each (a debug view).
+		</constant>
+	</constants>
 </class>

@@ -20,13 +20,16 @@ CLASS_METHODS: dict[str, list[str]] = {
     "Node": ["add_child", "set_name", "get_child_count", "get_child", "get_parent", "queue_free",
              "is_inside_tree", "update_configuration_warnings"],
     "Node3D": ["set_transform", "get_transform", "set_visible"],
-    "MeshInstance3D": ["set_mesh"],
+    "MeshInstance3D": ["set_mesh", "set_skin"],
+    "ArrayMesh": ["add_surface_from_arrays"],
+    "Skeleton3D": ["add_bone", "set_bone_parent", "set_bone_rest", "set_bone_pose"],
+    "Skin": ["add_bind"],
     "GeometryInstance3D": ["set_material_override", "set_cast_shadows_setting"],
     "CapsuleMesh": ["set_radius", "set_height"],
     "BoxMesh": ["set_size"],
     "SphereMesh": ["set_radius", "set_height"],
     "PlaneMesh": ["set_size"],
-    "BaseMaterial3D": ["set_albedo", "set_roughness"],
+    "BaseMaterial3D": ["set_albedo", "set_roughness", "set_flag"],
     "ProjectSettings": ["globalize_path"],
     "Engine": ["is_editor_hint"],
 }
@@ -39,14 +42,26 @@ BUILTIN_METHODS: dict[str, list[str]] = {
     "PackedFloat32Array": ["resize", "size"],
     "PackedFloat64Array": ["resize", "size"],
     "PackedStringArray": ["size", "push_back"],
+    "PackedInt32Array": ["resize", "size"],
+    "PackedVector3Array": ["resize", "size"],
+    "PackedColorArray": ["resize", "size"],
     "Array": ["size", "push_back"],
     "Dictionary": ["size", "keys", "has"],
 }
 
 # One-argument builtin constructors: (type, argument type). Same type = copy constructor.
 CONSTRUCTORS = [(t, t) for t in ["String", "StringName", "PackedFloat32Array",
-                                 "PackedFloat64Array", "Array", "Dictionary", "PackedStringArray"]]
+                                 "PackedFloat64Array", "Array", "Dictionary", "PackedStringArray",
+                                 "PackedInt32Array", "PackedVector3Array", "PackedColorArray"]]
 CONSTRUCTORS += [("String", "StringName")]
+
+# Engine enum values the glue passes (class, enum) -> value names: kEnum<Class>_<NAME>.
+CLASS_ENUMS: dict[tuple[str, str], list[str]] = {
+    ("Mesh", "ArrayType"): ["ARRAY_VERTEX", "ARRAY_NORMAL", "ARRAY_COLOR", "ARRAY_BONES", "ARRAY_WEIGHTS",
+                            "ARRAY_INDEX", "ARRAY_MAX"],
+    ("Mesh", "PrimitiveType"): ["PRIMITIVE_TRIANGLES"],
+    ("BaseMaterial3D", "Flags"): ["FLAG_ALBEDO_FROM_VERTEX_COLOR", "FLAG_SRGB_VERTEX_COLOR"],
+}
 
 # Virtual methods our classes implement: (class that declares it, name).
 VIRTUALS = [("Node", "_ready"), ("Node", "_physics_process"), ("Node", "_process"),
@@ -54,7 +69,8 @@ VIRTUALS = [("Node", "_ready"), ("Node", "_physics_process"), ("Node", "_process
 
 # Builtin sizes we rely on (checked with static_assert in the glue).
 SIZES = ["String", "StringName", "Variant", "PackedFloat32Array", "PackedFloat64Array",
-         "PackedStringArray", "Array", "Dictionary", "Vector3", "Transform3D", "Color",
+         "PackedStringArray", "PackedInt32Array", "PackedVector3Array", "PackedColorArray",
+         "Array", "Dictionary", "Vector3", "Transform3D", "Color",
          "Vector2", "Quaternion", "Basis", "Object"]
 
 
@@ -119,6 +135,17 @@ def generate(api: dict) -> str:
             if m is None or "hash" not in m:
                 raise ApiError(f"method {cls}.{method} missing from extension_api.json")
             out.append(f'constexpr ClassMethod {ident(cls, method)}{{"{cls}", "{method}", {m["hash"]}LL}};')
+
+    out += ["", "// Engine enum values."]
+    for (cls, enum), names in CLASS_ENUMS.items():
+        values = next((e["values"] for e in classes[cls].get("enums", []) if e["name"] == enum), None)
+        if values is None:
+            raise ApiError(f"enum {cls}.{enum} missing from extension_api.json")
+        by_name = {v["name"]: v["value"] for v in values}
+        for name in names:
+            if name not in by_name:
+                raise ApiError(f"enum value {cls}.{enum}.{name} missing from extension_api.json")
+            out.append(f"constexpr int64_t kEnum{cls}_{name} = {by_name[name]};")
 
     variant_index = {name: i for i, name in enumerate(
         ["Nil", "bool", "int", "float", "String", "Vector2", "Vector2i", "Rect2", "Rect2i",

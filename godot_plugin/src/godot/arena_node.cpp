@@ -2,6 +2,7 @@
 
 #include <chrono>
 #include <cstdio>
+#include <set>
 
 #include "convert.h"
 #include "fighter_node.h"
@@ -17,6 +18,10 @@ static std::string number(double p_value) {
   return text;
 }
 
+// The GDScript names of BodyView, in its order (AIPArena.BODY_VIEW_SKINNED...).
+const char* const kBodyViewConstants[] = {"BODY_VIEW_SKINNED", "BODY_VIEW_CAPSULES"};
+static_assert(sizeof(kBodyViewConstants) / sizeof(kBodyViewConstants[0]) == AIPArena::kBodyViewCount);
+
 void AIPArena::bind() {
   using A = AIPArena;
   const char* c = kClassName;
@@ -28,6 +33,11 @@ void AIPArena::bind() {
   gdx::bind_method<&A::is_running>(c, "is_running");
   gdx::bind_method<&A::set_show_geoms>(c, "set_show_geoms", {"show"});
   gdx::bind_method<&A::get_show_geoms>(c, "get_show_geoms");
+  gdx::bind_method<&A::set_body_view>(c, "set_body_view", {"view"});
+  gdx::bind_method<&A::get_body_view>(c, "get_body_view");
+  gdx::bind_method<&A::set_body_mesh_path>(c, "set_body_mesh_path", {"path"});
+  gdx::bind_method<&A::get_body_mesh_path>(c, "get_body_mesh_path");
+  gdx::bind_method<&A::get_body_skeleton>(c, "get_body_skeleton", {"fighter"});
   gdx::bind_method<&A::set_reset_after_fall_s>(c, "set_reset_after_fall_s", {"seconds"});
   gdx::bind_method<&A::get_reset_after_fall_s>(c, "get_reset_after_fall_s");
   gdx::bind_method<&A::set_hit_speed>(c, "set_hit_speed", {"meters_per_second"});
@@ -62,6 +72,10 @@ void AIPArena::bind() {
                      "1,64,1");
   gdx::bind_property(c, "running", GDEXTENSION_VARIANT_TYPE_BOOL, "set_running", "is_running");
   gdx::bind_property(c, "show_geoms", GDEXTENSION_VARIANT_TYPE_BOOL, "set_show_geoms", "get_show_geoms");
+  for (int64_t i = 0; i < kBodyViewCount; ++i) gdx::bind_integer_constant(c, "BodyView", kBodyViewConstants[i], i);
+  gdx::bind_enum_property(c, "body_view", "set_body_view", "get_body_view", "BodyView", "Skinned,Capsules");
+  gdx::bind_property(c, "body_mesh_path", GDEXTENSION_VARIANT_TYPE_STRING, "set_body_mesh_path", "get_body_mesh_path",
+                     gdx::kHintFile, "*.bin");
   gdx::bind_property(c, "reset_after_fall_s", GDEXTENSION_VARIANT_TYPE_FLOAT, "set_reset_after_fall_s",
                      "get_reset_after_fall_s", gdx::kHintRange, "0,30,0.1");
   gdx::bind_property(c, "hit_speed", GDEXTENSION_VARIANT_TYPE_FLOAT, "set_hit_speed", "get_hit_speed",
@@ -117,6 +131,22 @@ void AIPArena::set_substeps(int64_t p_substeps) {
   substeps_ = p_substeps;
 }
 
+void AIPArena::set_body_view(int64_t p_view) {
+  if (p_view < 0 || p_view >= kBodyViewCount) {
+    fail("body_view " + std::to_string(p_view) + " refused: expected AIPArena.BODY_VIEW_SKINNED (0) or AIPArena.BODY_VIEW_CAPSULES (1); it stays " +
+         kBodyViewConstants[body_view_]);
+    return;
+  }
+  body_view_ = p_view;
+  apply_body_view();
+}
+
+gdx::Variant AIPArena::get_body_skeleton(const std::string& p_fighter) const {
+  for (const SkinnedBody& body : skinned_)
+    if (body.fighter == p_fighter) return gdx::Variant::from_object(body.skeleton);
+  return {};
+}
+
 void AIPArena::set_reset_after_fall_s(double p_seconds) {
   if (!(p_seconds >= 0.0)) {
     fail("reset_after_fall_s " + number(p_seconds) + " refused: expected 0 (never) or more seconds; it stays " +
@@ -156,7 +186,11 @@ bool AIPArena::load_model(const std::string& p_path) {
   last_error_.clear();
   fallen_.assign(size_t(arena_->fighter_count()), false);
   fall_timer_ = -1;
-  if (show_geoms_) build_geom_meshes();
+  if (show_geoms_) {
+    build_geom_meshes();
+    build_skinned_bodies();
+    apply_body_view();
+  }
   attach_fighters();
   gdx::node_update_configuration_warnings(owner());
   gdx::emit_signal(owner(), gdx::StringName("model_loaded"), nullptr, 0);
@@ -349,10 +383,17 @@ void AIPArena::_physics_process(double p_delta) {
 void AIPArena::clear_geom_meshes() {
   for (auto& entry : geom_nodes_) gdx::node_queue_free(entry.second);
   geom_nodes_.clear();
+  geom_is_boxer_.clear();
+  for (SkinnedBody& body : skinned_) gdx::node_queue_free(body.skeleton);
+  skinned_.clear();
 }
 
 void AIPArena::build_geom_meshes() {
   const mjModel* m = arena_->world().model();
+  std::set<int> boxer_bodies;
+  for (int f = 0; f < arena_->fighter_count(); ++f)
+    for (int b = 0; b < m->nbody; ++b)
+      if (arena_->world().body_name(b).rfind(arena_->layout(f).name + "/", 0) == 0) boxer_bodies.insert(b);
   for (int g = 0; g < m->ngeom; ++g) {
     if (m->geom_group[g] > 2) continue;  // MuJoCo shows groups 0-2 by default
     const double* size = m->geom_size + 3 * g;
@@ -394,6 +435,107 @@ void AIPArena::build_geom_meshes() {
     gdx::node_set_name(node, name.empty() ? "geom_" + std::to_string(g) : name);
     gdx::node_add_child(owner(), node);
     geom_nodes_.emplace_back(g, node);
+    geom_is_boxer_.push_back(boxer_bodies.count(m->geom_bodyid[g]) > 0);
+  }
+  update_visuals();
+}
+
+// --- skinned bodies ------------------------------------------------------------------------
+
+void AIPArena::build_skinned_bodies() {
+  if (arena_->fighter_count() == 0) return;
+  std::string error;
+  if (!body_mesh_ || body_mesh_source_ != body_mesh_path_) {
+    body_mesh_ = BodyMesh::load_file(gdx::globalize_path(body_mesh_path_), &error);
+    body_mesh_source_ = body_mesh_path_;
+    if (!body_mesh_) {
+      GDX_WARNING("AIPArena: body_mesh_path: " + error + "; the boxers are drawn as capsules");
+      return;
+    }
+  }
+  const BodyMesh& mesh = *body_mesh_;
+  const int nv = mesh.vertex_count();
+  // Vertices and normals in Godot's frame; triangles wound clockwise, Godot's front face.
+  std::vector<gdx::Vector3> positions(static_cast<size_t>(nv)), normals(static_cast<size_t>(nv));
+  for (int v = 0; v < nv; ++v) {
+    const double p[3] = {mesh.positions[3 * v], mesh.positions[3 * v + 1], mesh.positions[3 * v + 2]};
+    const double n[3] = {mesh.normals[3 * v], mesh.normals[3 * v + 1], mesh.normals[3 * v + 2]};
+    positions[size_t(v)] = convert::position_to_godot(p);
+    normals[size_t(v)] = convert::position_to_godot(n);
+  }
+  std::vector<int32_t> indices(mesh.triangles.size()), bones(mesh.bone_ids.begin(), mesh.bone_ids.end());
+  for (size_t t = 0; t + 2 < mesh.triangles.size(); t += 3) {
+    indices[t] = int32_t(mesh.triangles[t]);
+    indices[t + 1] = int32_t(mesh.triangles[t + 2]);
+    indices[t + 2] = int32_t(mesh.triangles[t + 1]);
+  }
+  const gdx::PackedVector3Array positions_array(positions), normals_array(normals);
+  const gdx::PackedInt32Array bones_array(bones), indices_array(indices);
+  const gdx::PackedFloat32Array weights_array(mesh.weights);
+
+  for (int f = 0; f < arena_->fighter_count(); ++f) {
+    const std::string fighter = arena_->layout(f).name;
+    auto binding = BodyBinding::bind(mesh, arena_->world().model(), fighter, &error);
+    if (!binding) {
+      GDX_WARNING("AIPArena: " + body_mesh_path_ + ": " + error + "; fighter '" + fighter + "' is drawn as capsules");
+      continue;
+    }
+    std::vector<gdx::Color> colors(static_cast<size_t>(nv));
+    for (int v = 0; v < nv; ++v) {
+      const float* c = binding->region_rgba.data() + 4 * mesh.region_ids[size_t(v)];
+      colors[size_t(v)] = {c[0], c[1], c[2], c[3]};
+    }
+    gdx::Array arrays;
+    for (int64_t k = 0; k < gdx::api::kEnumMesh_ARRAY_MAX; ++k) {
+      if (k == gdx::api::kEnumMesh_ARRAY_VERTEX) arrays.push_back(Variant(positions_array));
+      else if (k == gdx::api::kEnumMesh_ARRAY_NORMAL) arrays.push_back(Variant(normals_array));
+      else if (k == gdx::api::kEnumMesh_ARRAY_COLOR) arrays.push_back(Variant(gdx::PackedColorArray(colors)));
+      else if (k == gdx::api::kEnumMesh_ARRAY_BONES) arrays.push_back(Variant(bones_array));
+      else if (k == gdx::api::kEnumMesh_ARRAY_WEIGHTS) arrays.push_back(Variant(weights_array));
+      else if (k == gdx::api::kEnumMesh_ARRAY_INDEX) arrays.push_back(Variant(indices_array));
+      else arrays.push_back(Variant());
+    }
+    GDExtensionObjectPtr array_mesh = gdx::construct_object("ArrayMesh");
+    gdx::array_mesh_add_triangles(array_mesh, arrays);
+
+    // Bones in the mesh's order, resting in the bind pose; the skin maps each back to its body frame.
+    GDExtensionObjectPtr skeleton = gdx::construct_object("Skeleton3D");
+    gdx::node_set_name(skeleton, fighter + "_body");
+    GDExtensionObjectPtr skin = gdx::construct_object("Skin");
+    for (size_t b = 0; b < mesh.bones.size(); ++b) {
+      const BodyMesh::Bone& bone = mesh.bones[b];
+      const int64_t index = gdx::skeleton_add_bone(skeleton, bone.name);
+      const Pose rest = bone.parent < 0 ? bone.bind : relative_pose(mesh.bones[size_t(bone.parent)].bind, bone.bind);
+      if (bone.parent >= 0) gdx::skeleton_set_bone_parent(skeleton, index, bone.parent);
+      gdx::skeleton_set_bone_rest(skeleton, index, convert::transform_to_godot(rest.pos, rest.mat));
+      const Pose bind = inverse_pose(bone.bind);
+      gdx::skin_add_bind(skin, index, convert::transform_to_godot(bind.pos, bind.mat));
+    }
+    GDExtensionObjectPtr material = gdx::construct_object("StandardMaterial3D");
+    gdx::material_set_flag(material, gdx::api::kEnumBaseMaterial3D_FLAG_ALBEDO_FROM_VERTEX_COLOR, true);
+    gdx::material_set_flag(material, gdx::api::kEnumBaseMaterial3D_FLAG_SRGB_VERTEX_COLOR, true);
+    gdx::material_set_roughness(material, 0.75);
+    GDExtensionObjectPtr instance = gdx::construct_object("MeshInstance3D");
+    gdx::node_set_name(instance, "mesh");
+    gdx::mesh_instance_set_mesh(instance, array_mesh);
+    gdx::mesh_instance_set_skin(instance, skin);
+    gdx::geometry_set_material_override(instance, material);
+    gdx::node_add_child(skeleton, instance);  // its skeleton path, "..", is the Skeleton3D
+    gdx::node_add_child(owner(), skeleton);
+    skinned_.push_back({fighter, skeleton, std::move(binding)});
+  }
+}
+
+void AIPArena::apply_body_view() {
+  const bool skinned = body_view_ == kBodyViewSkinned;
+  for (const SkinnedBody& body : skinned_) gdx::node3d_set_visible(body.skeleton, skinned);
+  for (size_t i = 0; i < geom_nodes_.size(); ++i) {
+    if (!geom_is_boxer_[i]) continue;
+    // A fighter without a skinned body keeps its capsules.
+    const std::string name = arena_ ? arena_->world().geom_name(geom_nodes_[i].first) : "";
+    bool drawn_skinned = false;
+    for (const SkinnedBody& body : skinned_) drawn_skinned = drawn_skinned || name.rfind(body.fighter + "/", 0) == 0;
+    gdx::node3d_set_visible(geom_nodes_[i].second, !(skinned && drawn_skinned));
   }
   update_visuals();
 }
@@ -403,6 +545,13 @@ void AIPArena::update_visuals() {
   const mjData* d = arena_->world().data();
   for (const auto& [g, node] : geom_nodes_)
     gdx::node3d_set_transform(node, convert::transform_to_godot(d->geom_xpos + 3 * g, d->geom_xmat + 9 * g));
+  // Bone poses in the parent bone's frame, so that each bone's global pose is its body's.
+  for (const SkinnedBody& body : skinned_) {
+    if (body_view_ != kBodyViewSkinned) break;
+    body.binding->bone_poses(*body_mesh_, d, &bone_poses_);
+    for (size_t b = 0; b < bone_poses_.size(); ++b)
+      gdx::skeleton_set_bone_pose(body.skeleton, int64_t(b), convert::transform_to_godot(bone_poses_[b].pos, bone_poses_[b].mat));
+  }
   for (GDExtensionObjectPtr object : fighters_)
     if (AIPFighter* f = gdx::instance_of<AIPFighter>(object)) f->follow_root();
 }

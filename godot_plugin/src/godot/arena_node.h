@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "core/arena.h"
+#include "core/body_mesh.h"
 #include "gdx/classdb.h"
 
 namespace aip {
@@ -20,6 +21,10 @@ class AIPArena : public gdx::Wrapped {
   static constexpr const char* kParentName = "Node3D";
   static void bind();
 
+  // How the boxers are drawn: one skinned body each (a Skeleton3D following the MuJoCo bodies),
+  // or MuJoCo's geoms as separate capsules (a debug view).
+  enum BodyView : int64_t { kBodyViewSkinned = 0, kBodyViewCapsules = 1, kBodyViewCount };
+
   // Properties.
   void set_model_path(const std::string& p_path) { model_path_ = p_path; }
   std::string get_model_path() const { return model_path_; }
@@ -29,6 +34,10 @@ class AIPArena : public gdx::Wrapped {
   bool is_running() const { return running_; }
   void set_show_geoms(bool p_show) { show_geoms_ = p_show; }
   bool get_show_geoms() const { return show_geoms_; }
+  void set_body_view(int64_t p_view);
+  int64_t get_body_view() const { return body_view_; }
+  void set_body_mesh_path(const std::string& p_path) { body_mesh_path_ = p_path; }
+  std::string get_body_mesh_path() const { return body_mesh_path_; }
   void set_reset_after_fall_s(double p_seconds);
   double get_reset_after_fall_s() const { return reset_after_fall_s_; }
   void set_hit_speed(double p_mps);
@@ -56,6 +65,8 @@ class AIPArena : public gdx::Wrapped {
   double get_physics_usec() const { return physics_usec_; }
   double get_policy_usec() const { return policy_usec_; }
   gdx::Array get_fighter_names() const;
+  // The Skeleton3D that draws fighter p_fighter's body (null until a skinned body is built).
+  gdx::Variant get_body_skeleton(const std::string& p_fighter) const;
   std::string get_model_sha256() const { return arena_ ? arena_->model_sha256() : ""; }
   // What the editor shows on the node (no model, a refused one, no fighters); also
   // _get_configuration_warnings.
@@ -78,6 +89,8 @@ class AIPArena : public gdx::Wrapped {
   std::string join_fighter_names() const;
   void build_geom_meshes();
   void clear_geom_meshes();
+  void build_skinned_bodies();
+  void apply_body_view();
   void update_visuals();
   void after_tick(const TickStats& p_stats, const std::string& p_error);
 
@@ -94,6 +107,18 @@ class AIPArena : public gdx::Wrapped {
   std::vector<bool> fallen_;
   double fall_timer_ = -1.0;  // seconds since the first fall of this bout, -1 when nobody is down
   std::vector<std::pair<int, GDExtensionObjectPtr>> geom_nodes_;  // (geom id, MeshInstance3D)
+  std::vector<bool> geom_is_boxer_;  // per geom node: the geom belongs to a fighter's body
+  int64_t body_view_ = kBodyViewSkinned;
+  std::string body_mesh_path_ = "res://addons/aip/models/boxer_body.bin";
+  std::unique_ptr<BodyMesh> body_mesh_;  // loaded once per body_mesh_path
+  std::string body_mesh_source_;
+  struct SkinnedBody {
+    std::string fighter;
+    GDExtensionObjectPtr skeleton = nullptr;  // Skeleton3D, child of the arena; its MeshInstance3D below it
+    std::unique_ptr<BodyBinding> binding;
+  };
+  std::vector<SkinnedBody> skinned_;
+  std::vector<Pose> bone_poses_;  // scratch
   std::vector<GDExtensionObjectPtr> fighters_;  // AIPFighter nodes by fighter index (null: none)
 };
 

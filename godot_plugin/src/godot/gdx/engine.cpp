@@ -11,7 +11,8 @@ enum BindId {
   kNode3DSetTransform, kNode3DSetVisible, kMeshInstanceSetMesh, kGeometrySetMaterialOverride,
   kCapsuleSetRadius, kCapsuleSetHeight, kSphereSetRadius, kSphereSetHeight, kBoxSetSize,
   kPlaneSetSize, kMaterialSetAlbedo, kMaterialSetRoughness, kProjectSettingsGlobalizePath,
-  kEngineIsEditorHint, kBindCount
+  kEngineIsEditorHint, kArrayMeshAddSurface, kSkeletonAddBone, kSkeletonSetBoneParent, kSkeletonSetBoneRest,
+  kSkeletonSetBonePose, kSkinAddBind, kMeshInstanceSetSkin, kMaterialSetFlag, kBindCount
 };
 
 const api::ClassMethod* const kBindDescs[kBindCount] = {
@@ -24,6 +25,9 @@ const api::ClassMethod* const kBindDescs[kBindCount] = {
     &api::SphereMesh_set_height, &api::BoxMesh_set_size, &api::PlaneMesh_set_size,
     &api::BaseMaterial3D_set_albedo, &api::BaseMaterial3D_set_roughness,
     &api::ProjectSettings_globalize_path, &api::Engine_is_editor_hint,
+    &api::ArrayMesh_add_surface_from_arrays, &api::Skeleton3D_add_bone, &api::Skeleton3D_set_bone_parent,
+    &api::Skeleton3D_set_bone_rest, &api::Skeleton3D_set_bone_pose, &api::Skin_add_bind, &api::MeshInstance3D_set_skin,
+    &api::BaseMaterial3D_set_flag,
 };
 
 GDExtensionMethodBindPtr g_binds[kBindCount] = {};
@@ -173,6 +177,45 @@ void material_set_albedo(GDExtensionObjectPtr p_material, const Color& p_color) 
 
 void material_set_roughness(GDExtensionObjectPtr p_material, double p_roughness) {
   ptrcall(kMaterialSetRoughness, p_material, {&p_roughness});
+}
+
+void array_mesh_add_triangles(GDExtensionObjectPtr p_mesh, const Array& p_arrays) {
+  int64_t primitive = api::kEnumMesh_PRIMITIVE_TRIANGLES, flags = 0;
+  Array blend_shapes;
+  Dictionary lods;
+  ptrcall(kArrayMeshAddSurface, p_mesh, {&primitive, p_arrays.ptr(), blend_shapes.ptr(), lods.ptr(), &flags});
+}
+
+int64_t skeleton_add_bone(GDExtensionObjectPtr p_skeleton, const std::string& p_name) {
+  String name(p_name);
+  int64_t index = -1;
+  ptrcall(kSkeletonAddBone, p_skeleton, {name.ptr()}, &index);
+  return index;
+}
+
+void skeleton_set_bone_parent(GDExtensionObjectPtr p_skeleton, int64_t p_bone, int64_t p_parent) {
+  ptrcall(kSkeletonSetBoneParent, p_skeleton, {&p_bone, &p_parent});
+}
+
+void skeleton_set_bone_rest(GDExtensionObjectPtr p_skeleton, int64_t p_bone, const Transform3D& p_rest) {
+  ptrcall(kSkeletonSetBoneRest, p_skeleton, {&p_bone, &p_rest});
+}
+
+void skeleton_set_bone_pose(GDExtensionObjectPtr p_skeleton, int64_t p_bone, const Transform3D& p_pose) {
+  ptrcall(kSkeletonSetBonePose, p_skeleton, {&p_bone, &p_pose});
+}
+
+void skin_add_bind(GDExtensionObjectPtr p_skin, int64_t p_bone, const Transform3D& p_bind) {
+  ptrcall(kSkinAddBind, p_skin, {&p_bone, &p_bind});
+}
+
+void mesh_instance_set_skin(GDExtensionObjectPtr p_instance, GDExtensionObjectPtr p_skin) {
+  ptrcall(kMeshInstanceSetSkin, p_instance, {&p_skin});
+}
+
+void material_set_flag(GDExtensionObjectPtr p_material, int64_t p_flag, bool p_enable) {
+  uint8_t enable = p_enable ? 1 : 0;
+  ptrcall(kMaterialSetFlag, p_material, {&p_flag, &enable});
 }
 
 std::string globalize_path(const std::string& p_path) {

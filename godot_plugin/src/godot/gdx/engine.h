@@ -59,6 +59,17 @@ void plane_mesh_set_size(GDExtensionObjectPtr p_mesh, const Vector2& p_size);
 void material_set_albedo(GDExtensionObjectPtr p_material, const Color& p_color);
 void material_set_roughness(GDExtensionObjectPtr p_material, double p_roughness);
 
+// Skinned meshes: an ArrayMesh surface of triangles from arrays indexed by Mesh.ArrayType (nil
+// where unused), a Skeleton3D's bones and their poses (in the parent bone's frame), Skin binds.
+void array_mesh_add_triangles(GDExtensionObjectPtr p_mesh, const Array& p_arrays);
+int64_t skeleton_add_bone(GDExtensionObjectPtr p_skeleton, const std::string& p_name);
+void skeleton_set_bone_parent(GDExtensionObjectPtr p_skeleton, int64_t p_bone, int64_t p_parent);
+void skeleton_set_bone_rest(GDExtensionObjectPtr p_skeleton, int64_t p_bone, const Transform3D& p_rest);
+void skeleton_set_bone_pose(GDExtensionObjectPtr p_skeleton, int64_t p_bone, const Transform3D& p_pose);
+void skin_add_bind(GDExtensionObjectPtr p_skin, int64_t p_bone, const Transform3D& p_bind);
+void mesh_instance_set_skin(GDExtensionObjectPtr p_instance, GDExtensionObjectPtr p_skin);
+void material_set_flag(GDExtensionObjectPtr p_material, int64_t p_flag, bool p_enable);
+
 // ProjectSettings.globalize_path: "res://x" -> absolute file system path.
 std::string globalize_path(const std::string& p_path);
 // Engine.is_editor_hint: true when running inside the editor (not the game).

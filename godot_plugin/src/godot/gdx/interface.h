@@ -30,6 +30,9 @@
   X(packed_float32_array_operator_index, GDExtensionInterfacePackedFloat32ArrayOperatorIndex) \
   X(packed_float64_array_operator_index, GDExtensionInterfacePackedFloat64ArrayOperatorIndex) \
   X(packed_string_array_operator_index, GDExtensionInterfacePackedStringArrayOperatorIndex) \
+  X(packed_int32_array_operator_index, GDExtensionInterfacePackedInt32ArrayOperatorIndex) \
+  X(packed_vector3_array_operator_index, GDExtensionInterfacePackedVector3ArrayOperatorIndex) \
+  X(packed_color_array_operator_index, GDExtensionInterfacePackedColorArrayOperatorIndex) \
   X(array_operator_index, GDExtensionInterfaceArrayOperatorIndex)                    \
   X(dictionary_operator_index, GDExtensionInterfaceDictionaryOperatorIndex)          \
   X(classdb_construct_object2, GDExtensionInterfaceClassdbConstructObject2)          \

@@ -22,6 +22,7 @@ GDExtensionPtrConstructor g_string_from_string_name = nullptr;
 struct BuiltinMethods {
   GDExtensionPtrBuiltInMethod pf32_size, pf32_resize, pf64_size, pf64_resize;
   GDExtensionPtrBuiltInMethod psa_size, psa_push_back;
+  GDExtensionPtrBuiltInMethod pi32_size, pi32_resize, pv3_size, pv3_resize, pcol_size, pcol_resize;
   GDExtensionPtrBuiltInMethod array_size, array_push_back;
   GDExtensionPtrBuiltInMethod dict_size, dict_keys, dict_has;
 } g_methods;
@@ -47,7 +48,9 @@ bool init_types(std::string* r_missing) {
       GDEXTENSION_VARIANT_TYPE_COLOR,       GDEXTENSION_VARIANT_TYPE_STRING_NAME,
       GDEXTENSION_VARIANT_TYPE_OBJECT,      GDEXTENSION_VARIANT_TYPE_DICTIONARY,
       GDEXTENSION_VARIANT_TYPE_ARRAY,       GDEXTENSION_VARIANT_TYPE_PACKED_FLOAT32_ARRAY,
-      GDEXTENSION_VARIANT_TYPE_PACKED_FLOAT64_ARRAY, GDEXTENSION_VARIANT_TYPE_PACKED_STRING_ARRAY};
+      GDEXTENSION_VARIANT_TYPE_PACKED_FLOAT64_ARRAY, GDEXTENSION_VARIANT_TYPE_PACKED_STRING_ARRAY,
+      GDEXTENSION_VARIANT_TYPE_PACKED_INT32_ARRAY, GDEXTENSION_VARIANT_TYPE_PACKED_VECTOR3_ARRAY,
+      GDEXTENSION_VARIANT_TYPE_PACKED_COLOR_ARRAY};
   for (GDExtensionVariantType t : convertible) {
     g_types[t].to_variant = gi.get_variant_from_type_constructor(t);
     g_types[t].from_variant = gi.get_variant_to_type_constructor(t);
@@ -60,6 +63,9 @@ bool init_types(std::string* r_missing) {
       {GDEXTENSION_VARIANT_TYPE_PACKED_FLOAT32_ARRAY, api::kCtorPackedFloat32ArrayFromPackedFloat32Array},
       {GDEXTENSION_VARIANT_TYPE_PACKED_FLOAT64_ARRAY, api::kCtorPackedFloat64ArrayFromPackedFloat64Array},
       {GDEXTENSION_VARIANT_TYPE_PACKED_STRING_ARRAY, api::kCtorPackedStringArrayFromPackedStringArray},
+      {GDEXTENSION_VARIANT_TYPE_PACKED_INT32_ARRAY, api::kCtorPackedInt32ArrayFromPackedInt32Array},
+      {GDEXTENSION_VARIANT_TYPE_PACKED_VECTOR3_ARRAY, api::kCtorPackedVector3ArrayFromPackedVector3Array},
+      {GDEXTENSION_VARIANT_TYPE_PACKED_COLOR_ARRAY, api::kCtorPackedColorArrayFromPackedColorArray},
       {GDEXTENSION_VARIANT_TYPE_ARRAY, api::kCtorArrayFromArray},
       {GDEXTENSION_VARIANT_TYPE_DICTIONARY, api::kCtorDictionaryFromDictionary},
   };
@@ -81,6 +87,12 @@ bool init_types(std::string* r_missing) {
   g_methods.pf64_resize = lookup(api::PackedFloat64Array_resize, &missing);
   g_methods.psa_size = lookup(api::PackedStringArray_size, &missing);
   g_methods.psa_push_back = lookup(api::PackedStringArray_push_back, &missing);
+  g_methods.pi32_size = lookup(api::PackedInt32Array_size, &missing);
+  g_methods.pi32_resize = lookup(api::PackedInt32Array_resize, &missing);
+  g_methods.pv3_size = lookup(api::PackedVector3Array_size, &missing);
+  g_methods.pv3_resize = lookup(api::PackedVector3Array_resize, &missing);
+  g_methods.pcol_size = lookup(api::PackedColorArray_size, &missing);
+  g_methods.pcol_resize = lookup(api::PackedColorArray_resize, &missing);
   g_methods.array_size = lookup(api::Array_size, &missing);
   g_methods.array_push_back = lookup(api::Array_push_back, &missing);
   g_methods.dict_size = lookup(api::Dictionary_size, &missing);
@@ -131,6 +143,9 @@ GDX_OPAQUE_IMPL(StringName, GDEXTENSION_VARIANT_TYPE_STRING_NAME)
 GDX_OPAQUE_IMPL(PackedFloat32Array, GDEXTENSION_VARIANT_TYPE_PACKED_FLOAT32_ARRAY)
 GDX_OPAQUE_IMPL(PackedFloat64Array, GDEXTENSION_VARIANT_TYPE_PACKED_FLOAT64_ARRAY)
 GDX_OPAQUE_IMPL(PackedStringArray, GDEXTENSION_VARIANT_TYPE_PACKED_STRING_ARRAY)
+GDX_OPAQUE_IMPL(PackedInt32Array, GDEXTENSION_VARIANT_TYPE_PACKED_INT32_ARRAY)
+GDX_OPAQUE_IMPL(PackedVector3Array, GDEXTENSION_VARIANT_TYPE_PACKED_VECTOR3_ARRAY)
+GDX_OPAQUE_IMPL(PackedColorArray, GDEXTENSION_VARIANT_TYPE_PACKED_COLOR_ARRAY)
 GDX_OPAQUE_IMPL(Array, GDEXTENSION_VARIANT_TYPE_ARRAY)
 GDX_OPAQUE_IMPL(Dictionary, GDEXTENSION_VARIANT_TYPE_DICTIONARY)
 #undef GDX_OPAQUE_IMPL
@@ -182,6 +197,24 @@ std::vector<float> PackedFloat32Array::to_vector() const {
   if (!out.empty()) std::memcpy(out.data(), gi.packed_float32_array_operator_index(const_cast<uint8_t*>(opaque_), 0), out.size() * sizeof(float));
   return out;
 }
+
+// The mesh arrays: filled once from a vector, element storage through the interface's index.
+#define GDX_PACKED_IMPL(T, E, SIZE_FN, RESIZE_FN, INDEX_FN)                                      \
+  T::T(const std::vector<E>& p_values) : T() {                                                  \
+    resize(int64_t(p_values.size()));                                                           \
+    if (!p_values.empty()) std::memcpy(data(), p_values.data(), p_values.size() * sizeof(E));   \
+  }                                                                                             \
+  int64_t T::size() const { return call_size(g_methods.SIZE_FN, opaque_); }                     \
+  void T::resize(int64_t p_size) {                                                              \
+    int64_t err = 0;                                                                            \
+    GDExtensionConstTypePtr args[1] = {&p_size};                                                \
+    g_methods.RESIZE_FN(opaque_, args, &err, 1);                                                \
+  }                                                                                             \
+  E* T::data() { return size() ? reinterpret_cast<E*>(gi.INDEX_FN(opaque_, 0)) : nullptr; }
+GDX_PACKED_IMPL(PackedInt32Array, int32_t, pi32_size, pi32_resize, packed_int32_array_operator_index)
+GDX_PACKED_IMPL(PackedVector3Array, Vector3, pv3_size, pv3_resize, packed_vector3_array_operator_index)
+GDX_PACKED_IMPL(PackedColorArray, Color, pcol_size, pcol_resize, packed_color_array_operator_index)
+#undef GDX_PACKED_IMPL
 
 PackedFloat64Array::PackedFloat64Array(const std::vector<double>& p_values) : PackedFloat64Array() {
   resize(int64_t(p_values.size()));
@@ -288,6 +321,9 @@ Variant::Variant(const StringName& p_value) { fns(GDEXTENSION_VARIANT_TYPE_STRIN
 Variant::Variant(const PackedFloat32Array& p_value) { fns(GDEXTENSION_VARIANT_TYPE_PACKED_FLOAT32_ARRAY).to_variant(opaque_, const_cast<void*>(p_value.ptr())); }
 Variant::Variant(const PackedFloat64Array& p_value) { fns(GDEXTENSION_VARIANT_TYPE_PACKED_FLOAT64_ARRAY).to_variant(opaque_, const_cast<void*>(p_value.ptr())); }
 Variant::Variant(const PackedStringArray& p_value) { fns(GDEXTENSION_VARIANT_TYPE_PACKED_STRING_ARRAY).to_variant(opaque_, const_cast<void*>(p_value.ptr())); }
+Variant::Variant(const PackedInt32Array& p_value) { fns(GDEXTENSION_VARIANT_TYPE_PACKED_INT32_ARRAY).to_variant(opaque_, const_cast<void*>(p_value.ptr())); }
+Variant::Variant(const PackedVector3Array& p_value) { fns(GDEXTENSION_VARIANT_TYPE_PACKED_VECTOR3_ARRAY).to_variant(opaque_, const_cast<void*>(p_value.ptr())); }
+Variant::Variant(const PackedColorArray& p_value) { fns(GDEXTENSION_VARIANT_TYPE_PACKED_COLOR_ARRAY).to_variant(opaque_, const_cast<void*>(p_value.ptr())); }
 Variant::Variant(const Array& p_value) { fns(GDEXTENSION_VARIANT_TYPE_ARRAY).to_variant(opaque_, const_cast<void*>(p_value.ptr())); }
 Variant::Variant(const Dictionary& p_value) { fns(GDEXTENSION_VARIANT_TYPE_DICTIONARY).to_variant(opaque_, const_cast<void*>(p_value.ptr())); }
 

@@ -80,6 +80,34 @@ class PackedFloat64Array {
   std::vector<double> to_vector() const;
 };
 
+// Packed arrays filled from C++ vectors (mesh data); data() is null when empty.
+class PackedInt32Array {
+  GDX_OPAQUE_BUILTIN(PackedInt32Array, api::kSizePackedInt32Array)
+ public:
+  explicit PackedInt32Array(const std::vector<int32_t>& p_values);
+  int64_t size() const;
+  void resize(int64_t p_size);
+  int32_t* data();
+};
+
+class PackedVector3Array {
+  GDX_OPAQUE_BUILTIN(PackedVector3Array, api::kSizePackedVector3Array)
+ public:
+  explicit PackedVector3Array(const std::vector<Vector3>& p_values);
+  int64_t size() const;
+  void resize(int64_t p_size);
+  Vector3* data();
+};
+
+class PackedColorArray {
+  GDX_OPAQUE_BUILTIN(PackedColorArray, api::kSizePackedColorArray)
+ public:
+  explicit PackedColorArray(const std::vector<Color>& p_values);
+  int64_t size() const;
+  void resize(int64_t p_size);
+  Color* data();
+};
+
 class PackedStringArray {
   GDX_OPAQUE_BUILTIN(PackedStringArray, api::kSizePackedStringArray)
  public:
@@ -131,6 +159,9 @@ class Variant {
   Variant(const PackedFloat32Array& p_value);
   Variant(const PackedFloat64Array& p_value);
   Variant(const PackedStringArray& p_value);
+  Variant(const PackedInt32Array& p_value);
+  Variant(const PackedVector3Array& p_value);
+  Variant(const PackedColorArray& p_value);
   Variant(const Array& p_value);
   Variant(const Dictionary& p_value);
   static Variant from_object(GDExtensionObjectPtr p_object);
