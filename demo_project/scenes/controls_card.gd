@@ -18,6 +18,7 @@ const ROWS := [
 	["R  /  d-pad down", "reset the bout"],
 	["P  /  Start", "pause"],
 	["C  /  d-pad up", "camera: broadcast, follow, orbit"],
+	["V", "bodies: skinned / capsules (debug)"],
 	["left mouse drag, wheel", "orbit and zoom the camera"],
 	["H  /  d-pad left", "this card"],
 	["Esc", "start menu"],

@@ -185,6 +185,9 @@ func _handle_actions() -> void:
 		_set_paused(not get_tree().paused)
 	if Input.is_action_just_pressed("toggle_controls"):
 		controls_card.visible = not controls_card.visible
+	if Input.is_action_just_pressed("toggle_body_view"):  # the debug view: MuJoCo's geoms
+		var skinned := arena.body_view == AIPArena.BODY_VIEW_SKINNED
+		arena.body_view = AIPArena.BODY_VIEW_CAPSULES if skinned else AIPArena.BODY_VIEW_SKINNED
 	if Input.is_action_just_pressed("cycle_camera"):
 		camera_rig.cycle()
 	if Input.is_action_just_pressed("toggle_assist") and mode == Mode.SPAR:

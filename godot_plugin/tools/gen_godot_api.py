@@ -20,7 +20,7 @@ CLASS_METHODS: dict[str, list[str]] = {
     "Node": ["add_child", "set_name", "get_child_count", "get_child", "get_parent", "queue_free",
              "is_inside_tree", "update_configuration_warnings"],
     "Node3D": ["set_transform", "get_transform", "set_visible"],
-    "MeshInstance3D": ["set_mesh", "set_skin"],
+    "MeshInstance3D": ["set_mesh", "set_skin", "set_skeleton_path"],
     "ArrayMesh": ["add_surface_from_arrays"],
     "Skeleton3D": ["add_bone", "set_bone_parent", "set_bone_rest", "set_bone_pose"],
     "Skin": ["add_bind"],
@@ -53,7 +53,7 @@ BUILTIN_METHODS: dict[str, list[str]] = {
 CONSTRUCTORS = [(t, t) for t in ["String", "StringName", "PackedFloat32Array",
                                  "PackedFloat64Array", "Array", "Dictionary", "PackedStringArray",
                                  "PackedInt32Array", "PackedVector3Array", "PackedColorArray"]]
-CONSTRUCTORS += [("String", "StringName")]
+CONSTRUCTORS += [("String", "StringName"), ("NodePath", "NodePath"), ("NodePath", "String")]
 
 # Engine enum values the glue passes (class, enum) -> value names: kEnum<Class>_<NAME>.
 CLASS_ENUMS: dict[tuple[str, str], list[str]] = {
@@ -70,7 +70,7 @@ VIRTUALS = [("Node", "_ready"), ("Node", "_physics_process"), ("Node", "_process
 # Builtin sizes we rely on (checked with static_assert in the glue).
 SIZES = ["String", "StringName", "Variant", "PackedFloat32Array", "PackedFloat64Array",
          "PackedStringArray", "PackedInt32Array", "PackedVector3Array", "PackedColorArray",
-         "Array", "Dictionary", "Vector3", "Transform3D", "Color",
+         "NodePath", "Array", "Dictionary", "Vector3", "Transform3D", "Color",
          "Vector2", "Quaternion", "Basis", "Object"]
 
 

@@ -77,6 +77,8 @@ func check_skinned_view() -> void:
 			"%s: a skinned mesh with bones, weights and colours per vertex" % fighter, "%d vertices" % n)
 		check(mesh_node.skin != null and mesh_node.skin.get_bind_count() == skeleton.get_bone_count(),
 			"%s: a Skin binds every bone" % fighter)
+		check(mesh_node.skeleton == NodePath("..") and mesh_node.get_skin_reference() != null,
+			"%s: the mesh is deformed by its Skeleton3D" % fighter, str(mesh_node.skeleton))
 		check(not geom_node(arena, fighter + "/head").visible and geom_node(arena, "floor").visible,
 			"%s: its capsules are hidden, the floor is not" % fighter)
 	var red_glove: PackedColorArray = (arena.get_body_skeleton("red").get_child(0).mesh as ArrayMesh).surface_get_arrays(0)[Mesh.ARRAY_COLOR]

@@ -520,7 +520,8 @@ void AIPArena::build_skinned_bodies() {
     gdx::mesh_instance_set_mesh(instance, array_mesh);
     gdx::mesh_instance_set_skin(instance, skin);
     gdx::geometry_set_material_override(instance, material);
-    gdx::node_add_child(skeleton, instance);  // its skeleton path, "..", is the Skeleton3D
+    gdx::mesh_instance_set_skeleton_path(instance, "..");  // the Skeleton3D it hangs from
+    gdx::node_add_child(skeleton, instance);
     gdx::node_add_child(owner(), skeleton);
     skinned_.push_back({fighter, skeleton, std::move(binding)});
   }

@@ -12,7 +12,7 @@ enum BindId {
   kCapsuleSetRadius, kCapsuleSetHeight, kSphereSetRadius, kSphereSetHeight, kBoxSetSize,
   kPlaneSetSize, kMaterialSetAlbedo, kMaterialSetRoughness, kProjectSettingsGlobalizePath,
   kEngineIsEditorHint, kArrayMeshAddSurface, kSkeletonAddBone, kSkeletonSetBoneParent, kSkeletonSetBoneRest,
-  kSkeletonSetBonePose, kSkinAddBind, kMeshInstanceSetSkin, kMaterialSetFlag, kBindCount
+  kSkeletonSetBonePose, kSkinAddBind, kMeshInstanceSetSkin, kMeshInstanceSetSkeletonPath, kMaterialSetFlag, kBindCount
 };
 
 const api::ClassMethod* const kBindDescs[kBindCount] = {
@@ -27,7 +27,7 @@ const api::ClassMethod* const kBindDescs[kBindCount] = {
     &api::ProjectSettings_globalize_path, &api::Engine_is_editor_hint,
     &api::ArrayMesh_add_surface_from_arrays, &api::Skeleton3D_add_bone, &api::Skeleton3D_set_bone_parent,
     &api::Skeleton3D_set_bone_rest, &api::Skeleton3D_set_bone_pose, &api::Skin_add_bind, &api::MeshInstance3D_set_skin,
-    &api::BaseMaterial3D_set_flag,
+    &api::MeshInstance3D_set_skeleton_path, &api::BaseMaterial3D_set_flag,
 };
 
 GDExtensionMethodBindPtr g_binds[kBindCount] = {};
@@ -211,6 +211,11 @@ void skin_add_bind(GDExtensionObjectPtr p_skin, int64_t p_bone, const Transform3
 
 void mesh_instance_set_skin(GDExtensionObjectPtr p_instance, GDExtensionObjectPtr p_skin) {
   ptrcall(kMeshInstanceSetSkin, p_instance, {&p_skin});
+}
+
+void mesh_instance_set_skeleton_path(GDExtensionObjectPtr p_instance, const std::string& p_path) {
+  NodePath path(p_path);
+  ptrcall(kMeshInstanceSetSkeletonPath, p_instance, {path.ptr()});
 }
 
 void material_set_flag(GDExtensionObjectPtr p_material, int64_t p_flag, bool p_enable) {

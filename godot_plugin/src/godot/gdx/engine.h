@@ -68,6 +68,8 @@ void skeleton_set_bone_rest(GDExtensionObjectPtr p_skeleton, int64_t p_bone, con
 void skeleton_set_bone_pose(GDExtensionObjectPtr p_skeleton, int64_t p_bone, const Transform3D& p_pose);
 void skin_add_bind(GDExtensionObjectPtr p_skin, int64_t p_bone, const Transform3D& p_bind);
 void mesh_instance_set_skin(GDExtensionObjectPtr p_instance, GDExtensionObjectPtr p_skin);
+// Which Skeleton3D deforms the instance, relative to it (Godot's default is none).
+void mesh_instance_set_skeleton_path(GDExtensionObjectPtr p_instance, const std::string& p_path);
 void material_set_flag(GDExtensionObjectPtr p_material, int64_t p_flag, bool p_enable);
 
 // ProjectSettings.globalize_path: "res://x" -> absolute file system path.

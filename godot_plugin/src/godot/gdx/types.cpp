@@ -18,6 +18,7 @@ struct TypeFns {
 
 TypeFns g_types[kTypeCount];
 GDExtensionPtrConstructor g_string_from_string_name = nullptr;
+GDExtensionPtrConstructor g_node_path_from_string = nullptr;
 
 struct BuiltinMethods {
   GDExtensionPtrBuiltInMethod pf32_size, pf32_resize, pf64_size, pf64_resize;
@@ -66,6 +67,7 @@ bool init_types(std::string* r_missing) {
       {GDEXTENSION_VARIANT_TYPE_PACKED_INT32_ARRAY, api::kCtorPackedInt32ArrayFromPackedInt32Array},
       {GDEXTENSION_VARIANT_TYPE_PACKED_VECTOR3_ARRAY, api::kCtorPackedVector3ArrayFromPackedVector3Array},
       {GDEXTENSION_VARIANT_TYPE_PACKED_COLOR_ARRAY, api::kCtorPackedColorArrayFromPackedColorArray},
+      {GDEXTENSION_VARIANT_TYPE_NODE_PATH, api::kCtorNodePathFromNodePath},
       {GDEXTENSION_VARIANT_TYPE_ARRAY, api::kCtorArrayFromArray},
       {GDEXTENSION_VARIANT_TYPE_DICTIONARY, api::kCtorDictionaryFromDictionary},
   };
@@ -79,6 +81,7 @@ bool init_types(std::string* r_missing) {
     }
   }
   g_string_from_string_name = gi.variant_get_ptr_constructor(GDEXTENSION_VARIANT_TYPE_STRING, api::kCtorStringFromStringName);
+  g_node_path_from_string = gi.variant_get_ptr_constructor(GDEXTENSION_VARIANT_TYPE_NODE_PATH, api::kCtorNodePathFromString);
 
   std::string missing;
   g_methods.pf32_size = lookup(api::PackedFloat32Array_size, &missing);
@@ -101,6 +104,7 @@ bool init_types(std::string* r_missing) {
   for (int t = 0; t < kTypeCount && missing.empty(); ++t)
     if ((g_types[t].to_variant == nullptr) != (g_types[t].from_variant == nullptr)) missing = "variant conversions";
   if (!g_string_from_string_name && missing.empty()) missing = "String(StringName)";
+  if (!g_node_path_from_string && missing.empty()) missing = "NodePath(String)";
   if (!missing.empty()) {
     if (r_missing) *r_missing = missing;
     return false;
@@ -146,6 +150,7 @@ GDX_OPAQUE_IMPL(PackedStringArray, GDEXTENSION_VARIANT_TYPE_PACKED_STRING_ARRAY)
 GDX_OPAQUE_IMPL(PackedInt32Array, GDEXTENSION_VARIANT_TYPE_PACKED_INT32_ARRAY)
 GDX_OPAQUE_IMPL(PackedVector3Array, GDEXTENSION_VARIANT_TYPE_PACKED_VECTOR3_ARRAY)
 GDX_OPAQUE_IMPL(PackedColorArray, GDEXTENSION_VARIANT_TYPE_PACKED_COLOR_ARRAY)
+GDX_OPAQUE_IMPL(NodePath, GDEXTENSION_VARIANT_TYPE_NODE_PATH)
 GDX_OPAQUE_IMPL(Array, GDEXTENSION_VARIANT_TYPE_ARRAY)
 GDX_OPAQUE_IMPL(Dictionary, GDEXTENSION_VARIANT_TYPE_DICTIONARY)
 #undef GDX_OPAQUE_IMPL
@@ -161,6 +166,12 @@ std::string String::utf8() const {
   std::string out(size_t(n), '\0');
   if (n > 0) gi.string_to_utf8_chars(opaque_, out.data(), n);
   return out;
+}
+
+NodePath::NodePath(const std::string& p_path) {
+  String path(p_path);
+  GDExtensionConstTypePtr args[1] = {path.ptr()};
+  g_node_path_from_string(opaque_, args);
 }
 
 StringName::StringName(const char* p_utf8) {

@@ -58,6 +58,12 @@ class StringName {
   std::string utf8() const;
 };
 
+class NodePath {
+  GDX_OPAQUE_BUILTIN(NodePath, api::kSizeNodePath)
+ public:
+  explicit NodePath(const std::string& p_path);  // "..", "Arena/red_body"
+};
+
 class Variant;
 
 class PackedFloat32Array {
