@@ -233,6 +233,7 @@ def test_make_addon_zip_holds_the_addon_the_libraries_and_the_licences(tmp_path)
     with zipfile.ZipFile(path) as z:
         names = set(z.namelist())
         expected = {top + n for n in ["aip.gdextension", "aip.gdextension.uid", "README.md", "models/arena.xml",
+                                      "models/boxer_body.bin",
                                       *(f"icons/{c}.svg{i}" for c in ("AIPArena", "AIPFighter", "AIPPolicyModel")
                                         for i in ("", ".import")),
                                       *(f"bin/{lib}" for lib in LIBRARIES.values()),
