@@ -107,7 +107,7 @@ Figures of this snapshot (`trainer/evaluate.py trainer/weights/tracker`, docs/tr
 """
 
 
-def ship(checkpoint: Path, dest: Path, weights: Path, trials: int) -> list[str]:
+def ship(checkpoint: Path, dest: Path, weights: Path, trials: int, loops: int = 3, commanded_s: float = 60.0) -> list[str]:
     from aip.tracker import evaluation
 
     state = load_checkpoint(checkpoint)
@@ -121,7 +121,8 @@ def ship(checkpoint: Path, dest: Path, weights: Path, trials: int) -> list[str]:
     policy = out / "policy.pt"
     atomic_save(state["policy"], policy)
     (out / "config.toml").write_bytes((run_dir / "config.toml").read_bytes())
-    evaluation_report = evaluation.evaluate_run(out, out / "eval", policy, None, trials)
+    evaluation_report = evaluation.evaluate_run(out, out / "eval", policy, None, trials, loops=loops,
+                                                commanded_s=commanded_s)
     evaluation.plot_curves(run_dir, out / "eval" / "curves.png")
     info = training_time(run_dir, int(state["iteration"]))
     meta = ex_meta(out / "tracker.onnx")
@@ -161,9 +162,11 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--dest", type=Path, default=DEFAULT_DEST)
     ap.add_argument("--weights", type=Path, default=DEFAULT_WEIGHTS)
     ap.add_argument("--trials", type=int, default=10, help="push trials per direction")
+    ap.add_argument("--loops", type=int, default=3, help="times the clip set is tracked")
+    ap.add_argument("--commanded-s", type=float, default=60.0, help="seconds of commanded tracking")
     args = ap.parse_args(argv)
     try:
-        replaced = ship(args.checkpoint, args.dest, args.weights, args.trials)
+        replaced = ship(args.checkpoint, args.dest, args.weights, args.trials, args.loops, args.commanded_s)
     except (ValueError, FileNotFoundError, ex.ExportError) as e:
         print(f"ship_tracker: {e}", file=sys.stderr)
         return 2

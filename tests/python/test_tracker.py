@@ -229,7 +229,8 @@ def test_ship_tracker_replaces_only_after_export_and_evaluation(tmp_path):
     ckpt = smoke_checkpoint(tmp_path)
     dest, weights = tmp_path / "policies", tmp_path / "weights"
     proc = subprocess.run([sys.executable, str(REPO / "export/ship_tracker.py"), str(ckpt), "--dest", str(dest),
-                           "--weights", str(weights), "--trials", "1"], capture_output=True, text=True, timeout=900)  # fmt: skip
+                           "--weights", str(weights), "--trials", "1", "--loops", "1", "--commanded-s", "5"],
+                          capture_output=True, text=True, timeout=900)  # fmt: skip
     assert proc.returncode == 0, proc.stdout + proc.stderr
     for f in ("tracker.onnx", "parity/tracker_states.txt", "tracker_evaluation.json"):
         assert (dest / f).is_file() and f"replaced: {dest / f}" in proc.stdout

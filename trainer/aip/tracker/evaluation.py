@@ -325,7 +325,8 @@ def train_hours(run_dir: Path) -> float | None:
 
 
 def evaluate_run(run_dir: Path, out: Path, policy: Path | None = None, clip: Path | None = None,
-                 trials_per_direction: int = 10, sheet: bool = True) -> dict:
+                 trials_per_direction: int = 10, sheet: bool = True, loops: int = 3,
+                 commanded_s: float = 60.0) -> dict:
     """tracking, pushes and the contact sheet of a tracker run's policy -> out/eval.json (+ PNG)."""
     import json
 
@@ -357,9 +358,9 @@ def evaluate_run(run_dir: Path, out: Path, policy: Path | None = None, clip: Pat
         "env_steps": payload.get("env_steps"),
         "policy": str(policy),
         "clips": str(clip) if clip else "the single-actor set and mirrors",
-        "tracking": track_set(agent),
+        "tracking": track_set(agent, loops=loops),
         "pushes": push_trials(agent, trials_per_direction=trials_per_direction),
-        "commanded": track_commanded(agent),
+        "commanded": track_commanded(agent, seconds=commanded_s),
     }
     if sheet:
         report["sheet"] = str(contact_sheet(agent, out / "tracking_sheet.png"))
