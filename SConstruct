@@ -132,7 +132,7 @@ if env["compiledb"]:
 # --- the core: plain C++ ---------------------------------------------------------------------
 core_env = env.Clone()
 core_sources = ["mujoco_world.cpp", "onnx_model.cpp", "sha256.cpp", "exported_model.cpp", "policy.cpp", "tracker.cpp",
-                "puppet.cpp", "command_player.cpp", "rules.cpp", "arena.cpp", "body_mesh.cpp"]
+                "commander.cpp", "puppet.cpp", "command_player.cpp", "rules.cpp", "arena.cpp", "body_mesh.cpp"]
 core_objs = [core_env.SharedObject(os.path.join(build, "core", s.replace(".cpp", ".os")), "#godot_plugin/src/core/" + s)
              for s in core_sources]
 core_env.Depends(core_objs, rules_header)

@@ -86,15 +86,10 @@ class StateToCtrl(nn.Module):
         high = torch.as_tensor(ctrl_high, dtype=torch.float64)
         self.register_buffer("ctrl_low", low.float())
         self.register_buffer("ctrl_high", high.float())
-        where = feat.observation_order(spec)  # parts entry i is observation entry where[i]
-        norm = actor.obs_norm
-        std = torch.sqrt(norm.var + norm.eps)
-        self.register_buffer("obs_scale", (1.0 / std)[where].float())
-        self.register_buffer("obs_shift", (-norm.mean / std)[where].float())
-        self.obs_clip = norm.clip
-        layers = [_copy_linear(layer) if isinstance(layer, nn.Linear) else layer for layer in actor.net]
+        scale, shift, self.obs_clip, layers = fold_observation(spec, actor)
+        self.register_buffer("obs_scale", scale)
+        self.register_buffer("obs_shift", shift)
         with torch.no_grad():
-            layers[0].weight.copy_(actor.net[0].weight[:, where])
             half = 0.5 * (high - low)  # ctrl = low + half (a + 1)
             last = actor.net[-1]
             layers[-1].weight.copy_((last.weight.double() * half[:, None]).float())
@@ -115,6 +110,20 @@ class StateToCtrl(nn.Module):
         return feat.action_to_ctrl(self.actor(obs), self.ctrl_low, self.ctrl_high)
 
 
+def fold_observation(spec: FeatureSpec, actor: nn.Module) -> tuple[torch.Tensor, torch.Tensor, float, list]:
+    """The observation normaliser of `actor` (obs_norm, then net) folded into
+    aip.features.observation_parts: (scale, shift, clip, layers), the actor's layers copied with
+    the first one taking the observation's entries in the parts' order. Fighter policies and
+    commanders (export_commander.py) share it."""
+    where = feat.observation_order(spec)  # parts entry i is observation entry where[i]
+    norm = actor.obs_norm
+    std = torch.sqrt(norm.var + norm.eps)
+    layers = [_copy_linear(layer) if isinstance(layer, nn.Linear) else layer for layer in actor.net]
+    with torch.no_grad():
+        layers[0].weight.copy_(actor.net[0].weight[:, where])
+    return (1.0 / std)[where].float(), (-norm.mean / std)[where].float(), norm.clip, layers
+
+
 def _copy_linear(layer: nn.Linear) -> nn.Linear:
     out = nn.Linear(layer.in_features, layer.out_features)
     out.load_state_dict(layer.state_dict())
@@ -129,6 +138,8 @@ class FighterPolicy:
 
 
 POLICY_KINDS = {"aip.policy/1": "fighter", "aip.tracker/1": "tracker"}
+# env.fighter_drive of an AIP policy: PD targets (fighter policies) or clip-player commands (commanders)
+DRIVES = ("policy", "commanded")
 
 
 def load_payload(checkpoint: Path, kinds=tuple(POLICY_KINDS)) -> dict:
@@ -141,9 +152,9 @@ def load_payload(checkpoint: Path, kinds=tuple(POLICY_KINDS)) -> dict:
     if not isinstance(payload, dict) or payload.get("format") not in kinds:
         raise ExportError(f"{checkpoint}: not an AIP checkpoint (no 'policy' payload of format "
                           f"{' or '.join(kinds)})")
-    if payload.get("drive", "policy") != "policy":
+    if payload.get("drive", "policy") not in DRIVES:
         raise ExportError(f"{checkpoint}: a policy of env.fighter_drive = {payload['drive']!r}; "
-                          "only 'policy' (PD targets) is exported yet")
+                          f"exported are {', '.join(repr(d) for d in DRIVES)}")
     return payload
 
 
@@ -395,6 +406,10 @@ def export(checkpoint: Path, out: Path, arena: Path | None, n_states: int, synth
             import export_tracker
 
             report = export_tracker.export(checkpoint, staging, arena, n_states)
+        elif payload.get("drive") == "commanded":
+            import export_commander
+
+            report = export_commander.export(payload, staging, arena, n_states, synthetic)
         else:
             report = _export_fighters(payload, staging, arena, n_states, synthetic)
         report = {k: str(v).replace(str(staging), str(out)) if isinstance(v, str) else v

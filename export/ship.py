@@ -158,6 +158,9 @@ def ship(checkpoint: Path, dest: Path, episodes: int, seed: int, n_states: int, 
     if ex.POLICY_KINDS[payload["format"]] != "fighter":
         raise cli.UserError(f"{checkpoint}: a tracker checkpoint; make ship replaces the fighter policies "
                             f"(export a tracker with make export)")
+    if payload.get("drive", "policy") != "policy":
+        raise cli.UserError(f"{checkpoint}: a policy of env.fighter_drive = {payload['drive']!r}; make ship replaces "
+                            f"the PD-target fighter pair (export a commander with make export)")
     run_dir = checkpoint.parent
     if not (run_dir / "config.toml").is_file():
         raise cli.UserError(f"{checkpoint}: not in a run folder (no config.toml beside it)")

@@ -93,7 +93,7 @@ TEST(TrackerModel, MismatchedTrackersAreRefusedWithTheReason) {
   const struct { const char* file; const char* reason; } cases[] = {
       {"tracker_wrong_frames.onnx", "input 'ref_qpos' has shape [1, 3, 35], expected [1, 2, 35] (one frame of 35 per aip/ref_offsets entry: '1 2')"},
       {"tracker_bad_offsets.onnx", "metadata aip/ref_offsets is '1 soon 8', expected policy steps ahead"},
-      {"tracker_unknown_kind.onnx", "metadata aip/kind is 'coach', expected 'fighter' or 'tracker'"},
+      {"tracker_unknown_kind.onnx", "metadata aip/kind is 'coach', expected 'fighter', 'tracker' or 'commander'"},
       {"missing.onnx", "file not found"},
   };
   for (const auto& c : cases) {

@@ -111,12 +111,11 @@ def test_smoke_training_writes_a_self_describing_policy(tmp_path):
     assert len(rows) == 2
     for k in ("reward/int/red", "reward/style/blue", "ppo/red/policy_loss", "ppo/blue/entropy", "disc/common/loss"):
         assert all(math.isfinite(r[k]) for r in rows), k
-    # the export is not built yet: the exporter says so in one line
+    # the exporter takes it (export/export_commander.py; tests/python/test_export_commander.py)
     sys.path.insert(0, str(ROOT / "export"))
     import export_onnx
 
-    with pytest.raises(export_onnx.ExportError, match="env.fighter_drive = 'commanded'; only 'policy'"):
-        export_onnx.load_payload(run_dir / "policy.pt")
+    assert export_onnx.load_payload(run_dir / "policy.pt")["drive"] == "commanded"
 
 
 def test_resume_continues_exactly(tmp_path):

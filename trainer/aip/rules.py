@@ -47,6 +47,10 @@ FACE_GAIN = 3.0
 FACE_MAX_RAD_S = 2.5
 """largest auto-face turn rate"""
 
+# --- game ticks (aip.tracked_drive, core/arena.cpp commanded fighters) ------------------------
+GAME_TICK_SUBSTEPS = 2
+"""physics steps per game tick (120 Hz physics, 60 Hz ticks): commands and auto-face act once a tick"""
+
 
 def constants() -> dict[str, tuple[float, str]]:
     """name -> (value, doc line) of every rule constant, in file order."""

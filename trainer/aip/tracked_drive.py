@@ -26,11 +26,12 @@ import numpy as np
 import torch
 
 from aip import command_player as cp
+from aip import rules
 from aip.clip_player import Clip, ClipPlayer, load_library
 from aip.partner import MAX_LAG_M
 from aip.tracker.policy import load_tracker
 
-TICK_SUBSTEPS = 2  # physics steps per game tick (120 Hz physics, 60 Hz ticks)
+TICK_SUBSTEPS = int(rules.GAME_TICK_SUBSTEPS)  # physics steps per game tick (120 Hz physics, 60 Hz ticks)
 REPO = Path(__file__).resolve().parents[2]
 DEFAULT_CLIPS = REPO / "demo_project" / "puppet" / "clips.txt"
 DEFAULT_TRACKER = REPO / "trainer" / "weights" / "tracker" / "policy.pt"

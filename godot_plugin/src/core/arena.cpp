@@ -7,6 +7,8 @@
 #include <iterator>
 #include <set>
 
+#include "command_player.h"
+#include "commander.h"
 #include "policy.h"
 #include "puppet.h"
 #include "sha256.h"
@@ -19,6 +21,7 @@ const char* control_mode_name(ControlMode p_mode) {
     case ControlMode::kPassive: return "passive";
     case ControlMode::kPolicy: return "policy";
     case ControlMode::kPuppet: return "puppet";
+    case ControlMode::kCommanded: return "commanded";
   }
   return "?";
 }
@@ -202,10 +205,29 @@ void Arena::set_tracker(int p_fighter, std::unique_ptr<Tracker> p_tracker) {
   Fighter& f = fighters_[size_t(p_fighter)];
   if (p_tracker) decimation_ = p_tracker->decimation();
   f.tracker = std::move(p_tracker);
+  if (!f.tracker && f.mode == ControlMode::kCommanded) {
+    f.mode = ControlMode::kPassive;
+    f.error = "fighter '" + f.layout.name + "' lost its tracker: the commanded fighter is passive now";
+  }
   if (!f.tracker && f.drive == PuppetDrive::kTracked) {
     f.drive = PuppetDrive::kPhysical;
     f.error = "fighter '" + f.layout.name + "' lost its tracker: its puppet drive is physical now";
   }
+}
+
+void Arena::set_commander(int p_fighter, std::unique_ptr<Commander> p_commander) {
+  Fighter& f = fighters_[size_t(p_fighter)];
+  if (p_commander) decimation_ = p_commander->decimation();
+  f.commander = std::move(p_commander);
+  f.last_action = -1;
+  if (!f.commander && f.mode == ControlMode::kCommanded) {
+    f.mode = ControlMode::kPassive;
+    f.error = "fighter '" + f.layout.name + "' lost its commander: it is passive now";
+  }
+}
+
+bool Arena::follows_by_tracker(const Fighter& p_f) {
+  return p_f.mode == ControlMode::kCommanded || (p_f.mode == ControlMode::kPuppet && p_f.drive == PuppetDrive::kTracked);
 }
 
 bool Arena::set_puppet_drive(int p_fighter, PuppetDrive p_drive, std::string* r_error) {
@@ -242,6 +264,25 @@ bool Arena::set_mode(int p_fighter, ControlMode p_mode, std::string* r_error) {
                  ": it stays passive";
     f.mode = ControlMode::kPassive;
     return false;
+  }
+  if (p_mode == ControlMode::kCommanded) {
+    // the commander picks clips, the puppet plays them, the tracker moves the body along them
+    std::string missing;
+    if (!f.commander) missing = "no commander";
+    else if (!f.puppet) missing = "no puppet clips";
+    else if (!f.tracker) missing = "no tracker";
+    if (missing.empty()) {
+      const std::vector<std::string> known = f.puppet->commands();
+      for (const std::string& c : f.commander->commands())
+        if (std::find(known.begin(), known.end(), c) == known.end())
+          missing += (missing.empty() ? "puppet clips without the commander's command" : ",") + std::string(" ") + c;
+    }
+    if (!missing.empty()) {
+      if (r_error) *r_error = "fighter '" + f.layout.name + "' is commanded with " + missing + ": it stays passive";
+      f.mode = ControlMode::kPassive;
+      return false;
+    }
+    f.last_action = -1;
   }
   f.mode = p_mode;
   return true;
@@ -283,15 +324,24 @@ void Arena::run_controllers(TickStats* r_stats) {
         r_stats->policy_usec += F.policy->last_run_usec();
         r_stats->policy_steps += 1;
       }
-    } else if (F.mode == ControlMode::kPuppet && F.drive == PuppetDrive::kTracked) {
+    } else if (follows_by_tracker(F)) {
       std::string error;
-      if (!track_puppet(f, &ctrl, &error)) {
+      const bool commanded = F.mode == ControlMode::kCommanded;
+      if (commanded && !command_fighter(f, &error)) {
+        F.mode = ControlMode::kPassive;
+        F.error = error + "; the fighter is passive now";
+        ctrl = F.passive_ctrl;
+      } else if (!track_puppet(f, &ctrl, &error)) {
         F.mode = ControlMode::kPassive;
         F.error = error + "; the fighter is passive now";
         ctrl = F.passive_ctrl;
       } else {
         r_stats->policy_usec += F.tracker->last_run_usec();
         r_stats->policy_steps += 1;
+        if (commanded && (steps_ / decimation_) % F.commander->decision_steps() == 0) {
+          r_stats->policy_usec += F.commander->last_run_usec();
+          r_stats->policy_steps += 1;
+        }
       }
     } else if (F.mode == ControlMode::kPuppet) {
       // The actuators hold the puppet's own pose so they do not fight the written state.
@@ -303,6 +353,27 @@ void Arena::run_controllers(TickStats* r_stats) {
     }
     for (size_t i = 0; i < F.layout.actuator_ids.size(); ++i) d->ctrl[F.layout.actuator_ids[i]] = ctrl[i];
   }
+}
+
+bool Arena::command_fighter(int p_fighter, std::string* r_error) {
+  Fighter& F = fighters_[size_t(p_fighter)];
+  const int opponent = (p_fighter + 1) % fighter_count();
+  if (!F.commander || !F.puppet) {
+    if (r_error) *r_error = "fighter '" + F.layout.name + "' is commanded without a commander or puppet clips";
+    return false;
+  }
+  // A decision every decision_steps policy steps of the bout (the trainer's episode clock).
+  if ((steps_ / decimation_) % F.commander->decision_steps() == 0) {
+    RawState self, opp;
+    gather(p_fighter, &self);
+    gather(opponent, &opp);
+    const int action = F.commander->decide(self, opp, r_error);
+    if (action < 0) return false;
+    F.last_action = action;
+    if (action != Commander::kKeep && !F.puppet->command(F.commander->command_of(action), r_error)) return false;
+  }
+  face(*F.puppet, world_->data()->qpos + fighters_[size_t(opponent)].layout.qpos_index[0]);
+  return true;
 }
 
 bool Arena::track_puppet(int p_fighter, std::vector<double>* r_ctrl, std::string* r_error) {
@@ -397,9 +468,10 @@ TickStats Arena::tick(int p_substeps, std::string* r_error) {
   const auto t0 = std::chrono::steady_clock::now();
   bool any_puppet = false, any_assist = false;
   for (const Fighter& f : fighters_) {
-    any_puppet = any_puppet || f.mode == ControlMode::kPuppet;
-    any_assist = any_assist || (f.mode != ControlMode::kPuppet && f.assist.strength > 0);
+    any_puppet = any_puppet || f.mode == ControlMode::kPuppet || f.mode == ControlMode::kCommanded;
+    any_assist = any_assist || (f.mode != ControlMode::kPuppet && f.mode != ControlMode::kCommanded && f.assist.strength > 0);
   }
+  const long tick_substeps = std::lround(rules::kGameTickSubsteps);
   const double dt = world_->timestep();
   std::vector<double> q, v;
   for (int remaining = p_substeps; remaining > 0;) {
@@ -408,24 +480,29 @@ TickStats Arena::tick(int p_substeps, std::string* r_error) {
     if (any_assist) {
       chunk = 1;  // the assist follows the body step by step
       for (const Fighter& f : fighters_)
-        if (f.mode != ControlMode::kPuppet) assist_balance(f);
+        if (f.mode != ControlMode::kPuppet && f.mode != ControlMode::kCommanded) assist_balance(f);
     }
     if (any_puppet) {
       chunk = 1;  // puppets write their pose before every physics step
       mjData* d = world_->data();
-      for (Fighter& f : fighters_) {
-        if (f.mode != ControlMode::kPuppet) continue;
+      for (int i = 0; i < fighter_count(); ++i) {
+        Fighter& f = fighters_[size_t(i)];
+        if (f.mode != ControlMode::kPuppet && f.mode != ControlMode::kCommanded) continue;
+        // A commanded fighter's later game ticks of the policy step turn it (the first one did, with
+        // the decision, before the tracker's peek).
+        if (f.mode == ControlMode::kCommanded && steps_ % tick_substeps == 0 && steps_ % decimation_ != 0)
+          face(*f.puppet, d->qpos + fighters_[size_t((i + 1) % fighter_count())].layout.qpos_index[0]);
         q.resize(f.layout.qpos_index.size());
         v.resize(f.layout.qvel_index.size());
         f.puppet->advance(dt, q.data(), v.data());
-        if (f.drive == PuppetDrive::kPhysical) {
-          drive_puppet(f, q.data(), v.data());
-          continue;
-        }
-        if (f.drive == PuppetDrive::kTracked) {
+        if (follows_by_tracker(f)) {
           // The tracker wrote ctrl at the policy step; the clip only waits for a held-back body.
           const double xy[2] = {d->qpos[f.layout.qpos_index[0]], d->qpos[f.layout.qpos_index[1]]};
           f.puppet->hold_within(xy, puppet_gains.max_lag_m);
+          continue;
+        }
+        if (f.drive == PuppetDrive::kPhysical) {
+          drive_puppet(f, q.data(), v.data());
           continue;
         }
         for (size_t i = 0; i < q.size(); ++i) d->qpos[f.layout.qpos_index[i]] = q[i];

@@ -1,5 +1,6 @@
 // The boxing arena at runtime: a MuJoCo world holding several fighters, each driven by an ONNX
-// policy, the player's puppet (clips, moved by one of the PuppetDrives), or nothing. The
+// policy, the player's puppet (clips, moved by one of the PuppetDrives), a commander choosing its
+// clips for the tracker to follow (ControlMode::kCommanded), or nothing. The
 // fighters' names (bodies, joints, actuators, feet, gloves) are read from the model's own custom
 // text fields (written by aip.character), so the C++ side keeps no second list of them. Plain
 // C++: no Godot headers.
@@ -14,6 +15,7 @@
 
 namespace aip {
 
+class Commander;
 class Policy;
 class Puppet;
 class Tracker;
@@ -46,7 +48,11 @@ struct RawState {
   std::vector<float> qpos, qvel, xpos;
 };
 
-enum class ControlMode { kPassive, kPolicy, kPuppet };
+// kCommanded: the fighter's Commander picks its clip player's (Puppet's) commands every
+// decision_steps() policy steps from its state and its opponent's, auto-face turns the clips toward
+// the opponent, and its Tracker moves the body along them as PuppetDrive::kTracked does, in the
+// trainer's order (aip.tracked_drive; docs/godot_runtime.md "Commanded fighters").
+enum class ControlMode { kPassive, kPolicy, kPuppet, kCommanded };
 const char* control_mode_name(ControlMode p_mode);
 
 // How a puppet moves its fighter.
@@ -97,6 +103,9 @@ class Arena {
   const Policy* policy(int p_fighter) const { return fighters_[p_fighter].policy.get(); }
   Puppet* puppet(int p_fighter) { return fighters_[p_fighter].puppet.get(); }
   const Tracker* tracker(int p_fighter) const { return fighters_[p_fighter].tracker.get(); }
+  Commander* commander(int p_fighter) { return fighters_[p_fighter].commander.get(); }
+  // The action its commander chose at its last decision (-1 before the first; 0: no new command).
+  int last_action(int p_fighter) const { return fighters_[p_fighter].last_action; }
 
   // Puts a policy (already checked against contract()) in charge of a fighter.
   void set_policy(int p_fighter, std::unique_ptr<Policy> p_policy);
@@ -104,6 +113,9 @@ class Arena {
   // The tracker (already checked against contract()) that moves the fighter's body along its
   // puppet's clips under PuppetDrive::kTracked. Removing it while tracked falls back to kPhysical.
   void set_tracker(int p_fighter, std::unique_ptr<Tracker> p_tracker);
+  // The commander (already checked against contract()) of a fighter in kCommanded mode; it needs
+  // the fighter's puppet clips and tracker too. Removing it while commanded leaves it passive.
+  void set_commander(int p_fighter, std::unique_ptr<Commander> p_commander);
   // kTracked without a tracker falls back to kPhysical and says why.
   bool set_puppet_drive(int p_fighter, PuppetDrive p_drive, std::string* r_error = nullptr);
   PuppetDrive puppet_drive(int p_fighter) const { return fighters_[p_fighter].drive; }
@@ -111,7 +123,9 @@ class Arena {
   // Balance help for a fighter that is not a puppet (see BalanceAssist); strength is clamped to [0, 1].
   void set_balance_assist(int p_fighter, const BalanceAssist& p_assist);
   const BalanceAssist& balance_assist(int p_fighter) const { return fighters_[p_fighter].assist; }
-  // Switching to kPolicy or kPuppet without one falls back to kPassive and says why.
+  // Switching to kPolicy or kPuppet without one falls back to kPassive and says why; so does
+  // kCommanded without a commander, puppet clips or tracker, or with clips lacking a command of the
+  // commander's.
   bool set_mode(int p_fighter, ControlMode p_mode, std::string* r_error);
 
   void gather(int p_fighter, RawState* r_state) const;
@@ -164,6 +178,8 @@ class Arena {
     std::unique_ptr<Policy> policy;
     std::unique_ptr<Puppet> puppet;
     std::unique_ptr<Tracker> tracker;
+    std::unique_ptr<Commander> commander;
+    int last_action = -1;
     PuppetDrive drive = PuppetDrive::kPhysical;
     BalanceAssist assist;
     std::vector<int> subtree_bodies;   // every body under the root (gravity is cancelled on these)
@@ -177,6 +193,11 @@ class Arena {
   void run_controllers(TickStats* r_stats);
   // ctrl of a tracked puppet for this policy step; false with the reason when its tracker fails.
   bool track_puppet(int p_fighter, std::vector<double>* r_ctrl, std::string* r_error);
+  // The first game tick of a commanded fighter's policy step: at a decision step its commander's
+  // action goes to its puppet; auto-face turns the puppet toward the opponent's root.
+  bool command_fighter(int p_fighter, std::string* r_error);
+  // Whether a fighter's body follows its puppet by its tracker (a tracked puppet or a commanded fighter).
+  static bool follows_by_tracker(const Fighter& p_fighter);
   // One physics step of a physical puppet toward the clip's pose p_qpos (velocity p_qvel).
   void drive_puppet(Fighter& p_fighter, const double* p_qpos, const double* p_qvel);
   // One physics step of balance help for a fighter that is not a puppet.

@@ -7,7 +7,14 @@
 
 namespace aip {
 
-const char* model_kind_name(ModelKind p_kind) { return p_kind == ModelKind::kTracker ? "tracker" : "fighter"; }
+const char* model_kind_name(ModelKind p_kind) {
+  switch (p_kind) {
+    case ModelKind::kFighter: return "fighter";
+    case ModelKind::kTracker: return "tracker";
+    case ModelKind::kCommander: return "commander";
+  }
+  return "?";
+}
 
 std::string metadata_value(const std::map<std::string, std::string>& p_metadata, const char* p_key) {
   auto it = p_metadata.find(p_key);
@@ -32,8 +39,13 @@ std::string join_words(const std::vector<std::string>& p_words) {
 static std::string wrong_kind(ModelKind p_have, bool p_key_present, ModelKind p_want) {
   if (p_have == ModelKind::kTracker)
     return "it is a tracker (aip/kind = tracker): load it as the fighter's tracker, not its policy";
-  return std::string("it is a fighter policy (") + (p_key_present ? "aip/kind = fighter" : "no aip/kind, as in older exports") +
-         "): load it as the fighter's policy, not its " + model_kind_name(p_want);
+  if (p_have == ModelKind::kCommander)
+    return std::string("it is a commander (aip/kind = commander): load it as the policy of a fighter in commanded control mode, "
+                       "not ") + (p_want == ModelKind::kTracker ? "its tracker" : "as a fighter policy");
+  const std::string what = std::string("it is a fighter policy (") +
+                           (p_key_present ? "aip/kind = fighter" : "no aip/kind, as in older exports") + ")";
+  if (p_want == ModelKind::kCommander) return what + ": load it in policy control mode, not as a commander";
+  return what + ": load it as the fighter's policy, not its " + model_kind_name(p_want);
 }
 
 std::string check_exported_metadata(const OnnxModel& p_model, ModelKind p_kind, const PolicyContract& p_contract,
@@ -49,8 +61,10 @@ std::string check_exported_metadata(const OnnxModel& p_model, ModelKind p_kind, 
   ModelKind have = ModelKind::kFighter;
   if (kind == "tracker") {
     have = ModelKind::kTracker;
+  } else if (kind == "commander") {
+    have = ModelKind::kCommander;
   } else if (!kind.empty() && kind != "fighter") {
-    return "metadata aip/kind is '" + kind.substr(0, 40) + "', expected 'fighter' or 'tracker'";
+    return "metadata aip/kind is '" + kind.substr(0, 40) + "', expected 'fighter', 'tracker' or 'commander'";
   }
   if (have != p_kind) return wrong_kind(have, !kind.empty(), p_kind);
 
@@ -85,10 +99,20 @@ bool run_for_ctrl(OnnxModel& p_model, int p_output, const char* p_what, double* 
   r_ctrl->assign(ctrl.begin(), ctrl.end());
   for (double v : *r_ctrl)
     if (!std::isfinite(v)) {
-      if (r_error) *r_error = std::string(p_what) + " '" + p_model.path() + "' returned a non-finite ctrl";
+      if (r_error) *r_error = std::string(p_what) + " '" + p_model.path() + "' returned a non-finite " + p_model.outputs()[size_t(p_output)].name;
       return false;
     }
   return true;
+}
+
+bool fits_role(const std::map<std::string, std::string>& p_metadata, const std::string& p_what, const std::string& p_fighter,
+               std::string* r_error) {
+  const std::string trained = metadata_value(p_metadata, "aip/fighter");
+  if (trained.empty() || trained == p_fighter) return true;
+  if (r_error)
+    *r_error = p_what + " refused for fighter '" + p_fighter + "': it was trained as " + trained + " (aip/fighter = " + trained +
+               "): give it to the " + trained + " fighter";
+  return false;
 }
 
 }  // namespace aip

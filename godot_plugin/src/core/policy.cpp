@@ -39,12 +39,7 @@ std::unique_ptr<Policy> Policy::load(const std::string& p_path, const PolicyCont
 std::string Policy::role() const { return metadata_value(model_->metadata(), "aip/fighter"); }
 
 bool Policy::fits(const std::string& p_fighter, std::string* r_error) const {
-  const std::string trained = role();
-  if (trained.empty() || trained == p_fighter) return true;
-  if (r_error)
-    *r_error = "policy '" + path() + "' refused for fighter '" + p_fighter + "': it was trained as " + trained +
-               " (aip/fighter = " + trained + "): give it to the " + trained + " fighter";
-  return false;
+  return fits_role(model_->metadata(), "policy '" + path() + "'", p_fighter, r_error);
 }
 
 bool Policy::act(const RawState& p_self, const RawState& p_opponent, std::vector<double>* r_ctrl, std::string* r_error) {

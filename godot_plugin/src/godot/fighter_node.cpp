@@ -7,6 +7,7 @@
 #include "arena_node.h"
 #include "convert.h"
 #include "core/command_player.h"
+#include "core/commander.h"
 #include "core/policy.h"
 #include "core/puppet.h"
 #include "core/tracker.h"
@@ -25,9 +26,9 @@ static std::string number(double p_value) {
 namespace {
 
 // The GDScript names of ControlMode and PuppetDrive, in their order (AIPFighter.CONTROL_POLICY...).
-const char* const kControlConstants[] = {"CONTROL_PASSIVE", "CONTROL_POLICY", "CONTROL_PUPPET"};
+const char* const kControlConstants[] = {"CONTROL_PASSIVE", "CONTROL_POLICY", "CONTROL_PUPPET", "CONTROL_COMMANDED"};
 const char* const kDriveConstants[] = {"PUPPET_DRIVE_KINEMATIC", "PUPPET_DRIVE_PHYSICAL", "PUPPET_DRIVE_TRACKED"};
-constexpr int64_t kControlCount = 3, kDriveCount = 3;
+constexpr int64_t kControlCount = 4, kDriveCount = 3;
 
 // "CONTROL_PASSIVE (0), CONTROL_POLICY (1) or CONTROL_PUPPET (2)"
 std::string allowed(const char* const* p_names, int64_t p_count) {
@@ -73,12 +74,12 @@ void AIPFighter::bind() {
   gdx::bind_method<&F::get_fighter_index>(c, "get_fighter_index");
   gdx::bind_method<&F::get_configuration_warnings>(c, "get_configuration_warnings");
 
-  static_assert(int64_t(ControlMode::kPuppet) == kControlCount - 1 && int64_t(PuppetDrive::kTracked) == kDriveCount - 1);
+  static_assert(int64_t(ControlMode::kCommanded) == kControlCount - 1 && int64_t(PuppetDrive::kTracked) == kDriveCount - 1);
   for (int64_t i = 0; i < kControlCount; ++i) gdx::bind_integer_constant(c, "ControlMode", kControlConstants[i], i);
   for (int64_t i = 0; i < kDriveCount; ++i) gdx::bind_integer_constant(c, "PuppetDrive", kDriveConstants[i], i);
 
   gdx::bind_property(c, "fighter", GDEXTENSION_VARIANT_TYPE_STRING, "set_fighter", "get_fighter");
-  gdx::bind_enum_property(c, "control_mode", "set_control_mode", "get_control_mode", "ControlMode", "Passive,Policy,Puppet");
+  gdx::bind_enum_property(c, "control_mode", "set_control_mode", "get_control_mode", "ControlMode", "Passive,Policy,Puppet,Commanded");
   gdx::bind_property(c, "policy_path", GDEXTENSION_VARIANT_TYPE_STRING, "set_policy_path", "get_policy_path",
                      gdx::kHintFile, "*.onnx");
   gdx::bind_property(c, "puppet_clips_path", GDEXTENSION_VARIANT_TYPE_STRING, "set_puppet_clips_path",
@@ -200,6 +201,10 @@ std::vector<std::string> AIPFighter::configuration_warnings() const {
   if (!policy_error_.empty()) out.push_back("policy_path: " + policy_error_);
   if (mode_ == int64_t(ControlMode::kPuppet) && puppet_clips_path_.empty())
     out.push_back("control_mode is CONTROL_PUPPET but puppet_clips_path is empty: the boxer stays passive.");
+  if (mode_ == int64_t(ControlMode::kCommanded))
+    for (const auto& [path, what] : {std::pair{&policy_path_, "policy_path (the commander)"},
+                                     std::pair{&puppet_clips_path_, "puppet_clips_path"}, std::pair{&tracker_path_, "tracker_path"}})
+      if (path->empty()) out.push_back(std::string("control_mode is CONTROL_COMMANDED but ") + what + " is empty: the boxer stays passive.");
   if (!clips_error_.empty()) out.push_back("puppet_clips_path: " + clips_error_);
   if (mode_ == int64_t(ControlMode::kPuppet) && drive_ == int64_t(PuppetDrive::kTracked) && tracker_path_.empty())
     out.push_back("puppet_drive is PUPPET_DRIVE_TRACKED but tracker_path is empty: the drive falls back to physical.");
@@ -221,17 +226,23 @@ void AIPFighter::apply() {
   std::string error;
 
   // Policy: refused models (another arena, another role...) leave the fighter without one (and
-  // so passive in policy mode).
+  // so passive in policy mode). In commanded mode policy_path is the commander.
   std::unique_ptr<Policy> policy;
-  if (!policy_path_.empty()) {
+  std::unique_ptr<Commander> commander;
+  const bool commanded = mode_ == int64_t(ControlMode::kCommanded);
+  if (!policy_path_.empty() && commanded) {
+    commander = Commander::load(gdx::globalize_path(policy_path_), core->contract(), &error);
+    if (commander && !commander->fits(fighter_, &error)) commander.reset();
+  } else if (!policy_path_.empty()) {
     policy = Policy::load(gdx::globalize_path(policy_path_), core->contract(), &error);
     if (policy && !policy->fits(fighter_, &error)) policy.reset();
-    if (!policy) {
-      policy_error_ = error;
-      refuse(error);
-    }
+  }
+  if (!policy_path_.empty() && !policy && !commander) {
+    policy_error_ = error;
+    refuse(error);
   }
   core->set_policy(index_, std::move(policy));
+  core->set_commander(index_, std::move(commander));
 
   std::unique_ptr<Puppet> puppet;
   if (!puppet_clips_path_.empty()) {
@@ -264,6 +275,9 @@ void AIPFighter::apply() {
   core->set_tracker(index_, std::move(tracker));
   if (!core->set_puppet_drive(index_, PuppetDrive(drive_), &error)) refuse(error);
   core->set_balance_assist(index_, BalanceAssist{assist_});
+  // A commander follows another tracker than it trained with: it runs, but say so.
+  if (core->commander(index_) && core->tracker(index_) && !core->commander(index_)->trained_with(*core->tracker(index_), &error))
+    GDX_WARNING("AIPFighter '" + fighter_ + "': " + error);
 
   if (!core->set_mode(index_, ControlMode(mode_), &error)) refuse(error);
   Variant mode(int64_t(core->mode(index_)));
@@ -364,16 +378,22 @@ void AIPFighter::follow_root() {
 gdx::Dictionary AIPFighter::get_policy_metadata() const {
   gdx::Dictionary out;
   AIPArena* a = arena();
-  const Policy* p = (a && a->core() && index_ >= 0) ? a->core()->policy(index_) : nullptr;
+  Arena* core = (a && index_ >= 0) ? a->core() : nullptr;
+  const Policy* p = core ? core->policy(index_) : nullptr;
+  const Commander* c = core ? core->commander(index_) : nullptr;
   if (p)
     for (const auto& [k, v] : p->metadata()) out.set(Variant(k), Variant(v));
+  else if (c)
+    for (const auto& [k, v] : c->metadata()) out.set(Variant(k), Variant(v));
   return out;
 }
 
 double AIPFighter::get_policy_usec() const {
   AIPArena* a = arena();
-  const Policy* p = (a && a->core() && index_ >= 0) ? a->core()->policy(index_) : nullptr;
-  return p ? p->last_run_usec() : 0.0;
+  Arena* core = (a && index_ >= 0) ? a->core() : nullptr;
+  if (const Policy* p = core ? core->policy(index_) : nullptr) return p->last_run_usec();
+  if (const Commander* c = core ? core->commander(index_) : nullptr) return c->last_run_usec();
+  return 0.0;
 }
 
 }  // namespace aip

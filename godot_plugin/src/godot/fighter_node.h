@@ -1,6 +1,6 @@
 // AIPFighter (Node3D, child of AIPArena): one boxer of the arena model and what drives it: an
-// exported ONNX policy, the player's puppet (moved kinematically, physically or by a tracker), or
-// nothing. The node follows the boxer's pelvis so
+// exported ONNX policy, the player's puppet (moved kinematically, physically or by a tracker), a
+// commander choosing its puppet's clips for its tracker to follow, or nothing. The node follows the boxer's pelvis so
 // cameras and HUD elements can be attached to it.
 #pragma once
 
@@ -75,7 +75,7 @@ class AIPFighter : public gdx::Wrapped {
   AIPArena* parent_arena() const;  // the AIPArena this node is a child of, if any
 
   std::string fighter_ = "red";
-  int64_t mode_ = 0;  // 0 passive, 1 policy, 2 puppet (ControlMode order)
+  int64_t mode_ = 0;  // 0 passive, 1 policy, 2 puppet, 3 commanded (ControlMode order)
   std::string policy_path_;
   std::string puppet_clips_path_;
   std::string tracker_path_;

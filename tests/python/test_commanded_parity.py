@@ -1,0 +1,66 @@
+"""Commanded fighters, exporter and trainer against runtime: a smoke commander pair (decisive
+logits, tests/python/commanded_fixture.py) exported by export_onnx.py; the C++ core reproduces its
+logits (CommanderParity), refuses the wrong kinds and missing parts (CommanderModel, CommandedMode),
+and plays the trainer's closed loop of two commanded fighters on the shipped tracker with the same
+actions and state (CommandedParity, godot_plugin/tests/test_commanded_parity.cpp)."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import onnx
+import pytest
+from commanded_fixture import commander_payload, write_commanded_fixture
+from test_core_cpp import core_tests_binary
+
+REPO = Path(__file__).resolve().parents[2]
+ARENA = REPO / "trainer" / "aip" / "assets" / "arena.xml"
+CLIPS = REPO / "demo_project" / "puppet" / "clips.txt"
+TRACKER = REPO / "demo_project" / "policies" / "tracker.onnx"
+FIGHTER = REPO / "demo_project" / "policies" / "red.onnx"
+
+
+@pytest.fixture(scope="module")
+def exported(tmp_path_factory) -> Path:
+    if not CLIPS.exists():
+        pytest.fail(f"{CLIPS} missing: run `make puppet` first")
+    out = tmp_path_factory.mktemp("commander")
+    policy = commander_payload(out / "policy.pt", CLIPS)
+    proc = subprocess.run([sys.executable, str(REPO / "export" / "export_onnx.py"), str(policy), "-o", str(out),
+                           "--synthetic-states", "--states", "16"], capture_output=True, text=True, timeout=300)  # fmt: skip
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    print(proc.stdout)
+    return out
+
+
+def test_export_writes_a_commander_per_fighter(exported):
+    for fighter in ("red", "blue"):
+        model = onnx.load(str(exported / f"{fighter}_commander.onnx"))
+        meta = {p.key: p.value for p in model.metadata_props}
+        assert meta["aip/kind"] == "commander" and meta["aip/fighter"] == fighter
+        commands = meta["aip/commands"].split()
+        assert commands[0] == "keep" and "jab" in commands and meta["aip/decision_steps"] == "2"
+        assert len(meta["aip/tracker_sha256"]) == 64 and meta["aip/tracker_run_id"]
+        tracker = {p.key: p.value for p in onnx.load(str(TRACKER)).metadata_props}
+        assert (meta["aip/tracker_run_id"], meta["aip/tracker_iteration"]) == (tracker["aip/run_id"], tracker["aip/iteration"])
+        assert [o.name for o in model.graph.output] == ["logits"]
+        dims = [d.dim_value for d in model.graph.output[0].type.tensor_type.shape.dim]
+        assert dims == [1, len(commands)]
+    assert (exported / "parity" / "commander_states.txt").is_file()
+
+
+def test_core_commander_and_commanded_closed_loop_parity(exported):
+    fixture = write_commanded_fixture(exported, exported / "policy.pt", CLIPS)
+    steps = int(fixture.read_text().split()[2])
+    assert steps >= 30, f"a commanded fighter fell after {steps} policy steps: too short a comparison"
+    proc = subprocess.run([str(core_tests_binary()), "--gtest_filter=CommanderParity.*:CommanderModel.*:CommandedMode.*:CommandedParity.*"],
+                          capture_output=True, text=True, timeout=300,
+                          env=dict(os.environ, AIP_COMMANDER_DIR=str(exported), AIP_COMMANDED_DIR=str(exported),
+                                   AIP_ARENA_XML=str(ARENA), AIP_PUPPET_CLIPS=str(CLIPS), AIP_TRACKER_ONNX=str(TRACKER),
+                                   AIP_FIGHTER_ONNX=str(FIGHTER)))  # fmt: skip
+    print(proc.stdout[-4000:])
+    assert proc.returncode == 0, proc.stdout[-6000:] + proc.stderr[-3000:]
+    assert "SKIPPED" not in proc.stdout and "[  PASSED  ] 4 tests" in proc.stdout, proc.stdout[-3000:]
