@@ -7,7 +7,7 @@
 // (physical, tracked), how far the puppet's body trails its clip.
 //
 //   spar_bench ARENA_XML POLICY_DIR PUPPET_CLIPS [SECONDS] [SEEDS] [--assist S,S,...] [--spar-red ONNX]
-//              [--tracker ONNX] [--script FILE] [--player random:SEED|pressing]
+//              [--tracker ONNX] [--script FILE] [--player random:SEED|pressing] [--commanders DIR]
 //
 // --assist repeats the spar cases (not watch mode) with the red AI's balance assist at each
 // strength S (Arena::set_balance_assist); the demo's spar mode uses one of them. --spar-red
@@ -31,6 +31,12 @@
 // back for 0.6 s, and again; alone, it measures its distance to where the AI stood at the start).
 // The players and auto-face are the core's (core/command_player.h), as the trainer's partners'.
 //
+// --commanders DIR (with --tracker) adds the `commanded_watch` case last: both boxers in
+// ControlMode::kCommanded, each on DIR/<fighter>_commander.onnx (export/export_commander.py; the
+// argmax), its own clips of PUPPET_CLIPS and the tracker, from the same bout starts as watch; the
+// watch figures under the prefix commanded_watch_, and commanded_watch_<fighter>_commands_per_min
+// (decisions that issued a command, per minute).
+//
 // POLICY_DIR holds red.onnx and blue.onnx. A knockdown (a fall, the training's rule) resets the
 // bout, as the demo does after its count. Bouts start from the stand keyframe with joint-velocity
 // noise of 0.05 (seeded); each seed also starts the script at another entry.
@@ -45,6 +51,7 @@
 
 #include "core/arena.h"
 #include "core/command_player.h"
+#include "core/commander.h"
 #include "core/policy.h"
 #include "core/puppet.h"
 #include "core/tracker.h"
@@ -127,6 +134,49 @@ void spar(aip::Arena& p_arena, Opponent p_opponent, aip::PuppetDrive p_drive, co
     const double lag = std::hypot(P.pose()[0] - rp[0], P.pose()[1] - rp[1]);
     r_out->lag_sum += lag;
     r_out->lag_max = std::max(r_out->lag_max, lag);
+    r_out->samples += 1;
+    bool down = false;
+    for (int f = 0; f < 2; ++f)
+      if (p_arena.fallen(f)) {
+        r_out->falls[f] += 1;
+        if (t - last_hit_taken[f] <= kAfterHitS) r_out->falls_after_hit[f] += 1;
+        down = true;
+      }
+    if (down) {
+      new_bout(p_arena, &rng);
+      last_hit_taken[0] = last_hit_taken[1] = -1e9;
+    }
+  }
+  r_out->seconds += t;
+}
+
+// --- both boxers commanded (--commanders) --------------------------------------------------------
+
+// One bout sequence of p_seconds with both fighters in kCommanded (set up by the caller); the
+// commands issued per fighter go to r_commands.
+void commanded_watch(aip::Arena& p_arena, double p_seconds, int p_seed, Figures* r_out, int* r_commands) {
+  std::mt19937 rng(unsigned(p_seed) + 1);
+  new_bout(p_arena, &rng);
+  const mjData* d = p_arena.world().data();
+  const double tick_s = kSubsteps * p_arena.world().timestep();
+  double t = 0;
+  double last_hit_taken[2] = {-1e9, -1e9};
+  std::string error;
+  while (t < p_seconds) {
+    // this tick starts a policy step: a decision step of the bout's clock decides (Arena::command_fighter)
+    const long step = p_arena.step_count(), every = p_arena.policy_decimation();
+    p_arena.tick(kSubsteps, &error);
+    t += tick_s;
+    for (int f = 0; f < 2; ++f)
+      if (step % every == 0 && (step / every) % p_arena.commander(f)->decision_steps() == 0)
+        r_commands[f] += p_arena.last_action(f) > aip::Commander::kKeep;
+    for (const aip::HitEvent& h : p_arena.hits()) {
+      r_out->hits[h.attacker] += 1;
+      last_hit_taken[h.target] = t;
+    }
+    const double* r0 = d->qpos + p_arena.layout(0).qpos_index[0];
+    const double* r1 = d->qpos + p_arena.layout(1).qpos_index[0];
+    r_out->distance_sum += std::hypot(r0[0] - r1[0], r0[1] - r1[1]);
     r_out->samples += 1;
     bool down = false;
     for (int f = 0; f < 2; ++f)
@@ -269,13 +319,15 @@ void print_spread(const char* p_name, const std::vector<double>& p_ms, const cha
 int main(int argc, char** argv) {
   std::vector<std::string> args;
   std::vector<double> assists;
-  std::string spar_red, tracker_path, script_path, player;
+  std::string spar_red, tracker_path, script_path, player, commanders_dir;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     if (a == "--spar-red" && i + 1 < argc) {
       spar_red = argv[++i];
     } else if (a == "--tracker" && i + 1 < argc) {
       tracker_path = argv[++i];
+    } else if (a == "--commanders" && i + 1 < argc) {
+      commanders_dir = argv[++i];
     } else if (a == "--script" && i + 1 < argc) {
       script_path = argv[++i];
     } else if (a == "--player" && i + 1 < argc) {
@@ -294,8 +346,13 @@ int main(int argc, char** argv) {
   if (args.size() < 3) {
     std::fprintf(stderr,
                  "usage: %s ARENA_XML POLICY_DIR PUPPET_CLIPS [SECONDS] [SEEDS] [--assist S,S,...] [--spar-red ONNX]\n"
-                 "       [--tracker ONNX] [--script FILE] [--player random:SEED|pressing]\n",
+                 "       [--tracker ONNX] [--script FILE] [--player random:SEED|pressing] [--commanders DIR]\n",
                  argv[0]);
+    return 2;
+  }
+  if (!commanders_dir.empty() && tracker_path.empty()) {
+    std::fprintf(stderr, "spar_bench: --commanders %s needs --tracker ONNX: commanded fighters follow their clips by it\n",
+                 commanders_dir.c_str());
     return 2;
   }
   const double seconds = args.size() > 3 ? std::atof(args[3].c_str()) : 60.0;
@@ -423,6 +480,39 @@ int main(int argc, char** argv) {
     print_spread("tracked_player_punch_latency_ms", latency.glove_ms, "glove 0.5 m/s off the copy not told to jab, relative to the pelvis");
     if (latency.no_start > 0) std::printf("tracked_player_punch_no_start: %d jabs (glove not started within 0.5 s)\n", latency.no_start);
     print_spread("tracked_player_punch_ctrl_latency_ms", latency.ctrl_ms, "first policy step whose ctrl differs");
+  }
+  // Both boxers commanded, each with its own clips and a tracker: last, it changes red's setup.
+  if (!commanders_dir.empty()) {
+    for (int f = 0; f < 2; ++f) {
+      const aip::FighterLayout& L = arena->layout(f);
+      auto commander = aip::Commander::load(commanders_dir + "/" + L.name + "_commander.onnx", arena->contract(), &error);
+      auto tracker = commander ? aip::Tracker::load(tracker_path, arena->contract(), &error) : nullptr;
+      if (!tracker) {
+        std::fprintf(stderr, "spar_bench: %s\n", error.c_str());
+        return 1;
+      }
+      arena->set_balance_assist(f, aip::BalanceAssist{0.0});
+      arena->set_commander(f, std::move(commander));
+      arena->set_tracker(f, std::move(tracker));
+      arena->set_puppet(f, std::make_unique<aip::Puppet>(clip_library, int(L.qpos_index.size())));
+      if (!arena->set_mode(f, aip::ControlMode::kCommanded, &error)) {
+        std::fprintf(stderr, "spar_bench: %s\n", error.c_str());
+        return 1;
+      }
+    }
+    Figures fig;
+    int issued[2] = {0, 0};
+    for (int s = 0; s < seeds; ++s) commanded_watch(*arena, seconds, s * 5, &fig, issued);
+    const double minutes = fig.seconds / 60.0;
+    std::printf("commanded_watch_commanders: %s (argmax)\n", commanders_dir.c_str());
+    std::printf("commanded_watch_red_knockdowns_per_min: %.2f\n", fig.falls[0] / minutes);
+    std::printf("commanded_watch_red_knockdowns_after_a_hit_per_min: %.2f\n", fig.falls_after_hit[0] / minutes);
+    std::printf("commanded_watch_blue_knockdowns_per_min: %.2f\n", fig.falls[1] / minutes);
+    std::printf("commanded_watch_red_hits_per_min: %.1f\n", fig.hits[0] / minutes);
+    std::printf("commanded_watch_blue_hits_per_min: %.1f\n", fig.hits[1] / minutes);
+    std::printf("commanded_watch_mean_distance_m: %.2f\n", fig.distance_sum / double(fig.samples));
+    std::printf("commanded_watch_red_commands_per_min: %.1f\n", issued[0] / minutes);
+    std::printf("commanded_watch_blue_commands_per_min: %.1f\n", issued[1] / minutes);
   }
   return 0;
 }

@@ -4,8 +4,8 @@
 		One boxer of an [AIPArena] and what drives it: an ONNX policy, the player's puppet, or nothing.
 	</brief_description>
 	<description>
-		Add it as a direct child of an [AIPArena] and name the [member fighter] it drives. In [constant CONTROL_POLICY] mode an ONNX model exported by the trainer runs at its policy rate on the raw MuJoCo state of this boxer and its opponent; the model is refused (with the reason in Godot's error output) when it was exported for another arena, or its inputs do not match, and the fighter falls back to [constant CONTROL_PASSIVE]; a policy trained as one fighter ([code]aip/fighter[/code] in its metadata) is refused for the other. In [constant CONTROL_PUPPET] mode motion clips chosen with [method command] move the boxer, in the way [member puppet_drive] says, so the AI sees the player as a boxer of its world. [constant CONTROL_PASSIVE] holds the stand pose targets.
-		Invalid values are refused with a message in Godot's error output and [method get_last_error], and the property keeps its value: a [member control_mode] or [member puppet_drive] outside its enum, a [member balance_assist] outside [code]0[/code]..[code]1[/code]. The node's configuration warnings (the editor's warning triangle, [method get_configuration_warnings]) name what keeps it from driving its boxer: no parent [AIPArena], a fighter the arena lacks, a policy mode without a policy, a refused policy, clips or tracker.
+		Add it as a direct child of an [AIPArena] and name the [member fighter] it drives. In [constant CONTROL_POLICY] mode an ONNX model exported by the trainer runs at its policy rate on the raw MuJoCo state of this boxer and its opponent; the model is refused (with the reason in Godot's error output) when it was exported for another arena, or its inputs do not match, and the fighter falls back to [constant CONTROL_PASSIVE]; a policy trained as one fighter ([code]aip/fighter[/code] in its metadata) is refused for the other. In [constant CONTROL_PUPPET] mode motion clips chosen with [method command] move the boxer, in the way [member puppet_drive] says, so the AI sees the player as a boxer of its world. In [constant CONTROL_COMMANDED] mode the commander of [member policy_path] (an ONNX model of [code]aip/kind = commander[/code]) reads the same raw state every [code]aip/decision_steps[/code] policy steps and picks the next command of the boxer's own clips ([member puppet_clips_path]), which turn toward the opponent, and the tracker of [member tracker_path] moves the boxer along them as [constant PUPPET_DRIVE_TRACKED] does. [constant CONTROL_PASSIVE] holds the stand pose targets.
+		Invalid values are refused with a message in Godot's error output and [method get_last_error], and the property keeps its value: a [member control_mode] or [member puppet_drive] outside its enum, a [member balance_assist] outside [code]0[/code]..[code]1[/code]. The node's configuration warnings (the editor's warning triangle, [method get_configuration_warnings]) name what keeps it from driving its boxer: no parent [AIPArena], a fighter the arena lacks, a policy mode without a policy, a commanded mode without its commander, clips or tracker, a refused policy, commander, clips or tracker.
 		The node follows the boxer: upright at its pelvis, turned to its heading.
 	</description>
 	<tutorials>
@@ -18,7 +18,7 @@
 		</method>
 		<method name="get_active_mode" qualifiers="const">
 			<return type="int" enum="AIPFighter.ControlMode" />
-			<description>What drives the boxer now ([constant CONTROL_PASSIVE], [constant CONTROL_POLICY], [constant CONTROL_PUPPET]), after any fall-back.</description>
+			<description>What drives the boxer now ([constant CONTROL_PASSIVE], [constant CONTROL_POLICY], [constant CONTROL_PUPPET], [constant CONTROL_COMMANDED]), after any fall-back.</description>
 		</method>
 		<method name="get_commands" qualifiers="const">
 			<return type="Array" />
@@ -26,7 +26,7 @@
 		</method>
 		<method name="get_current_command" qualifiers="const">
 			<return type="String" />
-			<description>The puppet move playing now.</description>
+			<description>The puppet move playing now: the one the player's [method command] or, in [constant CONTROL_COMMANDED] mode, the commander chose last ("guard" once a move has played out).</description>
 		</method>
 		<method name="face_turn_rate" qualifiers="const">
 			<return type="float" />
@@ -51,11 +51,11 @@
 		</method>
 		<method name="get_policy_metadata" qualifiers="const">
 			<return type="Dictionary" />
-			<description>The metadata of the loaded policy (run id, arena hash, rates...).</description>
+			<description>The metadata of the loaded policy, or in [constant CONTROL_COMMANDED] mode of the commander (run id, arena hash, rates, commands...).</description>
 		</method>
 		<method name="get_policy_usec" qualifiers="const">
 			<return type="float" />
-			<description>Microseconds the last policy evaluation took.</description>
+			<description>Microseconds the last policy (or commander) evaluation took.</description>
 		</method>
 		<method name="get_root_position" qualifiers="const">
 			<return type="Vector3" />
@@ -76,13 +76,13 @@
 			Balance help for a boxer that is not a puppet, from [code]0[/code] (none, the default) to [code]1[/code]. While the boxer leans further than 8 degrees (its centre of mass off the midpoint of its feet), an external torque on its pelvis cancels this fraction of gravity's toppling moment beyond that lean and damps its tipping; within 8 degrees, where it steps and punches, it does nothing, and below [code]1[/code] a boxer pushed far enough still goes down. The demo's spar mode gives the AI [code]0.6[/code], the help its spar policy was trained with (the trainer's [code]env.partner_assist[/code], applied there once per policy step).
 		</member>
 		<member name="control_mode" type="int" setter="set_control_mode" getter="get_control_mode" enum="AIPFighter.ControlMode" default="0">
-			What drives the boxer: [constant CONTROL_PASSIVE], [constant CONTROL_POLICY] or [constant CONTROL_PUPPET]. Another value is refused with a message and the mode stays.
+			What drives the boxer: [constant CONTROL_PASSIVE], [constant CONTROL_POLICY], [constant CONTROL_PUPPET] or [constant CONTROL_COMMANDED]. Another value is refused with a message and the mode stays.
 		</member>
 		<member name="fighter" type="String" setter="set_fighter" getter="get_fighter" default="&quot;red&quot;">
 			The fighter of the arena model this node drives ("red" or "blue"); in the inspector a choice among the parent arena's fighters once its model loaded.
 		</member>
 		<member name="policy_path" type="String" setter="set_policy_path" getter="get_policy_path" default="&quot;&quot;">
-			ONNX policy exported by export/export_onnx.py, e.g. [code]res://policies/red.onnx[/code].
+			ONNX policy exported by export/export_onnx.py, e.g. [code]res://policies/red.onnx[/code]; in [constant CONTROL_COMMANDED] mode a commander ([code]aip/kind = commander[/code], e.g. [code]red_commander.onnx[/code]). A commander in another mode, or a fighter policy or tracker in commanded mode, is refused with the reason.
 		</member>
 		<member name="puppet_clips_path" type="String" setter="set_puppet_clips_path" getter="get_puppet_clips_path" default="&quot;&quot;">
 			Puppet clip library written by [code]python -m aip.motion puppet[/code].
@@ -94,7 +94,7 @@
 			The team's colour, for HUD elements.
 		</member>
 		<member name="tracker_path" type="String" setter="set_tracker_path" getter="get_tracker_path" default="&quot;&quot;">
-			ONNX tracker (metadata [code]aip/kind = tracker[/code]) for the [code]tracked[/code] [member puppet_drive], e.g. [code]res://policies/tracker.onnx[/code]. Refused, with the reason in Godot's error output, when it was exported for another arena, its inputs do not match, or it is a fighter policy (load that as [member policy_path]); a tracker given as [member policy_path] is refused the same way.
+			ONNX tracker (metadata [code]aip/kind = tracker[/code]) for the [code]tracked[/code] [member puppet_drive], e.g. [code]res://policies/tracker.onnx[/code]. Refused, with the reason in Godot's error output, when it was exported for another arena, its inputs do not match, or it is a fighter policy (load that as [member policy_path]); a tracker given as [member policy_path] is refused the same way. [constant CONTROL_COMMANDED] needs it too; a commander trained with another tracker runs, with a warning.
 		</member>
 	</members>
 	<signals>
@@ -112,6 +112,9 @@
 		</constant>
 		<constant name="CONTROL_PUPPET" value="2" enum="ControlMode">
 			The player's motion clips ([member puppet_clips_path], [method command]) move the boxer, as [member puppet_drive] says.
+		</constant>
+		<constant name="CONTROL_COMMANDED" value="3" enum="ControlMode">
+			The commander of [member policy_path] chooses the commands of the boxer's clips ([member puppet_clips_path]) from its state and its opponent's (the argmax of its logits), auto-face turns them toward the opponent, and the tracker of [member tracker_path] moves the boxer along them. Without the commander, the clips or the tracker the fighter stays passive and the reason goes to Godot's error output.
 		</constant>
 		<constant name="PUPPET_DRIVE_KINEMATIC" value="0" enum="PuppetDrive">
 			The clip's pose is written into the simulation every physics step.

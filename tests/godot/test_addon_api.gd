@@ -45,7 +45,8 @@ func _process(_delta: float) -> bool:
 
 
 func check_constants() -> void:
-	check(AIPFighter.CONTROL_PASSIVE == 0 and AIPFighter.CONTROL_POLICY == 1 and AIPFighter.CONTROL_PUPPET == 2,
+	check(AIPFighter.CONTROL_PASSIVE == 0 and AIPFighter.CONTROL_POLICY == 1 and AIPFighter.CONTROL_PUPPET == 2
+		and AIPFighter.CONTROL_COMMANDED == 3,
 		"control modes bound as AIPFighter.CONTROL_*")
 	check(AIPFighter.PUPPET_DRIVE_KINEMATIC == 0 and AIPFighter.PUPPET_DRIVE_PHYSICAL == 1
 		and AIPFighter.PUPPET_DRIVE_TRACKED == 2, "puppet drives bound as AIPFighter.PUPPET_DRIVE_*")
@@ -54,7 +55,7 @@ func check_constants() -> void:
 	var f := AIPFighter.new()
 	var mode := property(f, "control_mode")
 	check(mode.get("class_name", "") == "AIPFighter.ControlMode" and mode.get("hint", -1) == PROPERTY_HINT_ENUM
-		and mode.get("hint_string", "") == "Passive,Policy,Puppet", "control_mode is an enum property", str(mode))
+		and mode.get("hint_string", "") == "Passive,Policy,Puppet,Commanded", "control_mode is an enum property", str(mode))
 	var drive := property(f, "puppet_drive")
 	check(drive.get("class_name", "") == "AIPFighter.PuppetDrive", "puppet_drive is an enum property", str(drive))
 	f.free()

@@ -289,7 +289,7 @@ def test_godot_conventions(api_run):
 
 def test_refusals_go_through_godots_error_output(api_run):
     err = api_run.stderr
-    for text in ("control_mode 7 refused: expected AIPFighter.CONTROL_PASSIVE (0), CONTROL_POLICY (1) or CONTROL_PUPPET (2)",
+    for text in ("control_mode 7 refused: expected AIPFighter.CONTROL_PASSIVE (0), CONTROL_POLICY (1), CONTROL_PUPPET (2) or CONTROL_COMMANDED (3)",
                  "substeps 0 refused", "step(-5) refused", "get_body_name(", "refused: no body",
                  "refused for fighter 'red': it was trained as blue"):  # fmt: skip
         assert text in err, f"{text!r} not in Godot's error output:\n{err[-4000:]}"

@@ -16,6 +16,8 @@ import pytest
 from commanded_fixture import commander_payload, write_commanded_fixture
 from test_core_cpp import core_tests_binary
 
+from godot_env import make_project, run_godot
+
 REPO = Path(__file__).resolve().parents[2]
 ARENA = REPO / "trainer" / "aip" / "assets" / "arena.xml"
 CLIPS = REPO / "demo_project" / "puppet" / "clips.txt"
@@ -64,3 +66,13 @@ def test_core_commander_and_commanded_closed_loop_parity(exported):
     print(proc.stdout[-4000:])
     assert proc.returncode == 0, proc.stdout[-6000:] + proc.stderr[-3000:]
     assert "SKIPPED" not in proc.stdout and "[  PASSED  ] 4 tests" in proc.stdout, proc.stdout[-3000:]
+
+
+def test_godot_commanded_fighters(exported, tmp_path):
+    """Two commanded AIPFighters in headless Godot change their commands over 300 ticks
+    (tests/godot/test_commanded.gd); the wrong models and missing parts are refused."""
+    project = make_project(tmp_path, [REPO / "tests" / "godot" / "test_commanded.gd"])
+    run = run_godot(project, ["--script", "res://test_commanded.gd", "--", str(exported), str(ARENA), str(CLIPS), str(TRACKER)])
+    print(run.stdout)
+    assert run.returncode == 0 and not run.fails, run.stdout + run.stderr[-4000:]
+    assert len(run.passes) == 11, run.stdout

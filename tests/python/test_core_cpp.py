@@ -38,7 +38,7 @@ def test_core_cpp(tmp_path):
     # partner: test_tracked_partner_parity.py; CommandPlayerParity.* the Python command players'
     # traces: test_command_player_parity.py; RulesParity.* the rules fixtures: test_rules_parity.py; the other tracker tests, PolicyRole.* and ClipPlayerParity.* run
     # below.
-    proc = subprocess.run([str(core_tests_binary()), "--gtest_brief=0", "--gtest_filter=-PolicyParity.*:RulesParity.*:TrackerModel.*:TrackedDrive.*:ClipPlayerParity.*:TrackerParity.*:TrackedPartnerParity.*:CommandPlayerParity.*:PolicyRole.*"],
+    proc = subprocess.run([str(core_tests_binary()), "--gtest_brief=0", "--gtest_filter=-PolicyParity.*:RulesParity.*:TrackerModel.*:TrackedDrive.*:ClipPlayerParity.*:TrackerParity.*:TrackedPartnerParity.*:CommandPlayerParity.*:PolicyRole.*:CommanderParity.*:CommanderModel.*:CommandedMode.*:CommandedParity.*"],
                           capture_output=True, text=True,
                           timeout=300, env=dict(os.environ, AIP_TEST_FIXTURES=str(tmp_path)))
     print(proc.stdout[-6000:])
