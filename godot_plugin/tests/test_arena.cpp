@@ -172,6 +172,15 @@ TEST(Puppet, LibraryErrorsNameFileAndLine) {
   EXPECT_NE(error.find("bad3.txt:3"), std::string::npos) << error;
 }
 
+TEST(Puppet, LibraryParsesFromTextAsFromTheFile) {
+  std::string error;
+  auto clips = aip::parse_puppet_clips(clip_library(), "res://puppet/clips.txt", &error);
+  ASSERT_NE(clips, nullptr) << error;
+  EXPECT_EQ(clips->size(), 2u);
+  EXPECT_EQ(aip::parse_puppet_clips("hello\n", "res://bad.txt", &error), nullptr);
+  EXPECT_NE(error.find("res://bad.txt:1: expected the header"), std::string::npos) << error;
+}
+
 TEST(Puppet, StepsFromWhereItStandsAndFacesThenReturnsToGuard) {
   std::string error;
   auto clips = aip::load_puppet_clips(write_file("clips.txt", clip_library()), &error);

@@ -89,4 +89,27 @@ TEST(World, MujocoErrorsDoNotExit) {
   EXPECT_EQ(aip::take_mujoco_error(), "");
 }
 
+TEST(World, LoadsFromABufferThroughMuJoCosVfs) {
+  std::string error;
+  auto world = aip::World::load_buffer("res://ball.xml", kBallXml, &error);
+  ASSERT_NE(world, nullptr) << error;
+  EXPECT_EQ(world->body_id("ball"), 1);
+  ASSERT_TRUE(world->step(200, &error)) << error;
+  EXPECT_NEAR(world->data()->xpos[3 * 1 + 2], 10.0 - 0.5 * 9.81, 0.05);
+}
+
+TEST(World, ABufferThatNamesOtherFilesIsRefusedWithTheFile) {
+  // Only the one file travels: a mesh, a texture or an include it names would be looked up on disk.
+  const std::string mesh = R"(<mujoco><asset><mesh name="hull" file="hull.stl"/></asset>
+    <worldbody><geom type="mesh" mesh="hull"/></worldbody></mujoco>)";
+  const std::string include = R"(<mujoco><include file="more.xml"/></mujoco>)";
+  std::string error;
+  EXPECT_EQ(aip::World::load_buffer("res://m.xml", mesh, &error), nullptr);
+  EXPECT_NE(error.find("cannot load MJCF 'res://m.xml': it names the file 'hull.stl' (mesh 'hull')"), std::string::npos) << error;
+  EXPECT_EQ(aip::World::load_buffer("res://i.xml", include, &error), nullptr);
+  EXPECT_NE(error.find("'res://i.xml': it includes another file"), std::string::npos) << error;
+  EXPECT_EQ(aip::World::load_buffer("res://bad.xml", "<mujoco><worldbody><geom type=\"nope\"/>", &error), nullptr);
+  EXPECT_NE(error.find("cannot load MJCF 'res://bad.xml': "), std::string::npos) << error;
+}
+
 }  // namespace

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstdlib>
 #include <fstream>
+#include <iterator>
 #include <sstream>
 
 #include "core/onnx_model.h"
@@ -82,6 +83,24 @@ TEST(OnnxModel, MissingAndCorruptFilesAreRefused) {
   error.clear();
   EXPECT_EQ(aip::OnnxModel::load(garbage, &error), nullptr);
   EXPECT_NE(error.find("garbage.onnx"), std::string::npos) << error;
+}
+
+TEST(OnnxModel, LoadsFromBytesAsFromTheFile) {
+  REQUIRE_FIXTURES();
+  std::ifstream in(fixtures() + "/tiny.onnx", std::ios::binary);
+  const std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  std::string error;
+  auto model = aip::OnnxModel::load_bytes("res://tiny.onnx", bytes, &error);
+  ASSERT_NE(model, nullptr) << error;
+  auto from_file = aip::OnnxModel::load(fixtures() + "/tiny.onnx", &error);
+  ASSERT_NE(from_file, nullptr) << error;
+  EXPECT_EQ(model->path(), "res://tiny.onnx");
+  EXPECT_EQ(model->metadata(), from_file->metadata());
+  EXPECT_EQ(model->inputs().size(), from_file->inputs().size());
+  EXPECT_EQ(aip::OnnxModel::load_bytes("res://empty.onnx", "", &error), nullptr);
+  EXPECT_NE(error.find("'res://empty.onnx': the file is empty"), std::string::npos) << error;
+  EXPECT_EQ(aip::OnnxModel::load_bytes("res://junk.onnx", "definitely not protobuf", &error), nullptr);
+  EXPECT_NE(error.find("cannot load ONNX model 'res://junk.onnx': "), std::string::npos) << error;
 }
 
 }  // namespace

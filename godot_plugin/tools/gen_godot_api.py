@@ -30,8 +30,8 @@ CLASS_METHODS: dict[str, list[str]] = {
     "SphereMesh": ["set_radius", "set_height"],
     "PlaneMesh": ["set_size"],
     "BaseMaterial3D": ["set_albedo", "set_roughness", "set_flag"],
-    "ProjectSettings": ["globalize_path"],
     "Engine": ["is_editor_hint"],
+    "FileAccess": ["file_exists", "get_file_as_bytes", "get_open_error"],
 }
 
 # Utility functions (global scope) called through their pointers.
@@ -45,6 +45,7 @@ BUILTIN_METHODS: dict[str, list[str]] = {
     "PackedInt32Array": ["resize", "size"],
     "PackedVector3Array": ["resize", "size"],
     "PackedColorArray": ["resize", "size"],
+    "PackedByteArray": ["size"],
     "Array": ["size", "push_back"],
     "Dictionary": ["size", "keys", "has"],
 }
@@ -52,7 +53,8 @@ BUILTIN_METHODS: dict[str, list[str]] = {
 # One-argument builtin constructors: (type, argument type). Same type = copy constructor.
 CONSTRUCTORS = [(t, t) for t in ["String", "StringName", "PackedFloat32Array",
                                  "PackedFloat64Array", "Array", "Dictionary", "PackedStringArray",
-                                 "PackedInt32Array", "PackedVector3Array", "PackedColorArray"]]
+                                 "PackedInt32Array", "PackedVector3Array", "PackedColorArray",
+                                 "PackedByteArray"]]
 CONSTRUCTORS += [("String", "StringName"), ("NodePath", "NodePath"), ("NodePath", "String")]
 
 # Engine enum values the glue passes (class, enum) -> value names: kEnum<Class>_<NAME>.
@@ -70,7 +72,7 @@ VIRTUALS = [("Node", "_ready"), ("Node", "_physics_process"), ("Node", "_process
 # Builtin sizes we rely on (checked with static_assert in the glue).
 SIZES = ["String", "StringName", "Variant", "PackedFloat32Array", "PackedFloat64Array",
          "PackedStringArray", "PackedInt32Array", "PackedVector3Array", "PackedColorArray",
-         "NodePath", "Array", "Dictionary", "Vector3", "Transform3D", "Color",
+         "PackedByteArray", "NodePath", "Array", "Dictionary", "Vector3", "Transform3D", "Color",
          "Vector2", "Quaternion", "Basis", "Object"]
 
 

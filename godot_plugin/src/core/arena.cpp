@@ -41,9 +41,13 @@ std::unique_ptr<Arena> Arena::load_file(const std::string& p_path, std::string* 
     return nullptr;
   }
   const std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-  std::unique_ptr<World> world = World::load_file(p_path, r_error);
+  return load_buffer(p_path, bytes, r_error);
+}
+
+std::unique_ptr<Arena> Arena::load_buffer(const std::string& p_name, const std::string& p_bytes, std::string* r_error) {
+  std::unique_ptr<World> world = World::load_buffer(p_name, p_bytes, r_error);
   if (!world) return nullptr;
-  return from_world(std::move(world), bytes, r_error);
+  return from_world(std::move(world), p_bytes, r_error);
 }
 
 std::unique_ptr<Arena> Arena::load_string(const std::string& p_xml, std::string* r_error) {

@@ -82,6 +82,9 @@ class Arena {
   // Loads the arena MJCF; null and r_error (with the reason) if it cannot be used. A model without
   // the aip: custom text is a plain world with no fighters.
   static std::unique_ptr<Arena> load_file(const std::string& p_path, std::string* r_error);
+  // The arena file's bytes, read by the caller (Godot's file API); p_name names it in messages.
+  // Its sha256 is over these bytes, as load_file's over the file.
+  static std::unique_ptr<Arena> load_buffer(const std::string& p_name, const std::string& p_bytes, std::string* r_error);
   static std::unique_ptr<Arena> load_string(const std::string& p_xml, std::string* r_error);
   ~Arena();
 

@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <mutex>
+#include <utility>
 
 namespace aip {
 
@@ -88,6 +89,65 @@ std::unique_ptr<World> World::load_string(const std::string& p_xml, std::string*
   }
   mj_deleteSpec(spec);
   return from_model(model, "MJCF string", r_error);
+}
+
+// The first file a parsed model names besides itself ("" when none), with what names it.
+static std::string first_named_file(const mjSpec* p_spec) {
+  auto named = [](const mjString* p_file) { return p_file && mjs_getString(p_file)[0] != '\0'; };
+  const std::pair<mjtObj, const char*> kinds[] = {
+      {mjOBJ_MESH, "mesh"}, {mjOBJ_TEXTURE, "texture"}, {mjOBJ_HFIELD, "height field"}, {mjOBJ_SKIN, "skin"}};
+  for (const auto& [type, kind] : kinds) {
+    for (mjsElement* e = mjs_firstElement(p_spec, type); e; e = mjs_nextElement(p_spec, e)) {
+      const mjString* file = nullptr;
+      if (mjsMesh* m = mjs_asMesh(e)) file = m->file;
+      if (mjsHField* h = mjs_asHField(e)) file = h->file;
+      if (mjsSkin* k = mjs_asSkin(e)) file = k->file;
+      std::string cube;
+      if (mjsTexture* t = mjs_asTexture(e)) {
+        file = t->file;
+        for (int i = 0; i < 6 && !named(file); ++i)
+          if (const char* side = mjs_getInStringVec(t->cubefiles, i); side && side[0]) cube = side;
+      }
+      const std::string name = mjs_getString(mjs_getName(e));
+      const std::string path = named(file) ? mjs_getString(file) : cube;
+      if (!path.empty()) return "'" + path + "' (" + kind + " '" + name + "')";
+    }
+  }
+  return "";
+}
+
+std::unique_ptr<World> World::load_buffer(const std::string& p_name, const std::string& p_xml, std::string* r_error) {
+  install_mujoco_handlers();
+  take_mujoco_error();
+  auto fail = [&](const std::string& p_why) -> std::unique_ptr<World> {
+    if (r_error) *r_error = "cannot load MJCF '" + p_name + "': " + p_why;
+    return nullptr;
+  };
+  const char* kOneFile = "; a model read through Godot's file API must be one self-contained file";
+  if (p_xml.find("<include") != std::string::npos) return fail(std::string("it includes another file (<include>)") + kOneFile);
+  // The VFS holds the text under a plain name (a "res://" prefix would read as a resource scheme).
+  const char* kVfsName = "model.xml";
+  mjVFS vfs;
+  mj_defaultVFS(&vfs);
+  if (mj_addBufferVFS(&vfs, kVfsName, p_xml.data(), int(p_xml.size())) != 0) {
+    mj_deleteVFS(&vfs);
+    return fail("MuJoCo's VFS refused the " + std::to_string(p_xml.size()) + " bytes");
+  }
+  char err[1024] = {0};
+  mjSpec* spec = mj_parseXML(kVfsName, &vfs, err, sizeof(err));
+  if (!spec) {
+    mj_deleteVFS(&vfs);
+    const std::string inner = take_mujoco_error();
+    return fail(err[0] ? std::string(err) : inner);
+  }
+  const std::string file = first_named_file(spec);
+  mjModel* model = file.empty() ? mj_compile(spec, &vfs) : nullptr;
+  const std::string compile_error = model || !file.empty() ? "" : mjs_getError(spec);
+  mj_deleteSpec(spec);
+  mj_deleteVFS(&vfs);
+  if (!file.empty()) return fail("it names the file " + file + kOneFile);
+  if (!model) return fail(compile_error);
+  return from_model(model, "MJCF '" + p_name + "'", r_error);
 }
 
 void World::reset() {

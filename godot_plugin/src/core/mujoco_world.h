@@ -20,6 +20,10 @@ class World {
   // Loaders return null and fill r_error (file, line and MuJoCo's message) on failure.
   static std::unique_ptr<World> load_file(const std::string& p_path, std::string* r_error);
   static std::unique_ptr<World> load_string(const std::string& p_xml, std::string* r_error);
+  // MJCF text read by the caller (Godot's file API, a .pck), named p_name in messages. MuJoCo
+  // parses it from a VFS holding this one file, so a model that names other files (<include>,
+  // mesh, texture, height field or skin files) is refused with the first such file.
+  static std::unique_ptr<World> load_buffer(const std::string& p_name, const std::string& p_xml, std::string* r_error);
   ~World();
   World(const World&) = delete;
   World& operator=(const World&) = delete;

@@ -2,7 +2,8 @@
 
 #include <onnxruntime_c_api.h>
 
-#include <cstdio>
+#include <fstream>
+#include <iterator>
 #include <mutex>
 
 namespace aip {
@@ -100,22 +101,28 @@ static std::string read_spec(OrtSession* p_session, OrtAllocator* p_alloc, bool 
 }
 
 std::unique_ptr<OnnxModel> OnnxModel::load(const std::string& p_path, std::string* r_error) {
+  std::ifstream in(p_path, std::ios::binary);
+  if (!in) {
+    if (r_error) *r_error = "cannot load ONNX model '" + p_path + "': file not found or not readable";
+    return nullptr;
+  }
+  const std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  return load_bytes(p_path, bytes, r_error);
+}
+
+std::unique_ptr<OnnxModel> OnnxModel::load_bytes(const std::string& p_name, const std::string& p_bytes, std::string* r_error) {
   auto fail = [&](const std::string& p_why) -> std::unique_ptr<OnnxModel> {
-    if (r_error) *r_error = "cannot load ONNX model '" + p_path + "': " + p_why;
+    if (r_error) *r_error = "cannot load ONNX model '" + p_name + "': " + p_why;
     return nullptr;
   };
-  if (FILE* f = std::fopen(p_path.c_str(), "rb")) {
-    std::fclose(f);
-  } else {
-    return fail("file not found or not readable");
-  }
+  if (p_bytes.empty()) return fail("the file is empty");
   std::string err;
   OrtEnv* env = shared_env(&err);
   if (!env) return fail(err);
   const OrtApi* api = ort_api();
 
   std::unique_ptr<OnnxModel> model(new OnnxModel());
-  model->path_ = p_path;
+  model->path_ = p_name;
   model->impl_ = std::make_unique<Impl>();
   Impl& impl = *model->impl_;
 
@@ -124,7 +131,7 @@ std::unique_ptr<OnnxModel> OnnxModel::load(const std::string& p_path, std::strin
   if (err.empty()) err = take_status(api->SetIntraOpNumThreads(options, 1));
   if (err.empty()) err = take_status(api->SetInterOpNumThreads(options, 1));
   if (err.empty()) err = take_status(api->SetSessionGraphOptimizationLevel(options, ORT_ENABLE_ALL));
-  if (err.empty()) err = take_status(api->CreateSession(env, p_path.c_str(), options, &impl.session));
+  if (err.empty()) err = take_status(api->CreateSessionFromArray(env, p_bytes.data(), p_bytes.size(), options, &impl.session));
   if (options) api->ReleaseSessionOptions(options);
   if (!err.empty()) return fail(err);
 

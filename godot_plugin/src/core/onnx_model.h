@@ -24,6 +24,9 @@ class OnnxModel {
   // Returns null and fills r_error when the file is missing or not a model ONNX Runtime can run,
   // or when an input or output is not a float32 tensor.
   static std::unique_ptr<OnnxModel> load(const std::string& p_path, std::string* r_error);
+  // The same from the file's bytes, read by the caller (Godot's file API); p_name stands for the
+  // file in messages and path().
+  static std::unique_ptr<OnnxModel> load_bytes(const std::string& p_name, const std::string& p_bytes, std::string* r_error);
   ~OnnxModel();
   OnnxModel(const OnnxModel&) = delete;
   OnnxModel& operator=(const OnnxModel&) = delete;

@@ -2,20 +2,28 @@
 
 #include <chrono>
 #include <cmath>
+#include <utility>
 
 namespace aip {
 
 std::unique_ptr<Policy> Policy::load(const std::string& p_path, const PolicyContract& p_contract, std::string* r_error) {
+  std::unique_ptr<OnnxModel> model = OnnxModel::load(p_path, r_error);
+  return model ? checked(std::move(model), p_contract, r_error) : nullptr;
+}
+
+std::unique_ptr<Policy> Policy::load_bytes(const std::string& p_name, const std::string& p_bytes, const PolicyContract& p_contract,
+                                        std::string* r_error) {
+  std::unique_ptr<OnnxModel> model = OnnxModel::load_bytes(p_name, p_bytes, r_error);
+  return model ? checked(std::move(model), p_contract, r_error) : nullptr;
+}
+
+std::unique_ptr<Policy> Policy::checked(std::unique_ptr<OnnxModel> p_model, const PolicyContract& p_contract, std::string* r_error) {
+  std::unique_ptr<OnnxModel> model = std::move(p_model);
   std::string error;
-  std::unique_ptr<OnnxModel> model = OnnxModel::load(p_path, &error);
   auto refuse = [&](const std::string& p_why) -> std::unique_ptr<Policy> {
-    if (r_error) *r_error = "policy '" + p_path + "' refused: " + p_why;
+    if (r_error) *r_error = "policy '" + model->path() + "' refused: " + p_why;
     return nullptr;
   };
-  if (!model) {
-    if (r_error) *r_error = error;
-    return nullptr;
-  }
   ModelRates rates;
   error = check_exported_metadata(*model, ModelKind::kFighter, p_contract, &rates);
   if (!error.empty()) return refuse(error);

@@ -21,6 +21,9 @@ class Policy {
  public:
   // Loads p_path and checks it against p_contract; null with the reason otherwise.
   static std::unique_ptr<Policy> load(const std::string& p_path, const PolicyContract& p_contract, std::string* r_error);
+  // The same from the file's bytes (Godot's file API); p_name stands for the file in messages.
+  static std::unique_ptr<Policy> load_bytes(const std::string& p_name, const std::string& p_bytes, const PolicyContract& p_contract,
+                                        std::string* r_error);
 
   // ctrl for one fighter from its state and its opponent's.
   bool act(const RawState& p_self, const RawState& p_opponent, std::vector<double>* r_ctrl, std::string* r_error);
@@ -36,6 +39,8 @@ class Policy {
   double last_run_usec() const { return last_usec_; }
 
  private:
+  // The checks of an exported policy on a loaded model (metadata, signature).
+  static std::unique_ptr<Policy> checked(std::unique_ptr<OnnxModel> p_model, const PolicyContract& p_contract, std::string* r_error);
   Policy() = default;
   std::unique_ptr<OnnxModel> model_;
   int in_[6] = {};   // input indices: self qpos, qvel, xpos, opp qpos, qvel, xpos

@@ -34,20 +34,36 @@ void nlerp(const double* a, const double* b, double t, double* r) {
 
 }  // namespace
 
+// The clip library's reader, over a file or a text.
+static std::unique_ptr<std::vector<PuppetClip>> read_puppet_clips(std::istream& p_in, const std::string& p_source, std::string* r_error);
+
 std::unique_ptr<std::vector<PuppetClip>> load_puppet_clips(const std::string& p_path, std::string* r_error) {
   std::ifstream in(p_path);
+  if (!in) {
+    if (r_error) *r_error = p_path + ": cannot open the puppet clip library";
+    return nullptr;
+  }
+  return read_puppet_clips(in, p_path, r_error);
+}
+
+std::unique_ptr<std::vector<PuppetClip>> parse_puppet_clips(const std::string& p_text, const std::string& p_source,
+                                                            std::string* r_error) {
+  std::istringstream in(p_text);
+  return read_puppet_clips(in, p_source, r_error);
+}
+
+static std::unique_ptr<std::vector<PuppetClip>> read_puppet_clips(std::istream& p_in, const std::string& p_source, std::string* r_error) {
   auto fail = [&](int p_line, const std::string& p_what) {
-    if (r_error) *r_error = p_path + (p_line > 0 ? ":" + std::to_string(p_line) : "") + ": " + p_what;
+    if (r_error) *r_error = p_source + (p_line > 0 ? ":" + std::to_string(p_line) : "") + ": " + p_what;
     return nullptr;
   };
-  if (!in) return fail(0, "cannot open the puppet clip library");
   auto clips = std::make_unique<std::vector<PuppetClip>>();
   std::string line;
   int line_no = 0;
-  if (!std::getline(in, line) || line.rfind("aip-puppet-clips 1", 0) != 0)
+  if (!std::getline(p_in, line) || line.rfind("aip-puppet-clips 1", 0) != 0)
     return fail(1, "expected the header 'aip-puppet-clips 1', found '" + line.substr(0, 40) + "'");
   ++line_no;
-  while (std::getline(in, line)) {
+  while (std::getline(p_in, line)) {
     ++line_no;
     if (line.empty()) continue;
     std::istringstream head(line);
@@ -60,7 +76,7 @@ std::unique_ptr<std::vector<PuppetClip>> load_puppet_clips(const std::string& p_
     clip.loop = loop != 0;
     clip.frames.reserve(size_t(frames) * size_t(clip.nq));
     for (int f = 0; f < frames; ++f) {
-      if (!std::getline(in, line)) return fail(line_no, "clip '" + clip.name + "' ends after " + std::to_string(f) + " of " + std::to_string(frames) + " frames");
+      if (!std::getline(p_in, line)) return fail(line_no, "clip '" + clip.name + "' ends after " + std::to_string(f) + " of " + std::to_string(frames) + " frames");
       ++line_no;
       std::istringstream row(line);
       for (int k = 0; k < clip.nq; ++k) {

@@ -33,6 +33,9 @@ struct PuppetClip {
 
 // Reads a clip library; null and r_error ("file:line: expected ..., found ...") on bad input.
 std::unique_ptr<std::vector<PuppetClip>> load_puppet_clips(const std::string& p_path, std::string* r_error);
+// The same from the library's text, read by the caller (Godot's file API); p_source names it.
+std::unique_ptr<std::vector<PuppetClip>> parse_puppet_clips(const std::string& p_text, const std::string& p_source,
+                                                            std::string* r_error);
 
 class Puppet {
  public:

@@ -3,6 +3,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdlib>
+#include <utility>
 
 #include "exported_model.h"
 
@@ -21,16 +22,23 @@ static bool parse_offsets(const std::string& p_text, int p_max, std::vector<int>
 }
 
 std::unique_ptr<Tracker> Tracker::load(const std::string& p_path, const PolicyContract& p_contract, std::string* r_error) {
+  std::unique_ptr<OnnxModel> model = OnnxModel::load(p_path, r_error);
+  return model ? checked(std::move(model), p_contract, r_error) : nullptr;
+}
+
+std::unique_ptr<Tracker> Tracker::load_bytes(const std::string& p_name, const std::string& p_bytes, const PolicyContract& p_contract,
+                                        std::string* r_error) {
+  std::unique_ptr<OnnxModel> model = OnnxModel::load_bytes(p_name, p_bytes, r_error);
+  return model ? checked(std::move(model), p_contract, r_error) : nullptr;
+}
+
+std::unique_ptr<Tracker> Tracker::checked(std::unique_ptr<OnnxModel> p_model, const PolicyContract& p_contract, std::string* r_error) {
+  std::unique_ptr<OnnxModel> model = std::move(p_model);
   std::string error;
-  std::unique_ptr<OnnxModel> model = OnnxModel::load(p_path, &error);
   auto refuse = [&](const std::string& p_why) -> std::unique_ptr<Tracker> {
-    if (r_error) *r_error = "tracker '" + p_path + "' refused: " + p_why;
+    if (r_error) *r_error = "tracker '" + model->path() + "' refused: " + p_why;
     return nullptr;
   };
-  if (!model) {
-    if (r_error) *r_error = error;
-    return nullptr;
-  }
   ModelRates rates;
   error = check_exported_metadata(*model, ModelKind::kTracker, p_contract, &rates);
   if (!error.empty()) return refuse(error);

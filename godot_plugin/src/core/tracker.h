@@ -27,6 +27,9 @@ class Tracker {
 
   // Loads p_path and checks it against p_contract; null with the reason otherwise.
   static std::unique_ptr<Tracker> load(const std::string& p_path, const PolicyContract& p_contract, std::string* r_error);
+  // The same from the file's bytes (Godot's file API); p_name stands for the file in messages.
+  static std::unique_ptr<Tracker> load_bytes(const std::string& p_name, const std::string& p_bytes, const PolicyContract& p_contract,
+                                        std::string* r_error);
 
   // ctrl for one fighter from its state and the reference at ref_offsets() (R * nq values,
   // frame-major, world frame).
@@ -41,6 +44,8 @@ class Tracker {
   double last_run_usec() const { return last_usec_; }
 
  private:
+  // The checks of an exported tracker on a loaded model (metadata, signature).
+  static std::unique_ptr<Tracker> checked(std::unique_ptr<OnnxModel> p_model, const PolicyContract& p_contract, std::string* r_error);
   Tracker() = default;
   std::unique_ptr<OnnxModel> model_;
   int in_[4] = {};  // input indices: self qpos, qvel, xpos, ref qpos

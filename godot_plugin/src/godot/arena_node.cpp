@@ -175,7 +175,12 @@ bool AIPArena::load_model(const std::string& p_path) {
     return false;
   }
   std::string error;
-  arena_ = Arena::load_file(gdx::globalize_path(p_path), &error);
+  // Through Godot's file API, so that the model loads from an exported .pck as from a folder.
+  std::string bytes;
+  if (gdx::read_file(p_path, &bytes, &error))
+    arena_ = Arena::load_buffer(p_path, bytes, &error);
+  else
+    error = "cannot load MJCF '" + p_path + "': " + error;
   if (!arena_) {
     fail(error);  // the node stays inert: nothing is stepped until a model loads
     attach_fighters();  // they lose their arena
@@ -446,7 +451,11 @@ void AIPArena::build_skinned_bodies() {
   if (arena_->fighter_count() == 0) return;
   std::string error;
   if (!body_mesh_ || body_mesh_source_ != body_mesh_path_) {
-    body_mesh_ = BodyMesh::load_file(gdx::globalize_path(body_mesh_path_), &error);
+    std::string bytes;
+    if (gdx::read_file(body_mesh_path_, &bytes, &error))
+      body_mesh_ = BodyMesh::parse(bytes, body_mesh_path_, &error);
+    else
+      error = body_mesh_path_ + ": cannot be read (" + error + "; make build writes it with tools/boxer_mesh.py)";
     body_mesh_source_ = body_mesh_path_;
     if (!body_mesh_) {
       GDX_WARNING("AIPArena: body_mesh_path: " + error + "; the boxers are drawn as capsules");

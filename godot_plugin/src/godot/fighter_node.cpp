@@ -224,7 +224,11 @@ void AIPFighter::apply() {
   // so passive in policy mode).
   std::unique_ptr<Policy> policy;
   if (!policy_path_.empty()) {
-    policy = Policy::load(gdx::globalize_path(policy_path_), core->contract(), &error);
+    std::string bytes;
+    if (gdx::read_file(policy_path_, &bytes, &error))
+      policy = Policy::load_bytes(policy_path_, bytes, core->contract(), &error);
+    else
+      error = "cannot load ONNX model '" + policy_path_ + "': " + error;
     if (policy && !policy->fits(fighter_, &error)) policy.reset();
     if (!policy) {
       policy_error_ = error;
@@ -235,7 +239,12 @@ void AIPFighter::apply() {
 
   std::unique_ptr<Puppet> puppet;
   if (!puppet_clips_path_.empty()) {
-    auto clips = load_puppet_clips(gdx::globalize_path(puppet_clips_path_), &error);
+    std::unique_ptr<std::vector<PuppetClip>> clips;
+    std::string text;
+    if (gdx::read_file(puppet_clips_path_, &text, &error))
+      clips = parse_puppet_clips(text, puppet_clips_path_, &error);
+    else
+      error = puppet_clips_path_ + ": cannot open the puppet clip library: " + error;
     if (!clips) {
       clips_error_ = error;
       refuse(error);
@@ -254,7 +263,11 @@ void AIPFighter::apply() {
   // Tracker: a refused one leaves the tracked drive without one (and so physical).
   std::unique_ptr<Tracker> tracker;
   if (!tracker_path_.empty()) {
-    tracker = Tracker::load(gdx::globalize_path(tracker_path_), core->contract(), &error);
+    std::string bytes;
+    if (gdx::read_file(tracker_path_, &bytes, &error))
+      tracker = Tracker::load_bytes(tracker_path_, bytes, core->contract(), &error);
+    else
+      error = "cannot load ONNX model '" + tracker_path_ + "': " + error;
     if (!tracker) {
       tracker_error_ = error;
       refuse(error);

@@ -52,7 +52,12 @@ static bool specs_from_dictionary(const gdx::Dictionary& p_dict, std::vector<Ten
 bool AIPPolicyModel::load(const std::string& p_path, const gdx::Dictionary& p_inputs, const gdx::Dictionary& p_outputs) {
   model_.reset();
   std::string error;
-  std::unique_ptr<OnnxModel> model = OnnxModel::load(gdx::globalize_path(p_path), &error);
+  std::unique_ptr<OnnxModel> model;
+  std::string bytes;
+  if (gdx::read_file(p_path, &bytes, &error))
+    model = OnnxModel::load_bytes(p_path, bytes, &error);
+  else
+    error = "cannot load ONNX model '" + p_path + "': " + error;
   if (!model) {
     fail(error);
     return false;

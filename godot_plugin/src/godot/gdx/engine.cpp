@@ -10,9 +10,10 @@ enum BindId {
   kNodeGetChildCount, kNodeGetChild, kNodeGetParent, kNodeUpdateConfigurationWarnings,
   kNode3DSetTransform, kNode3DSetVisible, kMeshInstanceSetMesh, kGeometrySetMaterialOverride,
   kCapsuleSetRadius, kCapsuleSetHeight, kSphereSetRadius, kSphereSetHeight, kBoxSetSize,
-  kPlaneSetSize, kMaterialSetAlbedo, kMaterialSetRoughness, kProjectSettingsGlobalizePath,
+  kPlaneSetSize, kMaterialSetAlbedo, kMaterialSetRoughness,
   kEngineIsEditorHint, kArrayMeshAddSurface, kSkeletonAddBone, kSkeletonSetBoneParent, kSkeletonSetBoneRest,
-  kSkeletonSetBonePose, kSkinAddBind, kMeshInstanceSetSkin, kMeshInstanceSetSkeletonPath, kMaterialSetFlag, kBindCount
+  kSkeletonSetBonePose, kSkinAddBind, kMeshInstanceSetSkin, kMeshInstanceSetSkeletonPath, kMaterialSetFlag,
+  kFileAccessFileExists, kFileAccessGetFileAsBytes, kFileAccessGetOpenError, kBindCount
 };
 
 const api::ClassMethod* const kBindDescs[kBindCount] = {
@@ -24,14 +25,14 @@ const api::ClassMethod* const kBindDescs[kBindCount] = {
     &api::CapsuleMesh_set_radius, &api::CapsuleMesh_set_height, &api::SphereMesh_set_radius,
     &api::SphereMesh_set_height, &api::BoxMesh_set_size, &api::PlaneMesh_set_size,
     &api::BaseMaterial3D_set_albedo, &api::BaseMaterial3D_set_roughness,
-    &api::ProjectSettings_globalize_path, &api::Engine_is_editor_hint,
+    &api::Engine_is_editor_hint,
     &api::ArrayMesh_add_surface_from_arrays, &api::Skeleton3D_add_bone, &api::Skeleton3D_set_bone_parent,
     &api::Skeleton3D_set_bone_rest, &api::Skeleton3D_set_bone_pose, &api::Skin_add_bind, &api::MeshInstance3D_set_skin,
     &api::MeshInstance3D_set_skeleton_path, &api::BaseMaterial3D_set_flag,
+    &api::FileAccess_file_exists, &api::FileAccess_get_file_as_bytes, &api::FileAccess_get_open_error,
 };
 
 GDExtensionMethodBindPtr g_binds[kBindCount] = {};
-GDExtensionObjectPtr g_project_settings = nullptr;
 GDExtensionObjectPtr g_engine = nullptr;
 GDExtensionPtrUtilityFunction g_print = nullptr;
 
@@ -69,12 +70,10 @@ bool init_engine(std::string* r_missing) {
   }
   StringName print_name("print");
   g_print = gi.variant_get_ptr_utility_function(print_name.ptr(), api::kUtilityHash_print);
-  StringName settings("ProjectSettings");
-  g_project_settings = gi.global_get_singleton(settings.ptr());
   StringName engine("Engine");
   g_engine = gi.global_get_singleton(engine.ptr());
-  if (!g_project_settings || !g_engine) {
-    if (r_missing) *r_missing = "ProjectSettings or Engine singleton";
+  if (!g_engine) {
+    if (r_missing) *r_missing = "Engine singleton";
     return false;
   }
   return true;
@@ -223,10 +222,26 @@ void material_set_flag(GDExtensionObjectPtr p_material, int64_t p_flag, bool p_e
   ptrcall(kMaterialSetFlag, p_material, {&p_flag, &enable});
 }
 
-std::string globalize_path(const std::string& p_path) {
-  String in(p_path), out;
-  ptrcall(kProjectSettingsGlobalizePath, g_project_settings, {in.ptr()}, out.ptr());
-  return out.utf8();
+bool read_file(const std::string& p_path, std::string* r_bytes, std::string* r_error) {
+  // FileAccess's static methods: no object. file_exists first, as a missing file would otherwise
+  // also print Godot's own error before ours.
+  String path(p_path);
+  uint8_t exists = 0;
+  ptrcall(kFileAccessFileExists, nullptr, {path.ptr()}, &exists);
+  if (!exists) {
+    if (r_error) *r_error = "file not found";
+    return false;
+  }
+  PackedByteArray bytes;
+  ptrcall(kFileAccessGetFileAsBytes, nullptr, {path.ptr()}, bytes.ptr());
+  int64_t error = 0;  // Godot's Error enum, OK = 0
+  ptrcall(kFileAccessGetOpenError, nullptr, {}, &error);
+  if (error != 0) {
+    if (r_error) *r_error = "cannot be read (Godot error " + std::to_string(error) + ")";
+    return false;
+  }
+  *r_bytes = bytes.to_string();
+  return true;
 }
 
 }  // namespace gdx

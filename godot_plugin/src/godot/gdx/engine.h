@@ -72,8 +72,10 @@ void mesh_instance_set_skin(GDExtensionObjectPtr p_instance, GDExtensionObjectPt
 void mesh_instance_set_skeleton_path(GDExtensionObjectPtr p_instance, const std::string& p_path);
 void material_set_flag(GDExtensionObjectPtr p_material, int64_t p_flag, bool p_enable);
 
-// ProjectSettings.globalize_path: "res://x" -> absolute file system path.
-std::string globalize_path(const std::string& p_path);
+// A whole file read through Godot's FileAccess, so that res:// works from the editor, a project
+// folder and an exported .pck, and user:// and absolute paths too. False with r_error ("file not
+// found", "cannot be read (Godot error N)") otherwise.
+bool read_file(const std::string& p_path, std::string* r_bytes, std::string* r_error);
 // Engine.is_editor_hint: true when running inside the editor (not the game).
 bool is_editor_hint();
 

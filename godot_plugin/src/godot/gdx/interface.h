@@ -33,6 +33,7 @@
   X(packed_int32_array_operator_index, GDExtensionInterfacePackedInt32ArrayOperatorIndex) \
   X(packed_vector3_array_operator_index, GDExtensionInterfacePackedVector3ArrayOperatorIndex) \
   X(packed_color_array_operator_index, GDExtensionInterfacePackedColorArrayOperatorIndex) \
+  X(packed_byte_array_operator_index_const, GDExtensionInterfacePackedByteArrayOperatorIndexConst) \
   X(array_operator_index, GDExtensionInterfaceArrayOperatorIndex)                    \
   X(dictionary_operator_index, GDExtensionInterfaceDictionaryOperatorIndex)          \
   X(classdb_construct_object2, GDExtensionInterfaceClassdbConstructObject2)          \

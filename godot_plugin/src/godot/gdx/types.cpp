@@ -23,7 +23,7 @@ GDExtensionPtrConstructor g_node_path_from_string = nullptr;
 struct BuiltinMethods {
   GDExtensionPtrBuiltInMethod pf32_size, pf32_resize, pf64_size, pf64_resize;
   GDExtensionPtrBuiltInMethod psa_size, psa_push_back;
-  GDExtensionPtrBuiltInMethod pi32_size, pi32_resize, pv3_size, pv3_resize, pcol_size, pcol_resize;
+  GDExtensionPtrBuiltInMethod pi32_size, pi32_resize, pv3_size, pv3_resize, pcol_size, pcol_resize, pba_size;
   GDExtensionPtrBuiltInMethod array_size, array_push_back;
   GDExtensionPtrBuiltInMethod dict_size, dict_keys, dict_has;
 } g_methods;
@@ -67,6 +67,7 @@ bool init_types(std::string* r_missing) {
       {GDEXTENSION_VARIANT_TYPE_PACKED_INT32_ARRAY, api::kCtorPackedInt32ArrayFromPackedInt32Array},
       {GDEXTENSION_VARIANT_TYPE_PACKED_VECTOR3_ARRAY, api::kCtorPackedVector3ArrayFromPackedVector3Array},
       {GDEXTENSION_VARIANT_TYPE_PACKED_COLOR_ARRAY, api::kCtorPackedColorArrayFromPackedColorArray},
+      {GDEXTENSION_VARIANT_TYPE_PACKED_BYTE_ARRAY, api::kCtorPackedByteArrayFromPackedByteArray},
       {GDEXTENSION_VARIANT_TYPE_NODE_PATH, api::kCtorNodePathFromNodePath},
       {GDEXTENSION_VARIANT_TYPE_ARRAY, api::kCtorArrayFromArray},
       {GDEXTENSION_VARIANT_TYPE_DICTIONARY, api::kCtorDictionaryFromDictionary},
@@ -96,6 +97,7 @@ bool init_types(std::string* r_missing) {
   g_methods.pv3_resize = lookup(api::PackedVector3Array_resize, &missing);
   g_methods.pcol_size = lookup(api::PackedColorArray_size, &missing);
   g_methods.pcol_resize = lookup(api::PackedColorArray_resize, &missing);
+  g_methods.pba_size = lookup(api::PackedByteArray_size, &missing);
   g_methods.array_size = lookup(api::Array_size, &missing);
   g_methods.array_push_back = lookup(api::Array_push_back, &missing);
   g_methods.dict_size = lookup(api::Dictionary_size, &missing);
@@ -150,6 +152,7 @@ GDX_OPAQUE_IMPL(PackedStringArray, GDEXTENSION_VARIANT_TYPE_PACKED_STRING_ARRAY)
 GDX_OPAQUE_IMPL(PackedInt32Array, GDEXTENSION_VARIANT_TYPE_PACKED_INT32_ARRAY)
 GDX_OPAQUE_IMPL(PackedVector3Array, GDEXTENSION_VARIANT_TYPE_PACKED_VECTOR3_ARRAY)
 GDX_OPAQUE_IMPL(PackedColorArray, GDEXTENSION_VARIANT_TYPE_PACKED_COLOR_ARRAY)
+GDX_OPAQUE_IMPL(PackedByteArray, GDEXTENSION_VARIANT_TYPE_PACKED_BYTE_ARRAY)
 GDX_OPAQUE_IMPL(NodePath, GDEXTENSION_VARIANT_TYPE_NODE_PATH)
 GDX_OPAQUE_IMPL(Array, GDEXTENSION_VARIANT_TYPE_ARRAY)
 GDX_OPAQUE_IMPL(Dictionary, GDEXTENSION_VARIANT_TYPE_DICTIONARY)
@@ -226,6 +229,13 @@ GDX_PACKED_IMPL(PackedInt32Array, int32_t, pi32_size, pi32_resize, packed_int32_
 GDX_PACKED_IMPL(PackedVector3Array, Vector3, pv3_size, pv3_resize, packed_vector3_array_operator_index)
 GDX_PACKED_IMPL(PackedColorArray, Color, pcol_size, pcol_resize, packed_color_array_operator_index)
 #undef GDX_PACKED_IMPL
+
+int64_t PackedByteArray::size() const { return call_size(g_methods.pba_size, opaque_); }
+std::string PackedByteArray::to_string() const {
+  const int64_t n = size();
+  if (n == 0) return std::string();
+  return std::string(reinterpret_cast<const char*>(gi.packed_byte_array_operator_index_const(opaque_, 0)), size_t(n));
+}
 
 PackedFloat64Array::PackedFloat64Array(const std::vector<double>& p_values) : PackedFloat64Array() {
   resize(int64_t(p_values.size()));

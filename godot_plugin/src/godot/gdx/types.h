@@ -114,6 +114,14 @@ class PackedColorArray {
   Color* data();
 };
 
+// File contents as Godot hands them over (FileAccess.get_file_as_bytes); read-only here.
+class PackedByteArray {
+  GDX_OPAQUE_BUILTIN(PackedByteArray, api::kSizePackedByteArray)
+ public:
+  int64_t size() const;
+  std::string to_string() const;  // the bytes as they are (no text decoding)
+};
+
 class PackedStringArray {
   GDX_OPAQUE_BUILTIN(PackedStringArray, api::kSizePackedStringArray)
  public:
