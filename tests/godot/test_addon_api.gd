@@ -39,6 +39,7 @@ func _process(_delta: float) -> bool:
 	check_constants()
 	check_fighter_choice_and_warnings()
 	check_refusals()
+	check_file_paths()
 	print("RESULT %d failures" % failures)
 	quit(failures)
 	return true
@@ -152,4 +153,44 @@ func check_refusals() -> void:
 	check(arena.get_body_name(n) == "" and arena.get_body_name(1) != "", "get_body_name out of range gives \"\"",
 		"%d bodies" % n)
 	check(arena.step(2) and arena.get_time() > before, "the arena still steps after the refusals")
+	arena.free()
+
+
+# Every file is read through Godot's FileAccess: user:// works, and a missing file is named by the
+# path it was given (res://), not by a file system path.
+func check_file_paths() -> void:
+	var user_policy := "user://red_copy.onnx"
+	var out := FileAccess.open(user_policy, FileAccess.WRITE)
+	out.store_buffer(FileAccess.get_file_as_bytes(policy_dir.path_join("red.onnx")))
+	out.close()
+	var missing := AIPArena.new()
+	missing.show_geoms = false
+	missing.running = false
+	missing.model_path = "res://no_such_arena.xml"
+	root.add_child(missing)
+	check(not missing.is_loaded() and missing.get_last_error().contains("cannot load MJCF 'res://no_such_arena.xml': file not found"),
+		"a missing arena is named by its res:// path", missing.get_last_error())
+	missing.free()
+	var arena := AIPArena.new()
+	arena.show_geoms = false
+	arena.running = false
+	arena.model_path = ARENA
+	var f := AIPFighter.new()
+	f.fighter = "red"
+	f.control_mode = AIPFighter.CONTROL_POLICY
+	arena.add_child(f)
+	root.add_child(arena)
+	f.policy_path = user_policy
+	check(f.get_active_mode() == AIPFighter.CONTROL_POLICY, "a policy loads from user://", f.get_last_error())
+	f.policy_path = "res://no_such_policy.onnx"
+	check(f.get_last_error().contains("cannot load ONNX model 'res://no_such_policy.onnx': file not found"),
+		"a missing policy is named by its res:// path", f.get_last_error())
+	f.puppet_clips_path = "res://no_such_clips.txt"
+	check(f.get_last_error().contains("res://no_such_clips.txt: cannot open the puppet clip library: file not found"),
+		"a missing clip library is named by its res:// path", f.get_last_error())
+	var model := AIPPolicyModel.new()
+	check(not model.load("res://no_such_model.onnx", {}, {})
+		and model.get_last_error().contains("cannot load ONNX model 'res://no_such_model.onnx': file not found"),
+		"AIPPolicyModel names a missing file by its res:// path", model.get_last_error())
+	check(model.load(user_policy, {}, {}), "AIPPolicyModel loads from user://", model.get_last_error())
 	arena.free()
