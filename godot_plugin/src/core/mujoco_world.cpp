@@ -91,6 +91,20 @@ std::unique_ptr<World> World::load_string(const std::string& p_xml, std::string*
   return from_model(model, "MJCF string", r_error);
 }
 
+// MuJoCo's messages span lines ("XML Error: ...\nElement 'geom', line 3\n"): joined with "; ".
+static std::string one_line(const std::string& p_text) {
+  std::string out;
+  for (char c : p_text) {
+    if (c == '\n') {
+      if (!out.empty() && out.back() != ' ') out += out.back() == ':' ? " " : "; ";
+    } else {
+      out += c;
+    }
+  }
+  while (!out.empty() && (out.back() == ' ' || out.back() == ';')) out.pop_back();
+  return out;
+}
+
 // The first file a parsed model names besides itself ("" when none), with what names it.
 static std::string first_named_file(const mjSpec* p_spec) {
   auto named = [](const mjString* p_file) { return p_file && mjs_getString(p_file)[0] != '\0'; };
@@ -120,7 +134,7 @@ std::unique_ptr<World> World::load_buffer(const std::string& p_name, const std::
   install_mujoco_handlers();
   take_mujoco_error();
   auto fail = [&](const std::string& p_why) -> std::unique_ptr<World> {
-    if (r_error) *r_error = "cannot load MJCF '" + p_name + "': " + p_why;
+    if (r_error) *r_error = "cannot load MJCF '" + p_name + "': " + one_line(p_why);
     return nullptr;
   };
   const char* kOneFile = "; a model read through Godot's file API must be one self-contained file";

@@ -37,6 +37,18 @@ std::string allowed(const char* const* p_names, int64_t p_count) {
   return out;
 }
 
+// An exported model (Policy, Tracker) read through Godot's file API, so that res:// loads from a
+// .pck as from a folder; null with r_error otherwise.
+template <class T>
+std::unique_ptr<T> load_model(const std::string& p_path, const PolicyContract& p_contract, std::string* r_error) {
+  std::string bytes;
+  if (!gdx::read_file(p_path, &bytes, r_error)) {
+    *r_error = "cannot load ONNX model '" + p_path + "': " + *r_error;
+    return nullptr;
+  }
+  return T::load_bytes(p_path, bytes, p_contract, r_error);
+}
+
 }  // namespace
 
 void AIPFighter::bind() {
@@ -224,11 +236,7 @@ void AIPFighter::apply() {
   // so passive in policy mode).
   std::unique_ptr<Policy> policy;
   if (!policy_path_.empty()) {
-    std::string bytes;
-    if (gdx::read_file(policy_path_, &bytes, &error))
-      policy = Policy::load_bytes(policy_path_, bytes, core->contract(), &error);
-    else
-      error = "cannot load ONNX model '" + policy_path_ + "': " + error;
+    policy = load_model<Policy>(policy_path_, core->contract(), &error);
     if (policy && !policy->fits(fighter_, &error)) policy.reset();
     if (!policy) {
       policy_error_ = error;
@@ -263,11 +271,7 @@ void AIPFighter::apply() {
   // Tracker: a refused one leaves the tracked drive without one (and so physical).
   std::unique_ptr<Tracker> tracker;
   if (!tracker_path_.empty()) {
-    std::string bytes;
-    if (gdx::read_file(tracker_path_, &bytes, &error))
-      tracker = Tracker::load_bytes(tracker_path_, bytes, core->contract(), &error);
-    else
-      error = "cannot load ONNX model '" + tracker_path_ + "': " + error;
+    tracker = load_model<Tracker>(tracker_path_, core->contract(), &error);
     if (!tracker) {
       tracker_error_ = error;
       refuse(error);
