@@ -139,7 +139,7 @@ std::unique_ptr<World> World::load_buffer(const std::string& p_name, const std::
   };
   const char* kOneFile = "; a model read through Godot's file API must be one self-contained file";
   if (p_xml.find("<include") != std::string::npos) return fail(std::string("it includes another file (<include>)") + kOneFile);
-  // The VFS holds the text under a plain name (a "res://" prefix would read as a resource scheme).
+  // The VFS holds the text under a fixed plain name; messages use p_name.
   const char* kVfsName = "model.xml";
   mjVFS vfs;
   mj_defaultVFS(&vfs);

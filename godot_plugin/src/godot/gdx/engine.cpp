@@ -223,8 +223,8 @@ void material_set_flag(GDExtensionObjectPtr p_material, int64_t p_flag, bool p_e
 }
 
 bool read_file(const std::string& p_path, std::string* r_bytes, std::string* r_error) {
-  // FileAccess's static methods: no object. file_exists first, as a missing file would otherwise
-  // also print Godot's own error before ours.
+  // FileAccess's static methods: no object. file_exists first, so that a missing file is told
+  // apart from one that exists but cannot be read (get_open_error).
   String path(p_path);
   uint8_t exists = 0;
   ptrcall(kFileAccessFileExists, nullptr, {path.ptr()}, &exists);
