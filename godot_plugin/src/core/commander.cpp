@@ -12,14 +12,33 @@ namespace aip {
 std::unique_ptr<Commander> Commander::load(const std::string& p_path, const PolicyContract& p_contract, std::string* r_error) {
   std::string error;
   std::unique_ptr<OnnxModel> model = OnnxModel::load(p_path, &error);
-  auto refuse = [&](const std::string& p_why) -> std::unique_ptr<Commander> {
-    if (r_error) *r_error = "commander '" + p_path + "' refused: " + p_why;
-    return nullptr;
-  };
   if (!model) {
     if (r_error) *r_error = error;
     return nullptr;
   }
+  return checked(std::move(model), p_contract, r_error);
+}
+
+std::unique_ptr<Commander> Commander::load_bytes(const std::string& p_name, const std::string& p_bytes,
+                                                 const PolicyContract& p_contract, std::string* r_error) {
+  std::string error;
+  std::unique_ptr<OnnxModel> model = OnnxModel::load_bytes(p_name, p_bytes, &error);
+  if (!model) {
+    if (r_error) *r_error = error;
+    return nullptr;
+  }
+  return checked(std::move(model), p_contract, r_error);
+}
+
+std::unique_ptr<Commander> Commander::checked(std::unique_ptr<OnnxModel> p_model, const PolicyContract& p_contract,
+                                              std::string* r_error) {
+  std::unique_ptr<OnnxModel> model = std::move(p_model);
+  const std::string path = model->path();
+  std::string error;
+  auto refuse = [&](const std::string& p_why) -> std::unique_ptr<Commander> {
+    if (r_error) *r_error = "commander '" + path + "' refused: " + p_why;
+    return nullptr;
+  };
   ModelRates rates;
   error = check_exported_metadata(*model, ModelKind::kCommander, p_contract, &rates);
   if (!error.empty()) return refuse(error);

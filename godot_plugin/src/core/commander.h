@@ -31,6 +31,10 @@ class Commander {
 
   // Loads p_path and checks it against p_contract; null with the reason otherwise.
   static std::unique_ptr<Commander> load(const std::string& p_path, const PolicyContract& p_contract, std::string* r_error);
+  // The same from the file's bytes (p_name names it in errors): what the Godot glue reads
+  // through its file API, so that res:// works from a .pck.
+  static std::unique_ptr<Commander> load_bytes(const std::string& p_name, const std::string& p_bytes,
+                                               const PolicyContract& p_contract, std::string* r_error);
 
   // The action for one fighter from its state and its opponent's: the argmax of the logits (the
   // first of equal maxima, as the trainer's deterministic action), or a draw from their softmax
@@ -61,6 +65,9 @@ class Commander {
   double last_run_usec() const { return last_usec_; }
 
  private:
+  // The kind, metadata and signature checks shared by load and load_bytes.
+  static std::unique_ptr<Commander> checked(std::unique_ptr<OnnxModel> p_model, const PolicyContract& p_contract,
+                                            std::string* r_error);
   Commander() = default;
   std::unique_ptr<OnnxModel> model_;
   int in_[6] = {};

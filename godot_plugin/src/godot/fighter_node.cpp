@@ -38,6 +38,18 @@ std::string allowed(const char* const* p_names, int64_t p_count) {
   return out;
 }
 
+// An exported model (Policy, Tracker, Commander) read through Godot's file API, so that res:// loads from a
+// .pck as from a folder; null with r_error otherwise.
+template <class T>
+std::unique_ptr<T> load_model(const std::string& p_path, const PolicyContract& p_contract, std::string* r_error) {
+  std::string bytes;
+  if (!gdx::read_file(p_path, &bytes, r_error)) {
+    *r_error = "cannot load ONNX model '" + p_path + "': " + *r_error;
+    return nullptr;
+  }
+  return T::load_bytes(p_path, bytes, p_contract, r_error);
+}
+
 }  // namespace
 
 void AIPFighter::bind() {
@@ -231,10 +243,10 @@ void AIPFighter::apply() {
   std::unique_ptr<Commander> commander;
   const bool commanded = mode_ == int64_t(ControlMode::kCommanded);
   if (!policy_path_.empty() && commanded) {
-    commander = Commander::load(gdx::globalize_path(policy_path_), core->contract(), &error);
+    commander = load_model<Commander>(policy_path_, core->contract(), &error);
     if (commander && !commander->fits(fighter_, &error)) commander.reset();
   } else if (!policy_path_.empty()) {
-    policy = Policy::load(gdx::globalize_path(policy_path_), core->contract(), &error);
+    policy = load_model<Policy>(policy_path_, core->contract(), &error);
     if (policy && !policy->fits(fighter_, &error)) policy.reset();
   }
   if (!policy_path_.empty() && !policy && !commander) {
@@ -246,7 +258,12 @@ void AIPFighter::apply() {
 
   std::unique_ptr<Puppet> puppet;
   if (!puppet_clips_path_.empty()) {
-    auto clips = load_puppet_clips(gdx::globalize_path(puppet_clips_path_), &error);
+    std::unique_ptr<std::vector<PuppetClip>> clips;
+    std::string text;
+    if (gdx::read_file(puppet_clips_path_, &text, &error))
+      clips = parse_puppet_clips(text, puppet_clips_path_, &error);
+    else
+      error = puppet_clips_path_ + ": cannot open the puppet clip library: " + error;
     if (!clips) {
       clips_error_ = error;
       refuse(error);
@@ -265,7 +282,7 @@ void AIPFighter::apply() {
   // Tracker: a refused one leaves the tracked drive without one (and so physical).
   std::unique_ptr<Tracker> tracker;
   if (!tracker_path_.empty()) {
-    tracker = Tracker::load(gdx::globalize_path(tracker_path_), core->contract(), &error);
+    tracker = load_model<Tracker>(tracker_path_, core->contract(), &error);
     if (!tracker) {
       tracker_error_ = error;
       refuse(error);
