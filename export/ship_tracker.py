@@ -58,6 +58,14 @@ def training_time(run_dir: Path, iteration: int) -> dict:
         if not parent:
             break
         run_dir, iteration = Path(parent["checkpoint"]).parent, int(parent["iteration"])
+        shipped = run_dir / "training.json"
+        if not (run_dir / "metrics.jsonl").is_file() and shipped.is_file():
+            # weights shipped before (trainer/weights/tracker): their own lineage, as recorded
+            before = json.loads(shipped.read_text())
+            hours += float(before["train_hours"])
+            steps += int(before["env_steps"])
+            runs += [f"{r} (recorded in {shipped})" for r in before["lineage"]]
+            break
         if not (run_dir / "metrics.jsonl").is_file():
             runs.append(f"{run_dir.name} (its metrics are not on this machine: not counted)")
             break
@@ -79,20 +87,33 @@ def commanded_row(report: dict) -> str:
             f"{c['drifts']} in {c['tracked_minutes']:.1f} min) | {c['lost_per_min']:.2f} | |\n")
 
 
-def readme(info: dict, report: dict, meta: dict) -> str:
+def shown(path: Path) -> str:
+    """A path as the README shows it: relative to the repository when inside it."""
+    path = Path(path).resolve()
+    return str(path.relative_to(REPO)) if path.is_relative_to(REPO) else str(path)
+
+
+def exported(dest: Path) -> str:
+    path = Path(dest).resolve()
+    if path.is_relative_to(REPO):
+        return f"Exported as `{shown(path / 'tracker.onnx')}`"
+    return "Not shipped to the demo (exported for its evaluation only)"
+
+
+def readme(info: dict, report: dict, meta: dict, dest: Path, weights: Path) -> str:
     t, p = report["tracking"], report["pushes"]
     return f"""# The tracker (motor layer): weights to continue its training
 
 Run `{info['run_id']}`, iteration {info['iteration']}; with the runs it started from
 ({'; '.join(info['lineage'])}): {info['env_steps']} env steps ({info['samples']} samples: both boxers
-track), {info['train_hours']:.2f} h of training on a 2-core machine. Exported as `demo_project/policies/tracker.onnx` (sha256 of the arena
+track), {info['train_hours']:.2f} h of training on a 2-core machine. {exported(dest)} (sha256 of the arena
 `{meta.get('aip/arena_sha256', '')[:16]}...`, reference offsets `{meta.get('aip/ref_offsets', '')}`).
 
 Continue on any machine (fresh optimisers, same networks and normalisers):
 
-    .venv/bin/python trainer/train.py --config trainer/configs/tracker.toml --init-from trainer/weights/tracker/checkpoint.pt
+    .venv/bin/python trainer/train.py --config trainer/configs/tracker.toml --init-from {shown(weights / 'checkpoint.pt')}
 
-Figures of this snapshot (`trainer/evaluate.py trainer/weights/tracker`, docs/trainer.md "The tracker"):
+Figures of this snapshot (`trainer/evaluate.py {shown(weights)}`, docs/trainer.md "The tracker"):
 
 | figure | value | goal |
 | --- | --- | --- |
@@ -145,7 +166,7 @@ def ship(checkpoint: Path, dest: Path, weights: Path, trials: int, loops: int = 
         replaced.append(str(dst))
     atomic_save({k: state[k] for k in KEEP}, weights / "checkpoint.pt")
     (weights / "training.json").write_text(json.dumps(info, indent=2) + "\n")
-    (weights / "README.md").write_text(readme(info, evaluation_report, meta))
+    (weights / "README.md").write_text(readme(info, evaluation_report, meta, dest, weights))
     replaced += [str(weights / n) for n in ("checkpoint.pt", "training.json", "README.md")]
     return replaced
 
