@@ -9,6 +9,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import mujoco
 import numpy as np
 import onnx
 import onnxruntime as ort
@@ -351,3 +352,24 @@ def test_commanded_episodes_follow_the_clip_player(library):
     assert not ended_early, "a commanded episode ends by the clock or a lost track, not at a clip's end"
     commands = {p.current_command for p in players}
     assert commands - {"guard"} or any(p.counter > 1 for p in players), "the command players played"
+
+
+@pytest.mark.parametrize("rule", ["world", "pose"])
+def test_commanded_loss_rule_world_or_pose(library, rule):
+    """tracker.command_loss: a commanded body 0.24 m off its reference (within the hold, pose
+    the same) is lost by the world rule at max_body_error_m 0.2, not by the pose rule."""
+    if not (REPO / "demo_project/puppet/clips.txt").exists():
+        pytest.fail("demo_project/puppet/clips.txt missing: run `make puppet` first")
+    model, lib = library
+    cfg = config("tracker.push_prob=0.0", "tracker.start_qvel_noise=0.0", "tracker.command_frac=1.0",
+                 "tracker.max_body_error_m=0.2", f"tracker.command_loss={rule}")  # fmt: skip
+    env = TrackerEnv(cfg, model, lib)
+    state = env.reset(seed=4)
+    a = env.arena
+    q = a.qpos.copy()
+    q[:, a._qpos_idx[0][0]] += 0.24  # every red moved 0.24 m along x, its pose unchanged
+    a.qpos[:] = q
+    a.batch.forward(np.arange(4), stage=mujoco.mjtStage.mjSTAGE_VEL)
+    state = env.step(torch.zeros(4, 2, 28), state.ref)
+    lost = state.terminated.numpy()[:, 0] & ~state.fell.numpy()[:, 0]
+    assert lost.all() if rule == "world" else not lost.any()

@@ -216,6 +216,8 @@ class TrackerConfig:
     """share of episodes that follow the runtime's clip player driven by a command player (the player's boxer of spar mode: stand-keyframe start, blends, guard loops, auto-face turns; aip.tracker.commanded) instead of a data clip"""
     command_players: list[str] = field(default_factory=lambda: ["script", "random", "pressing"])
     """command players of those episodes, drawn evenly: 'script' (the demo's), 'random', 'pressing'"""
+    command_loss: str = "world"
+    """what ends a commanded episode besides a fall: 'world' (a body farther than max_body_error_m from the reference's, the data clips' rule) or 'pose' (a body farther than that from the reference's relative to their roots: the runtime has no drift rule, and the clip's hold bounds the root)"""
     command_clips: str = ""
     """clip library of the command players (the runtime's format); empty: demo_project/puppet/clips.txt (`make puppet`)"""
     w_pose: float = 0.5
@@ -414,6 +416,7 @@ CHOICES: dict[str, tuple[str, ...]] = {
     "env.partner_drive": ("physical", "tracked"),
     "env.fighter_drive": ("policy", "commanded"),
     "tracker.reset_weighting": ("duration", "clip"),
+    "tracker.command_loss": ("world", "pose"),
     "run.device": ("cpu", "cuda", "auto"),
 }
 

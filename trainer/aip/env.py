@@ -779,14 +779,7 @@ class ArenaEnv:
         if self.tracked is not None:
             # aip.tracked_partner steps these copies itself: their assist is held over the step
             self._apply_help(ids[self.partner[ids] >= 0], partners=False)
-        warnings_before = self.batch.warning[ids][:, BAD_STATE_WARNINGS, 1].copy()
-        self._remember_poses(ids)
-        if inline:
-            future = Future()
-            future.set_result(self._physics(ids))
-        else:
-            future = self._worker().submit(self._physics, ids)
-        return _StepHandle(ids, future, warnings_before)
+        return self._launch_physics(ids, inline)
 
     def _step_commanded_async(self, actions, ids: np.ndarray, inline: bool, ctrl) -> _StepHandle:
         """step_async of commanded fighters: actions (n, F) are command indices
@@ -801,6 +794,10 @@ class ArenaEnv:
             raise ValueError(f"commanded actions {actions[(actions < 0) | (actions >= K)].tolist()}: must be in [0, {K})")
         decided = self.commanded.decides(ids)
         self.commanded.write_ctrl(ids, actions, decided)
+        return self._launch_physics(ids, inline, decided)
+
+    def _launch_physics(self, ids: np.ndarray, inline: bool, decided=None) -> _StepHandle:
+        """The policy step's physics of copies ids, here (inline) or on the worker thread."""
         warnings_before = self.batch.warning[ids][:, BAD_STATE_WARNINGS, 1].copy()
         self._remember_poses(ids)
         if inline:

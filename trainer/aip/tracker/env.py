@@ -346,7 +346,13 @@ class TrackerEnv:
         body_err = rw.body_pose_error(sim.xpos, refs.xpos).reshape(N, F, -1)
         root_drift = np.linalg.norm(sim.qpos[:, 0:2] - refs.qpos[:, 0:2], axis=-1).reshape(N, F)
         fell = a.fallen(ids)
-        terminated = fell | (drift > self.cfg.tracker.max_body_error_m) | failed[:, None]
+        lost = drift > self.cfg.tracker.max_body_error_m
+        if self.cmd is not None and self.cfg.tracker.command_loss == "pose":
+            # commanded: the pose relative to the root (a lag behind the clip's heading and the
+            # held root is the runtime's, to recover from, not an end)
+            pose_lost = body_err.max(-1) > self.cfg.tracker.max_body_error_m
+            lost = np.where(self.cmd.active, pose_lost, lost)
+        terminated = fell | lost | failed[:, None]
         clip_over = self.lib.remaining(self.frame.reshape(-1)).reshape(N, F) == 0
         if self.cmd is not None:
             clip_over &= ~self.cmd.active  # a command player plays on until the clock ends it
