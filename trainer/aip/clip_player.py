@@ -243,6 +243,18 @@ class ClipPlayer:
                 out[i] = ahead.pose
         return out
 
+    # what a checkpoint keeps: the playing state, not the clips or what is derived from them
+    _DERIVED = ("clips", "_root_rows", "_first_xy")
+
+    def state_dict(self) -> dict:
+        return copy.deepcopy({k: v for k, v in vars(self).items() if k not in self._DERIVED})
+
+    @classmethod
+    def from_state(cls, clips: list[Clip], nq: int, state: dict) -> ClipPlayer:
+        player = cls(clips, nq)
+        vars(player).update(copy.deepcopy({k: v for k, v in state.items() if k not in cls._DERIVED}))
+        return player
+
     def clone(self) -> ClipPlayer:
         """A copy with its own state that shares the clips."""
         new = copy.copy(self)

@@ -16,7 +16,6 @@ Order per policy step of a copy, as the runtime runs it at 120 Hz physics and 60
 
 from __future__ import annotations
 
-import copy
 import hashlib
 from collections.abc import Callable
 from pathlib import Path
@@ -36,8 +35,6 @@ REPO = Path(__file__).resolve().parents[2]
 DEFAULT_CLIPS = REPO / "demo_project" / "puppet" / "clips.txt"
 DEFAULT_TRACKER = REPO / "trainer" / "weights" / "tracker" / "policy.pt"
 # what a clip player's state is made of that its library rebuilds (not saved)
-_DERIVED = ("clips", "_root_rows", "_first_xy")
-
 Slot = tuple[int, int, ClipPlayer]  # copy, fighter, its clip player
 Tick = Callable[[int, int, ClipPlayer], None]
 
@@ -121,9 +118,7 @@ class TrackedDrive:
 
     @staticmethod
     def player_state(player: ClipPlayer) -> dict:
-        return copy.deepcopy({k: v for k, v in vars(player).items() if k not in _DERIVED})
+        return player.state_dict()
 
     def restore_player(self, state: dict) -> ClipPlayer:
-        player = ClipPlayer(self.clips, self.nq)
-        vars(player).update(copy.deepcopy({k: v for k, v in state.items() if k not in _DERIVED}))
-        return player
+        return ClipPlayer.from_state(self.clips, self.nq, state)

@@ -10,24 +10,14 @@
 namespace aip {
 
 std::unique_ptr<Commander> Commander::load(const std::string& p_path, const PolicyContract& p_contract, std::string* r_error) {
-  std::string error;
-  std::unique_ptr<OnnxModel> model = OnnxModel::load(p_path, &error);
-  if (!model) {
-    if (r_error) *r_error = error;
-    return nullptr;
-  }
-  return checked(std::move(model), p_contract, r_error);
+  std::unique_ptr<OnnxModel> model = OnnxModel::load(p_path, r_error);
+  return model ? checked(std::move(model), p_contract, r_error) : nullptr;
 }
 
 std::unique_ptr<Commander> Commander::load_bytes(const std::string& p_name, const std::string& p_bytes,
                                                  const PolicyContract& p_contract, std::string* r_error) {
-  std::string error;
-  std::unique_ptr<OnnxModel> model = OnnxModel::load_bytes(p_name, p_bytes, &error);
-  if (!model) {
-    if (r_error) *r_error = error;
-    return nullptr;
-  }
-  return checked(std::move(model), p_contract, r_error);
+  std::unique_ptr<OnnxModel> model = OnnxModel::load_bytes(p_name, p_bytes, r_error);
+  return model ? checked(std::move(model), p_contract, r_error) : nullptr;
 }
 
 std::unique_ptr<Commander> Commander::checked(std::unique_ptr<OnnxModel> p_model, const PolicyContract& p_contract,

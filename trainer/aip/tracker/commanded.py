@@ -146,8 +146,7 @@ class CommandedReferences:
     def state_dict(self) -> dict:
         slots = {}
         for e, f in zip(*np.nonzero(self.active)):
-            player = self.clip_player[e][f]
-            state = copy.deepcopy({k: v for k, v in vars(player).items() if k != "clips"})
+            state = self.clip_player[e][f].state_dict()
             slots[(int(e), int(f))] = (state, copy.deepcopy(self.command_player[e][f]))
         return {"slots": slots, "time": self.time.copy(), "frames": self.frames.copy(),
                 "pose": self.pose.copy(), "prev_pose": self.prev_pose.copy()}
@@ -158,8 +157,7 @@ class CommandedReferences:
             for f in range(F):
                 self.stop(e, f)
         for (e, f), (saved, command) in state["slots"].items():
-            player = ClipPlayer(self.clips, self.pose.shape[-1])
-            vars(player).update(copy.deepcopy(saved))
+            player = ClipPlayer.from_state(self.clips, self.pose.shape[-1], saved)
             self.clip_player[e][f], self.command_player[e][f] = player, copy.deepcopy(command)
             self.active[e, f] = True
         for k in ("time", "frames", "pose", "prev_pose"):
