@@ -31,6 +31,9 @@
 // back for 0.6 s, and again; alone, it measures its distance to where the AI stood at the start).
 // The players and auto-face are the core's (core/command_player.h), as the trainer's partners'.
 //
+// --player-only (with --tracker) runs the player's boxer alone and nothing else: its falls and
+// latency, for comparing trackers.
+//
 // --commanders DIR (with --tracker) adds the `commanded_watch` case last: both boxers in
 // ControlMode::kCommanded, each on DIR/<fighter>_commander.onnx (export/export_commander.py; the
 // argmax), its own clips of PUPPET_CLIPS and the tracker, from the same bout starts as watch; the
@@ -320,12 +323,15 @@ int main(int argc, char** argv) {
   std::vector<std::string> args;
   std::vector<double> assists;
   std::string spar_red, tracker_path, script_path, player, commanders_dir;
+  bool player_only = false;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     if (a == "--spar-red" && i + 1 < argc) {
       spar_red = argv[++i];
     } else if (a == "--tracker" && i + 1 < argc) {
       tracker_path = argv[++i];
+    } else if (a == "--player-only") {
+      player_only = true;
     } else if (a == "--commanders" && i + 1 < argc) {
       commanders_dir = argv[++i];
     } else if (a == "--script" && i + 1 < argc) {
@@ -346,8 +352,12 @@ int main(int argc, char** argv) {
   if (args.size() < 3) {
     std::fprintf(stderr,
                  "usage: %s ARENA_XML POLICY_DIR PUPPET_CLIPS [SECONDS] [SEEDS] [--assist S,S,...] [--spar-red ONNX]\n"
-                 "       [--tracker ONNX] [--script FILE] [--player random:SEED|pressing] [--commanders DIR]\n",
+                 "       [--tracker ONNX [--player-only]] [--script FILE] [--player random:SEED|pressing] [--commanders DIR]\n",
                  argv[0]);
+    return 2;
+  }
+  if (player_only && tracker_path.empty()) {
+    std::fprintf(stderr, "spar_bench: --player-only needs --tracker ONNX: it prints the tracked player's figures only\n");
     return 2;
   }
   if (!commanders_dir.empty() && tracker_path.empty()) {
@@ -434,9 +444,10 @@ int main(int argc, char** argv) {
     }
   };
   add_assisted("");
+  if (player_only) cases.clear();
   // The demo's spar policy for red, where given: the assisted cases use it.
   std::unique_ptr<aip::Policy> spar_policy;
-  if (!spar_red.empty()) {
+  if (!spar_red.empty() && !player_only) {
     spar_policy = aip::Policy::load(spar_red, arena->contract(), &error);
     if (!spar_policy) {
       std::fprintf(stderr, "spar_bench: %s\n", error.c_str());
@@ -482,7 +493,7 @@ int main(int argc, char** argv) {
     print_spread("tracked_player_punch_ctrl_latency_ms", latency.ctrl_ms, "first policy step whose ctrl differs");
   }
   // Both boxers commanded, each with its own clips and a tracker: last, it changes red's setup.
-  if (!commanders_dir.empty()) {
+  if (!commanders_dir.empty() && !player_only) {
     for (int f = 0; f < 2; ++f) {
       const aip::FighterLayout& L = arena->layout(f);
       auto commander = aip::Commander::load(commanders_dir + "/" + L.name + "_commander.onnx", arena->contract(), &error);

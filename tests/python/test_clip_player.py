@@ -137,3 +137,30 @@ def test_unknown_command_and_bad_library(tmp_path):
     bad.write_text("aip-puppet-clips 1\nclip a guard 30 2 35 1\n" + " ".join(["0"] * 35) + "\n")
     with pytest.raises(ValueError, match=r"clips.txt:2: clip 'a' ends after 1 of 2 frames"):
         load_library(bad)
+
+
+def test_auto_face_turns_from_where_the_clip_faces_not_the_pelvis():
+    # A cross swings the pelvis; auto-face toward where the boxer faces must not turn against it.
+    import math
+
+    from aip import command_player as cp
+    from aip.clip_player import _heading
+
+    clips = library()
+    player = ClipPlayer(clips, clips[0].frames.shape[1])
+    player.reset(start_pose(clips))
+    for _ in range(60):
+        player.step(DT)
+    facing = player.facing()
+    target = player.pose[0:2] + 3.0 * np.array([math.cos(facing), math.sin(facing)])
+    player.command("cross")
+    swing, turns = [], []
+    for _ in range(40):
+        cp.face(player, target)
+        turns.append(abs(player.turn_rate))
+        player.step(DT)
+        swing.append(abs(math.remainder(_heading(player.pose[3:7]) - facing, 2 * math.pi)))
+    assert max(swing) > 0.1  # the pelvis does turn in a cross
+    assert max(turns) < 0.15  # the clips barely turn: the target stays where the clip faces (to the start pose's sway)
+    # the turn the pose's heading would have asked for: what the clips did before
+    assert cp.FACE_GAIN * max(swing) > 10 * max(turns)

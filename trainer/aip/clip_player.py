@@ -12,7 +12,8 @@ against the C++ core on a shared fixture):
 - a looping clip (guard) restarts from where it stands at its end; a one-shot move (punch,
   step, dodge) hands back to the guard at its end; a repeated command of the looping clip
   playing keeps it looping;
-- `turn_rate` (rad/s) turns the clip's anchor about where the player stands;
+- `turn_rate` (rad/s) turns the clip's anchor about where the player stands; `facing()` is where
+  the clip playing faces (auto-face turns from it);
 - `hold_within(xy, max_m)` moves the clips along the floor so the pose stays within max_m of
   a body that is pushed away from it.
 
@@ -262,6 +263,14 @@ class ClipPlayer:
         new.pose, new.last_pose = self.pose.copy(), self.last_pose.copy()
         new.start_pose = None if self.start_pose is None else self.start_pose.copy()
         return new
+
+    def facing(self) -> float:
+        """Where the clip playing faces (radians about +z): its first frame's heading as it was
+        placed, steady while a punch turns the pelvis; the pose's heading when no clip plays."""
+        if self.now.clip < 0:
+            return _heading(self.pose[3:7])
+        first = self.clips[self.now.clip].frames[0, 3:7]
+        return math.remainder(self.now.anchor_yaw + _heading(first), 2 * math.pi)
 
     def hold_within(self, xy: np.ndarray, max_m: float) -> bool:
         d = self.pose[0:2] - np.asarray(xy)

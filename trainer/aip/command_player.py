@@ -22,12 +22,13 @@ from pathlib import Path
 
 import numpy as np
 
+from aip import rules
 from aip.clip_player import ClipPlayer
 
 STRIKES = ("jab", "cross", "hook", "dodge")
 START_S = 0.5  # the first entry starts after the bout has settled
-FACE_GAIN = 3.0
-FACE_MAX_RAD_S = 2.5
+FACE_GAIN = rules.FACE_GAIN
+FACE_MAX_RAD_S = rules.FACE_MAX_RAD_S
 # times are compared with this slack, so that clocks summed in other steps (physics steps here,
 # game ticks in spar_bench, frame deltas in the demo) fire an entry on the same tick
 CLOCK_TOL_S = 1e-9
@@ -143,12 +144,10 @@ class PressingPlayer:
 
 
 def face(player: ClipPlayer, target_xy: np.ndarray) -> None:
-    """Auto-face: turn the clips toward target_xy from the clip player's pose."""
-    root_qpos = player.pose
-    q = root_qpos[3:7]
-    heading = math.atan2(2 * (q[1] * q[2] + q[0] * q[3]), 1 - 2 * (q[2] * q[2] + q[3] * q[3]))
-    wanted = math.atan2(target_xy[1] - root_qpos[1], target_xy[0] - root_qpos[0])
-    err = math.remainder(wanted - heading, 2 * math.pi)
+    """Auto-face: turn the clips toward target_xy from where the clip playing faces
+    (ClipPlayer.facing: steady while a punch turns the pelvis)."""
+    wanted = math.atan2(target_xy[1] - player.pose[1], target_xy[0] - player.pose[0])
+    err = math.remainder(wanted - player.facing(), 2 * math.pi)
     player.turn_rate = min(max(err * FACE_GAIN, -FACE_MAX_RAD_S), FACE_MAX_RAD_S)
 
 

@@ -123,13 +123,17 @@ void PressingPlayer::play(Puppet& p_puppet, double p_t, double p_tick_s, double 
 double face_turn_rate(const double* p_root_qpos, const double* p_target_xy) {
   const double* q = p_root_qpos + 3;
   const double heading = std::atan2(2 * (q[1] * q[2] + q[0] * q[3]), 1 - 2 * (q[2] * q[2] + q[3] * q[3]));
-  const double wanted = std::atan2(p_target_xy[1] - p_root_qpos[1], p_target_xy[0] - p_root_qpos[0]);
-  const double err = std::remainder(wanted - heading, 2 * M_PI);
+  return face_turn_rate(heading, p_root_qpos, p_target_xy);
+}
+
+double face_turn_rate(double p_facing, const double* p_xy, const double* p_target_xy) {
+  const double wanted = std::atan2(p_target_xy[1] - p_xy[1], p_target_xy[0] - p_xy[0]);
+  const double err = std::remainder(wanted - p_facing, 2 * M_PI);
   return std::clamp(err * kFaceGain, -kFaceMaxRadS, kFaceMaxRadS);
 }
 
 void face(Puppet& p_puppet, const double* p_target_xy) {
-  p_puppet.turn_rate = face_turn_rate(p_puppet.pose(), p_target_xy);
+  p_puppet.turn_rate = face_turn_rate(p_puppet.facing(), p_puppet.pose(), p_target_xy);
 }
 
 }  // namespace aip

@@ -89,11 +89,14 @@ class PressingPlayer : public CommandPlayer {
   double combo_end_s_ = -1, back_until_s_ = -1;
 };
 
-// Auto-face: the turn rate (radians per second, + = left) toward p_target_xy from a root pose
-// p_root_qpos (pos 3, quat wxyz 4): clip(kFaceGain x heading error, +-kFaceMaxRadS).
+// Auto-face: the turn rate (radians per second, + = left) toward p_target_xy of a boxer standing at
+// p_xy and facing p_facing: clip(kFaceGain x heading error, +-kFaceMaxRadS).
+double face_turn_rate(double p_facing, const double* p_xy, const double* p_target_xy);
+// The same for a root pose p_root_qpos (pos 3, quat wxyz 4), facing where its root heads.
 double face_turn_rate(const double* p_root_qpos, const double* p_target_xy);
-// Turns the puppet's clips at that rate, the error taken from the puppet's own pose (its
-// reference), not the body's: a tracked body that lags would keep the clips turning past the target.
+// Turns the puppet's clips at that rate, from where the clip playing faces (Puppet::facing), not
+// the body's heading (a tracked body that lags would keep the clips turning past the target) nor
+// the pose's (a punch turns the pelvis, and the clips would turn against it, feet and all).
 void face(Puppet& p_puppet, const double* p_target_xy);
 
 }  // namespace aip

@@ -303,4 +303,9 @@ bool Puppet::hold_within(const double* p_xy, double p_max_m) {
   return true;
 }
 
+double Puppet::facing() const {
+  if (now_.clip < 0) return heading(pose_.data() + 3);
+  return std::remainder(now_.anchor_yaw + heading((*clips_)[size_t(now_.clip)].frames.data() + 3), 2 * M_PI);
+}
+
 }  // namespace aip

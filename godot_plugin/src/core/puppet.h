@@ -65,6 +65,9 @@ class Puppet {
   void peek_frames(const std::vector<double>& p_ahead_s, double p_step_s, double* r_frames) const;
   // The pose last reached (nq values): where the clips want the fighter.
   const double* pose() const { return pose_.data(); }
+  // Where the clip playing faces (radians about +z): its first frame's heading as it was placed,
+  // steady while a punch turns the pelvis; the pose's heading when no clip plays.
+  double facing() const;
   // Moves the clips along the floor, if need be, so that the pose's root stands at most p_max_m
   // from p_xy (where a physically driven body actually is). Returns whether it moved them.
   bool hold_within(const double* p_xy, double p_max_m);

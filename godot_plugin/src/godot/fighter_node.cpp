@@ -374,8 +374,8 @@ double AIPFighter::face_turn_rate(const gdx::Vector3& p_target) const {
   double root[7], target[3];
   for (int k = 0; k < 7; ++k) root[k] = qpos[q[size_t(k)]];
   convert::position_from_godot(p_target, target);
-  // A puppet turns from its clips' pose (aip::face): a tracked body lags its reference.
-  if (const aip::Puppet* p = a->core()->puppet(index_)) return aip::face_turn_rate(p->pose(), target);
+  // A puppet turns from where its clip faces (aip::face): a tracked body lags its reference.
+  if (const aip::Puppet* p = a->core()->puppet(index_)) return aip::face_turn_rate(p->facing(), p->pose(), target);
   return aip::face_turn_rate(root, target);
 }
 
