@@ -151,9 +151,10 @@ def test_auto_face_turns_from_where_the_clip_faces_not_the_pelvis():
     player.reset(start_pose(clips))
     for _ in range(60):
         player.step(DT)
-    facing = player.facing()
-    target = player.pose[0:2] + 3.0 * np.array([math.cos(facing), math.sin(facing)])
     player.command("cross")
+    player.step(DT)
+    facing = player.facing()  # the cross is placed where the pelvis heads as it starts
+    target = player.pose[0:2] + 3.0 * np.array([math.cos(facing), math.sin(facing)])
     swing, turns = [], []
     for _ in range(40):
         cp.face(player, target)
@@ -161,6 +162,6 @@ def test_auto_face_turns_from_where_the_clip_faces_not_the_pelvis():
         player.step(DT)
         swing.append(abs(math.remainder(_heading(player.pose[3:7]) - facing, 2 * math.pi)))
     assert max(swing) > 0.1  # the pelvis does turn in a cross
-    assert max(turns) < 0.15  # the clips barely turn: the target stays where the clip faces (to the start pose's sway)
+    assert max(turns) < 0.15  # the clips barely turn: the target stays where the clip faces
     # the turn the pose's heading would have asked for: what the clips did before
     assert cp.FACE_GAIN * max(swing) > 10 * max(turns)

@@ -11,7 +11,11 @@ reuse the closest moves and say so in the clip names):
     step_right     step_right       hook           punch_right from the side-punch clips
     dodge          step_back (short backward steps)
 
-Only segments at least MIN_SEGMENT_S long are kept, at most PER_COMMAND per command.
+Of the segments at least MIN_SEGMENT_S long and no faster than MAX_ROOT_SPEED_M_S, the library
+keeps one guard and one segment per command, those whose feet stand most alike under the pelvis at
+their ends (`stance`): the clip player places a new clip by the pelvis, so a segment whose feet
+stand elsewhere (the other foot forward, a wider stance) makes the blend slide the feet tens of
+centimetres in 0.2 s, which a body on its own feet cannot follow (docs/decisions.md).
 """
 
 from __future__ import annotations
@@ -23,10 +27,12 @@ import numpy as np
 
 from aip.motion.clip import MotionClip
 
+ARENA = Path(__file__).resolve().parents[1] / "assets" / "arena.xml"
+
 MIN_SEGMENT_S = {"guard": 0.8, "jab": 0.3, "cross": 0.3, "hook": 0.3, "dodge": 0.3}
 DEFAULT_MIN_S = 0.4
 MAX_SEGMENT_S = 2.0
-PER_COMMAND = 4
+MAX_ROOT_SPEED_M_S = 1.2  # faster segments are lunges and walks, not a boxer's steps
 COMMAND_OF_LABEL = {
     "guard": "guard",
     "step_forward": "step_forward",
@@ -77,15 +83,70 @@ def segments(clip: MotionClip) -> list[Segment]:
     return out + extra
 
 
+def stance(qpos: np.ndarray) -> np.ndarray:
+    """(T, 2, 2): the feet's floor positions (right, left) relative to the root, in the root's
+    heading frame, of poses qpos (T, 35), by MuJoCo kinematics on the arena's first boxer."""
+    import mujoco
+
+    from aip import names
+    from aip.env import ArenaLayout
+
+    model = mujoco.MjModel.from_xml_path(str(ARENA))
+    fighter = ArenaLayout.from_model(model, names).fighters[0]
+    feet = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, names.prefixed(names.FIGHTERS[0], b))
+            for b in names.FOOT_BODIES]
+    data = mujoco.MjData(model)
+    base = model.key_qpos[0].copy() if model.nkey else model.qpos0.copy()
+    out = np.zeros((len(qpos), 2, 2))
+    for t, q in enumerate(qpos):
+        data.qpos[:] = base
+        data.qpos[fighter.qpos_idx] = q
+        mujoco.mj_kinematics(model, data)
+        w, x, y, z = q[3:7]
+        h = np.arctan2(2 * (x * y + w * z), 1 - 2 * (y * y + z * z))
+        c, s = np.cos(h), np.sin(h)
+        for k, b in enumerate(feet):
+            dx, dy = data.xpos[b][0:2] - q[0:2]
+            out[t, k] = (c * dx + s * dy, -s * dx + c * dy)
+    return out
+
+
+def stance_gap(a: np.ndarray, b: np.ndarray) -> float:
+    """How far the feet of stance a (2, 2) stand from those of b: the larger foot's distance."""
+    return float(np.max(np.linalg.norm(a - b, axis=-1)))
+
+
 def pick(all_segments: list[Segment]) -> list[Segment]:
-    """The longest few segments per command (long enough to read as the move)."""
-    chosen = []
-    for command in sorted({s.command for s in all_segments}):
-        ok = [s for s in all_segments if s.command == command
-              and (s.stop - s.start) / s.fps >= MIN_SEGMENT_S.get(command, DEFAULT_MIN_S)]
-        ok.sort(key=lambda s: s.stop - s.start, reverse=True)
-        chosen += ok[:PER_COMMAND]
-    return chosen
+    """One guard and, per command, the one segment whose ends stand closest to the guard's stance;
+    the guard is the one whose commands stand closest to it in all (the sum of their gaps)."""
+    ok = [s for s in all_segments
+          if (s.stop - s.start) / s.fps >= MIN_SEGMENT_S.get(s.command, DEFAULT_MIN_S)
+          and root_speed(s) <= MAX_ROOT_SPEED_M_S]
+    guards = [s for s in ok if s.command == "guard"]
+    if not guards:
+        return []
+    ends = {id(s): stance(s.qpos[[0, -1]]) for s in ok}
+    commands = sorted({s.command for s in ok} - {"guard"})
+
+    def closest(command: str, ref: np.ndarray) -> tuple[float, Segment]:
+        gaps = [(max(stance_gap(ends[id(s)][0], ref), stance_gap(ends[id(s)][1], ref)), -(s.stop - s.start), i, s)
+                for i, s in enumerate(ok) if s.command == command]
+        best = min(gaps)
+        return best[0], best[3]
+
+    def library(guard: Segment) -> tuple[float, list[Segment]]:
+        ref = ends[id(guard)].mean(axis=0)
+        picks = [closest(c, ref) for c in commands]
+        return sum(g for g, _ in picks), [guard] + [s for _, s in picks]
+
+    return min((library(g) for g in guards), key=lambda x: x[0])[1]
+
+
+def root_speed(s: Segment) -> float:
+    """The segment's largest root speed along the floor (m/s)."""
+    if len(s.qpos) < 2:
+        return 0.0
+    return float(np.max(np.linalg.norm(np.diff(s.qpos[:, 0:2], axis=0), axis=1)) * s.fps)
 
 
 def write_library(chosen: list[Segment], path: Path) -> str:

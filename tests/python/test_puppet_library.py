@@ -1,0 +1,69 @@
+"""The puppet library's pick: one guard and one segment per command, the segments standing most
+alike under the pelvis; lunges faster than a boxer's step are left out."""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+
+from aip import names
+from aip.env import ArenaLayout
+from aip.motion import puppet as pp
+
+FPS = 30.0
+
+
+def stand_pose() -> np.ndarray:
+    model = mujoco.MjModel.from_xml_path(str(pp.ARENA))
+    fighter = ArenaLayout.from_model(model, names).fighters[0]
+    key = model.key_qpos[0] if model.nkey else model.qpos0
+    return key[fighter.qpos_idx].copy()
+
+
+def segment(command: str, pose: np.ndarray, frames: int = 24, step_m: float = 0.0, tag: str = "") -> pp.Segment:
+    qpos = np.repeat(pose[None], frames, axis=0)
+    qpos[:, 0] += np.arange(frames) * step_m  # step_m per frame along x
+    return pp.Segment(command, f"{command}{tag}", 0, frames, qpos, FPS)
+
+
+def wide(pose: np.ndarray, rad: float) -> np.ndarray:
+    """The same pose with the legs spread sideways by rad at each hip."""
+    q = pose.copy()
+    q[7 + names.JOINTS.index("right_hip_x")] -= rad
+    q[7 + names.JOINTS.index("left_hip_x")] += rad
+    return q
+
+
+def test_stance_is_the_feet_under_the_pelvis_and_turns_with_it():
+    pose = stand_pose()
+    a = pp.stance(pose[None])[0]
+    moved = pose.copy()
+    moved[0:2] += [1.0, -2.0]
+    moved[3:7] = [np.cos(0.4), 0.0, 0.0, np.sin(0.4)]  # turned 0.8 rad about z
+    assert np.allclose(pp.stance(moved[None])[0], a, atol=1e-6)
+    assert pp.stance_gap(pp.stance(wide(pose, 0.3)[None])[0], a) > 0.1
+
+
+def test_pick_keeps_one_segment_per_command_closest_to_the_guard_stance():
+    pose = stand_pose()
+    library = [
+        segment("guard", pose, frames=40),
+        segment("jab", wide(pose, 0.35), tag="_wide"),
+        segment("jab", wide(pose, 0.05), tag="_near"),
+        segment("step_forward", pose, step_m=0.1, tag="_lunge"),  # 3 m/s
+        segment("step_forward", wide(pose, 0.1), step_m=0.01, tag="_step"),  # 0.3 m/s
+    ]
+    chosen = pp.pick(library)
+    assert [s.source for s in chosen] == ["guard", "jab_near", "step_forward_step"]
+    assert pp.root_speed(library[3]) > pp.MAX_ROOT_SPEED_M_S
+
+
+def test_pick_chooses_the_guard_the_commands_stand_closest_to():
+    pose = stand_pose()
+    library = [
+        segment("guard", wide(pose, 0.4), tag="_wide"),
+        segment("guard", pose, tag="_narrow"),
+        segment("jab", wide(pose, 0.02)),
+        segment("cross", wide(pose, 0.04)),
+    ]
+    assert pp.pick(library)[0].source == "guard_narrow"
