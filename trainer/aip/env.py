@@ -39,7 +39,7 @@ import mujoco.batch
 import numpy as np
 import torch
 
-from aip import assist, partner, strikes
+from aip import assist, partner, strikes, xp
 from aip import features as feat
 from aip.config import TrainConfig
 from aip.features import FeatureSpec, RawState
@@ -139,6 +139,17 @@ class ArenaLayout:
         )
         hand_rows = tuple(names.BODIES.index(b) for b in names.HAND_BODIES)
         return ArenaLayout(tuple(fighters), spec, hand_rows)
+
+
+def make_env(cfg: TrainConfig, model: mujoco.MjModel, pool: ResetPool, names: ModuleType | None = None,
+             device: str | torch.device = "cpu") -> ArenaEnv:
+    """The arena of cfg.sim.backend: ArenaEnv (classic MuJoCo on the CPU) or, for 'warp',
+    aip.warp_env.WarpArenaEnv on `device` (the run's torch device)."""
+    if cfg.sim.backend == "warp":
+        from aip.warp_env import WarpArenaEnv
+
+        return WarpArenaEnv(cfg, model, pool, names, device)
+    return ArenaEnv(cfg, model, pool, names)
 
 
 def load_arena(cfg: TrainConfig) -> tuple[mujoco.MjModel, bytes]:
@@ -257,16 +268,7 @@ class ArenaEnv:
         self.substeps = d.substeps
         self.episode_steps_max = d.episode_steps
 
-        # persistent: one MjData per copy, so that the position and velocity stages computed at
-        # the end of a step (to read body poses at the new state) are reused by the next step
-        self.batch = mujoco.batch.Batch(model, self.num_envs, cfg.sim.num_threads, persistent=True)
-        self.qpos = self.batch.bind("qpos")
-        self.qvel = self.batch.bind("qvel")
-        self.ctrl = self.batch.bind("ctrl")
-        self.xpos = self.batch.bind("xpos")
-        self.geom_xpos = self.batch.bind("geom_xpos")
-        self.geom_xmat = self.batch.bind("geom_xmat")
-        self.xfrc = self.batch.bind("xfrc_applied")  # (N, nbody, 6)
+        self._init_sim(model)
 
         # gathered index arrays, fighter axis first
         L = self.layout.fighters
@@ -302,7 +304,6 @@ class ArenaEnv:
         self._foot_idx = np.array(  # (F, feet)
             [[mujoco.mj_name2id(model, body, names.prefixed(f.name, b)) for b in names.FOOT_BODIES] for f in L]
         )
-        self.subtree_com = self.batch.bind("subtree_com")  # (N, nbody, 3), of the last forward pass
         self._gravity = float(-model.opt.gravity[2])
         self._stand_key = (
             max(mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_KEY, names.STAND_KEY), 0)
@@ -333,6 +334,21 @@ class ArenaEnv:
         # scores once, aip.strikes)
         G, Tb = self._glove_geoms.shape[1], len(np.unique(L[0].target_body_ids))
         self.touching = np.zeros((self.num_envs, self.num_fighters, G, Tb), dtype=bool)
+
+    def _init_sim(self, model: mujoco.MjModel) -> None:
+        """The batch of arena copies and the arrays bound to it (the warp backend's override puts
+        them on its device)."""
+        # persistent: one MjData per copy, so that the position and velocity stages computed at
+        # the end of a step (to read body poses at the new state) are reused by the next step
+        self.batch = mujoco.batch.Batch(model, self.num_envs, self.cfg.sim.num_threads, persistent=True)
+        self.qpos = self.batch.bind("qpos")
+        self.qvel = self.batch.bind("qvel")
+        self.ctrl = self.batch.bind("ctrl")
+        self.xpos = self.batch.bind("xpos")
+        self.geom_xpos = self.batch.bind("geom_xpos")
+        self.geom_xmat = self.batch.bind("geom_xmat")
+        self.xfrc = self.batch.bind("xfrc_applied")  # (N, nbody, 6)
+        self.subtree_com = self.batch.bind("subtree_com")  # (N, nbody, 3), of the last forward pass
 
     # --- raw state ------------------------------------------------------------------------
 
@@ -729,18 +745,19 @@ class ArenaEnv:
         """(n, F) the weighted task terms; strike, landed, taken: (n, F) from _strike_terms."""
         e = self.cfg.env
         opp = swap_fighters(raw)
-        r = torch.zeros(raw.qpos.shape[:2])
+        dev = raw.qpos.device
+        r = torch.zeros(raw.qpos.shape[:2], device=dev)
         if e.task_w_facing:
             r = r + e.task_w_facing * feat.facing_cos(raw, opp)
         if e.task_w_distance:
             d = feat.root_distance(raw, opp)
             r = r + e.task_w_distance * torch.exp(-((d - e.task_distance_m) ** 2) / 0.25)
         if e.task_w_strike and strike is not None:
-            r = r + e.task_w_strike * torch.from_numpy(strike).float()
+            r = r + e.task_w_strike * torch.as_tensor(strike, device=dev).float()
         if e.task_w_hit and landed is not None:
-            r = r + e.task_w_hit * torch.from_numpy(landed).float()
+            r = r + e.task_w_hit * torch.as_tensor(landed, device=dev).float()
         if e.task_w_hit_taken and taken is not None:
-            r = r - e.task_w_hit_taken * torch.from_numpy(taken).float()
+            r = r - e.task_w_hit_taken * torch.as_tensor(taken, device=dev).float()
         return r
 
     # --- step -----------------------------------------------------------------------------
@@ -970,26 +987,29 @@ class _StepHandle:
 
 
 def lowest_point(z: np.ndarray, xmat: np.ndarray, size: np.ndarray, gtype: np.ndarray, rbound: np.ndarray) -> np.ndarray:
-    """(n, G) height of the lowest point of G geoms in n copies (the fall rule, docs/rules.md; the
+    """(n, G) height of the lowest point of G geoms in n copies, numpy or torch (the fall rule, docs/rules.md; the
     runtime's geom_lowest_point): their centres' heights z (n, G), row-major rotations xmat
     (n, G, 9), sizes (G, 3), MuJoCo types (G,) and bounding radii (G,). Spheres, capsules, boxes,
     cylinders and ellipsoids exactly, other shapes by their bounding radius."""
-    rz = np.abs(xmat[..., 6:9])  # |world z . local axis j|: row 2 of R
+    X = xp.ns(z)
+    rz = abs(xmat[..., 6:9])  # |world z . local axis j|: row 2 of R
+    size, rbound = xp.like(size, z), xp.like(rbound, z)
     G = mujoco.mjtGeom
     sphere, capsule, box = (gtype == G.mjGEOM_SPHERE), (gtype == G.mjGEOM_CAPSULE), (gtype == G.mjGEOM_BOX)
     # spheres, capsules and boxes: extent below the centre = const + sum_j |R_zj| w_j
-    const = np.where(sphere | capsule, size[:, 0], 0.0)
-    w = np.where(box[:, None], size, 0.0)
-    w[:, 2] += np.where(capsule, size[:, 1], 0.0)
+    const = X.where(xp.like(sphere | capsule, z), size[:, 0], 0.0)
+    w = X.where(xp.like(box[:, None], z), size, 0.0)
+    w[:, 2] += X.where(xp.like(capsule, z), size[:, 1], 0.0)
     ext = const + (rz * w).sum(-1)
     other = ~(sphere | capsule | box)
     if other.any():
-        ro, so, to = rz[:, other], size[other], gtype[other]
-        cylinder = so[:, 0] * np.sqrt(np.clip(1 - ro[..., 2] ** 2, 0, 1)) + so[:, 1] * ro[..., 2]
-        ellipsoid = np.sqrt(((ro * so) ** 2).sum(-1))
-        bound = np.broadcast_to(rbound[other], cylinder.shape)
-        ext[:, other] = np.where(
-            to == G.mjGEOM_CYLINDER, cylinder, np.where(to == G.mjGEOM_ELLIPSOID, ellipsoid, bound)
+        o = np.flatnonzero(other).tolist()  # host indices: no device sync in the torch case
+        ro, so, to = rz[:, o], size[o], gtype[o]
+        cylinder = so[:, 0] * X.sqrt(xp.clip(1 - ro[..., 2] ** 2, 0, 1)) + so[:, 1] * ro[..., 2]
+        ellipsoid = X.sqrt(((ro * so) ** 2).sum(-1))
+        bound = rbound[o].expand(cylinder.shape) if X is torch else np.broadcast_to(rbound[o], cylinder.shape)
+        ext[:, o] = X.where(
+            xp.like(to == G.mjGEOM_CYLINDER, z), cylinder, X.where(xp.like(to == G.mjGEOM_ELLIPSOID, z), ellipsoid, bound)
         )
     return z - ext
 

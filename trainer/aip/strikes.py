@@ -2,8 +2,8 @@
 
 The hit rule is one of the rules trainer and runtime both implement (docs/rules.md): this module
 is the trainer's side, `Arena::detect_hits` with `glove_touch` (godot_plugin/src/core/rules.h)
-the runtime's, held equal by the HitRuleParity test; the constants are aip.rules'. Plain numpy
-on gathered geom poses (the copies' axis first, then the fighter axis), evaluated at the end of
+the runtime's, held equal by the HitRuleParity test; the constants are aip.rules'. numpy (CPU backend) or torch
+(warp backend, aip.xp) on gathered geom poses (the copies' axis first, then the fighter axis), evaluated at the end of
 every policy step on the poses then and at the end of the step before:
 
     touch(g, b)  glove g of fighter f and a target body b of the opponent (the head and torso
@@ -33,7 +33,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from aip import rules
+from aip import rules, xp
 
 FADE_SIGMA_M = 0.3
 
@@ -67,18 +67,18 @@ class StrikeGeometry:
 
 def opponent(x: np.ndarray) -> np.ndarray:
     """The other fighter's rows along the fighter axis (axis 1) of a two-fighter array."""
-    return x[:, ::-1]
+    return xp.flip1(x)
 
 
 def strike_speed(before: GeomPoses, after: GeomPoses, dt: float, v_max: float, reach: float):
     """(n, F) the strike term in [0, 1] (module doc)."""
     head0 = opponent(before.target)[:, :, :1]  # (n, F, 1, 3)
     to_head = head0 - before.glove  # (n, F, G, 3)
-    dist = np.linalg.norm(to_head, axis=-1)
+    dist = xp.norm(to_head)
     own = (after.glove - after.root[:, :, None]) - (before.glove - before.root[:, :, None])
-    speed = (own / dt * to_head).sum(-1) / np.maximum(dist, 1e-6)
-    fade = np.exp(-np.maximum(dist - reach, 0.0) ** 2 / (2 * FADE_SIGMA_M**2))
-    return (np.clip(speed / v_max, 0.0, 1.0) * fade).max(-1)
+    speed = (own / dt * to_head).sum(-1) / xp.maximum(dist, 1e-6)
+    fade = xp.ns(dist).exp(-xp.maximum(dist - reach, 0.0) ** 2 / (2 * FADE_SIGMA_M**2))
+    return xp.ns(dist).amax(xp.clip(speed / v_max, 0.0, 1.0) * fade, -1)
 
 
 def closest_on_targets(p: np.ndarray, poses: GeomPoses, geo: StrikeGeometry) -> np.ndarray:
@@ -87,8 +87,8 @@ def closest_on_targets(p: np.ndarray, poses: GeomPoses, geo: StrikeGeometry) -> 
     centre = opponent(poses.target)[:, :, None]  # (n, F, 1, T, 3)
     axis = opponent(poses.target_axis)[:, :, None]
     along = ((p[:, :, :, None] - centre) * axis).sum(-1, keepdims=True)
-    half = geo.target_half_length[:, None]
-    return centre + np.clip(along, -half, half) * axis
+    half = xp.like(geo.target_half_length[:, None], along)
+    return centre + xp.clip(along, -half, half) * axis
 
 
 def touches(before: GeomPoses, after: GeomPoses, geo: StrikeGeometry, dt: float,
@@ -97,19 +97,20 @@ def touches(before: GeomPoses, after: GeomPoses, geo: StrikeGeometry, dt: float,
     (n, F, G, Tb) the touch's closing speed (0 where it does not touch); module doc."""
     c1 = closest_on_targets(after.glove, after, geo)  # (n, F, G, T, 3)
     gap_vec = c1 - after.glove[:, :, :, None]
-    gap_len = np.linalg.norm(gap_vec, axis=-1)
-    touching = gap_len - geo.glove_radius[:, None] - geo.target_radius < margin
+    gap_len = xp.norm(gap_vec)
+    touching = gap_len - xp.like(geo.glove_radius[:, None], gap_len) - xp.like(geo.target_radius, gap_len) < margin
     v_glove = (after.glove - before.glove)[:, :, :, None] / dt
     v_target = (opponent(after.target) - opponent(before.target))[:, :, None] / dt
-    closing = ((v_glove - v_target) * gap_vec).sum(-1) / np.maximum(gap_len, 1e-6)
-    body = geo.bodies()
+    closing = ((v_glove - v_target) * gap_vec).sum(-1) / xp.maximum(gap_len, 1e-6)
+    body, X = geo.bodies(), xp.ns(closing)
     per_body_touch, per_body_closing = [], []
     for b in range(int(body.max()) + 1):
-        t, c = touching[..., body == b], closing[..., body == b]
+        geoms = np.flatnonzero(body == b).tolist()  # host indices: no device sync in the torch case
+        t, c = touching[..., geoms], closing[..., geoms]
         per_body_touch.append(t.any(-1))
-        per_body_closing.append(np.where(t, c, -np.inf).max(-1))
-    touch = np.stack(per_body_touch, -1)
-    return touch, np.where(touch, np.stack(per_body_closing, -1), 0.0)
+        per_body_closing.append(X.amax(X.where(t, c, -np.inf), -1))
+    touch = X.stack(per_body_touch, -1)
+    return touch, X.where(touch, X.stack(per_body_closing, -1), 0.0)
 
 
 def new_hits(touching: np.ndarray, closing: np.ndarray, touching_before: np.ndarray,
@@ -121,4 +122,4 @@ def new_hits(touching: np.ndarray, closing: np.ndarray, touching_before: np.ndar
 
 def pressing(touching: np.ndarray, closing: np.ndarray, speed: float = rules.HIT_SPEED_M_S) -> np.ndarray:
     """(n, F) some touch of fighter f closes at `speed` or faster in this step."""
-    return (touching & (closing >= speed)).any(axis=(-1, -2))
+    return (touching & (closing >= speed)).any(-1).any(-1)
