@@ -431,8 +431,9 @@ def evaluate(
     out.mkdir(parents=True, exist_ok=True)
     cfg = load_config(
         run_dir / "config.toml",
-        # the two policies against each other (watch mode): no partners
-        [f"env.num_envs={episodes}", "disc.replay_size=1", f"run.seed={seed}", "env.partner_frac=0"],
+        # the two policies against each other (watch mode): no partners; on classic MuJoCo, the
+        # runtime's physics, whichever backend trained them
+        [f"env.num_envs={episodes}", "disc.replay_size=1", f"run.seed={seed}", "env.partner_frac=0", "sim.backend=cpu"],
     )
     torch.set_num_threads(cfg.run.torch_threads)
     policy_path = Path(policy_path) if policy_path else run_dir / "policy.pt"

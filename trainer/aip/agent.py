@@ -29,7 +29,7 @@ from aip.config import TrainConfig
 from aip.demo_data import DemoData, build_demo_data, load_sets
 from aip.discriminator import Discriminator, disc_loss, style_reward
 from aip.distributed import SINGLE, Ranks
-from aip.env import ArenaEnv, ArenaLayout, load_arena, observations
+from aip.env import ArenaLayout, load_arena, make_env, observations
 from aip.features import RawState
 from aip.networks import Actor, CentralCritic, CommandActor, ValueNorm
 from aip.ppo import PPOHyper, gae, ppo_update
@@ -150,7 +150,7 @@ class AIPAgent:
             single, pairs = load_sets(cfg.env.data_source, cfg.run.seed)
             demo = build_demo_data(self.model, layout, single, pairs, cfg.sim.policy_hz)
         self.demo = demo
-        self.env = ArenaEnv(cfg, self.model, demo.pool, names)
+        self.env = make_env(cfg, self.model, demo.pool, names, self.device)
         self.spec = self.env.spec
         F, A, obs_size = self.env.num_fighters, self.env.act_size, self.spec.obs_size
 

@@ -45,6 +45,12 @@ class SimConfig:
     """groups of arena copies; one group's physics runs on a worker thread while the policy acts for the next (1: none; pays only with spare cores)"""
     arena_xml: str = ""
     """arena MJCF path; empty: the committed trainer/aip/assets/arena.xml (the file the runtime ships)"""
+    backend: str = "cpu"
+    """'cpu': classic MuJoCo (mujoco.batch, sim.num_threads threads); 'warp': MuJoCo Warp, the arena copies and the rules on run.device (aip.warp_env, for GPUs)"""
+    warp_nconmax: int = 0
+    """MuJoCo Warp contacts per arena copy (pooled over the copies); 0: sized from the arena (aip.warp_env.capacities)"""
+    warp_njmax: int = 0
+    """MuJoCo Warp constraint rows per arena copy; 0: sized from the arena (aip.warp_env.capacities)"""
 
 
 @dataclass
@@ -255,7 +261,7 @@ class RunConfig:
     seed: int = 0
     """seed of torch, numpy and the environment's resets"""
     device: str = "auto"
-    """'cpu', 'cuda' or 'auto' (CUDA when present); the simulator always runs on the CPU"""
+    """'cpu', 'cuda' or 'auto' (CUDA when present); the simulator runs on the CPU unless sim.backend = 'warp' (then on this device)"""
     torch_threads: int = 1
     """torch intra-op threads (1: small networks on shared cores stall badly with more)"""
     iterations: int = 1000
@@ -349,6 +355,8 @@ RANGES: dict[str, tuple[str, Any]] = {
     "sim.policy_hz": _POSITIVE,
     "sim.num_threads": _COUNT,
     "sim.pipeline_groups": _COUNT,
+    "sim.warp_nconmax": _COUNT_OR_ZERO,
+    "sim.warp_njmax": _COUNT_OR_ZERO,
     "env.num_envs": _COUNT,
     "env.episode_s": _POSITIVE,
     "env.rsi_interaction_frac": _FRACTION,
@@ -411,6 +419,7 @@ RANGES: dict[str, tuple[str, Any]] = {
 }
 CHOICES: dict[str, tuple[str, ...]] = {
     "disc.reward_form": ("bce", "lsgan"),
+    "sim.backend": ("cpu", "warp"),
     "env.data_source": ("dataset", "synthetic"),
     "run.kind": ("aip", "tracker"),
     "env.partner_drive": ("physical", "tracked"),
@@ -472,6 +481,17 @@ def validate(cfg: TrainConfig) -> None:
             raise _fail("ppo.bc_pretrain_iters", cfg.ppo.bc_pretrain_iters, f"0 {why} (it clones PD targets)")
         if cfg.run.kind != "aip":
             raise _fail("run.kind", cfg.run.kind, f"'aip' {why}")
+    if cfg.sim.backend == "warp":
+        # the warp backend steps every copy at once and runs the AIP fighters on their policies
+        why = "when sim.backend = 'warp' (aip.warp_env: no partners, commanded fighters or tracker runs yet)"
+        if cfg.env.partner_frac > 0:
+            raise _fail("env.partner_frac", cfg.env.partner_frac, f"0 {why}")
+        if cfg.env.fighter_drive != "policy":
+            raise _fail("env.fighter_drive", cfg.env.fighter_drive, f"'policy' {why}")
+        if cfg.run.kind != "aip":
+            raise _fail("run.kind", cfg.run.kind, f"'aip' {why}")
+        if cfg.sim.pipeline_groups != 1:
+            raise _fail("sim.pipeline_groups", cfg.sim.pipeline_groups, "1 when sim.backend = 'warp' (one step of every copy)")
     if cfg.sim.pipeline_groups > cfg.env.num_envs:
         raise _fail(
             "sim.pipeline_groups",

@@ -1,0 +1,471 @@
+"""The arena on MuJoCo Warp (`sim.backend = "warp"`): every copy stepped at once on the device of
+`run.device` (a GPU; Warp's CPU device for tests), the rules run on torch tensors there.
+
+The contract is `aip.env.ArenaEnv`'s (reset, step, raw state with the fighter axis, auto-reset,
+state_dict); `WarpArenaEnv` is an ArenaEnv whose arrays are torch views of MuJoCo Warp's data:
+
+- physics: `substeps` x `mujoco_warp.step`, then the kinematics and subtree centres of mass at the
+  new state (what the CPU backend's forward stage gives); one CUDA graph on a GPU.
+- rules: falls (`aip.env.lowest_point`), hits and strikes (`aip.strikes`) and the task terms are
+  the CPU backend's functions, run on torch tensors (`aip.xp`).
+- resets are drawn with the CPU backend's sampler and generator (identical resets on the same
+  seeds) and written on the device; the step reads back one small array per policy step (which
+  copies ended, and whether a capacity overflowed).
+- contact and constraint capacities per copy from the arena (`capacities`), or from
+  `sim.warp_nconmax` / `sim.warp_njmax`; an overflow ends the run with the key to raise.
+- a copy whose state is not finite (or beyond MuJoCo's 1e10) is a failed simulation, as on the
+  CPU backend: counted, terminated and reset.
+
+Not yet: partners, commanded fighters and tracker runs (refused by aip.config.validate).
+Warp's kernels are compiled once into `~/.cache/aip/warp` (`$AIP_CACHE/warp`).
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import mujoco
+import numpy as np
+import torch
+
+from aip import features as feat
+from aip import strikes
+from aip.env import ArenaEnv, EnvState, _StepHandle, lowest_point
+from aip.features import RawState
+
+# MuJoCo's bound on qpos, qvel and qacc (mjMAXVAL): beyond it a CPU copy warns and is reset
+MAX_VALUE = 1e10
+# overflows that drop contacts or constraint rows (solver iteration limits are not capacities)
+CAPACITY_BITS = ("NEFC", "NJMAX_NNZ", "BROADPHASE", "NARROWPHASE", "CCD")
+# contacts MuJoCo makes at most between a plane and each primitive shape
+PLANE_CONTACTS = {
+    mujoco.mjtGeom.mjGEOM_SPHERE: 1,
+    mujoco.mjtGeom.mjGEOM_CAPSULE: 2,
+    mujoco.mjtGeom.mjGEOM_ELLIPSOID: 1,
+    mujoco.mjtGeom.mjGEOM_CYLINDER: 4,
+    mujoco.mjtGeom.mjGEOM_BOX: 4,
+}
+DEFAULT_PLANE_CONTACTS = 4  # meshes and other shapes
+
+_warp_ready = False
+
+
+def kernel_cache_dir() -> Path:
+    return Path(os.environ.get("AIP_CACHE", Path.home() / ".cache" / "aip")) / "warp"
+
+
+def import_warp():
+    """warp and mujoco_warp, with Warp's kernel cache under ~/.cache/aip/warp (set before init)."""
+    global _warp_ready
+    import warp as wp
+
+    if not _warp_ready:
+        wp.config.kernel_cache_dir = str(kernel_cache_dir())
+        wp.config.log_level = wp.LOG_WARNING  # no greeting, no line per compiled module
+        wp.init()
+        _warp_ready = True
+    import mujoco_warp as mjw
+
+    return wp, mjw
+
+
+def capacities(model: mujoco.MjModel) -> tuple[int, int]:
+    """(nconmax, njmax) per arena copy sized from the arena: every colliding geom on the floor plane
+    at once with its shape's most plane contacts, plus one contact per such geom for touches
+    between bodies; rows: each contact's friction pyramid (or cone) rows, one per limited joint
+    and tendon, six per equality constraint, one per dof with friction loss."""
+    plane = model.geom_type == mujoco.mjtGeom.mjGEOM_PLANE
+    collides = (model.geom_contype != 0) | (model.geom_conaffinity != 0)
+    bodies = np.flatnonzero(collides & ~plane)
+    floor = sum(PLANE_CONTACTS.get(int(model.geom_type[g]), DEFAULT_PLANE_CONTACTS) for g in bodies)
+    nconmax = int(floor + len(bodies))
+    condim = int(model.geom_condim[bodies].max()) if len(bodies) else 1
+    elliptic = model.opt.cone == mujoco.mjtCone.mjCONE_ELLIPTIC
+    rows = condim if elliptic or condim == 1 else 2 * (condim - 1)
+    others = int(model.jnt_limited.sum() + model.tendon_limited.sum() + 6 * model.neq + (model.dof_frictionloss > 0).sum())
+    return nconmax, nconmax * rows + others
+
+
+class WarpArenaEnv(ArenaEnv):
+    def __init__(self, cfg, model: mujoco.MjModel, pool, names=None, device: str | torch.device = "cpu"):
+        self.device = torch.device(device)
+        super().__init__(cfg, model, pool, names)
+        dev = self.device
+        self.ctrl_low, self.ctrl_high = self.ctrl_low.to(dev), self.ctrl_high.to(dev)
+        self.touching = torch.as_tensor(self.touching, device=dev)
+        self.steps = torch.zeros(self.num_envs, dtype=torch.long, device=dev)
+        idx = {k: torch.as_tensor(v, device=dev) for k, v in dict(
+            qpos=self._qpos_idx, qvel=self._qvel_idx, body=self._body_idx, act=self._act_idx,
+            glove=self._glove_geoms, target=self._target_geoms, root=self._root_rows,
+        ).items()}  # fmt: skip
+        self._idx = idx
+        self._poses_before = self.geom_poses() if self.strikes_known else None
+        self._reset_warp_state(torch.ones(self.num_envs, dtype=torch.bool, device=dev))
+
+    # --- the simulator on the device --------------------------------------------------------
+
+    def _init_sim(self, model: mujoco.MjModel) -> None:
+        wp, mjw = import_warp()
+        self._wp, self._mjw = wp, mjw
+        self._wp_device = wp.device_from_torch(self.device)
+        auto_con, auto_j = capacities(model)
+        self.nconmax = self.cfg.sim.warp_nconmax or auto_con
+        self.njmax = self.cfg.sim.warp_njmax or auto_j
+        with wp.ScopedDevice(self._wp_device):
+            self.wmodel = mjw.put_model(model)
+            self.wdata = mjw.make_data(model, nworld=self.num_envs, nconmax=self.nconmax, njmax=self.njmax)
+        d, t, N = self.wdata, wp.to_torch, self.num_envs
+        self.batch = None  # no mujoco.batch: the state lives in self.wdata
+        self.qpos, self.qvel, self.ctrl = t(d.qpos), t(d.qvel), t(d.ctrl)
+        self.xpos, self.geom_xpos = t(d.xpos), t(d.geom_xpos)
+        self.geom_xmat = t(d.geom_xmat).view(N, model.ngeom, 9)  # row-major, as MuJoCo's
+        self.xfrc, self.subtree_com = t(d.xfrc_applied), t(d.subtree_com)
+        self.qacc, self.qacc_warmstart, self.time = t(d.qacc), t(d.qacc_warmstart), t(d.time)
+        self.act, self.qfrc_applied = t(d.act), t(d.qfrc_applied)
+        bits = mjw._src.types.OverflowType
+        self._capacity_mask = int(sum(int(getattr(bits, b)) for b in CAPACITY_BITS))
+        self._overflow = torch.zeros(N, dtype=torch.int32, device=self.device)
+        self._failures = torch.zeros((), dtype=torch.long, device=self.device)
+        self._graph = None
+
+    @property
+    def sim_failures(self) -> int:
+        return int(self._failures) if hasattr(self, "_failures") else 0
+
+    @sim_failures.setter
+    def sim_failures(self, value: int) -> None:
+        if hasattr(self, "_failures"):
+            self._failures.fill_(int(value))
+
+    def _on_warp(self, fn) -> None:
+        """Run fn's Warp launches after the torch work queued so far, and torch's after them."""
+        if not self._wp_device.is_cuda:
+            fn()
+            return
+        wp = self._wp
+        torch_stream = wp.stream_from_torch(torch.cuda.current_stream(self.device))
+        warp_stream = wp.get_stream(self._wp_device)
+        warp_stream.wait_stream(torch_stream)
+        with wp.ScopedDevice(self._wp_device):
+            fn()
+        torch_stream.wait_stream(warp_stream)
+
+    def _poses_now(self) -> None:
+        """Body and geom poses and subtree centres of mass at the current qpos (every copy)."""
+        self._mjw.kinematics(self.wmodel, self.wdata)
+        self._mjw.com_pos(self.wmodel, self.wdata)
+
+    def _substeps(self) -> None:
+        for _ in range(self.substeps):
+            self._mjw.step(self.wmodel, self.wdata)
+        self._poses_now()
+
+    def _physics_all(self) -> None:
+        """One policy step of every copy: a captured CUDA graph on a GPU, plain launches on CPU."""
+        wp = self._wp
+        if not self._wp_device.is_cuda:
+            self._substeps()
+            return
+        if self._graph is None:
+            with wp.ScopedCapture(device=self._wp_device) as capture:
+                self._substeps()
+            self._graph = capture.graph
+        wp.capture_launch(self._graph)
+
+    # --- raw state, falls, strikes (the CPU backend's rules on torch tensors) -----------------
+
+    def gather(self, ids=None) -> RawState:
+        i = self._idx
+        rows = slice(None) if ids is None else torch.as_tensor(ids, device=self.device)
+        return RawState(self.qpos[rows][:, i["qpos"]], self.qvel[rows][:, i["qvel"]], self.xpos[rows][:, i["body"]])
+
+    def fallen(self, ids=None) -> torch.Tensor:
+        assert ids is None, "the warp backend checks every copy at once"
+        margin = self.cfg.env.fall_contact_margin_m
+        return torch.stack([(self.lowest_point(g) < margin).any(-1) for g in self._fall_geoms], -1)
+
+    def lowest_point(self, geom_ids: np.ndarray, ids=None) -> torch.Tensor:
+        g = torch.as_tensor(geom_ids, device=self.device)
+        return lowest_point(
+            self.geom_xpos[:, g, 2], self.geom_xmat[:, g],
+            self._geom_size[geom_ids], self._geom_type[geom_ids], self._geom_rbound[geom_ids],
+        )  # fmt: skip
+
+    def geom_poses(self, ids=None) -> strikes.GeomPoses:
+        i, gx = self._idx, self.geom_xpos
+        return strikes.GeomPoses(
+            root=self.xpos[:, i["root"]],
+            glove=gx[:, i["glove"]],
+            target=gx[:, i["target"]],
+            target_axis=self.geom_xmat[:, i["target"]][..., 2::3],
+        )
+
+    def _remember_poses(self, ids=None) -> None:
+        if self.strikes_known:
+            self._poses_before = self.geom_poses()
+
+    def _strike_terms(self, ids=None):
+        from aip.env import StrikeStep
+
+        N, F, dev = self.num_envs, self.num_fighters, self.device
+        if not self.strikes_known:
+            no = torch.zeros(N, F, dtype=torch.bool, device=dev)
+            return StrikeStep(torch.zeros(N, F, device=dev), no, no.clone(), self.touching)
+        e, dt = self.cfg.env, self.cfg.derived.policy_dt_s
+        before, after = self._poses_before, self.geom_poses()
+        strike = (
+            strikes.strike_speed(before, after, dt, e.task_strike_speed_m_s, e.task_strike_reach_m)
+            if e.task_w_strike
+            else torch.zeros(N, F, device=dev)
+        )
+        touching, closing = strikes.touches(before, after, self.strike_geometry, dt)
+        landed = strikes.new_hits(touching, closing, self.touching, e.hit_speed_m_s)
+        return StrikeStep(
+            strike, landed.any(-1).any(-1), strikes.pressing(touching, closing, e.hit_speed_m_s), touching, landed
+        )
+
+    # --- step -------------------------------------------------------------------------------
+
+    def step_async(self, actions, ids=None, inline: bool = False, ctrl=None) -> _StepHandle:
+        if ids is not None and len(ids) != self.num_envs:
+            raise ValueError("sim.backend = 'warp' steps every copy at once: sim.pipeline_groups must be 1")
+        if ctrl is None:
+            ctrl = feat.action_to_ctrl(actions.detach().to(self.device).float(), self.ctrl_low, self.ctrl_high)
+        self.ctrl[:, self._idx["act"]] = torch.as_tensor(ctrl, device=self.device, dtype=torch.float32)
+        self._remember_poses()
+        self._on_warp(self._physics_all)
+        return _StepHandle(np.arange(self.num_envs), None, None)
+
+    def step_wait(self, handle: _StepHandle, then=None) -> EnvState:
+        if then is not None:
+            then()
+        dev, F = self.device, self.num_fighters
+        self._overflow |= self.wdata_overflow()
+        q, v, a = self.qpos, self.qvel, self.qacc
+        failed = ~(
+            (q.abs() <= MAX_VALUE).all(-1) & (v.abs() <= MAX_VALUE).all(-1) & (a.abs() <= MAX_VALUE).all(-1)
+        )  # NaN compares false: not finite is failed too
+        self._failures += failed.sum()
+
+        self.steps += 1
+        steps = self.steps.clone()
+        next_raw = self.gather()
+        fell = self.fallen() | failed[:, None]
+        truncated = (steps >= self.episode_steps_max) & ~fell.any(-1)
+        done = fell.any(-1) | truncated
+        terms = self._strike_terms()
+        landed = terms.landed & ~failed[:, None]
+        paid_landed = landed if self.cfg.env.task_hit_onset_only else terms.pressing & ~failed[:, None]
+        paid_taken = strikes.opponent(paid_landed)
+        self.touching = terms.touching & ~done[:, None, None, None]
+        acting = torch.ones(self.num_envs, F, dtype=torch.bool, device=dev)  # no partners on warp
+        task = self.task_reward(next_raw, terms.strike, paid_landed, paid_taken)
+        episode_steps = torch.where(done, steps, 0)
+
+        # the one read-back of the step: which copies reset (drawn on the host) and overflows
+        flags = torch.cat([done, (self._overflow & self._capacity_mask).any()[None]]).cpu().numpy()
+        if flags[-1]:
+            raise RuntimeError(self._overflow_message())
+        ended = np.flatnonzero(flags[:-1])
+        self._reset_ids(ended)
+        raw = self.gather() if len(ended) else next_raw
+        rows = failed[:, None, None]
+        next_raw = RawState(
+            torch.where(rows, raw.qpos, next_raw.qpos),
+            torch.where(rows, raw.qvel, next_raw.qvel),
+            torch.where(rows[..., None], raw.xpos, next_raw.xpos),
+        )  # the failed copies' pre-reset state is not usable data
+        return EnvState(
+            raw=raw,
+            next_raw=next_raw,
+            task=task.float(),
+            terminated=fell,
+            done=done,
+            truncated=truncated,
+            episode_steps=episode_steps,
+            sim_failed=failed,
+            hits=landed,
+            acting=acting,
+            hits_by_body=None if terms.hits is None else terms.hits & ~failed[:, None, None, None],
+        )
+
+    def wdata_overflow(self) -> torch.Tensor:
+        return self._wp.to_torch(self.wdata.overflow)
+
+    def _overflow_message(self) -> str:
+        bits = self._mjw._src.types.OverflowType
+        seen = int(np.bitwise_or.reduce(self._overflow.cpu().numpy()))
+        if seen & (int(bits.NEFC) | int(bits.NJMAX_NNZ)):
+            return (
+                f"MuJoCo Warp ran out of constraint rows: sim.warp_njmax = {self.cfg.sim.warp_njmax} "
+                f"({self.njmax} per copy) must be raised"
+            )
+        return (
+            f"MuJoCo Warp ran out of contacts: sim.warp_nconmax = {self.cfg.sim.warp_nconmax} "
+            f"({self.nconmax} per copy) must be raised"
+        )
+
+    # --- resets -----------------------------------------------------------------------------
+
+    def _reset_warp_state(self, rows: torch.Tensor) -> None:
+        """Clear what mj_resetData clears in copies rows (bool (N,)) besides qpos, qvel, ctrl."""
+        r = rows
+        self.qacc_warmstart[r] = 0.0
+        self.time[r] = 0.0
+        self.xfrc[r] = 0.0
+        self.qfrc_applied[r] = 0.0
+        if self.act.numel():
+            self.act[r] = 0.0
+
+    def _reset_ids(self, ids: np.ndarray) -> None:
+        if len(ids) == 0:
+            return
+        qpos, qvel = self._sample_reset(len(ids))
+        self._draw_partners(ids, qpos)
+        dev, F = self.device, self.num_fighters
+        rows = torch.as_tensor(ids, device=dev)
+        mask = torch.zeros(self.num_envs, dtype=torch.bool, device=dev)
+        mask[rows] = True
+        self._reset_warp_state(mask)
+        qpos_t = torch.as_tensor(qpos, device=dev, dtype=torch.float32)
+        qvel_t = torch.as_tensor(qvel, device=dev, dtype=torch.float32)
+        for f in range(F):
+            self.qpos[rows[:, None], self._idx["qpos"][f]] = qpos_t[:, f]
+            self.qvel[rows[:, None], self._idx["qvel"][f]] = qvel_t[:, f]
+            # PD targets start at the pose itself
+            hinge = qpos_t[:, f, feat.QPOS_JOINTS_START :]
+            self.ctrl[rows[:, None], self._idx["act"][f]] = torch.clamp(hinge, self.ctrl_low[f], self.ctrl_high[f])
+        self._on_warp(self._poses_now)
+        self.steps[rows] = 0
+        self.touching[rows] = False
+
+    def reset_to_keyframe(self, key: str, qvel_noise: float = 0.0, seed: int | None = None) -> RawState:
+        model, n, dev = self.model, self.num_envs, self.device
+        k = model.key(key).id
+        rng = np.random.default_rng(seed)
+        everything = torch.ones(n, dtype=torch.bool, device=dev)
+        self._reset_warp_state(everything)
+        self.qpos[:] = torch.as_tensor(model.key_qpos[k], device=dev, dtype=torch.float32)
+        qvel = rng.normal(0.0, qvel_noise, (n, model.nv)) if qvel_noise else np.zeros((n, model.nv))
+        self.qvel[:] = torch.as_tensor(qvel, device=dev, dtype=torch.float32)
+        self.ctrl[:] = torch.as_tensor(model.key_ctrl[k], device=dev, dtype=torch.float32)
+        self.partner[:] = -1
+        self.partner_frame[:] = -1
+        self._on_warp(self._poses_now)
+        self.steps.zero_()
+        self.touching.zero_()
+        return self.gather()
+
+    def reset(self, seed: int | None = None) -> EnvState:
+        if seed is not None:
+            self.rng = np.random.default_rng(seed)
+        self._reset_ids(np.arange(self.num_envs))
+        raw = self.gather()
+        N, F, dev = self.num_envs, self.num_fighters, self.device
+        zeros = torch.zeros(N, F, device=dev)
+        no = torch.zeros(N, dtype=torch.bool, device=dev)
+        return EnvState(
+            raw, raw, zeros, zeros.bool(), no, no, torch.zeros(N, dtype=torch.long, device=dev), no, zeros.bool()
+        )
+
+    # --- resume: the CPU backend's layout (mjSTATE_INTEGRATION rows), so either resumes the other
+
+    def _host_rows(self) -> dict[str, np.ndarray]:
+        return {
+            "time": self.time, "qpos": self.qpos, "qvel": self.qvel, "act": self.act, "ctrl": self.ctrl,
+            "qacc_warmstart": self.qacc_warmstart, "qfrc_applied": self.qfrc_applied, "xfrc_applied": self.xfrc,
+        }  # fmt: skip
+
+    def sim_state(self) -> np.ndarray:
+        """(N, mj_stateSize(INTEGRATION)) the integration state of every copy, float64."""
+        spec = mujoco.mjtState.mjSTATE_INTEGRATION
+        host = {k: v.detach().cpu().numpy().astype(np.float64) for k, v in self._host_rows().items()}
+        data = mujoco.MjData(self.model)
+        out = np.zeros((self.num_envs, mujoco.mj_stateSize(self.model, spec)))
+        for i in range(self.num_envs):
+            data.time = float(host["time"][i])
+            for k, v in host.items():
+                if k != "time":
+                    getattr(data, k)[...] = v[i].reshape(getattr(data, k).shape)
+            mujoco.mj_getState(self.model, data, out[i], spec)
+        return out
+
+    def set_sim_state(self, state: np.ndarray) -> None:
+        spec = mujoco.mjtState.mjSTATE_INTEGRATION
+        size = mujoco.mj_stateSize(self.model, spec)
+        if state.shape != (self.num_envs, size):
+            raise ValueError(
+                f"saved simulator state has shape {state.shape}, this arena batch {(self.num_envs, size)} "
+                "(num_envs or model changed?)"
+            )
+        data = mujoco.MjData(self.model)
+        rows = {k: [] for k in self._host_rows()}
+        for i in range(self.num_envs):
+            mujoco.mj_setState(self.model, data, state[i], spec)
+            for k in rows:
+                rows[k].append(np.array(getattr(data, k)))
+        for k, dst in self._host_rows().items():
+            dst[...] = torch.as_tensor(np.stack(rows[k]).reshape(dst.shape), device=self.device, dtype=dst.dtype)
+        self._on_warp(self._poses_now)
+
+    def state_dict(self) -> dict:
+        return {
+            "sim_state": self.sim_state(),
+            "steps": self.steps.cpu().numpy(),
+            "touching": self.touching.cpu().numpy(),
+            "partner": self.partner.copy(),
+            "partner_pose": self.partner_pose.copy(),
+            "partner_frame": self.partner_frame.copy(),
+            "partner_place": self.partner_place.copy(),
+            "rng": self.rng.bit_generator.state,
+            "sim_failures": self.sim_failures,
+            "tracked": None,
+            "commanded": None,
+        }
+
+    def load_state_dict(self, state: dict) -> None:
+        self.set_sim_state(state["sim_state"])
+        self.steps[:] = torch.as_tensor(state["steps"], device=self.device)
+        self.touching[:] = torch.as_tensor(np.asarray(state.get("touching", False)), device=self.device)
+        self.partner[:] = state.get("partner", -1)
+        self.partner_frame[:] = state.get("partner_frame", -1)
+        self.rng.bit_generator.state = state["rng"]
+        self.sim_failures = state["sim_failures"]
+        if self.strikes_known:
+            self._poses_before = self.geom_poses()
+
+
+# ---------------------------------------------------------------------------------------------
+# Parity with the CPU backend (tests/python/test_warp_backend.py, trainer/bench.py --backend warp)
+# ---------------------------------------------------------------------------------------------
+
+
+def toppling_actions(n: int, fighters: int, act: int, steps: int, seed: int = 0) -> torch.Tensor:
+    """(steps, n, F, A) normalised actions that swing every joint and topple the boxers within
+    a second or two: falls, resets and hits to compare."""
+    g = torch.Generator().manual_seed(seed)
+    t = torch.arange(steps, dtype=torch.float32)[:, None, None, None]
+    wave = 0.3 * torch.sin(torch.arange(act) * 0.3 + t * 0.2)
+    return (wave + 0.05 * torch.randn(steps, n, fighters, act, generator=g)).float()
+
+
+KEYS = ("terminated", "done", "truncated", "sim_failed", "hits")
+
+
+def compare(cpu: ArenaEnv, warp: WarpArenaEnv, actions: torch.Tensor, resync: bool) -> dict:
+    """Step both backends on the same actions (T, N, F, A) from their current states: the largest
+    qpos difference over the steps, and the first step where done, terminated, truncated, failed
+    or hits differ (-1: none). resync: each step starts the warp copies from the CPU copies'
+    state (one policy step's error, not the divergence of a chaotic trajectory)."""
+    worst, first_diff, resets = 0.0, -1, 0
+    for t, a in enumerate(actions):
+        if resync:
+            warp.set_sim_state(cpu.batch.state.copy())
+            warp.steps[:] = torch.as_tensor(cpu.steps, device=warp.device)
+        sc, sw = cpu.step(a), warp.step(a)
+        worst = max(worst, float(np.abs(warp.qpos.detach().cpu().numpy().astype(np.float64) - cpu.qpos).max()))
+        resets += int(sc.done.sum())
+        if first_diff < 0 and any(not torch.equal(getattr(sc, k), getattr(sw, k).cpu()) for k in KEYS):
+            first_diff = t
+    return {"max_dqpos": worst, "first_flag_diff": first_diff, "resets": resets}
