@@ -31,6 +31,7 @@ import torch
 
 from aip import features as feat
 from aip import strikes
+from aip.config import ConfigError
 from aip.env import ArenaEnv, EnvState, _StepHandle, lowest_point
 from aip.features import RawState
 
@@ -266,7 +267,7 @@ class WarpArenaEnv(ArenaEnv):
         # the one read-back of the step: which copies reset (drawn on the host) and overflows
         flags = torch.cat([done, (self._overflow & self._capacity_mask).any()[None]]).cpu().numpy()
         if flags[-1]:
-            raise RuntimeError(self._overflow_message())
+            raise ConfigError(self._overflow_message())
         ended = np.flatnonzero(flags[:-1])
         self._reset_ids(ended)
         raw = self.gather() if len(ended) else next_raw
@@ -294,16 +295,15 @@ class WarpArenaEnv(ArenaEnv):
         return self._wp.to_torch(self.wdata.overflow)
 
     def _overflow_message(self) -> str:
+        """One line naming the capacity that overflowed, its config key and the size in use."""
         bits = self._mjw._src.types.OverflowType
         seen = int(np.bitwise_or.reduce(self._overflow.cpu().numpy()))
-        if seen & (int(bits.NEFC) | int(bits.NJMAX_NNZ)):
-            return (
-                f"MuJoCo Warp ran out of constraint rows: sim.warp_njmax = {self.cfg.sim.warp_njmax} "
-                f"({self.njmax} per copy) must be raised"
-            )
+        rows = seen & (int(bits.NEFC) | int(bits.NJMAX_NNZ))
+        key, what, size = ("sim.warp_njmax", "constraint rows", self.njmax) if rows else ("sim.warp_nconmax", "contacts", self.nconmax)
+        value = getattr(self.cfg.sim, key.split(".")[1])
         return (
-            f"MuJoCo Warp ran out of contacts: sim.warp_nconmax = {self.cfg.sim.warp_nconmax} "
-            f"({self.nconmax} per copy) must be raised"
+            f"{key} = {value}: MuJoCo Warp ran out of {what} ({size} per arena copy{', sized from the arena' if not value else ''}); "
+            f"raise {key} above {size}"
         )
 
     # --- resets -----------------------------------------------------------------------------
@@ -458,14 +458,18 @@ def compare(cpu: ArenaEnv, warp: WarpArenaEnv, actions: torch.Tensor, resync: bo
     qpos difference over the steps, and the first step where done, terminated, truncated, failed
     or hits differ (-1: none). resync: each step starts the warp copies from the CPU copies'
     state (one policy step's error, not the divergence of a chaotic trajectory)."""
-    worst, first_diff, resets = 0.0, -1, 0
+    worst, at_resets, first_diff, resets = 0.0, 0.0, -1, 0
     for t, a in enumerate(actions):
         if resync:
             warp.set_sim_state(cpu.batch.state.copy())
             warp.steps[:] = torch.as_tensor(cpu.steps, device=warp.device)
         sc, sw = cpu.step(a), warp.step(a)
-        worst = max(worst, float(np.abs(warp.qpos.detach().cpu().numpy().astype(np.float64) - cpu.qpos).max()))
-        resets += int(sc.done.sum())
+        dq = np.abs(warp.qpos.detach().cpu().numpy().astype(np.float64) - cpu.qpos).max(-1)
+        worst = max(worst, float(dq.max()))
+        ended = sc.done.numpy()
+        resets += int(ended.sum())
+        if ended.any():  # the fresh episodes' states, drawn by both from the same generator
+            at_resets = max(at_resets, float((sw.raw.qpos.cpu() - sc.raw.qpos)[ended].abs().max()))
         if first_diff < 0 and any(not torch.equal(getattr(sc, k), getattr(sw, k).cpu()) for k in KEYS):
             first_diff = t
-    return {"max_dqpos": worst, "first_flag_diff": first_diff, "resets": resets}
+    return {"max_dqpos": worst, "first_flag_diff": first_diff, "resets": resets, "reset_max_dqpos": at_resets}
