@@ -7,7 +7,8 @@
 #   .deps/mujoco/           MuJoCo C library and headers (from the mujoco-core wheel)
 #   .deps/onnxruntime/      libonnxruntime.so.1 (onnxruntime wheel) + C API headers (Debian)
 #   .deps/godot/            the Godot binary in use, extension_api.json, gdextension_interface.h
-#   ~/.cache/aip/           downloads (wheels/, Debian packages, the gathered Godot)
+#   ~/.cache/aip/           downloads (wheels/, Debian packages, the gathered Godot); warp/ holds
+#                           the kernels MuJoCo Warp compiles at its first use (aip.warp_env)
 #
 # --pictures also installs Xvfb (Debian) for screenshots and videos without a display.
 set -euo pipefail

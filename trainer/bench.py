@@ -12,6 +12,18 @@ Prints `name: value` lines:
     rollout_over_raw           the goal ratio (>= 0.7)
     train_over_raw
 One env step is one policy step (1 / policy_hz) of one arena copy holding both fighters.
+
+    python trainer/bench.py --backend warp [--warp-envs 64] [--device cpu|cuda]
+
+measures the MuJoCo Warp backend (aip.warp_env) instead, on synthetic reset clips:
+    warp_cpu_parity_max_dqpos  largest qpos difference to classic MuJoCo over 100 policy steps
+                               of toppling actions in 4 copies, each step from the same state
+    warp_free_run_max_dqpos    the same run left to diverge (float32 against float64)
+    warp_flags_identical       1 if done, terminated, truncated, failed and hits agreed in every
+                               step of both runs
+    warp_env_steps_per_s       WarpArenaEnv.step of --warp-envs copies on --device (physics,
+                               falls, hits, resets; no policy)
+    classic_env_steps_per_s    ArenaEnv.step of as many copies, sim.num_threads threads
 """
 
 from __future__ import annotations
@@ -68,6 +80,64 @@ def raw_stepping(env, records, repeats: int = 2) -> float:
     return best
 
 
+def synthetic_arena(backend: str, n: int, device: str, threads: int = 1):
+    """An arena of n copies on backend, reset from the synthetic clips (no dataset needed)."""
+    from aip import names
+    from aip.demo_data import build_demo_data, synthetic_sets
+    from aip.env import ArenaLayout, load_arena, make_env
+
+    cfg = load_config(None, [f"env.num_envs={n}", "env.episode_s=1.0", f"sim.num_threads={threads}", f"sim.backend={backend}"])
+    model, _ = load_arena(cfg)
+    single, pairs = synthetic_sets(0)
+    demo = build_demo_data(model, ArenaLayout.from_model(model, names), single, pairs, cfg.sim.policy_hz)
+    return make_env(cfg, model, demo.pool, names, device)
+
+
+def env_steps_per_s(env, steps: int, device: str) -> float:
+    """env.step rate of every copy on toppling actions (after 2 warm-up steps)."""
+    from aip.warp_env import toppling_actions
+
+    acts = toppling_actions(env.num_envs, env.num_fighters, env.act_size, steps + 2).to(device)
+    env.reset(seed=0)
+    sync = torch.cuda.synchronize if torch.device(device).type == "cuda" else (lambda: None)
+    for a in acts[:2]:
+        env.step(a)
+    sync()
+    t0 = time.perf_counter()
+    for a in acts[2:]:
+        env.step(a)
+    sync()
+    return steps * env.num_envs / (time.perf_counter() - t0)
+
+
+def warp_main(args) -> dict[str, float]:
+    """The warp backend's parity with classic MuJoCo and its env-step rate (module doc)."""
+    from aip.warp_env import compare, toppling_actions
+
+    torch.set_num_threads(1)
+    warp, cpu = synthetic_arena("warp", 4, "cpu"), synthetic_arena("cpu", 4, "cpu")
+    acts = toppling_actions(4, warp.num_fighters, warp.act_size, 100)
+    runs = []
+    for resync in (True, False):
+        warp.reset(seed=1), cpu.reset(seed=1)
+        runs.append(compare(cpu, warp, acts, resync))
+    fast = synthetic_arena("warp", args.warp_envs, args.device)
+    classic = synthetic_arena("cpu", args.warp_envs, "cpu", threads=args.threads)
+    figures = {
+        "warp_cpu_parity_max_dqpos": runs[0]["max_dqpos"],
+        "warp_free_run_max_dqpos": runs[1]["max_dqpos"],
+        "warp_flags_identical": float(all(r["first_flag_diff"] == -1 for r in runs)),
+        "warp_env_steps_per_s": env_steps_per_s(fast, args.warp_steps, args.device),
+        "classic_env_steps_per_s": env_steps_per_s(classic, args.warp_steps, "cpu"),
+    }
+    name = torch.cuda.get_device_name(args.device) if torch.device(args.device).type == "cuda" else "Warp's CPU device"
+    print(f"warp_device: {args.device} ({name})")
+    print(f"warp_envs: {args.warp_envs} (classic MuJoCo: {args.threads} threads)")
+    for key, value in figures.items():
+        print(f"{key}: {value:.2e}" if "dqpos" in key else f"{key}: {value:.0f}")
+    return figures
+
+
 def main(argv=None) -> dict[str, float]:
     ap = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
@@ -80,7 +150,14 @@ def main(argv=None) -> dict[str, float]:
     ap.add_argument(
         "--profile", action="store_true", help="cProfile one rollout and print the top entries"
     )
+    ap.add_argument("--backend", choices=("cpu", "warp"), default="cpu", help="'warp': the MuJoCo Warp backend's figures")
+    ap.add_argument("--warp-envs", type=int, default=64, help="arena copies of the warp throughput figure")
+    ap.add_argument("--warp-steps", type=int, default=20, help="timed policy steps of the warp throughput figure")
+    ap.add_argument("--device", default="cuda" if torch.cuda.is_available() else "cpu", help="device of the warp backend")
+    ap.add_argument("--threads", type=int, default=1, help="threads of classic MuJoCo beside the warp figure")
     args = ap.parse_args(argv)
+    if args.backend == "warp":
+        return warp_main(args)
 
     cfg = load_config(args.config, args.set)
     torch.set_num_threads(cfg.run.torch_threads)
