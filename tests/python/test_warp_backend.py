@@ -26,8 +26,14 @@ import train  # noqa: E402  (trainer/train.py)
 N, STEPS = 4, 100
 
 
+# every task term on, so that the rules behind them run on both backends
+TASK = ["env.task_w_facing=0.1", "env.task_w_distance=0.1", "env.task_w_strike=0.5", "env.task_w_hit=1.0",
+        "env.task_w_hit_taken=0.5"]
+
+
 def arena(backend: str, *overrides: str):
-    cfg = load_config(None, [f"env.num_envs={N}", "env.episode_s=1.0", "sim.num_threads=1", f"sim.backend={backend}", *overrides])
+    cfg = load_config(None, [f"env.num_envs={N}", "env.episode_s=1.0", "sim.num_threads=1", f"sim.backend={backend}",
+                             *TASK, *overrides])
     model, _ = load_arena(cfg)
     single, pairs = synthetic_sets(0)
     demo = build_demo_data(model, ArenaLayout.from_model(model, names), single, pairs, cfg.sim.policy_hz)
@@ -49,6 +55,7 @@ def test_qpos_within_1e5_every_policy_step(pair):
     assert r["resets"] >= 4, r  # the actions topple the boxers: the case holds falls
     assert r["max_dqpos"] <= 1e-5, r
     assert r["first_flag_diff"] == -1, r
+    assert r["max_dtask"] <= 1e-3, r  # the strike term differentiates positions over a step
 
 
 def test_falls_resets_terminations_identical(pair):

@@ -355,10 +355,11 @@ class AIPAgent:
                 finished = state.done.nonzero().flatten()
                 if len(finished):
                     final_obs.append(next_obs[finished.to(dev)])
-                    final_at.append((t, torch.from_numpy(groups[g])[finished]))
+                    # the episode counts on the host (the warp backend's state is on its device)
+                    final_at.append((t, torch.from_numpy(groups[g])[finished.cpu()]))
                     ep_len += state.episode_steps[finished].tolist()
                     ep_fell += int(state.terminated[finished].any(-1).sum())
-                    ep_fell_f += state.terminated[finished].float().sum(0)
+                    ep_fell_f += state.terminated[finished].float().sum(0).cpu()
                     ep_trunc += int(state.truncated[finished].sum())
                     partnered = ~acting[finished].all(-1)
                     ep_partnered += int(partnered.sum())

@@ -455,10 +455,10 @@ KEYS = ("terminated", "done", "truncated", "sim_failed", "hits")
 
 def compare(cpu: ArenaEnv, warp: WarpArenaEnv, actions: torch.Tensor, resync: bool) -> dict:
     """Step both backends on the same actions (T, N, F, A) from their current states: the largest
-    qpos difference over the steps, and the first step where done, terminated, truncated, failed
-    or hits differ (-1: none). resync: each step starts the warp copies from the CPU copies'
+    qpos and task-term differences over the steps, the first step where done, terminated,
+    truncated, failed or hits differ (-1: none), the resets and hits counted. resync: each step starts the warp copies from the CPU copies'
     state (one policy step's error, not the divergence of a chaotic trajectory)."""
-    worst, at_resets, first_diff, resets = 0.0, 0.0, -1, 0
+    worst, at_resets, first_diff, resets, dtask, hits = 0.0, 0.0, -1, 0, 0.0, 0
     for t, a in enumerate(actions):
         if resync:
             warp.set_sim_state(cpu.batch.state.copy())
@@ -468,8 +468,13 @@ def compare(cpu: ArenaEnv, warp: WarpArenaEnv, actions: torch.Tensor, resync: bo
         worst = max(worst, float(dq.max()))
         ended = sc.done.numpy()
         resets += int(ended.sum())
+        hits += int(sc.hits.sum())
+        dtask = max(dtask, float((sw.task.cpu() - sc.task).abs().max()))
         if ended.any():  # the fresh episodes' states, drawn by both from the same generator
             at_resets = max(at_resets, float((sw.raw.qpos.cpu() - sc.raw.qpos)[ended].abs().max()))
         if first_diff < 0 and any(not torch.equal(getattr(sc, k), getattr(sw, k).cpu()) for k in KEYS):
             first_diff = t
-    return {"max_dqpos": worst, "first_flag_diff": first_diff, "resets": resets, "reset_max_dqpos": at_resets}
+    return {
+        "max_dqpos": worst, "first_flag_diff": first_diff, "resets": resets, "reset_max_dqpos": at_resets,
+        "max_dtask": dtask, "hits": hits,
+    }  # fmt: skip
