@@ -1,6 +1,6 @@
 """The two-boxer arena, stepped as a batch of parallel copies on the CPU (mujoco.batch).
 
-Environment contract (what a GPU backend, e.g. MuJoCo Warp, would implement the same way):
+Environment contract (aip.warp_env.WarpArenaEnv implements it on MuJoCo Warp, sim.backend = "warp"):
 
     env = ArenaEnv(cfg, model, reset_pool)
     state = env.reset(seed)          # every copy, reference-state initialised
