@@ -32,7 +32,7 @@ import torch
 from aip import features as feat
 from aip import strikes
 from aip.config import ConfigError
-from aip.env import ArenaEnv, EnvState, _StepHandle, lowest_point
+from aip.env import ArenaEnv, EnvState, StrikeStep, _StepHandle, lowest_point
 from aip.features import RawState
 
 # MuJoCo's bound on qpos, qvel and qacc (mjMAXVAL): beyond it a CPU copy warns and is reset
@@ -124,7 +124,7 @@ class WarpArenaEnv(ArenaEnv):
         self.xfrc, self.subtree_com = t(d.xfrc_applied), t(d.subtree_com)
         self.qacc, self.qacc_warmstart, self.time = t(d.qacc), t(d.qacc_warmstart), t(d.time)
         self.act, self.qfrc_applied = t(d.act), t(d.qfrc_applied)
-        bits = mjw._src.types.OverflowType
+        bits = mjw.OverflowType
         self._capacity_mask = int(sum(int(getattr(bits, b)) for b in CAPACITY_BITS))
         self._overflow = torch.zeros(N, dtype=torch.int32, device=self.device)
         self._failures = torch.zeros((), dtype=torch.long, device=self.device)
@@ -182,7 +182,8 @@ class WarpArenaEnv(ArenaEnv):
         return RawState(self.qpos[rows][:, i["qpos"]], self.qvel[rows][:, i["qvel"]], self.xpos[rows][:, i["body"]])
 
     def fallen(self, ids=None) -> torch.Tensor:
-        assert ids is None, "the warp backend checks every copy at once"
+        if ids is not None:
+            raise ValueError("sim.backend = 'warp' checks the falls of every copy at once (ids must be None)")
         margin = self.cfg.env.fall_contact_margin_m
         return torch.stack([(self.lowest_point(g) < margin).any(-1) for g in self._fall_geoms], -1)
 
@@ -206,9 +207,7 @@ class WarpArenaEnv(ArenaEnv):
         if self.strikes_known:
             self._poses_before = self.geom_poses()
 
-    def _strike_terms(self, ids=None):
-        from aip.env import StrikeStep
-
+    def _strike_terms(self, ids=None) -> StrikeStep:
         N, F, dev = self.num_envs, self.num_fighters, self.device
         if not self.strikes_known:
             no = torch.zeros(N, F, dtype=torch.bool, device=dev)
@@ -296,7 +295,7 @@ class WarpArenaEnv(ArenaEnv):
 
     def _overflow_message(self) -> str:
         """One line naming the capacity that overflowed, its config key and the size in use."""
-        bits = self._mjw._src.types.OverflowType
+        bits = self._mjw.OverflowType
         seen = int(np.bitwise_or.reduce(self._overflow.cpu().numpy()))
         rows = seen & (int(bits.NEFC) | int(bits.NJMAX_NNZ))
         key, what, size = ("sim.warp_njmax", "constraint rows", self.njmax) if rows else ("sim.warp_nconmax", "contacts", self.nconmax)
