@@ -84,7 +84,16 @@ def commanded_row(report: dict) -> str:
     if not c:
         return ""
     return (f"| lost tracks per minute on the demo's script through the clip player (falls {c['falls']}, drifts "
-            f"{c['drifts']} in {c['tracked_minutes']:.1f} min) | {c['lost_per_min']:.2f} | |\n")
+            f"{c['drifts']} in {c['tracked_minutes']:.1f} min) | {c['lost_per_min']:.2f} | |\n") + runtime_row(report)
+
+
+def runtime_row(report: dict) -> str:
+    rt = report.get("runtime") or {}
+    if not rt or "skipped" in rt:
+        return ""
+    players = ", ".join(f"{k} {v:.2f}" for k, v in rt.items() if isinstance(v, float))
+    return (f"| the player's boxer alone in the runtime's core, falls per minute ({rt['seconds_per_player']:.0f} s "
+            f"per player) | {players} | <= 0.5 |\n")
 
 
 def shown(path: Path) -> str:
@@ -143,7 +152,7 @@ def ship(checkpoint: Path, dest: Path, weights: Path, trials: int, loops: int = 
     atomic_save(state["policy"], policy)
     (out / "config.toml").write_bytes((run_dir / "config.toml").read_bytes())
     evaluation_report = evaluation.evaluate_run(out, out / "eval", policy, None, trials, loops=loops,
-                                                commanded_s=commanded_s)
+                                                commanded_s=commanded_s, runtime_s=commanded_s)
     evaluation.plot_curves(run_dir, out / "eval" / "curves.png")
     info = training_time(run_dir, int(state["iteration"]))
     meta = ex_meta(out / "tracker.onnx")

@@ -624,6 +624,12 @@ def main_tracker(args) -> None:
     print(f"tracker_root_drift_cm_mean: {t['root_drift_cm_mean']:.2f}")
     print(f"tracker_falls_per_min: {t['lost_per_min']:.2f}  (falls {t['falls']}, drifts {t['drifts']} in {t['tracked_minutes']:.2f} min)")
     print(f"tracker_push_survived_ns: {p['survived_ns']:g}")
+    rt = r.get("runtime", {})
+    if "skipped" in rt:
+        print(f"tracked_player_falls_per_min: skipped ({rt['skipped']})")
+    elif rt:
+        print("tracked_player_falls_per_min: " + ", ".join(f"{k} {rt[k]:.2f}" for k in evaluation.RUNTIME_PLAYERS)
+              + f"  (the runtime's core, alone, {rt['seconds_per_player']:.0f} s each)")
     if "commanded" in r:
         c = r["commanded"]
         print(f"tracker_commanded_lost_per_min: {c['lost_per_min']:.2f}  (falls {c['falls']}, drifts {c['drifts']} "

@@ -15,6 +15,10 @@ push it takes. `trainer/evaluate.py RUN_DIR` calls this for runs of `run.kind = 
     commanded   both boxers on the demo's script through the runtime's clip player (stand-keyframe
                 start, blends, auto-face), 4 arenas x 60 s: lost tracks per minute (the trainer's
                 counterpart of spar_bench's tracked_player_falls_per_min)
+    runtime     the same policy exported to ONNX and run by the runtime's own core
+                (build/<target>/spar_bench --player-only, where built): the player's boxer alone
+                on the tracked drive under the demo's script, a random and the pressing player,
+                4 x 60 s each: falls per minute (`make bench`'s tracked_player_falls_per_min)
     sheet       tracked (red) beside the reference played kinematically (blue, 1.2 m to its
                 side), frames of a few clips, as a PNG contact sheet
 """
@@ -31,6 +35,8 @@ import torch
 
 from aip.tracker.env import TrackerEnv
 
+REPO = Path(__file__).resolve().parents[3]
+RUNTIME_PLAYERS = {"script": [], "random": ["--player", "random:1"], "pressing": ["--player", "pressing"]}
 PUSH_LADDER_NS = (0.0, 5.0, 10.0, 15.0, 20.0, 25.0, 30.0, 35.0, 40.0, 50.0, 60.0)
 PUSH_DIRECTIONS = 8
 PUSH_SURVIVE_FRAC = 0.9
@@ -324,9 +330,39 @@ def train_hours(run_dir: Path) -> float | None:
     return sum(float(r.get("perf/iteration_s", 0.0)) for r in rows) / 3600.0 if rows else None
 
 
+def runtime_player_falls(policy: Path, seconds: float = 60.0, seeds: int = 4) -> dict:
+    """The tracked player's falls per minute in the runtime's core, per player (RUNTIME_PLAYERS):
+    `policy` exported to ONNX in a temporary folder, then spar_bench --player-only. Skipped, with
+    the reason, where the benchmark is not built."""
+    import re
+    import subprocess
+    import sys
+    import tempfile
+
+    bench = next((b for b in (REPO / "build" / t / "spar_bench" for t in ("template_debug", "template_release"))
+                  if b.is_file()), None)
+    clips = REPO / "demo_project" / "puppet" / "clips.txt"
+    if bench is None or not clips.is_file():
+        return {"skipped": "build/<target>/spar_bench or the puppet clips missing (make build puppet)"}
+    out: dict = {"bench": str(bench), "seconds_per_player": seconds * seeds}
+    with tempfile.TemporaryDirectory() as tmp:
+        done = subprocess.run([sys.executable, str(REPO / "export" / "export_onnx.py"), str(policy), "-o", tmp],
+                              capture_output=True, text=True)
+        if done.returncode != 0:
+            return {"skipped": f"export of {policy} failed: {done.stderr.strip().splitlines()[-1:]}"}
+        for name, extra in RUNTIME_PLAYERS.items():
+            cmd = [str(bench), str(REPO / "trainer" / "aip" / "assets" / "arena.xml"),
+                   str(REPO / "demo_project" / "policies"), str(clips), f"{seconds:g}", str(seeds),
+                   "--tracker", str(Path(tmp) / "tracker.onnx"), "--player-only", *extra]
+            text = subprocess.run(cmd, capture_output=True, text=True, check=True).stdout
+            found = re.search(r"^tracked_player_falls_per_min: ([0-9.]+)", text, re.M)
+            out[name] = float(found.group(1)) if found else float("nan")
+    return out
+
+
 def evaluate_run(run_dir: Path, out: Path, policy: Path | None = None, clip: Path | None = None,
                  trials_per_direction: int = 10, sheet: bool = True, loops: int = 3,
-                 commanded_s: float = 60.0) -> dict:
+                 commanded_s: float = 60.0, runtime_s: float = 60.0) -> dict:
     """tracking, pushes and the contact sheet of a tracker run's policy -> out/eval.json (+ PNG)."""
     import json
 
@@ -361,6 +397,7 @@ def evaluate_run(run_dir: Path, out: Path, policy: Path | None = None, clip: Pat
         "tracking": track_set(agent, loops=loops),
         "pushes": push_trials(agent, trials_per_direction=trials_per_direction),
         "commanded": track_commanded(agent, seconds=commanded_s),
+        "runtime": runtime_player_falls(policy, seconds=runtime_s),
     }
     if sheet:
         report["sheet"] = str(contact_sheet(agent, out / "tracking_sheet.png"))
