@@ -4,6 +4,8 @@
     export_graph_batch1_us      the whole graph the exporter writes (raw state in, ctrl out)
     export_mlp_batch1_us        the actor's MLP alone, observation in, action out
     export_graph_over_mlp       their ratio (goal <= 1.5)
+    export_graph_over_mlp_bound the same with inputs and output bound once, as the C++ runtime
+                                calls ONNX Runtime (no numpy conversion of six inputs per call)
     export_graph_nodes          operations in the graph, as written and as ONNX Runtime runs it
     shipped_graph_batch1_us     the shipped watch pair's red.onnx, as exported then
 
@@ -79,14 +81,22 @@ def main() -> int:
         with torch.no_grad():
             training = module.reference(*(torch.from_numpy(a) for a in state)).numpy()
         diff = float(np.abs(ex.run_ort(graph, state) - training).max())
+        mlp = ex.ort_session(mlp_path)
+        mlp_feed = {"obs": np.zeros((1, spec.obs_size), np.float32)}
+        # alternated, so that a load on the machine weighs on both alike
         graph_us = ex.batch1_latency_us(graph, feed)
-        mlp_us = ex.batch1_latency_us(ex.ort_session(mlp_path), {"obs": np.zeros((1, spec.obs_size), np.float32)})
+        mlp_us = ex.batch1_latency_us(mlp, mlp_feed)
+        graph_bound_us = ex.batch1_latency_us(graph, feed, bound=True)
+        mlp_bound_us = ex.batch1_latency_us(mlp, mlp_feed, bound=True)
         nodes = sum(n.op_type != "Constant" for n in onnx.load(str(graph_path)).graph.node)
     shipped = REPO / "demo_project" / "policies" / "red.onnx"
     print(f"export_actor_hidden: {list(cfg.ppo.actor_hidden)}")
     print(f"export_graph_batch1_us: {graph_us:.1f}")
     print(f"export_mlp_batch1_us: {mlp_us:.1f}")
     print(f"export_graph_over_mlp: {graph_us / mlp_us:.2f}")
+    print(f"export_graph_bound_batch1_us: {graph_bound_us:.1f}")
+    print(f"export_mlp_bound_batch1_us: {mlp_bound_us:.1f}")
+    print(f"export_graph_over_mlp_bound: {graph_bound_us / mlp_bound_us:.2f}")
     print(f"export_graph_nodes: {nodes} written, {optimized} after ONNX Runtime's optimiser (the MLP: 3)")
     print(f"export_graph_vs_training_policy_max_abs_diff: {diff:.2e}")
     if shipped.exists():

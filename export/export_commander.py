@@ -10,7 +10,7 @@ Writes, for every fighter of the run:
     DIR/parity/commander_states.txt    states with the logits ONNX Runtime gave
 
 The graph is the commander's observation, normaliser and MLP (aip.networks.CommandActor) with
-the normaliser folded as in a fighter policy's graph (export_onnx.fold_observation). Its output is
+the normaliser as in a fighter policy's graph (export_onnx.NormalisedActor). Its output is
 `logits` [1, K] only: action 0 issues no new command, action k the clip-player command
 `aip/commands` word k; the runtime takes the argmax (the trainer's deterministic action: the
 first of equal maxima, as torch.argmax) or samples the softmax with its own seed. Metadata
@@ -44,15 +44,11 @@ class StateToLogits(nn.Module):
         super().__init__()
         self.spec = spec
         self.actor = actor
-        scale, shift, self.obs_clip, layers = ex.fold_observation(spec, actor)
-        self.register_buffer("obs_scale", scale)
-        self.register_buffer("obs_shift", shift)
-        self.net = nn.Sequential(*layers)
+        self.policy = ex.NormalisedActor(feat.observation_program(spec), actor)
 
     def forward(self, self_qpos, self_qvel, self_xpos, opp_qpos, opp_qvel, opp_xpos):
         raw = feat.raw_vector(RawState(self_qpos, self_qvel, self_xpos), RawState(opp_qpos, opp_qvel, opp_xpos))
-        obs = feat.observation_parts(self.spec, raw, self.obs_scale, self.obs_shift)
-        return self.net(torch.clamp(obs, -self.obs_clip, self.obs_clip))
+        return self.policy(raw)
 
     def reference(self, self_qpos, self_qvel, self_xpos, opp_qpos, opp_qvel, opp_xpos):
         """The commander as training runs it: features, then the actor (normaliser, MLP)."""

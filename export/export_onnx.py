@@ -44,6 +44,7 @@ import onnx
 import onnxruntime as ort
 import torch
 from torch import nn
+from torch.nn import functional as F
 
 from aip import cli
 from aip import features as feat
@@ -72,11 +73,10 @@ class StateToCtrl(nn.Module):
     """Raw state of a fighter and its opponent -> ctrl of the fighter's actuators (batch first).
 
     The training's policy, `action_to_ctrl(actor(observation(me, opp)))`, in fewer operations:
-    the observation's entries in the order aip.features.observation_parts makes them (the actor's
-    first layer takes them in that order) with the observation normaliser folded in, its clip,
-    the actor's layers, and action_to_ctrl folded into the last layer (an increasing affine map,
-    so clipping the ctrl to its range is clipping the action to [-1, 1]). `reference` is the
-    plain composition; the exporter holds the two equal."""
+    the observation as aip.features.observation_program computes it (sums of products, a few
+    large operations), the actor behind it (NormalisedActor), and action_to_ctrl as one
+    per-entry affine map after the clip. `reference` is the plain composition; the exporter
+    holds the two equal."""
 
     def __init__(self, spec: FeatureSpec, actor: Actor, ctrl_low: np.ndarray, ctrl_high: np.ndarray):
         super().__init__()
@@ -86,21 +86,15 @@ class StateToCtrl(nn.Module):
         high = torch.as_tensor(ctrl_high, dtype=torch.float64)
         self.register_buffer("ctrl_low", low.float())
         self.register_buffer("ctrl_high", high.float())
-        scale, shift, self.obs_clip, layers = fold_observation(spec, actor)
-        self.register_buffer("obs_scale", scale)
-        self.register_buffer("obs_shift", shift)
-        with torch.no_grad():
-            half = 0.5 * (high - low)  # ctrl = low + half (a + 1)
-            last = actor.net[-1]
-            layers[-1].weight.copy_((last.weight.double() * half[:, None]).float())
-            layers[-1].bias.copy_((last.bias.double() * half + low + half).float())
-        self.net = nn.Sequential(*layers)
+        self.policy = NormalisedActor(feat.observation_program(spec), actor)
+        half = 0.5 * (high - low)  # ctrl = low + half (a + 1)
+        self.register_buffer("ctrl_half", half.float())
+        self.register_buffer("ctrl_mid", (low + half).float())
 
     def forward(self, self_qpos, self_qvel, self_xpos, opp_qpos, opp_qvel, opp_xpos):
         raw = feat.raw_vector(RawState(self_qpos, self_qvel, self_xpos), RawState(opp_qpos, opp_qvel, opp_xpos))
-        obs = feat.observation_parts(self.spec, raw, self.obs_scale, self.obs_shift)
-        ctrl = self.net(torch.clamp(obs, -self.obs_clip, self.obs_clip))
-        return torch.minimum(torch.maximum(ctrl, self.ctrl_low), self.ctrl_high)
+        action = torch.clamp(self.policy(raw), -1.0, 1.0)
+        return affine(action, self.ctrl_half, self.ctrl_mid)
 
     def reference(self, self_qpos, self_qvel, self_xpos, opp_qpos, opp_qvel, opp_xpos):
         """The policy as training runs it: features, actor (normaliser, MLP), action_to_ctrl."""
@@ -110,18 +104,36 @@ class StateToCtrl(nn.Module):
         return feat.action_to_ctrl(self.actor(obs), self.ctrl_low, self.ctrl_high)
 
 
-def fold_observation(spec: FeatureSpec, actor: nn.Module) -> tuple[torch.Tensor, torch.Tensor, float, list]:
-    """The observation normaliser of `actor` (obs_norm, then net) folded into
-    aip.features.observation_parts: (scale, shift, clip, layers), the actor's layers copied with
-    the first one taking the observation's entries in the parts' order. Fighter policies and
-    commanders (export_commander.py) share it."""
-    where = feat.observation_order(spec)  # parts entry i is observation entry where[i]
-    norm = actor.obs_norm
-    std = torch.sqrt(norm.var + norm.eps)
-    layers = [_copy_linear(layer) if isinstance(layer, nn.Linear) else layer for layer in actor.net]
-    with torch.no_grad():
-        layers[0].weight.copy_(actor.net[0].weight[:, where])
-    return (1.0 / std)[where].float(), (-norm.mean / std)[where].float(), norm.clip, layers
+class NormalisedActor(nn.Module):
+    """A feature program's output -> the actor's output: the actor's observation normaliser as
+    one per-entry operation (ONNX BatchNormalization, whose formula (x - mean) / sqrt(var + eps)
+    is the normaliser's own), its clip and the actor's layers, the first one taking the entries
+    in the program's order. Fighter policies, commanders (export_commander.py) and the tracker
+    (export_tracker.py) share it."""
+
+    def __init__(self, program: nn.Module, actor: nn.Module):
+        super().__init__()
+        order = torch.as_tensor(program.order)
+        norm = actor.obs_norm
+        self.program = program
+        self.register_buffer("obs_mean", norm.mean.float()[order])
+        self.register_buffer("obs_var", norm.var.float()[order])
+        self.obs_eps, self.obs_clip = float(norm.eps), float(norm.clip)
+        layers = [_copy_linear(layer) if isinstance(layer, nn.Linear) else layer for layer in actor.net]
+        with torch.no_grad():
+            layers[0].weight.copy_(actor.net[0].weight[:, order])
+        self.net = nn.Sequential(*layers)
+
+    def forward(self, raw: torch.Tensor) -> torch.Tensor:
+        obs = F.batch_norm(self.program(raw), self.obs_mean, self.obs_var, training=False, eps=self.obs_eps)
+        return self.net(torch.clamp(obs, -self.obs_clip, self.obs_clip))
+
+
+def affine(x: torch.Tensor, scale: torch.Tensor, shift: torch.Tensor) -> torch.Tensor:
+    """x * scale + shift per entry of the last axis, as one operation (BatchNormalization with
+    mean 0, variance 1 and no epsilon)."""
+    ones = torch.ones_like(scale)
+    return F.batch_norm(x, torch.zeros_like(scale), ones, scale, shift, training=False, eps=0.0)
 
 
 def _copy_linear(layer: nn.Linear) -> nn.Linear:
@@ -338,15 +350,30 @@ def ort_session(path: Path) -> ort.InferenceSession:
     return ort.InferenceSession(str(path), opts, providers=["CPUExecutionProvider"])
 
 
-def batch1_latency_us(session: ort.InferenceSession, feed: dict, runs: int = 2000) -> float:
-    """Median of 10 batches of runs/10 calls, microseconds per call."""
+def batch1_latency_us(session: ort.InferenceSession, feed: dict, runs: int = 2000, bound: bool = False) -> float:
+    """Median of 10 batches of runs/10 calls, microseconds per call. bound: inputs and output
+    bound once to ONNX Runtime values and reused, as the C++ runtime calls it (onnx_model.cpp);
+    else session.run with numpy arrays (what Python pays per input besides)."""
+    if bound:
+        binding = session.io_binding()
+        for name, value in feed.items():
+            binding.bind_ortvalue_input(name, ort.OrtValue.ortvalue_from_numpy(value))
+        out = session.get_outputs()[0]
+        binding.bind_ortvalue_output(out.name, ort.OrtValue.ortvalue_from_numpy(
+            np.zeros([d if isinstance(d, int) else 1 for d in out.shape], np.float32)))
+
+        def call():
+            session.run_with_iobinding(binding)
+    else:
+        def call():
+            session.run(None, feed)
     for _ in range(50):
-        session.run(None, feed)
+        call()
     times = []
     for _ in range(10):
         t0 = time.perf_counter()
         for _ in range(runs // 10):
-            session.run(None, feed)
+            call()
         times.append((time.perf_counter() - t0) / (runs // 10))
     return float(np.median(times) * 1e6)
 
@@ -466,8 +493,9 @@ def _export_fighters(payload: dict, out: Path, arena: Path | None, n_states: int
     d.qvel[:] = states[0][m.nq:]
     mujoco.mj_kinematics(m, d)
     feed = dict(zip(INPUTS, gather(layout, d, 0) + gather(layout, d, 1)))
-    graph_us = batch1_latency_us(sessions[0], feed)
-    mlp_us = batch1_latency_us(ort_session(mlp_path), {"obs": np.zeros((1, payload["obs_size"]), np.float32)})
+    mlp, mlp_feed = ort_session(mlp_path), {"obs": np.zeros((1, payload["obs_size"]), np.float32)}
+    graph_us, mlp_us = batch1_latency_us(sessions[0], feed), batch1_latency_us(mlp, mlp_feed)
+    bound_us = [batch1_latency_us(s, f, bound=True) for s, f in ((sessions[0], feed), (mlp, mlp_feed))]
     mlp_path.unlink()
 
     # 4. Fixtures for the C++ and Godot parity tests.
@@ -483,6 +511,7 @@ def _export_fighters(payload: dict, out: Path, arena: Path | None, n_states: int
         "graph_batch1_us": f"{graph_us:.1f}",
         "bare_mlp_batch1_us": f"{mlp_us:.1f}",
         "graph_over_mlp": f"{ratio:.2f}",
+        "graph_over_mlp_bound": f"{bound_us[0] / bound_us[1]:.2f}",
         "latency_ok": ratio <= LATENCY_GOAL,
         "fixtures": str(out / "parity"),
     }

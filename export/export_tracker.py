@@ -8,8 +8,10 @@ Writes
     DIR/parity/tracker_rollout.txt   2 s closed loop: both boxers tracking the stand keyframe's
                                      pose from it, on ONNX Runtime; body positions per step
 
-The graph is the trainer's own `aip.tracker.policy.TrackerPolicy` (tracker_observation, the
-observation normaliser, the actor's mean, residual_to_ctrl). Inputs `self_qpos` [1, 35],
+The graph is the trainer's `aip.tracker.policy.TrackerPolicy` (tracker_observation, the
+observation normaliser, the actor's mean, residual_to_ctrl) in fewer operations (`LeanTracker`:
+the observation as aip.tracker.features.tracker_program computes it, the normaliser as one
+BatchNormalization); the exporter holds the two equal. Inputs `self_qpos` [1, 35],
 `self_qvel` [1, 34], `self_xpos` [1, B, 3] and `ref_qpos` [1, R, 35] (the reference at
 `aip/ref_offsets` policy steps ahead, world frame); output `ctrl` [1, A]. Metadata `aip/kind`
 = `tracker` (fighter policies say `fighter`); it names no fighter: it drives either.
@@ -22,8 +24,11 @@ from pathlib import Path
 import mujoco
 import numpy as np
 import torch
+from torch import nn
 
 import export_onnx as ex
+from aip.feature_program import take
+from aip.tracker.features import tracker_program
 from aip.tracker.policy import TrackerPolicy, from_payload
 
 INPUTS = ("self_qpos", "self_qvel", "self_xpos", "ref_qpos")
@@ -31,6 +36,34 @@ INPUTS = ("self_qpos", "self_qvel", "self_xpos", "ref_qpos")
 
 def build(payload: dict) -> TrackerPolicy:
     return from_payload(payload)
+
+
+class LeanTracker(nn.Module):
+    """A TrackerPolicy in fewer operations (the exported graph): raw vector [qpos | qvel | xpos |
+    ref_qpos | 1], the observation program, the normalised actor (export_onnx.NormalisedActor)
+    with residual_scale_rad folded into its last layer (scale * clip(a, -1, 1) = clip(scale * a,
+    -scale, scale)), plus the next reference frame's hinges, clipped to the ctrl range."""
+
+    def __init__(self, tracker: TrackerPolicy):
+        super().__init__()
+        self.tracker = tracker
+        spec, tspec = tracker.spec, tracker.tspec
+        self.policy = ex.NormalisedActor(tracker_program(spec, tspec), tracker.actor)
+        self.scale = float(tspec.residual_scale_rad)
+        with torch.no_grad():
+            self.policy.net[-1].weight.mul_(self.scale)
+            self.policy.net[-1].bias.mul_(self.scale)
+        base = spec.qpos_size + spec.qvel_size + 3 * spec.num_bodies
+        hinges = torch.arange(base + 7, base + spec.qpos_size)  # reference frame 0's hinge angles
+        self.register_buffer("hinges", hinges)
+        self.register_buffer("ctrl_low", tracker.ctrl_low.clone())
+        self.register_buffer("ctrl_high", tracker.ctrl_high.clone())
+
+    def forward(self, self_qpos, self_qvel, self_xpos, ref_qpos):
+        one = torch.ones(self_qpos.shape[:-1] + (1,), dtype=self_qpos.dtype)
+        raw = torch.cat([self_qpos, self_qvel, self_xpos.flatten(-2), ref_qpos.flatten(-2), one], dim=-1)
+        target = take(raw, self.hinges) + torch.clamp(self.policy(raw), -self.scale, self.scale)
+        return torch.minimum(torch.maximum(target, self.ctrl_low), self.ctrl_high)
 
 
 def metadata(payload: dict) -> dict[str, str]:
@@ -107,7 +140,7 @@ def export(checkpoint: Path, out: Path, arena: Path | None, n_states: int) -> di
     from aip.character import ASSET_DIR
 
     payload = ex.load_payload(checkpoint, kinds=("aip.tracker/1",))
-    module = build(payload)
+    module = LeanTracker(build(payload)).eval()
     layout = fighter_layout(arena or Path(ASSET_DIR) / "arena.xml", payload)
     out.mkdir(parents=True, exist_ok=True)
     path = out / "tracker.onnx"
@@ -118,7 +151,7 @@ def export(checkpoint: Path, out: Path, arena: Path | None, n_states: int) -> di
     # torch against ONNX Runtime, and the parity fixture
     m = layout.model
     d = mujoco.MjData(m)
-    worst = 0.0
+    worst = lean = 0.0
     states = test_states(layout, R, n_states, 0)
     lines = [f"aip-tracker-parity 1 {len(states) * len(layout.qpos_idx)} {R}"]
     for qv, refs in states:
@@ -129,7 +162,9 @@ def export(checkpoint: Path, out: Path, arena: Path | None, n_states: int) -> di
             ctrl = run_ort(session, state)
             with torch.no_grad():
                 want = module(*(torch.from_numpy(a) for a in state)).numpy()
+                training = module.tracker(*(torch.from_numpy(a) for a in state)).numpy()
             worst = max(worst, float(np.abs(want - ctrl).max()))
+            lean = max(lean, float(np.abs(want - training).max()))
             lines.append(" ".join(f"{v:.9g}" for a in (*state, ctrl) for v in a.ravel()))
     parity = out / "parity"
     parity.mkdir(parents=True, exist_ok=True)
@@ -155,21 +190,25 @@ def export(checkpoint: Path, out: Path, arena: Path | None, n_states: int) -> di
 
     # batch-1 latency of the graph against its bare MLP
     mlp_path = parity / "bare_mlp.onnx"
-    ex.export_graph(module.actor.net, (torch.zeros(1, payload["obs_size"]),), ["obs"], ["action"], mlp_path, {})
+    ex.export_graph(module.tracker.actor.net, (torch.zeros(1, payload["obs_size"]),), ["obs"], ["action"], mlp_path, {})
     qv, refs = states[0]
     d.qpos[:], d.qvel[:] = qv[: m.nq], qv[m.nq:]
     mujoco.mj_kinematics(m, d)
-    graph_us = ex.batch1_latency_us(session, dict(zip(INPUTS, ex.gather(layout, d, 0) + (refs[0][None],))))
-    mlp_us = ex.batch1_latency_us(ex.ort_session(mlp_path), {"obs": np.zeros((1, payload["obs_size"]), np.float32)})
+    feed = dict(zip(INPUTS, ex.gather(layout, d, 0) + (refs[0][None],)))
+    mlp, mlp_feed = ex.ort_session(mlp_path), {"obs": np.zeros((1, payload["obs_size"]), np.float32)}
+    graph_us, mlp_us = ex.batch1_latency_us(session, feed), ex.batch1_latency_us(mlp, mlp_feed)
+    bound_us = [ex.batch1_latency_us(s, f, bound=True) for s, f in ((session, feed), (mlp, mlp_feed))]
     mlp_path.unlink()
     return {
         "models": str(path),
         "kind": "tracker",
         "states": f"{len(states)} (synthetic, near the stand keyframe)",
         "torch_vs_onnxruntime_max_abs_diff": f"{worst:.3e}",
-        "parity_ok": worst <= 1e-5,
+        "graph_vs_training_policy_max_abs_diff": f"{lean:.3e}",
+        "parity_ok": worst <= 1e-5 and lean <= 1e-4,
         "graph_batch1_us": f"{graph_us:.1f}",
         "bare_mlp_batch1_us": f"{mlp_us:.1f}",
         "graph_over_mlp": f"{graph_us / mlp_us:.2f}",
+        "graph_over_mlp_bound": f"{bound_us[0] / bound_us[1]:.2f}",
         "fixtures": str(parity),
     }

@@ -75,24 +75,40 @@ def test_observation_both_equals_per_fighter(arena):
 
 
 def test_the_exporters_form_is_the_observation(arena):
-    """observation_parts / raw_observation (the exporter's few large operations) give the
-    observation: self | self(opp) | relative, in float32 and to rounding in float64."""
+    """observation_program (the exporter's sums of products, a few large operations) gives the
+    observation: self | self(opp) | relative, in its own order, in float32 and to rounding in
+    float64."""
     model, layout = arena
     spec = layout.spec
     raw = raw_of(model, layout, *random_states(layout, n=64, seed=4))
     me, opp = (RawState(*(t[:, f] for t in raw)) for f in (0, 1))
     blocks = torch.cat([feat.self_features(spec, me), feat.self_features(spec, opp), feat.relative_features(spec, me, opp)], -1)
     torch.testing.assert_close(feat.observation(spec, me, opp), blocks)
-    torch.testing.assert_close(feat.raw_observation(spec, feat.raw_vector(me, opp)), blocks, atol=2e-5, rtol=1e-5)
+    program = feat.observation_program(spec)
+    assert sorted(program.order) == list(range(spec.obs_size))
+    torch.testing.assert_close(program(feat.raw_vector(me, opp)), blocks[:, program.order], atol=2e-5, rtol=1e-5)
     me64, opp64 = (RawState(*(t.double() for t in r)) for r in (me, opp))
     blocks64 = torch.cat([feat.self_features(spec, me64), feat.self_features(spec, opp64), feat.relative_features(spec, me64, opp64)], -1)
-    torch.testing.assert_close(feat.raw_observation(spec, feat.raw_vector(me64, opp64)), blocks64, atol=1e-6, rtol=1e-6)
-    # observation_parts: the same entries in their own order, a scale and shift folded in
-    where = feat.observation_order(spec)
-    assert sorted(where.tolist()) == list(range(spec.obs_size))
-    scale, shift = torch.linspace(0.5, 2.0, spec.obs_size), torch.linspace(-1.0, 1.0, spec.obs_size)
-    folded = feat.observation_parts(spec, feat.raw_vector(me, opp), scale[where], shift[where])
-    torch.testing.assert_close(folded, (blocks * scale + shift)[:, where], atol=1e-4, rtol=1e-5)
+    got64 = program.double()(feat.raw_vector(me64, opp64))
+    torch.testing.assert_close(got64, blocks64[:, program.order], atol=1e-6, rtol=1e-6)
+
+
+def test_the_trackers_exporter_form_is_its_observation(arena):
+    """tracker_program gives tracker_observation (self block, then each reference frame)."""
+    from aip.tracker.features import TrackerSpec, tracker_observation, tracker_program
+
+    model, layout = arena
+    spec = layout.spec
+    tspec = TrackerSpec((1, 3, 10), 0.3)
+    raw = raw_of(model, layout, *random_states(layout, n=32, seed=5))
+    me, opp = (RawState(*(t[:, f] for t in raw)) for f in (0, 1))
+    refs = torch.stack([opp.qpos, me.qpos * 0.9 + 0.1 * opp.qpos, opp.qpos.flip(0)], dim=1)
+    refs[..., 3:7] = torch.nn.functional.normalize(refs[..., 3:7], dim=-1)
+    want = tracker_observation(spec, me, refs)
+    one = torch.ones(me.qpos.shape[0], 1)
+    program = tracker_program(spec, tspec)
+    got = program(torch.cat([me.qpos, me.qvel, me.xpos.flatten(-2), refs.flatten(-2), one], -1))
+    torch.testing.assert_close(got, want[:, program.order], atol=2e-5, rtol=1e-5)
 
 
 def test_heading_invariance(arena):

@@ -3,8 +3,8 @@
 This module is the single observation function of the project: training calls it on batches
 gathered from `mujoco.batch`, and the exporter puts the very same functions into the ONNX graph.
 Every feature function here is therefore pure torch on batched tensors (any leading batch
-shape): no data-dependent Python control flow, no in-place writes (the constant matrices of
-`raw_observation` are built once, in numpy, outside any graph).
+shape): no data-dependent Python control flow, no in-place writes (the exporter's constants,
+`observation_program`, are built once, in numpy, outside any graph).
 
 Raw state of one fighter (`RawState`), all world frame, z up, MuJoCo's quaternion order wxyz:
 
@@ -38,11 +38,9 @@ together on the floor (tested).
 
 from __future__ import annotations
 
-import functools
 from dataclasses import asdict, dataclass
 from typing import NamedTuple
 
-import numpy as np
 import torch
 
 # ---------------------------------------------------------------------------------------------
@@ -283,7 +281,7 @@ def observation(spec: FeatureSpec, me: RawState, opp: RawState) -> torch.Tensor:
 
     Both fighters go through the feature functions together (a fighter axis): each operation runs
     once for the pair. The exporter writes the same function in fewer operations
-    (`observation_parts`, below)."""
+    (`observation_program`, below)."""
     both = RawState(
         torch.stack([me.qpos, opp.qpos], dim=-2),
         torch.stack([me.qvel, opp.qvel], dim=-2),
@@ -312,217 +310,71 @@ def raw_vector(me: RawState, opp: RawState) -> torch.Tensor:
 
 
 # ---------------------------------------------------------------------------------------------
-# The observation in few operations: the exporter's form
+# The observation as sums of products: the exporter's form
 # ---------------------------------------------------------------------------------------------
 # `observation` above is the definition (and what training computes, on batches). At batch 1 an
-# exported graph pays per operation rather than per multiply, so the exporter writes the same
-# function as the few large operations below, held equal to the blocks by the tests and by the
-# exporter's own parity check (docs/policy_format.md "The graph").
+# exported graph pays per operation rather than per multiply, so the exporter computes the same
+# function with aip.feature_program (a few large operations), held equal to the blocks by the
+# tests and by the exporter's own parity check (docs/policy_format.md "The graph").
 
 
-def raw_observation(spec: FeatureSpec, raw: torch.Tensor) -> torch.Tensor:
-    """`observation` (..., obs_size) of `raw_vector(me, opp)`, computed as observation_parts and
-    put in the observation's order."""
-    return torch.index_select(observation_parts(spec, raw), -1, _observation_maps(spec)["order"])
+def raw_offsets(spec: FeatureSpec, base: int = 0):
+    """Index functions (qpos i, qvel i, xpos body b component c) of one fighter's raw block
+    (qpos | qvel | xpos flattened) starting at `base` of a raw vector."""
+    nq, nv = spec.qpos_size, spec.qvel_size
+    return (lambda i: base + i), (lambda i: base + nq + i), (lambda b, c: base + nq + nv + 3 * b + c)
 
 
-def observation_parts(
-    spec: FeatureSpec, raw: torch.Tensor, scale: torch.Tensor | None = None, shift: torch.Tensor | None = None
-) -> torch.Tensor:
-    """The observation's entries (..., obs_size) in the order this function makes them
-    (`observation_order(spec)` gives where each one goes), times scale plus shift (in this order)
-    if given: what the exporter folds the observation normaliser into.
+def self_terms(spec: FeatureSpec, base: int = 0) -> tuple[list, tuple]:
+    """(the self block as sums of products, the fighter's (rotation, heading)) for the fighter
+    whose raw block starts at `base`."""
+    from aip import feature_program as fp
 
-    Every feature is a raw value, or a vector turned into a heading frame (c ux + s uy,
-    c uy - s ux, uz) whose components are linear in the raw state, in the root rotations'
-    entries (quadratic in the quaternions, quat_to_mat's map), in their products with the
-    angular velocities, and in the headings' normalised (cos, sin). So the function is: gathers
-    of raw values, one product of quaternion components, the rotation entries as one linear map
-    of it, one product with the angular velocities, the headings' normalisation, one product of
-    (cos, sin) with the vectors' components, and one linear map into the turned entries. The
-    constants come from `_observation_maps(spec)`."""
-    m = _observation_maps(spec)
-    qa, qb, w, lin, direct = torch.split(torch.index_select(raw, -1, m["gather"]), m["gather_split"], dim=-1)
-    # headings' (fx, fy) | R_ij w_j | R e0, R e2 (w holds 1 where no angular velocity multiplies)
-    p = (torch.matmul(qa * qb, m["rot"].to(raw)) + m["rot_bias"].to(raw)) * w
-    inv = torch.pow(torch.matmul(p * p, m["pairs"].to(raw)) + m["pairs_eps"].to(raw), -0.5)
-    p = p * (torch.matmul(inv, m["spread"].to(raw)) + m["spread_bias"].to(raw))  # (fx, fy) -> (cos, sin)
-    z = torch.cat([lin, p], dim=-1)  # every turned vector's components are linear in z
-    trig = torch.matmul(p, m["trig"].to(raw)) + m["trig_bias"].to(raw)
-    turned = torch.matmul(z, m["comps"].to(raw)) * trig
-    out, bias = m["out"].to(raw), m["out_bias"].to(raw)
-    n = direct.shape[-1]
-    if scale is not None:
-        out, bias, direct = out * scale[n:], bias * scale[n:], direct * scale[:n]
-    if shift is not None:
-        bias, direct = bias + shift[n:], direct + shift[:n]
-    return torch.cat([direct, torch.matmul(turned, out) + bias], dim=-1)
-
-
-def observation_order(spec: FeatureSpec) -> torch.Tensor:
-    """(obs_size,) for each entry of observation_parts, its index in the observation."""
-    return torch.argsort(_observation_maps(spec)["order"])
-
-
-@functools.cache
-def _observation_maps(spec: FeatureSpec) -> dict:
-    """The constants of observation_parts (built once per spec, in numpy: nothing of it is traced
-    into an exported graph).
-
-    raw = me | opp, each qpos | qvel | xpos (flattened). gather picks, in this order: quaternion
-    components in pairs for q q^T (qa, qb: 16 per fighter), the angular velocities spread over the
-    rotation's rows (w: w_j at R_ij), the raw values of the turned vectors (lin: root positions,
-    root linear velocities, key bodies) and the raw entries of the observation (direct: root
-    heights, joint angles and velocities). rot maps q q^T to each fighter's heading (fx, fy) =
-    R00, R10, its 9 entries and its columns 0 and 2. z = lin | R_ij w_j | R e0, R e2 | (cos, sin);
-    comps gives each turned vector's [ux, uy, uy, ux] from z, trig the matching
-    [cos, sin, cos, sin] of its frame; out sums those into c ux + s uy and c uy - s ux and takes uz
-    from z. order: where each observation entry is in observation_parts."""
-    j = spec.num_joints
-    nq, nv, nb = spec.qpos_size, spec.qvel_size, spec.num_bodies
-    one = nq + nv + 3 * nb  # one fighter's raw block
-
-    def q_at(f: int, i: int) -> int:
-        return f * one + i
-
-    def v_at(f: int, i: int) -> int:
-        return f * one + nq + i
-
-    def x_at(f: int, body: int, c: int) -> int:
-        return f * one + nq + nv + 3 * body + c
-
-    ones = 2 * one  # raw_vector's constant 1
-    qa = [q_at(f, 3 + a) for f in range(2) for a in range(4) for _ in range(4)]
-    qb = [q_at(f, 3 + b) for f in range(2) for _ in range(4) for b in range(4)]
-    w = [ones] * 4 + [v_at(f, 3 + c) for f in range(2) for _ in range(3) for c in range(3)] + [ones] * 12
-    lin: list[int] = []
-    for f in range(2):
-        lin += [q_at(f, c) for c in range(3)] + [v_at(f, c) for c in range(3)]
-        lin += [x_at(f, kb, c) for kb in spec.key_body_ids for c in range(3)]
-
-    # rot: flat(q q^T) (16 per fighter) -> per fighter (fx, fy), R_ij (9), R e0 | R e2 (6)
-    rot = np.zeros((32, 4 + 18 + 12))
-    rot_bias = np.zeros(4 + 18 + 12)
-    rot_w, rot_b = _QUAT_W.double().numpy(), _QUAT_B.double().numpy()
-
-    def put(col: int, f: int, entry: int) -> None:
-        rot[f * 16 : f * 16 + 16, col] = rot_w[:, entry]
-        rot_bias[col] = rot_b[entry]
-
-    for f in range(2):
-        put(2 * f, f, 0)  # fx = R00
-        put(2 * f + 1, f, 3)  # fy = R10
-        for e in range(9):
-            put(4 + f * 9 + e, f, e)
-        for r in range(3):
-            put(22 + f * 6 + r, f, 3 * r + 0)
-            put(22 + f * 6 + 3 + r, f, 3 * r + 2)
-    pairs = np.zeros((34, 2))
-    pairs[0:2, 0] = pairs[2:4, 1] = 1.0
-    spread = np.zeros((2, 34))
-    spread[0, 0:2] = spread[1, 2:4] = 1.0
-    spread_bias = np.ones(34)
-    spread_bias[0:4] = 0.0
-
-    # z = lin | R_ij w_j | R e0, R e2 | (cos, sin): each vector a (3, n_z) linear form
-    n_lin = len(lin)
-    z_cs, z_rw, z_cols = n_lin, n_lin + 4, n_lin + 22  # z = lin | p
-    n_z = n_lin + 34
-    lin_at = {r: i for i, r in enumerate(lin)}
-
-    def vec() -> np.ndarray:
-        return np.zeros((3, n_z))
-
-    def raw_vec(index) -> np.ndarray:
-        u = vec()
-        for c in range(3):
-            u[c, lin_at[index(c)]] = 1.0
-        return u
-
-    def ang_vel_world(f: int) -> np.ndarray:
-        u = vec()
-        for r in range(3):
-            u[r, z_rw + f * 9 + 3 * r : z_rw + f * 9 + 3 * r + 3] = 1.0
-        return u
-
-    def column(f: int, which: int) -> np.ndarray:
-        u = vec()
-        for r in range(3):
-            u[r, z_cols + f * 6 + 3 * which + r] = 1.0
-        return u
-
-    def heading_of(f: int) -> np.ndarray:  # (cos, sin, 0)
-        u = vec()
-        u[0, z_cs + 2 * f], u[1, z_cs + 2 * f + 1] = 1.0, 1.0
-        return u
-
-    def root(f):
-        return raw_vec(lambda c: q_at(f, c))
-
-    turned: list[tuple[int, np.ndarray]] = []
-    layout: list[tuple[str, object]] = []  # observation order: ("raw", index) or ("turned", (vector, axis))
-
-    def turn(frame: int, u: np.ndarray, axes=(0, 1, 2)) -> None:
-        turned.append((frame, u))
-        layout.extend(("turned", (len(turned) - 1, axis)) for axis in axes)
-
-    for f in range(2):  # the self blocks: me, then the opponent
-        layout.append(("raw", q_at(f, 2)))
-        turn(f, column(f, 0))
-        turn(f, column(f, 1))
-        turn(f, raw_vec(lambda c, f=f: v_at(f, c)))
-        turn(f, ang_vel_world(f))
-        layout.extend(("raw", q_at(f, 7 + i)) for i in range(j))
-        layout.extend(("raw", v_at(f, 6 + i)) for i in range(j))
-        for kb in spec.key_body_ids:
-            turn(f, raw_vec(lambda c, f=f, kb=kb: x_at(f, kb, c)) - root(f))
-    turn(0, root(1) - root(0))  # the relative block, in my heading frame
-    turn(0, heading_of(1), axes=(0, 1))
+    q, v, x = raw_offsets(spec, base)
+    rot = fp.quat_rotation(tuple(q(QPOS_ROOT_QUAT.start + a) for a in range(4)))
+    frame = fp.heading(rot)
+    root = [fp.var(q(c)) for c in range(3)]
+    out = [fp.factor(fp.var(q(2)))]
+    out += fp.turn(frame, fp.vec([rot[i][0] for i in range(3)]))  # tangent, heading frame
+    out += fp.turn(frame, fp.vec([rot[i][2] for i in range(3)]))  # normal
+    out += fp.turn(frame, fp.vec([fp.var(v(QVEL_ROOT_LINVEL.start + c)) for c in range(3)]))
+    out += fp.turn(frame, fp.vec(fp.mat_vec(rot, [fp.var(v(QVEL_ROOT_ANGVEL.start + c)) for c in range(3)])))
+    out += [fp.factor(fp.var(q(QPOS_JOINTS_START + i))) for i in range(spec.num_joints)]
+    out += [fp.factor(fp.var(v(QVEL_JOINTS_START + i))) for i in range(spec.num_joints)]
     for kb in spec.key_body_ids:
-        turn(0, raw_vec(lambda c, kb=kb: x_at(1, kb, c)) - root(0))
-    turn(0, raw_vec(lambda c: v_at(1, c)))
-    turn(0, ang_vel_world(1))
-    assert len(layout) == spec.obs_size, (len(layout), spec.obs_size)
+        out += fp.turn(frame, fp.vec([fp.psub(fp.var(x(kb, c)), root[c]) for c in range(3)]))
+    return out, (rot, frame)
 
-    # per turned vector 5 columns: c ux, s uy, c uy, s ux, uz (times 1)
-    n_t = 5 * len(turned)
-    comps = np.zeros((n_z, n_t))
-    trig = np.zeros((34, n_t))
-    trig_bias = np.zeros(n_t)
-    for i, (frame, u) in enumerate(turned):
-        for col, (comp, which) in enumerate(((0, 0), (1, 1), (1, 0), (0, 1))):
-            comps[:, 5 * i + col] = u[comp]
-            trig[2 * frame + which, 5 * i + col] = 1.0
-        comps[:, 5 * i + 4] = u[2]
-        trig_bias[5 * i + 4] = 1.0
-    direct = [where for kind, where in layout if kind == "raw"]
-    turned_entries = [where for kind, where in layout if kind == "turned"]
-    out = np.zeros((n_t, len(turned_entries)))
-    for o, (i, axis) in enumerate(turned_entries):
-        if axis == 0:
-            out[5 * i + 0, o] = out[5 * i + 1, o] = 1.0
-        elif axis == 1:
-            out[5 * i + 2, o], out[5 * i + 3, o] = 1.0, -1.0
-        else:
-            out[5 * i + 4, o] = 1.0
-    # where each observation entry is in observation_parts: direct first, then the turned ones
-    order, d, t_ = [], 0, len(direct)
-    for kind, _ in layout:
-        if kind == "raw":
-            order.append(d)
-            d += 1
-        else:
-            order.append(t_)
-            t_ += 1
-    floats = {"rot": rot, "rot_bias": rot_bias, "pairs": pairs, "pairs_eps": np.full(2, 1e-12), "spread": spread,
-              "spread_bias": spread_bias,
-              "trig": trig, "trig_bias": trig_bias, "comps": comps, "out": out,
-              "out_bias": np.zeros(len(turned_entries))}  # fmt: skip
-    maps: dict = {name: torch.from_numpy(v).float() for name, v in floats.items()}
-    maps["gather"] = torch.tensor(qa + qb + w + lin + direct, dtype=torch.long)
-    maps["gather_split"] = [32, 32, 34, n_lin, len(direct)]
-    maps["order"] = torch.tensor(order, dtype=torch.long)
-    return maps
+
+def observation_terms(spec: FeatureSpec) -> list:
+    """`observation` of `raw_vector(me, opp)` as sums of products (aip.feature_program), one per
+    entry, in the observation's order."""
+    from aip import feature_program as fp
+
+    one = spec.qpos_size + spec.qvel_size + 3 * spec.num_bodies
+    mine, (_, frame) = self_terms(spec, 0)
+    theirs, (opp_rot, opp_frame) = self_terms(spec, one)
+    q0, _, _ = raw_offsets(spec, 0)
+    q1, v1, x1 = raw_offsets(spec, one)
+    my_root = [fp.var(q0(c)) for c in range(3)]
+    rel = fp.turn(frame, fp.vec([fp.psub(fp.var(q1(c)), my_root[c]) for c in range(3)]))
+    rel += fp.turn(frame, [opp_frame[0], opp_frame[1], {}])[:2]
+    for kb in spec.key_body_ids:
+        rel += fp.turn(frame, fp.vec([fp.psub(fp.var(x1(kb, c)), my_root[c]) for c in range(3)]))
+    rel += fp.turn(frame, fp.vec([fp.var(v1(QVEL_ROOT_LINVEL.start + c)) for c in range(3)]))
+    rel += fp.turn(frame, fp.vec(fp.mat_vec(opp_rot, [fp.var(v1(QVEL_ROOT_ANGVEL.start + c)) for c in range(3)])))
+    out = mine + theirs + rel
+    assert len(out) == spec.obs_size, (len(out), spec.obs_size)
+    return out
+
+
+def observation_program(spec: FeatureSpec):
+    """`observation` of `raw_vector(me, opp)` as an aip.feature_program.FeatureProgram module (its
+    entries in the program's order: `.order[i]` is the observation entry of its entry i)."""
+    from aip.feature_program import FeatureProgram
+
+    n_raw = 2 * (spec.qpos_size + spec.qvel_size + 3 * spec.num_bodies) + 1
+    return FeatureProgram(observation_terms(spec), n_raw, n_raw - 1)
 
 
 def self_block(spec: FeatureSpec, obs: torch.Tensor) -> torch.Tensor:

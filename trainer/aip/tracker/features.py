@@ -87,6 +87,29 @@ def tracker_observation(spec: FeatureSpec, me: RawState, ref_qpos: torch.Tensor)
     )
 
 
+def tracker_program(spec: FeatureSpec, tspec: TrackerSpec):
+    """`tracker_observation` of the raw vector [qpos | qvel | xpos (flattened) | ref_qpos
+    (flattened) | 1] as an aip.feature_program.FeatureProgram module (the exporter's form, in
+    the program's order: `.order[i]` is the observation entry of its entry i)."""
+    from aip import feature_program as fp
+
+    nq, j = spec.qpos_size, spec.num_joints
+    base = nq + spec.qvel_size + 3 * spec.num_bodies
+    out, (_, frame) = feat.self_terms(spec, 0)
+    for r in range(len(tspec.ref_offsets)):
+        at = base + r * nq  # this reference frame's qpos in the raw vector
+        rot = fp.quat_rotation(tuple(at + feat.QPOS_ROOT_QUAT.start + a for a in range(4)))
+        out += fp.turn(frame, fp.vec([fp.psub(fp.var(at + c), fp.var(c)) for c in range(3)]))
+        out += fp.turn(frame, fp.vec([rot[i][0] for i in range(3)]))
+        out += fp.turn(frame, fp.vec([rot[i][2] for i in range(3)]))
+        hinges = [feat.QPOS_JOINTS_START + i for i in range(j)]
+        out += [fp.factor(fp.var(at + h)) for h in hinges]
+        out += [fp.ssub(fp.factor(fp.var(at + h)), fp.factor(fp.var(h))) for h in hinges]
+    assert len(out) == tspec.obs_size(spec), (len(out), tspec.obs_size(spec))
+    n_raw = base + len(tspec.ref_offsets) * nq + 1
+    return fp.FeatureProgram(out, n_raw, n_raw - 1)
+
+
 def residual_to_ctrl(
     action: torch.Tensor,
     ref_qpos_next: torch.Tensor,
