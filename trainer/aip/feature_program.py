@@ -15,16 +15,15 @@ where a factor is
 
 and the program computes, from the raw vector (inputs flattened and concatenated, a 1 last):
 
-    direct  the outputs that are plain raw values                               GatherElements
     m       products of up to 4 raw values: the polynomials' monomials          GatherElements,
                                                                                 ReduceProd
     v       m @ poly + poly_bias: the polynomial factors (the unit pairs first)  Gemm
     u       v's pairs normalised (only the first ones are used)                 LpNormalization
-    out     sum over k of the product over l of [v | u][terms[o, k, l]]          Concat,
+    out     sum over k of the product over l of [raw | v | u][terms[o, k, l]]    Concat,
                                                                                 GatherElements,
                                                                                 ReduceProd, ReduceSum
 
-and returns direct | out (`order` says which output each entry is). The constants are built once,
+(an output that is a plain raw value is one product of one factor, padded with the raw 1s). The constants are built once,
 in numpy, when a program is compiled; nothing of the symbolic side is traced into a graph.
 """
 
@@ -127,20 +126,17 @@ class FeatureProgram(nn.Module):
     """Sums of products (one per output) compiled into the stages of the module doc.
 
     outputs: one Sop per output entry, over a raw vector of n_raw entries whose entry `one` is 1.
-    The module returns the outputs in its own order, the plain raw values first (one gather),
-    then the others: entry i of its result is output `order[i]`."""
+    The module returns them in their order (`order`, the identity, is kept for the exporter)."""
 
     def __init__(self, outputs: list[Sop], n_raw: int, one: int):
         super().__init__()
-        direct = [o for o, s in enumerate(outputs) if _plain_raw(s) is not None]
-        rest = [o for o in range(len(outputs)) if o not in set(direct)]
-        self.order = direct + rest
+        self.order = list(range(len(outputs)))  # the outputs' own order
 
         # v: the unit pairs' polynomials first, then the polynomial factors (a term's coefficient
         # folded into one of them)
         pairs = {}
-        for o in rest:
-            for prod in outputs[o]:
+        for s in outputs:
+            for prod in s:
                 for kind, what in prod:
                     if kind == "unit":
                         pairs.setdefault(what[0], len(pairs))
@@ -151,21 +147,21 @@ class FeatureProgram(nn.Module):
             return ("poly", _key(p))
 
         uses: dict = defaultdict(int)  # how many terms each polynomial factor appears in
-        for o in rest:
-            for prod in outputs[o]:
+        for s in outputs:
+            for prod in s:
                 for kind, what in prod:
-                    if kind != "unit":
-                        uses[_key(var(what)) if kind == "raw" else what] += 1
+                    if kind == "poly":
+                        uses[what] += 1
         programs = []
-        for o in rest:
+        for s in outputs:
             terms = []
-            for prod, c in sorted(outputs[o].items()):
-                factors = [("poly", _key(var(what))) if kind == "raw" else (kind, what) for kind, what in prod]
+            for prod, c in sorted(s.items()):
+                factors = list(prod)
                 # the coefficient scales a polynomial factor (one whose scaled copy exists, else the
                 # most used one: a few copies serve many terms), or becomes a constant factor
                 cands = [i for i, f in enumerate(factors) if f[0] == "poly"]
-                if not cands:
-                    factors.append(poly_column(const(c)))
+                if c != 1.0 and not cands:
+                    factors.append(("poly", _key(const(c))))
                 elif c != 1.0:
                     scaled = {i: _key(pscale(dict(factors[i][1]), c)) for i in cands}
                     at = max(cands, key=lambda i: (scaled[i] in polys, uses[factors[i][1]]))
@@ -175,11 +171,10 @@ class FeatureProgram(nn.Module):
                         poly_column(dict(f[1]))
                 terms.append(factors)
             programs.append(terms)
-        # unused factors are the constant 1, unused terms the constant 1 times a zero column
-        one_col = poly_column(const(1.0))
+        # unused factors are the raw vector's 1, unused terms its 1 times a zero column
         depth = max(len(terms) for terms in programs)
         width = max(len(t) for terms in programs for t in terms)
-        zero = poly_column({(): 0.0}) if any(len(terms) < depth for terms in programs) else None
+        zero = poly_column({}) if any(len(terms) < depth for terms in programs) else None
         columns = [{} for _ in range(2 * len(pairs) + len(polys) + len(polys) % 2)]  # even: v is normalised in pairs
         for (kx, ky), i in pairs.items():
             columns[2 * i], columns[2 * i + 1] = dict(kx), dict(ky)
@@ -198,10 +193,15 @@ class FeatureProgram(nn.Module):
                 else:
                     poly_bias[j] += c
 
-        def where(f) -> int:  # in [v | u]
-            return polys[f[1]] if f[0] == "poly" else len(columns) + 2 * pairs[f[1][0]] + f[1][1]
+        def where(f) -> int:  # in [raw | v | u]
+            kind, what = f
+            if kind == "raw":
+                return int(what)
+            if kind == "poly":
+                return n_raw + polys[what]
+            return n_raw + len(columns) + 2 * pairs[what[0]] + what[1]
 
-        terms_idx = np.full((len(programs), depth, width), where(one_col), dtype=np.int64)
+        terms_idx = np.full((len(programs), depth, width), one, dtype=np.int64)
         for o, terms in enumerate(programs):
             for k in range(depth):
                 if k < len(terms):
@@ -212,7 +212,6 @@ class FeatureProgram(nn.Module):
         for i, m in enumerate(monomials):
             first[i, : len(m)] = m
 
-        self.register_buffer("direct", torch.tensor([_plain_raw(outputs[o]) for o in direct], dtype=torch.long))
         self.register_buffer("monomials", torch.from_numpy(first))
         self.register_buffer("poly", torch.from_numpy(poly).float())
         self.register_buffer("poly_bias", torch.from_numpy(poly_bias).float())
@@ -222,13 +221,12 @@ class FeatureProgram(nn.Module):
         m = take(raw, self.monomials).prod(-1)
         v = torch.matmul(m, self.poly.to(raw)) + self.poly_bias.to(raw)
         u = UnitPairs.apply(v.unflatten(-1, (-1, 2))).flatten(-2)
-        out = take(torch.cat([v, u], dim=-1), self.terms).prod(-1).sum(-1)
-        return torch.cat([take(raw, self.direct), out], dim=-1)
+        return take(torch.cat([raw, v, u], dim=-1), self.terms).prod(-1).sum(-1)
 
     def sizes(self) -> dict[str, int]:
         """Sizes of the stages (for docs and the bench)."""
-        return {"direct": self.direct.shape[0], "monomials": self.monomials.shape[0], "factors": self.poly.shape[1],
-                "outputs": self.terms.shape[0], "terms": self.terms.shape[1], "width": self.terms.shape[2]}
+        return {"monomials": self.monomials.shape[0], "factors": self.poly.shape[1], "outputs": self.terms.shape[0],
+                "terms": self.terms.shape[1], "width": self.terms.shape[2]}
 
 
 class UnitPairs(torch.autograd.Function):
@@ -249,16 +247,7 @@ def take(x: torch.Tensor, index: torch.Tensor) -> torch.Tensor:
     GatherElements: at batch 1 it costs a tenth of an ONNX Gather of many indices)."""
     flat = index.reshape(-1)
     out = torch.gather(x, -1, flat.expand(x.shape[:-1] + flat.shape))
-    return out.reshape(x.shape[:-1] + index.shape)
-
-
-def _plain_raw(s: Sop) -> int | None:
-    """The raw index if s is a plain raw value (one term, coefficient 1), else None."""
-    if len(s) == 1:
-        (prod, c), = s.items()
-        if c == 1.0 and len(prod) == 1 and prod[0][0] == "raw":
-            return int(prod[0][1])
-    return None
+    return out if index.dim() == 1 else out.reshape(x.shape[:-1] + index.shape)
 
 
 # ---------------------------------------------------------------------------------------------
