@@ -9,7 +9,8 @@
     export_graph_nodes          operations in the graph, as written and as ONNX Runtime runs it
     shipped_graph_batch1_us     the shipped watch pair's red.onnx, as exported then
 
-on ONNX Runtime with one thread, the actor of CONFIG's sizes (shadowbox.toml: [512, 256]) with
+each the fastest of 20 rounds of 50 calls, graph and MLP alternated (docs/policy_format.md), on
+ONNX Runtime with one thread, the actor of CONFIG's sizes (shadowbox.toml: [512, 256]) with
 random weights and normaliser statistics (the cost does not depend on the values), the arena's
 ctrl ranges. The parity of the same graph with the policy as training runs it is checked too.
 
@@ -83,11 +84,8 @@ def main() -> int:
         diff = float(np.abs(ex.run_ort(graph, state) - training).max())
         mlp = ex.ort_session(mlp_path)
         mlp_feed = {"obs": np.zeros((1, spec.obs_size), np.float32)}
-        # alternated, so that a load on the machine weighs on both alike
-        graph_us = ex.batch1_latency_us(graph, feed)
-        mlp_us = ex.batch1_latency_us(mlp, mlp_feed)
-        graph_bound_us = ex.batch1_latency_us(graph, feed, bound=True)
-        mlp_bound_us = ex.batch1_latency_us(mlp, mlp_feed, bound=True)
+        graph_us, mlp_us = ex.batch1_latency_us([(graph, feed), (mlp, mlp_feed)])
+        graph_bound_us, mlp_bound_us = ex.batch1_latency_us([(graph, feed), (mlp, mlp_feed)], bound=True)
         nodes = sum(n.op_type != "Constant" for n in onnx.load(str(graph_path)).graph.node)
     shipped = REPO / "demo_project" / "policies" / "red.onnx"
     print(f"export_actor_hidden: {list(cfg.ppo.actor_hidden)}")
@@ -100,7 +98,7 @@ def main() -> int:
     print(f"export_graph_nodes: {nodes} written, {optimized} after ONNX Runtime's optimiser (the MLP: 3)")
     print(f"export_graph_vs_training_policy_max_abs_diff: {diff:.2e}")
     if shipped.exists():
-        print(f"shipped_graph_batch1_us: {ex.batch1_latency_us(ex.ort_session(shipped), feed):.1f}")
+        print(f"shipped_graph_batch1_us: {ex.batch1_latency_us([(ex.ort_session(shipped), feed)])[0]:.1f}")
     return 0 if diff <= 1e-4 else 1
 
 

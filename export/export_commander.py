@@ -150,8 +150,9 @@ def export(payload: dict, out: Path, arena: Path | None, n_states: int, syntheti
     ex.export_graph(policies[0].module.actor.net, (torch.zeros(1, payload["obs_size"]),), ["obs"], ["logits"], mlp_path, {})
     d.qpos[:], d.qvel[:] = states[0][: m.nq], states[0][m.nq:]
     mujoco.mj_kinematics(m, d)
-    graph_us = ex.batch1_latency_us(sessions[0], dict(zip(ex.INPUTS, ex.gather(layout, d, 0) + ex.gather(layout, d, 1))))
-    mlp_us = ex.batch1_latency_us(ex.ort_session(mlp_path), {"obs": np.zeros((1, payload["obs_size"]), np.float32)})
+    graph_us, mlp_us = ex.batch1_latency_us([
+        (sessions[0], dict(zip(ex.INPUTS, ex.gather(layout, d, 0) + ex.gather(layout, d, 1)))),
+        (ex.ort_session(mlp_path), {"obs": np.zeros((1, payload["obs_size"]), np.float32)})])
     mlp_path.unlink()
     return {
         "models": " ".join(str(p) for p in paths),

@@ -350,32 +350,36 @@ def ort_session(path: Path) -> ort.InferenceSession:
     return ort.InferenceSession(str(path), opts, providers=["CPUExecutionProvider"])
 
 
-def batch1_latency_us(session: ort.InferenceSession, feed: dict, runs: int = 2000, bound: bool = False) -> float:
-    """Median of 10 batches of runs/10 calls, microseconds per call. bound: inputs and output
-    bound once to ONNX Runtime values and reused, as the C++ runtime calls it (onnx_model.cpp);
-    else session.run with numpy arrays (what Python pays per input besides)."""
-    if bound:
+def batch1_latency_us(runs: list[tuple[ort.InferenceSession, dict]], bound: bool = False, rounds: int = 20,
+                      calls: int = 50) -> list[float]:
+    """Microseconds per call at batch 1 of each (session, feed): the fastest of `rounds` rounds of
+    `calls` calls, the sessions alternated round by round so that a load on the machine (two
+    cores shared with training) weighs on all alike. bound: inputs and output bound once to ONNX
+    Runtime values and reused, as the C++ runtime calls it (onnx_model.cpp); else session.run
+    with numpy arrays (what Python pays per input besides)."""
+    def caller(session: ort.InferenceSession, feed: dict):
+        if not bound:
+            return lambda: session.run(None, feed)
         binding = session.io_binding()
         for name, value in feed.items():
             binding.bind_ortvalue_input(name, ort.OrtValue.ortvalue_from_numpy(value))
         out = session.get_outputs()[0]
-        binding.bind_ortvalue_output(out.name, ort.OrtValue.ortvalue_from_numpy(
-            np.zeros([d if isinstance(d, int) else 1 for d in out.shape], np.float32)))
+        shape = [d if isinstance(d, int) else 1 for d in out.shape]
+        binding.bind_ortvalue_output(out.name, ort.OrtValue.ortvalue_from_numpy(np.zeros(shape, np.float32)))
+        return lambda: session.run_with_iobinding(binding)
 
-        def call():
-            session.run_with_iobinding(binding)
-    else:
-        def call():
-            session.run(None, feed)
-    for _ in range(50):
-        call()
-    times = []
-    for _ in range(10):
-        t0 = time.perf_counter()
-        for _ in range(runs // 10):
+    calls_of = [caller(s, f) for s, f in runs]
+    for call in calls_of:
+        for _ in range(50):
             call()
-        times.append((time.perf_counter() - t0) / (runs // 10))
-    return float(np.median(times) * 1e6)
+    best = [float("inf")] * len(runs)
+    for _ in range(rounds):
+        for i, call in enumerate(calls_of):
+            t0 = time.perf_counter()
+            for _ in range(calls):
+                call()
+            best[i] = min(best[i], (time.perf_counter() - t0) / calls * 1e6)
+    return best
 
 
 def default_out(checkpoint: Path) -> Path:
@@ -494,8 +498,8 @@ def _export_fighters(payload: dict, out: Path, arena: Path | None, n_states: int
     mujoco.mj_kinematics(m, d)
     feed = dict(zip(INPUTS, gather(layout, d, 0) + gather(layout, d, 1)))
     mlp, mlp_feed = ort_session(mlp_path), {"obs": np.zeros((1, payload["obs_size"]), np.float32)}
-    graph_us, mlp_us = batch1_latency_us(sessions[0], feed), batch1_latency_us(mlp, mlp_feed)
-    bound_us = [batch1_latency_us(s, f, bound=True) for s, f in ((sessions[0], feed), (mlp, mlp_feed))]
+    graph_us, mlp_us = batch1_latency_us([(sessions[0], feed), (mlp, mlp_feed)])
+    bound_us = batch1_latency_us([(sessions[0], feed), (mlp, mlp_feed)], bound=True)
     mlp_path.unlink()
 
     # 4. Fixtures for the C++ and Godot parity tests.

@@ -196,8 +196,8 @@ def export(checkpoint: Path, out: Path, arena: Path | None, n_states: int) -> di
     mujoco.mj_kinematics(m, d)
     feed = dict(zip(INPUTS, ex.gather(layout, d, 0) + (refs[0][None],)))
     mlp, mlp_feed = ex.ort_session(mlp_path), {"obs": np.zeros((1, payload["obs_size"]), np.float32)}
-    graph_us, mlp_us = ex.batch1_latency_us(session, feed), ex.batch1_latency_us(mlp, mlp_feed)
-    bound_us = [ex.batch1_latency_us(s, f, bound=True) for s, f in ((session, feed), (mlp, mlp_feed))]
+    graph_us, mlp_us = ex.batch1_latency_us([(session, feed), (mlp, mlp_feed)])
+    bound_us = ex.batch1_latency_us([(session, feed), (mlp, mlp_feed)], bound=True)
     mlp_path.unlink()
     return {
         "models": str(path),

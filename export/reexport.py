@@ -133,8 +133,7 @@ def main(argv: list[str] | None = None) -> int:
             if fixture.exists():  # the old graph's own answers, as the runtime's tests replay them
                 worst = max(worst, _fixture_diff(fixture, meta["aip/fighter"], new_s))
                 where += f" and {fixture}'s"
-            old_us = ex.batch1_latency_us(old_s, dict(zip(ex.INPUTS, state)))
-            new_us = ex.batch1_latency_us(new_s, dict(zip(ex.INPUTS, state)))
+            old_us, new_us = ex.batch1_latency_us([(old_s, dict(zip(ex.INPUTS, state))), (new_s, dict(zip(ex.INPUTS, state)))])
             nodes = (len(onnx.load(str(path)).graph.node), len(onnx.load(str(new)).graph.node))
             print(f"{path}: {meta['aip/fighter']}, max |ctrl new - old| = {worst:.2e} rad on {where}, "
                   f"{nodes[0]} -> {nodes[1]} nodes, {old_us:.1f} -> {new_us:.1f} us at batch 1")  # fmt: skip
