@@ -107,21 +107,17 @@ class StateToCtrl(nn.Module):
 class NormalisedActor(nn.Module):
     """A feature program's output -> the actor's output: the actor's observation normaliser as
     one per-entry operation (ONNX BatchNormalization, whose formula (x - mean) / sqrt(var + eps)
-    is the normaliser's own), its clip and the actor's layers, the first one taking the entries
-    in the program's order. Fighter policies, commanders (export_commander.py) and the tracker
+    is the normaliser's own), its clip and the actor's layers. Fighter policies, commanders (export_commander.py) and the tracker
     (export_tracker.py) share it."""
 
     def __init__(self, program: nn.Module, actor: nn.Module):
         super().__init__()
-        order = torch.as_tensor(program.order)
         norm = actor.obs_norm
         self.program = program
-        self.register_buffer("obs_mean", norm.mean.float()[order])
-        self.register_buffer("obs_var", norm.var.float()[order])
+        self.register_buffer("obs_mean", norm.mean.float())
+        self.register_buffer("obs_var", norm.var.float())
         self.obs_eps, self.obs_clip = float(norm.eps), float(norm.clip)
         layers = [_copy_linear(layer) if isinstance(layer, nn.Linear) else layer for layer in actor.net]
-        with torch.no_grad():
-            layers[0].weight.copy_(actor.net[0].weight[:, order])
         self.net = nn.Sequential(*layers)
 
     def forward(self, raw: torch.Tensor) -> torch.Tensor:

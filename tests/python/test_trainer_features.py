@@ -76,8 +76,7 @@ def test_observation_both_equals_per_fighter(arena):
 
 def test_the_exporters_form_is_the_observation(arena):
     """observation_program (the exporter's sums of products, a few large operations) gives the
-    observation: self | self(opp) | relative, in its own order, in float32 and to rounding in
-    float64."""
+    observation: self | self(opp) | relative, in float32 and to rounding in float64."""
     model, layout = arena
     spec = layout.spec
     raw = raw_of(model, layout, *random_states(layout, n=64, seed=4))
@@ -85,12 +84,11 @@ def test_the_exporters_form_is_the_observation(arena):
     blocks = torch.cat([feat.self_features(spec, me), feat.self_features(spec, opp), feat.relative_features(spec, me, opp)], -1)
     torch.testing.assert_close(feat.observation(spec, me, opp), blocks)
     program = feat.observation_program(spec)
-    assert sorted(program.order) == list(range(spec.obs_size))
-    torch.testing.assert_close(program(feat.raw_vector(me, opp)), blocks[:, program.order], atol=2e-5, rtol=1e-5)
+    torch.testing.assert_close(program(feat.raw_vector(me, opp)), blocks, atol=2e-5, rtol=1e-5)
     me64, opp64 = (RawState(*(t.double() for t in r)) for r in (me, opp))
     blocks64 = torch.cat([feat.self_features(spec, me64), feat.self_features(spec, opp64), feat.relative_features(spec, me64, opp64)], -1)
     got64 = program.double()(feat.raw_vector(me64, opp64))
-    torch.testing.assert_close(got64, blocks64[:, program.order], atol=1e-6, rtol=1e-6)
+    torch.testing.assert_close(got64, blocks64, atol=1e-6, rtol=1e-6)
 
 
 def test_the_trackers_exporter_form_is_its_observation(arena):
@@ -108,7 +106,7 @@ def test_the_trackers_exporter_form_is_its_observation(arena):
     one = torch.ones(me.qpos.shape[0], 1)
     program = tracker_program(spec, tspec)
     got = program(torch.cat([me.qpos, me.qvel, me.xpos.flatten(-2), refs.flatten(-2), one], -1))
-    torch.testing.assert_close(got, want[:, program.order], atol=2e-5, rtol=1e-5)
+    torch.testing.assert_close(got, want, atol=2e-5, rtol=1e-5)
 
 
 def test_heading_invariance(arena):

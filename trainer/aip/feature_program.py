@@ -118,19 +118,14 @@ def smul(a: Sop, b: Sop) -> Sop:
     return {p: c for p, c in out.items() if c != 0.0}
 
 
-def sscale(a: Sop, k: float) -> Sop:
-    return {p: c * k for p, c in a.items() if c * k != 0.0}
-
-
 class FeatureProgram(nn.Module):
     """Sums of products (one per output) compiled into the stages of the module doc.
 
-    outputs: one Sop per output entry, over a raw vector of n_raw entries whose entry `one` is 1.
-    The module returns them in their order (`order`, the identity, is kept for the exporter)."""
+    outputs: one Sop per output entry, over a raw vector of n_raw entries whose entry `one` is 1;
+    the module returns the outputs (..., len(outputs)) in that order."""
 
     def __init__(self, outputs: list[Sop], n_raw: int, one: int):
         super().__init__()
-        self.order = list(range(len(outputs)))  # the outputs' own order
 
         # v: the unit pairs' polynomials first, then the polynomial factors (a term's coefficient
         # folded into one of them)

@@ -369,8 +369,7 @@ def observation_terms(spec: FeatureSpec) -> list:
 
 
 def observation_program(spec: FeatureSpec):
-    """`observation` of `raw_vector(me, opp)` as an aip.feature_program.FeatureProgram module (its
-    entries in the program's order: `.order[i]` is the observation entry of its entry i)."""
+    """`observation` of `raw_vector(me, opp)` as an aip.feature_program.FeatureProgram module."""
     from aip.feature_program import FeatureProgram
 
     n_raw = 2 * (spec.qpos_size + spec.qvel_size + 3 * spec.num_bodies) + 1

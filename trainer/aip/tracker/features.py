@@ -89,8 +89,7 @@ def tracker_observation(spec: FeatureSpec, me: RawState, ref_qpos: torch.Tensor)
 
 def tracker_program(spec: FeatureSpec, tspec: TrackerSpec):
     """`tracker_observation` of the raw vector [qpos | qvel | xpos (flattened) | ref_qpos
-    (flattened) | 1] as an aip.feature_program.FeatureProgram module (the exporter's form, in
-    the program's order: `.order[i]` is the observation entry of its entry i)."""
+    (flattened) | 1] as an aip.feature_program.FeatureProgram module (the exporter's form)."""
     from aip import feature_program as fp
 
     nq, j = spec.qpos_size, spec.num_joints
