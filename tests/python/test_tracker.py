@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import copy
 import io
+import json
 import subprocess
 import sys
 from pathlib import Path
@@ -235,6 +236,10 @@ def test_ship_tracker_replaces_only_after_export_and_evaluation(tmp_path):
     assert proc.returncode == 0, proc.stdout + proc.stderr
     for f in ("tracker.onnx", "parity/tracker_states.txt", "tracker_evaluation.json"):
         assert (dest / f).is_file() and f"replaced: {dest / f}" in proc.stdout
+    # the evaluation ran the shipped model in the runtime's core too, under each player
+    runtime = json.loads((dest / "tracker_evaluation.json").read_text())["runtime"]
+    assert set(runtime) >= {"script", "random", "pressing"}, runtime
+    assert all(runtime[k] >= 0 for k in ("script", "random", "pressing"))
     state = torch.load(weights / "checkpoint.pt", weights_only=False)
     assert "actor_opt" not in state and "env" not in state and state["format"] == "aip.tracker_checkpoint/1"
     assert (weights / "training.json").is_file() and "train_hours" in (weights / "training.json").read_text()
