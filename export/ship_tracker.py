@@ -64,7 +64,7 @@ def training_time(run_dir: Path, iteration: int) -> dict:
             before = json.loads(shipped.read_text())
             hours += float(before["train_hours"])
             steps += int(before["env_steps"])
-            runs += [f"{r} (recorded in {shipped})" for r in before["lineage"]]
+            runs += [r if "(recorded in " in r else f"{r} (recorded in {shipped})" for r in before["lineage"]]
             break
         if not (run_dir / "metrics.jsonl").is_file():
             runs.append(f"{run_dir.name} (its metrics are not on this machine: not counted)")
@@ -91,7 +91,9 @@ def runtime_row(report: dict) -> str:
     rt = report.get("runtime") or {}
     if not rt or "skipped" in rt:
         return ""
-    players = ", ".join(f"{k} {v:.2f}" for k, v in rt.items() if isinstance(v, float))
+    from aip.tracker.evaluation import RUNTIME_PLAYERS
+
+    players = ", ".join(f"{k} {rt[k]:.2f}" for k in RUNTIME_PLAYERS if k in rt)
     return (f"| the player's boxer alone in the runtime's core, falls per minute ({rt['seconds_per_player']:.0f} s "
             f"per player) | {players} | <= 0.5 |\n")
 
