@@ -1,6 +1,7 @@
 """Benchmark of the training loop against raw batched MuJoCo stepping of the same arena.
 
     python trainer/bench.py [--config trainer/configs/shadowbox.toml] [--iters 3] [--set k=v ...]
+    python trainer/bench.py --config trainer/configs/tracker.toml    (run.kind = "tracker")
 
 Prints `name: value` lines:
     raw_env_steps_per_s        mujoco.batch.Batch.step(nstep=substeps) of all num_envs arena
@@ -9,9 +10,10 @@ Prints `name: value` lines:
     rollout_env_steps_per_s    the training loop's collection phase (features, both actors, the
                                critic, the simulator, falls, resets, discriminator inputs)
     train_env_steps_per_s      whole iterations (collection + discriminator and PPO updates)
-    rollout_over_raw           the goal ratio (>= 0.7)
-    train_over_raw
-One env step is one policy step (1 / policy_hz) of one arena copy holding both fighters.
+    rollout_over_raw           the goal ratios (issue 15: >= 0.85)
+    train_over_raw             (>= 0.5)
+One env step is one policy step (1 / policy_hz) of one arena copy holding both fighters. The
+tracker's configs (run.kind = "tracker") time TrackerAgent's iterations on its arena the same way.
 
     python trainer/bench.py --backend warp [--warp-envs 64] [--device cpu|cuda]
 
@@ -38,6 +40,7 @@ import torch
 
 from aip.agent import AIPAgent
 from aip.config import load_config
+from aip.tracker.agent import TrackerAgent
 
 
 class Recorder:
@@ -161,7 +164,8 @@ def main(argv=None) -> dict[str, float]:
 
     cfg = load_config(args.config, args.set)
     torch.set_num_threads(cfg.run.torch_threads)
-    agent = AIPAgent(cfg)
+    agent = TrackerAgent(cfg) if cfg.run.kind == "tracker" else AIPAgent(cfg)
+    arena = agent.env.arena if cfg.run.kind == "tracker" else agent.env  # the ArenaEnv stepped
     agent.train_iteration()  # warm-up (allocations, replay fill)
 
     if args.profile:
@@ -174,13 +178,13 @@ def main(argv=None) -> dict[str, float]:
         prof.disable()
         pstats.Stats(prof).sort_stats("tottime").print_stats(25)
 
-    rec = Recorder(agent.env)
+    rec = Recorder(arena)
     roll_rates, train_rates = [], []
     for _ in range(args.iters):
         m = agent.train_iteration()
         roll_rates.append(m["perf/rollout_env_steps_per_s"])
         train_rates.append(m["perf/env_steps_per_s"])
-    raw = raw_stepping(agent.env, rec.records)
+    raw = raw_stepping(arena, rec.records)
     roll, train = float(np.median(roll_rates)), float(np.median(train_rates))
     figures = {
         "raw_env_steps_per_s": raw,
@@ -190,6 +194,7 @@ def main(argv=None) -> dict[str, float]:
         "train_over_raw": train / raw,
     }
     print(f"config: {args.config}")
+    print(f"kind: {cfg.run.kind}")
     print(f"num_envs: {cfg.env.num_envs}")
     print(f"threads: {cfg.sim.num_threads} mujoco, {cfg.run.torch_threads} torch")
     print(f"pipeline_groups: {cfg.sim.pipeline_groups}")

@@ -31,6 +31,7 @@ from aip.config import TrainConfig
 from aip.demo_data import load_sets
 from aip.distributed import SINGLE, Ranks
 from aip.env import ArenaLayout
+from aip.features import RawState
 from aip.networks import Actor, CentralCritic, ValueNorm
 from aip.ppo import PPOHyper, gae, ppo_update
 from aip.tracker import reward as rw
@@ -117,7 +118,7 @@ class TrackerAgent:
         T, env = self.cfg.ppo.horizon_steps, self.env
         keys = ("obs", "act", "logp", "reward", "term", "done", "valid")
         buf = {k: [] for k in keys}
-        final = []  # (t, done mask, values of the pre-reset states)
+        final = []  # (t, done mask (N, F), observations of the pre-reset states of those rows)
         sums = {k: 0.0 for k in rw.TERMS}
         err_sum, drift_sum, n_rows = 0.0, 0.0, 0
         ep_len, ep_fell, ep_drift, ep_trunc = [], 0, 0, 0
@@ -145,8 +146,10 @@ class TrackerAgent:
                 ep_fell += int((state.fell & ended).sum())
                 ep_drift += int((state.terminated & ~state.fell & ended).sum())
                 ep_trunc += int((state.truncated & ended).sum())
-                next_obs = self.observe(state.next_raw, state.next_ref)
-                final.append((t, state.done.to(self.device), self.values_of(next_obs)))
+                # only the ended rows' observations; the critic takes them all at the end
+                done = state.done
+                next_obs = self.observe(RawState(*(x[done] for x in state.next_raw)), state.next_ref[done])
+                final.append((t, done.to(self.device), next_obs))
             self.raw, self.ref = state.raw, state.ref
             obs = self.observe(self.raw, self.ref)
         elapsed = time.perf_counter() - t0
@@ -155,8 +158,12 @@ class TrackerAgent:
         values_ext = self.values_of(torch.cat([roll["obs"], obs[None]]))  # (T + 1, N, F)
         roll["values"] = values_ext[:-1]
         next_values = values_ext[1:].clone()
-        for t, done, v in final:
-            next_values[t] = torch.where(done, v, next_values[t])
+        if final:  # V of the pre-reset states of the ended episodes, in one batch
+            v_final = self.values_of(torch.cat([o for _, _, o in final]))
+            k = 0
+            for t, done, o in final:
+                next_values[t][done] = v_final[k : k + len(o)]
+                k += len(o)
         roll["next_values"] = next_values
         self.env_steps += T * env.num_envs * self.ranks.world_size  # every rank steps as many
 

@@ -238,7 +238,7 @@ class TrackerEnv:
         a = self.arena
         body = a.qpos[ids][:, a._qpos_idx[:, 0:2]]  # (n, F, 2)
         fr, at = self.frame[ids], self.place[ids]
-        ref = self.lib.placed_qpos(fr, at)[..., 0:2]
+        ref = self.lib.placed_xy(fr, at)
         gap = ref - body
         dist = np.linalg.norm(gap, axis=-1, keepdims=True)
         far = dist > most
@@ -371,7 +371,11 @@ class TrackerEnv:
         e, f = np.nonzero(done_rows)
         self.reset_fighters(e, f)
         raw = a.gather() if len(e) else next_raw
-        ref_out = self.reference() if len(e) else next_ref
+        ref_out = next_ref
+        if len(e):  # only the copies that reset have new references
+            touched = np.unique(e)
+            ref_out = next_ref.clone()
+            ref_out[touched] = self.reference(touched)
         t = lambda x: torch.from_numpy(np.asarray(x))  # noqa: E731
         return TrackState(
             raw=raw, ref=ref_out, next_raw=next_raw, next_ref=next_ref,

@@ -92,6 +92,16 @@ class ReferenceLibrary:
         q, _ = place(self.qpos[f], np.zeros((len(f), self.qvel.shape[1])), a[:, 0], a[:, 1:3], a[:, 3:5])
         return q.reshape(shape + (self.qpos.shape[1],))
 
+    def placed_xy(self, frames: np.ndarray, at: np.ndarray) -> np.ndarray:
+        """(..., 2) the root xy of placed_qpos alone (the same operations on those columns)."""
+        shape = frames.shape
+        f, a = frames.reshape(-1), at.reshape(-1, PLACE_SIZE)
+        rel = self.qpos[f, 0:3].copy()
+        rel[:, 0:2] -= a[:, 3:5]
+        pos = rotate_z(rel, a[:, 0])
+        pos[:, 0:2] += a[:, 1:3]
+        return pos[:, 0:2].reshape(shape + (2,))
+
     def placed_qvel(self, frames: np.ndarray, at: np.ndarray) -> np.ndarray:
         """(n, 34) reference velocities (world linear, local angular, hinges) under placements."""
         _, v = place(self.qpos[frames], self.qvel[frames], at[:, 0], at[:, 1:3], at[:, 3:5])
