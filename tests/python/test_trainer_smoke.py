@@ -291,3 +291,14 @@ def test_bench_prints_its_figures(capsys):
     # the collection loop cannot be faster than bare physics of the same states (a wrong raw
     # baseline, e.g. one that steps nothing, would show here)
     assert figures["rollout_over_raw"] < 1.5
+
+
+def test_bench_times_the_tracker_too(capsys):
+    import bench
+
+    config = ROOT / "trainer" / "configs" / "smoke_tracker.toml"
+    figures = bench.main(["--config", str(config), "--iters", "1", "--set", "env.data_source=synthetic"])
+    out = capsys.readouterr().out
+    assert "kind: tracker" in out
+    assert all(figures[k] > 0 for k in ("raw_env_steps_per_s", "rollout_env_steps_per_s", "train_env_steps_per_s"))
+    assert figures["rollout_over_raw"] < 1.5
