@@ -279,6 +279,9 @@ class ArenaEnv:
         self.ctrl_low = torch.from_numpy(np.stack([f.ctrl_low for f in L])).float()  # (F, A)
         self.ctrl_high = torch.from_numpy(np.stack([f.ctrl_high for f in L])).float()
         self._fall_geoms = [f.fall_geom_ids for f in L]
+        # every fighter's fall geoms in one gather, split back per fighter after
+        self._fall_geoms_all = np.concatenate(self._fall_geoms)
+        self._fall_split = np.cumsum([len(g) for g in self._fall_geoms])[:-1]
         self._geom_type = model.geom_type
         self._geom_size = model.geom_size
         self._geom_rbound = model.geom_rbound
@@ -377,9 +380,8 @@ class ArenaEnv:
     def fallen(self, ids: np.ndarray | None = None) -> np.ndarray:
         """(n, F) bool: a non-foot geom of fighter f touches the floor."""
         margin = self.cfg.env.fall_contact_margin_m
-        return np.stack(
-            [(self.lowest_point(g, ids) < margin).any(-1) for g in self._fall_geoms], -1
-        )
+        low = np.split(self.lowest_point(self._fall_geoms_all, ids) < margin, self._fall_split, axis=-1)
+        return np.stack([g.any(-1) for g in low], -1)
 
     # --- resets ---------------------------------------------------------------------------
 
