@@ -51,6 +51,7 @@ test: setup-pictures build puppet
 
 bench: build puppet
 	@$(PY) trainer/bench.py
+	@$(PY) trainer/bench.py --config trainer/configs/tracker.toml
 	@$(PY) trainer/bench.py --backend warp
 	@$(PY) export/export_bench.py
 	@build/$(TARGET)/runtime_bench trainer/aip/assets/arena.xml demo_project/policies
