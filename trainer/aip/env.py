@@ -247,6 +247,8 @@ class EnvState:
 
 
 class ArenaEnv:
+    device = torch.device("cpu")  # where the state's tensors live (a device backend sets its own)
+
     def __init__(
         self,
         cfg: TrainConfig,
@@ -663,11 +665,11 @@ class ArenaEnv:
             self.rng = np.random.default_rng(seed)
         self._reset_ids(np.arange(self.num_envs))
         raw = self.gather()
-        N, F = self.num_envs, self.num_fighters
-        zeros = torch.zeros(N, F)
-        no = torch.zeros(N, dtype=torch.bool)
+        N, F, dev = self.num_envs, self.num_fighters, self.device
+        zeros = torch.zeros(N, F, device=dev)
+        no = torch.zeros(N, dtype=torch.bool, device=dev)
         return EnvState(
-            raw, raw, zeros, zeros.bool(), no, no, torch.zeros(N, dtype=torch.long), no, zeros.bool()
+            raw, raw, zeros, zeros.bool(), no, no, torch.zeros(N, dtype=torch.long, device=dev), no, zeros.bool()
         )
 
     # --- strikes and hits (aip.strikes) ----------------------------------------------------

@@ -52,25 +52,30 @@ def const(c: float) -> Poly:
     return {(): float(c)} if c else {}
 
 
-def padd(*ps: Poly, signs=None) -> Poly:
-    out: Poly = defaultdict(float)
-    for k, p in enumerate(ps):
+def _add(*ds: dict, signs=None) -> dict:
+    """Sum of dicts of coefficients (polynomials or sums of products alike), zeros dropped."""
+    out: dict = defaultdict(float)
+    for k, d in enumerate(ds):
         sign = 1.0 if signs is None else signs[k]
-        for mono, c in p.items():
-            out[mono] += sign * c
-    return {m: c for m, c in out.items() if c != 0.0}
+        for key, c in d.items():
+            out[key] += sign * c
+    return {key: c for key, c in out.items() if c != 0.0}
+
+
+def _mul(a: dict, b: dict) -> dict:
+    """Product of two such dicts: keys (tuples of factors) concatenate, in sorted order."""
+    out: dict = defaultdict(float)
+    for ka, ca in a.items():
+        for kb, cb in b.items():
+            out[tuple(sorted(ka + kb))] += ca * cb
+    return {key: c for key, c in out.items() if c != 0.0}
+
+
+padd, pmul = _add, _mul
 
 
 def psub(a: Poly, b: Poly) -> Poly:
     return padd(a, b, signs=(1.0, -1.0))
-
-
-def pmul(a: Poly, b: Poly) -> Poly:
-    out: Poly = defaultdict(float)
-    for ma, ca in a.items():
-        for mb, cb in b.items():
-            out[tuple(sorted(ma + mb))] += ca * cb
-    return {m: c for m, c in out.items() if c != 0.0}
 
 
 def pscale(a: Poly, k: float) -> Poly:
@@ -97,25 +102,11 @@ def factor(p: Poly) -> Sop:
     return {(("poly", _key(pscale(p, 1.0 / lead))),): lead}
 
 
-def sadd(*ss: Sop, signs=None) -> Sop:
-    out: Sop = defaultdict(float)
-    for k, s in enumerate(ss):
-        sign = 1.0 if signs is None else signs[k]
-        for prod, c in s.items():
-            out[prod] += sign * c
-    return {p: c for p, c in out.items() if c != 0.0}
+sadd, smul = _add, _mul
 
 
 def ssub(a: Sop, b: Sop) -> Sop:
     return sadd(a, b, signs=(1.0, -1.0))
-
-
-def smul(a: Sop, b: Sop) -> Sop:
-    out: Sop = defaultdict(float)
-    for pa, ca in a.items():
-        for pb, cb in b.items():
-            out[tuple(sorted(pa + pb))] += ca * cb
-    return {p: c for p, c in out.items() if c != 0.0}
 
 
 class FeatureProgram(nn.Module):

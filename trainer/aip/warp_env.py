@@ -356,18 +356,6 @@ class WarpArenaEnv(ArenaEnv):
         self.touching.zero_()
         return self.gather()
 
-    def reset(self, seed: int | None = None) -> EnvState:
-        if seed is not None:
-            self.rng = np.random.default_rng(seed)
-        self._reset_ids(np.arange(self.num_envs))
-        raw = self.gather()
-        N, F, dev = self.num_envs, self.num_fighters, self.device
-        zeros = torch.zeros(N, F, device=dev)
-        no = torch.zeros(N, dtype=torch.bool, device=dev)
-        return EnvState(
-            raw, raw, zeros, zeros.bool(), no, no, torch.zeros(N, dtype=torch.long, device=dev), no, zeros.bool()
-        )
-
     # --- resume: the CPU backend's layout (mjSTATE_INTEGRATION rows), so either resumes the other
 
     def _host_rows(self) -> dict[str, np.ndarray]:
