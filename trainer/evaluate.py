@@ -623,6 +623,9 @@ def main_tracker(args) -> None:
     print(f"tracker_body_error_cm_p95: {t['body_error_cm_p95']:.2f}")
     print(f"tracker_root_drift_cm_mean: {t['root_drift_cm_mean']:.2f}")
     print(f"tracker_falls_per_min: {t['lost_per_min']:.2f}  (falls {t['falls']}, drifts {t['drifts']} in {t['tracked_minutes']:.2f} min)")
+    if t.get("lost_by_clip"):
+        worst = ", ".join(f"{k} {v}" for k, v in list(t["lost_by_clip"].items())[:5])
+        print(f"  lost most on: {worst}")
     print(f"tracker_push_survived_ns: {p['survived_ns']:g}")
     rt = r.get("runtime", {})
     if "skipped" in rt:

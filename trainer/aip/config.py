@@ -204,6 +204,10 @@ class TrackerConfig:
     """also track the mirror of every single-actor clip the set does not already mirror"""
     reset_weighting: str = "duration"
     """how resets draw frames: 'duration' (every second of the data as likely as any other: long clips by their length, as the evaluation tracks the set) or 'clip' (each clip as likely as its weight)"""
+    hard_start_frac: float = 0.0
+    """share of data-clip resets drawn toward the windows of the clips after which tracks are lost (losses per visit, fading; aip.tracker.starts); 0: every reset by reset_weighting"""
+    hard_start_lead_s: float = 1.0
+    """length of those windows; a loss is charged to the window before the one it happens in"""
     min_frames_left: int = 10
     """a reset starts at a frame with at least this many frames left in its clip"""
     start_qvel_noise: float = 0.1
@@ -408,6 +412,8 @@ RANGES: dict[str, tuple[str, Any]] = {
     "tracker.max_body_error_m": _POSITIVE,
     "tracker.hold_within_m": _NON_NEGATIVE,
     "tracker.command_frac": _FRACTION,
+    "tracker.hard_start_frac": _FRACTION,
+    "tracker.hard_start_lead_s": _POSITIVE,
     **{f"tracker.{w}": _NON_NEGATIVE for w in ("w_pose", "w_vel", "w_end", "w_root", "w_com")},
     **{f"tracker.{k}": _POSITIVE for k in ("k_pose", "k_vel", "k_end", "k_root_pos", "k_root_rot", "k_com")},
     "run.seed": _COUNT_OR_ZERO,

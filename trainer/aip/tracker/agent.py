@@ -286,6 +286,14 @@ class TrackerAgent:
         self._check_checkpoint(state)
         load_parts([("actor", self.actor, state["actor"]), ("critic", self.critic, state["critic"]),
                     ("value normaliser", self.value_norm, state["value_norm"])])
+        # the optimisers' moments too (their step sizes stay this config's): a fresh Adam's first
+        # updates are full-size in every direction and undo part of what the weights had learned
+        for what, opt in (("actor_opt", self.actor_opt), ("critic_opt", self.critic_opt)):
+            if what in state:
+                lrs = [g["lr"] for g in opt.param_groups]
+                opt.load_state_dict(state[what])
+                for g, lr in zip(opt.param_groups, lrs):
+                    g["lr"] = lr
         return weights_origin(state)
 
     def policy_payload(self) -> dict:

@@ -43,6 +43,7 @@ from aip.tracker import reward as rw
 from aip.tracker.commanded import CommandedReferences
 from aip.tracker.features import TrackerSpec, residual_to_ctrl
 from aip.tracker.reference import PLACE_SIZE, ReferenceLibrary
+from aip.tracker.starts import StartSampler
 
 
 @dataclass
@@ -92,8 +93,9 @@ class TrackerEnv:
         # "clip": each clip as likely as its weight says; "duration": each clip by its weight
         # times its length, so that every second of the data is as likely as every other
         per_frame = lib.weight * (lib.clip_len[lib.clip_of] if t.reset_weighting == "duration" else 1.0)
-        w = np.where(ok, per_frame, 0.0)
-        self._cdf = np.cumsum(w)
+        self.starts = StartSampler(
+            lib, np.where(ok, per_frame, 0.0), t.hard_start_frac, max(1, round(t.hard_start_lead_s * cfg.sim.policy_hz))
+        )
         self._key_rows = a.spec.key_body_ids
         self._roots = a._body_idx[:, 0]
         self._push_bodies = np.array(
@@ -155,10 +157,6 @@ class TrackerEnv:
 
     # --- resets ----------------------------------------------------------------------------
 
-    def _draw_frames(self, n: int) -> np.ndarray:
-        u = self.rng.random(n) * self._cdf[-1]
-        return np.minimum(np.searchsorted(self._cdf, u, side="right"), self.lib.num_frames - 1)
-
     def reset_fighters(self, envs: np.ndarray, fighters: np.ndarray, frames: np.ndarray | None = None) -> None:
         """Fresh episodes for fighter fighters[i] of copy envs[i], placed at a drawn distance from
         the other boxer, facing it: at a drawn frame (or frames[i]) of the library, or, drawn with
@@ -171,7 +169,7 @@ class TrackerEnv:
         commanded = np.zeros(n, dtype=bool)
         if self.cmd is not None and frames is None:
             commanded = rng.random(n) < t.command_frac
-        frames = self._draw_frames(n) if frames is None else np.asarray(frames)
+        frames = self.starts.draw(self.rng, n) if frames is None else np.asarray(frames)
         other = 1 - fighters
         q_all = a.qpos[envs]
         other_q = q_all[np.arange(n)[:, None], a._qpos_idx[other]]  # (n, 35)
@@ -353,6 +351,10 @@ class TrackerEnv:
             pose_lost = body_err.max(-1) > self.cfg.tracker.max_body_error_m
             lost = np.where(self.cmd.active, pose_lost, lost)
         terminated = fell | lost | failed[:, None]
+        on_clip = np.broadcast_to(~failed[:, None], (N, F))
+        if self.cmd is not None:
+            on_clip = on_clip & ~self.cmd.active
+        self.starts.record(self.frame[on_clip], terminated[on_clip])
         clip_over = self.lib.remaining(self.frame.reshape(-1)).reshape(N, F) == 0
         if self.cmd is not None:
             clip_over &= ~self.cmd.active  # a command player plays on until the clock ends it
@@ -396,6 +398,7 @@ class TrackerEnv:
             "rng": self.rng.bit_generator.state,
             "sim_failures": self.sim_failures,
             "pushes": self.pushes,
+            "starts": self.starts.state_dict(),
             "commanded": None if self.cmd is None else self.cmd.state_dict(),
         }
 
@@ -407,6 +410,8 @@ class TrackerEnv:
         self.rng.bit_generator.state = state["rng"]
         self.sim_failures = state["sim_failures"]
         self.pushes = state["pushes"]
+        if "starts" in state:  # checkpoints before the start sampler draw plainly until they learn again
+            self.starts.load_state_dict(state["starts"])
         if self.cmd is not None and state.get("commanded") is not None:
             self.cmd.load_state_dict(state["commanded"])
 

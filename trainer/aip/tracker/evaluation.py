@@ -68,6 +68,8 @@ def track_set(agent, lib=None, loops: int = 3) -> dict:
     err = np.concatenate([p["errors"] for p in parts]) * 100.0
     drift = np.concatenate([p["drifts"] for p in parts]) * 100.0
     falls, lost = sum(p["falls"] for p in parts), sum(p["lost"] for p in parts)
+    by_clip = sum(p["lost_by_clip"] for p in parts)
+    worst = np.argsort(-by_clip, kind="stable")
     minutes = steps / agent.cfg.sim.policy_hz / 60.0
     return {
         "clips": len(lib.names),
@@ -81,6 +83,8 @@ def track_set(agent, lib=None, loops: int = 3) -> dict:
         "drifts": lost,
         "falls_per_min": falls / minutes,
         "lost_per_min": (falls + lost) / minutes,
+        # lost tracks (falls and drifts) of each clip that lost any, most first
+        "lost_by_clip": {lib.names[c]: int(by_clip[c]) for c in worst if by_clip[c] > 0},
     }
 
 
@@ -102,6 +106,7 @@ def _track_set_once(agent, lib, loop: int) -> dict:
     errors, drifts = [], []
     falls = lost = 0
     steps = 0
+    by_clip = np.zeros(C, dtype=np.int64)
     while not finished.all():
         frame_next = env.frame.copy()
         frame_next += lib.remaining(frame_next.reshape(-1)).reshape(N, 2) > 0
@@ -113,6 +118,7 @@ def _track_set_once(agent, lib, loop: int) -> dict:
         term = state.terminated.numpy() & live
         falls += int((term & state.fell.numpy()).sum())
         lost += int((term & ~state.fell.numpy()).sum())
+        np.add.at(by_clip, clip[term], 1)
         ended = state.done.numpy()
         finished |= ended & ~term  # truncated: the clip is over
         # lost tracks restart where they were lost; finished ones replay their clip (ignored)
@@ -124,7 +130,7 @@ def _track_set_once(agent, lib, loop: int) -> dict:
             env.reset_fighters(e, f, frames)
             state.raw, state.ref = env.arena.gather(), env.reference()
     return {"steps": steps, "errors": np.concatenate(errors), "drifts": np.concatenate(drifts),
-            "falls": falls, "lost": lost}
+            "falls": falls, "lost": lost, "lost_by_clip": by_clip}
 
 
 def track_commanded(agent, players=("script",), copies: int = 4, seconds: float = 60.0, seed: int = 3) -> dict:
