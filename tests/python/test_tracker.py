@@ -172,9 +172,10 @@ def test_config_refuses_bad_tracker_values():
         config("run.kind=dancer")
 
 
-def test_agent_iteration_and_exact_resume(library):
+@pytest.mark.parametrize("overrides", [(), ("tracker.hard_start_frac=0.5", "tracker.max_body_error_m=0.1")])
+def test_agent_iteration_and_exact_resume(library, overrides):
     model, lib = library
-    cfg = config()
+    cfg = config(*overrides)
     a = TrackerAgent(cfg, lib)
     m = a.train_iteration()
     assert all(np.isfinite(v) for v in m.values())
@@ -189,6 +190,40 @@ def test_agent_iteration_and_exact_resume(library):
     b.train_iteration()
     for (k, va), vb in zip(a.actor.state_dict().items(), b.actor.state_dict().values()):
         assert torch.equal(va, vb), k
+
+
+def test_init_from_keeps_the_optimisers_moments_with_this_configs_step_sizes(library):
+    _, lib = library
+    a = TrackerAgent(config(), lib)
+    a.train_iteration()
+    b = TrackerAgent(config("ppo.actor_lr=5e-5"), lib)
+    b.load_weights(a.state_dict())
+    sa, sb = a.actor_opt.state_dict(), b.actor_opt.state_dict()
+    assert sb["state"] and sa["state"].keys() == sb["state"].keys()
+    for k in sa["state"]:
+        assert torch.equal(sa["state"][k]["exp_avg_sq"], sb["state"][k]["exp_avg_sq"])
+    assert [g["lr"] for g in b.actor_opt.param_groups] == [5e-5]
+    # stripped weights (the shipped ones) carry no moments: the optimiser starts fresh
+    c = TrackerAgent(config(), lib)
+    c.load_weights({k: v for k, v in a.state_dict().items() if not k.endswith("_opt")})
+    assert not c.actor_opt.state_dict()["state"]
+
+
+def test_hard_starts_learn_where_the_env_loses_tracks(library):
+    model, lib = library
+    env = TrackerEnv(config("tracker.hard_start_frac=1.0", "tracker.max_body_error_m=0.15", "tracker.push_prob=0"), model, lib)
+    state = env.reset(seed=0)
+    for _ in range(40):  # no residual: some tracks drift past 0.15 m and are lost
+        state = env.step(torch.zeros(env.num_envs, env.num_fighters, env.act_size), state.ref)
+    s = env.starts
+    assert s.visits.sum() > 0 and s.losses.sum() > 0
+    rate = s.loss_rate()
+    frames = s.draw(env.rng, 500)
+    assert (rate[s.window_of[frames]] > 0).all()  # every hard draw in a window followed by losses
+    saved = env.state_dict()
+    again = TrackerEnv(config("tracker.hard_start_frac=1.0"), model, lib)
+    again.load_state_dict(saved)
+    np.testing.assert_array_equal(again.starts.loss_rate(), rate)
 
 
 def smoke_checkpoint(tmp_path: Path) -> Path:
@@ -309,7 +344,7 @@ def test_resets_weigh_clips_by_duration_or_equally(library):
     counts = {}
     for how in ("duration", "clip"):
         env = TrackerEnv(config(f"tracker.reset_weighting={how}"), model, lib)
-        frames = env._draw_frames(20000)
+        frames = env.starts.draw(env.rng, 20000)
         counts[how] = np.bincount(lib.clip_of[frames], minlength=len(lib.names)) / 20000
     usable = lib.clip_len - min(10, lib.clip_len.max() - 1)  # frames with 10 left to go
     assert np.allclose(counts["duration"], usable / usable.sum(), atol=0.02)
