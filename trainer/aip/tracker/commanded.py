@@ -7,15 +7,19 @@ one-shot moves handing back to the guard, and the auto-face turn. Episodes of th
 
     refs = CommandedReferences(model, layout, clips, players, physics_dt, substeps, offsets, N, F)
     refs.start(e, f, body_qpos, seed)     # the clip player starts where the body stands
-    refs.tick(e, f, me, opp)               # a game tick: the command player plays, auto-face turns
-    refs.advance(e, f, me, opp, hold_m)    # one policy step: physics-step clips, the mid tick, hold
-    refs.frames[e, f]                      # (R, 35) poses at the offsets (peeked), what the tracker sees
-    refs.sample(rows)                      # the reference now of (e, f) rows, for the reward
+    refs.tick(e, f, me, opp)              # a game tick: the command player plays, auto-face turns
+    refs.peek(rows)                       # the poses at the offsets of (e, f) rows (k, 2)
+    refs.advance(rows, me, opp, hold_m)   # one policy step of rows: clips, the mid tick, hold, peek
+    refs.frames[e, f]                     # (R, 35) poses at the offsets (peeked), what the tracker sees
+    refs.sample(rows)                     # the reference now of (e, f) rows, for the reward
 
 Per policy step the order is the runtime's (aip.tracked_partner): a tick, the peek, the tracker's
 ctrl, the physics, the second tick halfway. Coarser than the runtime, for speed: the clip player
 steps a game tick at a time (the runtime: a physics step), peeks in policy steps, and is held
-within reach of the body once per policy step.
+within reach of the body once per policy step. The clip players of all N x F slots are one
+`aip.clip_batch.BatchClipPlayer`, stepped and peeked for all rows at once (the slots are
+independent: the command players read only their own slot and the bodies); the command players
+tick per slot.
 """
 
 from __future__ import annotations
@@ -27,7 +31,8 @@ import mujoco
 import numpy as np
 
 from aip import command_player as cp
-from aip.clip_player import ClipPlayer, load_library
+from aip.clip_batch import BatchClipPlayer, SlotPlayer
+from aip.clip_player import load_library
 from aip.tracker import reward as rw
 
 TICK_SUBSTEPS = 2  # physics steps per game tick (120 Hz physics, 60 Hz ticks)
@@ -48,11 +53,14 @@ class CommandedReferences:
         self.policy_dt = physics_dt * substeps
         self.ahead = np.asarray(offsets, dtype=np.float64) * self.policy_dt
         N, F = num_envs, num_fighters
+        self.num_fighters = F
         self.active = np.zeros((N, F), dtype=bool)
-        self.clip_player: list[list[ClipPlayer | None]] = [[None] * F for _ in range(N)]
+        nq = layout.fighters[0].qpos_idx.shape[0]
+        # one clip player slot per fighter of every copy (slot e * F + f); the views play it
+        self.batch = BatchClipPlayer(self.clips, nq, N * F)
+        self.clip_player: list[list[SlotPlayer]] = [[self.batch.slot(e * F + f) for f in range(F)] for e in range(N)]
         self.command_player: list[list] = [[None] * F for _ in range(N)]
         self.time = np.zeros((N, F))
-        nq = layout.fighters[0].qpos_idx.shape[0]
         self.frames = np.zeros((N, F, len(self.ahead), nq))
         self.pose = np.zeros((N, F, nq))
         self.prev_pose = np.zeros((N, F, nq))
@@ -65,18 +73,18 @@ class CommandedReferences:
     # --- episodes --------------------------------------------------------------------------
 
     def start(self, e: int, f: int, body_qpos: np.ndarray, seed: int) -> None:
-        player = ClipPlayer(self.clips, len(body_qpos))
-        player.reset(body_qpos)
+        k = e * self.num_fighters + f
+        self.batch.clear(k)  # as a new clip player
+        self.batch.reset(k, body_qpos)
         kind = self.players[seed % len(self.players)]
-        self.clip_player[e][f] = player
-        self.command_player[e][f] = cp.make_player(kind, player.commands(), seed // len(self.players))
+        self.command_player[e][f] = cp.make_player(kind, self.batch.commands(), seed // len(self.players))
         self.active[e, f] = True
         self.time[e, f] = 0.0
-        self.pose[e, f] = self.prev_pose[e, f] = player.pose
+        self.pose[e, f] = self.prev_pose[e, f] = self.batch.pose[k]
 
     def stop(self, e: int, f: int) -> None:
         self.active[e, f] = False
-        self.clip_player[e][f] = self.command_player[e][f] = None
+        self.command_player[e][f] = None
 
     # --- one policy step -------------------------------------------------------------------
 
@@ -88,27 +96,40 @@ class CommandedReferences:
         self.command_player[e][f].play(player, self.time[e, f], TICK_SUBSTEPS * self.dt, distance)
         cp.face(player, opp[0:2])
 
-    def peek(self, e: int, f: int) -> None:
-        """The poses at the offsets, in policy steps (the runtime peeks in physics steps)."""
-        self.frames[e, f] = self.clip_player[e][f].peek(self.ahead, self.policy_dt)
+    def _slots(self, rows: np.ndarray) -> np.ndarray:
+        rows = np.asarray(rows, dtype=np.int64).reshape(-1, 2)
+        return rows[:, 0] * self.num_fighters + rows[:, 1]
 
-    def advance(self, e: int, f: int, me: np.ndarray, opp: np.ndarray, hold_m: float) -> bool:
-        """The clip player's policy step after the physics (me, opp: the roots reached); then
-        the next step's first tick and peek. True when the clip was held toward the body."""
-        player = self.clip_player[e][f]
+    def peek(self, rows: np.ndarray) -> None:
+        """The poses at the offsets of (e, f) rows (k, 2), in policy steps (the runtime peeks in
+        physics steps)."""
+        rows = np.asarray(rows, dtype=np.int64).reshape(-1, 2)
+        self.frames[rows[:, 0], rows[:, 1]] = self.batch.peek(self.ahead, self.policy_dt, self._slots(rows))
+
+    def advance(self, rows: np.ndarray, me: np.ndarray, opp: np.ndarray, hold_m: float) -> np.ndarray:
+        """The clip players' policy step of (e, f) rows (k, 2) after the physics (me, opp: (k, 7+)
+        the roots reached); then the next step's first tick and peek. True where the clip was
+        held toward the body."""
+        rows = np.asarray(rows, dtype=np.int64).reshape(-1, 2)
+        e, f, slots = rows[:, 0], rows[:, 1], self._slots(rows)
+        tick_s = TICK_SUBSTEPS * self.dt
         self.prev_pose[e, f] = self.pose[e, f]
         for k in range(0, self.substeps, TICK_SUBSTEPS):  # game ticks; the first one was played
             if k:
-                self.tick(e, f, me, opp)
-            player.step(TICK_SUBSTEPS * self.dt)
-            self.time[e, f] += TICK_SUBSTEPS * self.dt
-        before = player.pose[0:2].copy()
-        held = hold_m > 0 and player.hold_within(me[0:2], hold_m)
-        if held:  # the pose before moves with it, so the shift is not a velocity
-            self.prev_pose[e, f, 0:2] += player.pose[0:2] - before
-        self.pose[e, f] = player.pose
-        self.tick(e, f, me, opp)
-        self.peek(e, f)
+                for i in range(len(rows)):
+                    self.tick(e[i], f[i], me[i], opp[i])
+            self.batch.step(tick_s, slots)
+            self.time[e, f] += tick_s
+        held = np.zeros(len(rows), dtype=bool)
+        if hold_m > 0:
+            before = self.batch.pose[slots, 0:2]
+            held = self.batch.hold_within(slots, me[:, 0:2], hold_m)
+            # the pose before moves with it, so the shift is not a velocity
+            self.prev_pose[e[held], f[held], 0:2] += self.batch.pose[slots[held], 0:2] - before[held]
+        self.pose[e, f] = self.batch.pose[slots]
+        for i in range(len(rows)):
+            self.tick(e[i], f[i], me[i], opp[i])
+        self.peek(rows)
         return held
 
     # --- the reward's side -----------------------------------------------------------------
@@ -144,9 +165,11 @@ class CommandedReferences:
     # --- resume ----------------------------------------------------------------------------
 
     def state_dict(self) -> dict:
+        """Per active slot its clip player's state (ClipPlayer.state_dict's layout) and its
+        command player, and the arrays."""
         slots = {}
         for e, f in zip(*np.nonzero(self.active)):
-            state = self.clip_player[e][f].state_dict()
+            state = self.batch.slot_state(int(e) * self.num_fighters + int(f))
             slots[(int(e), int(f))] = (state, copy.deepcopy(self.command_player[e][f]))
         return {"slots": slots, "time": self.time.copy(), "frames": self.frames.copy(),
                 "pose": self.pose.copy(), "prev_pose": self.prev_pose.copy()}
@@ -157,8 +180,8 @@ class CommandedReferences:
             for f in range(F):
                 self.stop(e, f)
         for (e, f), (saved, command) in state["slots"].items():
-            player = ClipPlayer.from_state(self.clips, self.pose.shape[-1], saved)
-            self.clip_player[e][f], self.command_player[e][f] = player, copy.deepcopy(command)
+            self.batch.load_slot_state(e * F + f, saved)
+            self.command_player[e][f] = copy.deepcopy(command)
             self.active[e, f] = True
         for k in ("time", "frames", "pose", "prev_pose"):
             getattr(self, k)[:] = state[k]

@@ -207,24 +207,27 @@ class TrackerEnv:
         touched = np.unique(envs)
         a.batch.forward(touched, stage=mujoco.mjtStage.mjSTAGE_VEL)
         if self.cmd is not None:
+            started = []
             for i in range(n):
                 e, f = int(envs[i]), int(fighters[i])
                 if not commanded[i]:
                     self.cmd.stop(e, f)
                     continue
                 self.cmd.start(e, f, qpos[i], int(rng.integers(1 << 30)))
-                self._tick_and_peek(e, f)
+                started.append((e, f))
+            if started:  # the first tick of each, then one peek for all
+                rows = np.array(started)
+                me, opp = self._root_pairs(rows)
+                for i, (e, f) in enumerate(started):
+                    self.cmd.tick(e, f, me[i], opp[i])
+                self.cmd.peek(rows)
 
-    def _root_pair(self, e: int, f: int) -> tuple[np.ndarray, np.ndarray]:
-        """The root qpos (7) of fighter f of copy e and of the other boxer."""
+    def _root_pairs(self, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The root qpos (k, 7) of fighter f of copy e of (e, f) rows (k, 2) and of the other boxer."""
         a = self.arena
-        q = a.qpos[e]
-        return q[a._qpos_idx[f][0:7]], q[a._qpos_idx[1 - f][0:7]]
-
-    def _tick_and_peek(self, e: int, f: int) -> None:
-        me, opp = self._root_pair(e, f)
-        self.cmd.tick(e, f, me, opp)
-        self.cmd.peek(e, f)
+        e, f = rows[:, 0], rows[:, 1]
+        q, at = a.qpos[e], np.arange(len(rows))[:, None]
+        return q[at, a._qpos_idx[f][:, 0:7]], q[at, a._qpos_idx[1 - f][:, 0:7]]
 
     def hold_within(self, ids: np.ndarray) -> None:
         """Move the references along the floor so that each root stands at most
@@ -332,10 +335,10 @@ class TrackerEnv:
         self.frame += (left > 0).astype(np.int64)
         self.steps += 1
         self.hold_within(ids)
-        if self.cmd is not None:
-            for e, f in zip(*np.nonzero(self.cmd.active)):
-                me, opp = self._root_pair(e, f)
-                self.holds += self.cmd.advance(e, f, me, opp, self.cfg.tracker.hold_within_m)
+        if self.cmd is not None and self.cmd.active.any():
+            rows = np.stack(np.nonzero(self.cmd.active), -1)
+            me, opp = self._root_pairs(rows)
+            self.holds += int(self.cmd.advance(rows, me, opp, self.cfg.tracker.hold_within_m).sum())
         next_raw = a.gather()
         sim, refs = self.simulated(ids), self.reference_now(ids)
         terms = rw.reward_terms(sim, refs, self._key_rows, self.cfg.tracker)
