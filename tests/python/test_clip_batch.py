@@ -48,21 +48,26 @@ def start_pose(clips, rng) -> np.ndarray:
 
 
 def assert_same(batch: BatchClipPlayer, players: list[ClipPlayer], what: str) -> None:
-    """Every slot's state equal to its ClipPlayer's (pose, last pose, the clips playing)."""
+    """Every slot's state equal to its ClipPlayer's."""
     for k, p in enumerate(players):
-        got = batch.slot_state(k)
-        assert np.abs(got["pose"] - p.pose).max() <= TOL, f"{what}: slot {k} pose"
-        assert np.abs(got["last_pose"] - p.last_pose).max() <= TOL, f"{what}: slot {k} last pose"
-        assert (got["start_pose"] is None) == (p.start_pose is None), f"{what}: slot {k} start pose"
-        if p.start_pose is not None:
-            assert np.abs(got["start_pose"] - p.start_pose).max() <= TOL, f"{what}: slot {k} start pose"
-        for j in ("now", "before"):
-            a, b = got[j], getattr(p, j)
-            assert a.clip == b.clip and abs(a.time - b.time) <= TOL, f"{what}: slot {k} {j} clip"
-            assert np.abs(a.anchor_xy - b.anchor_xy).max() <= TOL and abs(a.anchor_yaw - b.anchor_yaw) <= TOL
-        for key in ("current_command", "counter", "blend_left", "turn_rate"):
-            assert got[key] == p.__dict__[key], f"{what}: slot {k} {key}"
-        assert abs(batch.facing(k) - p.facing()) <= TOL, f"{what}: slot {k} facing"
+        assert_slot(batch, k, p, what)
+
+
+def assert_slot(batch: BatchClipPlayer, k: int, p: ClipPlayer, what: str) -> None:
+    """Slot k's state equal to p's (poses, the clips playing, command, counter, blend, turn)."""
+    got = batch.slot_state(k)
+    assert np.abs(got["pose"] - p.pose).max() <= TOL, f"{what}: slot {k} pose"
+    assert np.abs(got["last_pose"] - p.last_pose).max() <= TOL, f"{what}: slot {k} last pose"
+    assert (got["start_pose"] is None) == (p.start_pose is None), f"{what}: slot {k} start pose"
+    if p.start_pose is not None:
+        assert np.abs(got["start_pose"] - p.start_pose).max() <= TOL, f"{what}: slot {k} start pose"
+    for j in ("now", "before"):
+        a, b = got[j], getattr(p, j)
+        assert a.clip == b.clip and abs(a.time - b.time) <= TOL, f"{what}: slot {k} {j} clip"
+        assert np.abs(a.anchor_xy - b.anchor_xy).max() <= TOL and abs(a.anchor_yaw - b.anchor_yaw) <= TOL
+    for key in ("current_command", "counter", "blend_left", "turn_rate"):
+        assert got[key] == p.__dict__[key], f"{what}: slot {k} {key}"
+    assert abs(batch.facing(k) - p.facing()) <= TOL, f"{what}: slot {k} facing"
 
 
 def random_play(clips, seed: int, K: int = 24, steps: int = 400):
@@ -133,12 +138,17 @@ def test_random_calls_equal_clip_players(clips):
 def test_state_round_trip(clips):
     """The batch's state_dict resumes exactly; a slot's state is a ClipPlayer's and back."""
     batch, players, _ = random_play(clips, 2, K=8, steps=150)
+    for k, p in enumerate(players):  # every part of the state differs from a fresh one's
+        batch.slot(k).turn_rate = p.turn_rate = 0.5 + 0.1 * k
     twin = BatchClipPlayer(clips, batch.nq, 8)
     twin.load_state_dict(copy.deepcopy(batch.state_dict()))
     # slot 3 through ClipPlayer's layout into a ClipPlayer and back into slot 5 of a third batch
     restored = ClipPlayer.from_state(clips, batch.nq, batch.slot_state(3))
     third = BatchClipPlayer(clips, batch.nq, 8)
     third.load_slot_state(5, players[3].state_dict())
+    assert_slot(third, 5, players[3], "a ClipPlayer's state loaded")
+    assert_slot(twin, 3, restored, "a slot's state as a ClipPlayer's")
+    assert_same(twin, players, "the batch's state loaded")
     for i in range(120):
         if i % 40 == 10:
             for b in (batch, twin):
@@ -221,10 +231,18 @@ class ScalarReferences(cm.CommandedReferences):
             self.peek([(e, f)])
         return held
 
+    def state_dict(self):
+        """The layout of checkpoints before the batch: ClipPlayer.state_dict per active slot."""
+        state = super().state_dict()
+        for (e, f), (_, command) in state["slots"].items():
+            state["slots"][(e, f)] = (self.clip_player[e][f].state_dict(), command)
+        return state
+
 
 def test_tracker_env_same_on_batch_and_clip_players():
     """A TrackerEnv of commanded episodes only gives the same references and rewards on the
-    batched clip players as on one ClipPlayer per slot, over 60 policy steps of fixed actions."""
+    batched clip players as on one ClipPlayer per slot, over 60 policy steps of fixed actions;
+    a checkpoint of the per-slot references (ClipPlayer states) resumes on the batch."""
     cfg = load_config(
         None,
         ["run.kind=tracker", "env.num_envs=4", "env.data_source=synthetic", "ppo.actor_hidden=[32]",
@@ -241,12 +259,23 @@ def test_tracker_env_same_on_batch_and_clip_players():
     actions = 0.3 * torch.randn(60, 4, 2, 28, generator=torch.Generator().manual_seed(0))
     holds = 0
     for i in range(60):
+        if i == 30:  # a batched env resumes from the per-slot one's checkpoint
+            resumed = TrackerEnv(cfg, model, lib)
+            resumed.reset(seed=8)
+            resumed.load_state_dict(copy.deepcopy(envs[1].state_dict()))
+            resumed_state = copy.copy(states[1])
         states = [env.step(actions[i], s.ref) for env, s in zip(envs, states)]
         a, b = states
+        if i >= 30:
+            resumed_state = resumed.step(actions[i], resumed_state.ref)
+            assert torch.equal(resumed_state.ref, a.ref) and torch.equal(resumed_state.reward, a.reward)
         assert (a.ref - b.ref).abs().max() <= 1e-10 and (a.reward - b.reward).abs().max() <= 1e-10, f"step {i}"
         assert torch.equal(a.done, b.done)
         assert np.abs(envs[0].cmd.frames - envs[1].cmd.frames).max() <= 1e-10
-        assert np.abs(envs[0].cmd.pose - envs[1].cmd.pose).max() <= 1e-10
+        for k in ("pose", "prev_pose", "time"):
+            assert np.abs(getattr(envs[0].cmd, k) - getattr(envs[1].cmd, k)).max() <= 1e-10, f"step {i}: {k}"
+        now = [env.reference_now(np.arange(4)) for env in envs]
+        assert np.abs(now[0].qvel - now[1].qvel).max() <= 1e-10, f"step {i}: the reference's velocity"
         holds = envs[0].holds
     assert holds == envs[1].holds and holds > 0, "the holds were exercised the same"
     assert states[0].done.any(), "episodes ended and commanded ones started again"

@@ -172,16 +172,15 @@ class BatchClipPlayer:
         n = self.length[clip]
         f = np.minimum(time * self.fps[clip], n - 1)
         i0 = np.floor(f).astype(np.int64)
-        i1 = np.where(i0 + 1 < n, i0 + 1, i0)
+        i1 = np.minimum(i0 + 1, n - 1)
         t = f - i0
-        u = 1 - t
         a, b = self.frames[clip, i0], self.frames[clip, i1]
-        out = u[:, None] * a + t[:, None] * b  # root height and hinges; xy and rotation below
-        dx = u * a[:, 0] + t * b[:, 0] - self.first_xy[clip, 0]
-        dy = u * a[:, 1] + t * b[:, 1] - self.first_xy[clip, 1]
+        out = (1 - t)[:, None] * a + t[:, None] * b
+        # the root's xy from the clip's first frame, turned by the anchor's yaw onto the anchor
+        d = out[:, 0:2] - self.first_xy[clip]
         cy, sy = np.cos(anchor_yaw), np.sin(anchor_yaw)
-        out[:, 0] = anchor_xy[:, 0] + cy * dx - sy * dy
-        out[:, 1] = anchor_xy[:, 1] + sy * dx + cy * dy
+        out[:, 0] = (anchor_xy[:, 0] + cy * d[:, 0]) - sy * d[:, 1]
+        out[:, 1] = (anchor_xy[:, 1] + sy * d[:, 0]) + cy * d[:, 1]
         out[:, 3:7] = _yaw_mul(anchor_yaw, _nlerp(a[:, 3:7], b[:, 3:7], t))
         return out
 
@@ -372,18 +371,21 @@ class SlotPlayer:
 
 
 def _nlerp(a: np.ndarray, b: np.ndarray, t: np.ndarray) -> np.ndarray:
-    """Rows of clip_player._nlerp: (n, 4) quaternions a, b and (n,) weights t."""
-    aw, ax, ay, az = a[:, 0], a[:, 1], a[:, 2], a[:, 3]
-    bw, bx, by, bz = b[:, 0], b[:, 1], b[:, 2], b[:, 3]
-    k = np.where(aw * bw + ax * bx + ay * by + az * bz < 0, -t, t)
-    u = 1 - t
-    w, x, y, z = u * aw + k * bw, u * ax + k * bx, u * ay + k * by, u * az + k * bz
-    n = np.sqrt(w * w + x * x + y * y + z * z)
-    return np.stack([w / n, x / n, y / n, z / n], -1)
+    """Rows of clip_player._nlerp: (n, 4) quaternions a, b and (n,) weights t (the same
+    operations in the same order, on whole rows)."""
+    ab = a * b
+    k = np.where(((ab[:, 0] + ab[:, 1]) + ab[:, 2]) + ab[:, 3] < 0, -t, t)
+    q = (1 - t)[:, None] * a + k[:, None] * b
+    q2 = q * q
+    return q / np.sqrt(((q2[:, 0] + q2[:, 1]) + q2[:, 2]) + q2[:, 3])[:, None]
+
+
+_SWAP = [3, 2, 1, 0]
+_SIGN = np.array([-1.0, -1.0, 1.0, 1.0])
 
 
 def _yaw_mul(yaw: np.ndarray, q: np.ndarray) -> np.ndarray:
-    """Rows of clip_player._yaw_mul: (n,) yaws, (n, 4) quaternions."""
-    c, s = np.cos(0.5 * yaw), np.sin(0.5 * yaw)
-    w, x, y, z = q[:, 0], q[:, 1], q[:, 2], q[:, 3]
-    return np.stack([c * w - s * z, c * x - s * y, c * y + s * x, c * z + s * w], -1)
+    """Rows of clip_player._yaw_mul: (n,) yaws, (n, 4) quaternions; c * (w, x, y, z) then
+    -s * z, -s * y, +s * x, +s * w (a negated product added is the product subtracted)."""
+    half = 0.5 * yaw
+    return np.cos(half)[:, None] * q + _SIGN * (np.sin(half)[:, None] * q[:, _SWAP])
