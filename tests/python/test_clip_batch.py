@@ -168,6 +168,8 @@ def test_state_round_trip(clips):
         BatchClipPlayer(clips, batch.nq, 0)
     with pytest.raises(ValueError, match="unknown clip command 'uppercut'"):
         batch.slot(0).command("uppercut")
+    with pytest.raises(ValueError, match=r"qpos of shape \(7,\)"):
+        batch.reset(0, np.zeros(7))
 
 
 def test_command_players_on_slot_views(clips):

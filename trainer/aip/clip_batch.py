@@ -128,6 +128,8 @@ class BatchClipPlayer:
 
     def reset(self, k: int, qpos: np.ndarray) -> None:
         """ClipPlayer.reset of slot k (its counter and turn rate stay)."""
+        if np.shape(qpos) != (self.nq,):
+            raise ValueError(f"qpos of shape {np.shape(qpos)} for slot {k}: the clips play poses of ({self.nq},)")
         s = self.s
         s.has_start[k] = False
         s.pose[k] = s.last_pose[k] = qpos
