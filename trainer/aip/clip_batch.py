@@ -22,7 +22,7 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
-from aip.clip_player import BLEND_S, Clip, _heading, _Playing
+from aip.clip_player import BLEND_S, Clip, ClipPlayer, _heading, _Playing
 
 NOW, BEFORE = 0, 1  # the two playing clips of a slot: the one playing and the one blended from
 
@@ -334,7 +334,8 @@ class BatchClipPlayer:
 
 class SlotPlayer:
     """One slot of a BatchClipPlayer with the interface the command players use of a ClipPlayer
-    (aip.command_player): command, current_command, commands, pose, facing, turn_rate."""
+    (aip.command_player): command, current_command, commands, pose, facing, turn_rate; and for
+    reading a slot on its own: now, peek, state_dict, clone (a ClipPlayer of the slot's state)."""
 
     __slots__ = ("batch", "k")
 
@@ -370,6 +371,22 @@ class SlotPlayer:
     @turn_rate.setter
     def turn_rate(self, value: float) -> None:
         self.batch.s.turn_rate[self.k] = value
+
+    @property
+    def now(self) -> _Playing:
+        """A copy of the clip playing (ClipPlayer.now)."""
+        return self.batch.slot_state(self.k)["now"]
+
+    def peek(self, ahead_s, step_s: float) -> np.ndarray:
+        """ClipPlayer.peek of this slot alone: (len(ahead_s), nq)."""
+        return self.batch.peek(ahead_s, step_s, [self.k])[0]
+
+    def state_dict(self) -> dict:
+        return self.batch.slot_state(self.k)
+
+    def clone(self) -> ClipPlayer:
+        """A ClipPlayer with a copy of this slot's state (the slot goes on unchanged)."""
+        return ClipPlayer.from_state(self.batch.clips, self.batch.nq, self.batch.slot_state(self.k))
 
 
 def _nlerp(a: np.ndarray, b: np.ndarray, t: np.ndarray) -> np.ndarray:

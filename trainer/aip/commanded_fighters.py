@@ -11,13 +11,14 @@ players toward the other boxer, from the clip player's own pose (aip.command_pla
 Order per policy step (aip.tracked_drive, the runtime's): the first tick issues the decision and
 turns, the tracker's ctrl from the peeked reference, the physics with the clip players stepped
 every physics step and held within reach of the body, the second tick (turning only) halfway.
+The clip players of all copies are slots of the drive's batch; `clip_player[c][f]` are their views.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from aip.clip_player import ClipPlayer
+from aip.clip_batch import SlotPlayer
 from aip.tracked_drive import TrackedDrive, sha256_of
 
 KEEP = 0  # the action that issues no new command
@@ -28,11 +29,11 @@ class CommandedFighters:
         e = env.cfg.env
         self.env = env
         self.drive = TrackedDrive(env, e.fighter_tracker, e.fighter_clips, "the commanded fighters")
-        self.commands = ClipPlayer(self.drive.clips, self.drive.nq).commands()
+        self.commands = self.drive.batch.commands()
         self.num_actions = 1 + len(self.commands)
         self.decision_steps = e.decision_steps
         N, F = env.num_envs, env.num_fighters
-        self.clip_player: list[list[ClipPlayer | None]] = [[None] * F for _ in range(N)]
+        self.clip_player: list[list[SlotPlayer | None]] = [[None] * F for _ in range(N)]
         self.pending = np.zeros((N, F), dtype=np.int64)  # the action issued at the coming first tick
         self.tracker_sha256 = sha256_of(self.drive.tracker_path)
         self.clips_sha256 = sha256_of(self.drive.clips_path)
@@ -54,7 +55,7 @@ class CommandedFighters:
         env = self.env
         for c in ids:
             for f in range(env.num_fighters):
-                self.clip_player[c][f] = self.drive.new_player(env.qpos[c, env._qpos_idx[f]])
+                self.clip_player[c][f] = self.drive.start(int(c), f)
         self.pending[ids] = KEEP
 
     def decides(self, ids: np.ndarray) -> np.ndarray:
@@ -62,15 +63,18 @@ class CommandedFighters:
         d = (self.env.steps[ids] % self.decision_steps) == 0
         return np.repeat(d[:, None], self.env.num_fighters, 1)
 
-    def issue(self, player: ClipPlayer, action: int) -> None:
+    def issue(self, player: SlotPlayer, action: int) -> None:
         """Action index -> the clip player's command (0: nothing)."""
         if action != KEEP:
             player.command(self.commands[action - 1])
 
-    def _slots(self, ids: np.ndarray) -> list:
-        return [(c, f, self.clip_player[c][f]) for c in ids for f in range(self.env.num_fighters)]
+    def _slots(self, ids: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(copies, fighters) of every fighter of copies ids, copy by copy."""
+        F = self.env.num_fighters
+        ids = np.asarray(ids, dtype=np.int64)
+        return np.repeat(ids, F), np.tile(np.arange(F), len(ids))
 
-    def _first_tick(self, c: int, f: int, player: ClipPlayer) -> None:
+    def _first_tick(self, c: int, f: int, player: SlotPlayer) -> None:
         self.issue(player, int(self.pending[c, f]))
         self.pending[c, f] = KEEP
         self.drive.face(c, f, player)
@@ -79,15 +83,17 @@ class CommandedFighters:
         """Issue the decisions (actions (n, F) ints where decided (n, F)) at the first tick, then
         the tracker's ctrl of both fighters of copies ids."""
         self.pending[ids] = np.where(decided, actions, KEEP)
-        self.drive.write_ctrl(self._slots(ids), self._first_tick)
+        self.drive.write_ctrl(*self._slots(ids), self._first_tick)
 
     def physics(self, ids: np.ndarray, stage) -> None:
-        self.drive.physics(ids, self._slots(ids), self.drive.face, stage)
+        self.drive.physics(ids, *self._slots(ids), self.drive.face, stage)
 
     # --- resume ----------------------------------------------------------------------------
 
     def state_dict(self) -> dict:
-        players = [[self.drive.player_state(p) for p in row] for row in self.clip_player]
+        """Per fighter its clip player's state (ClipPlayer.state_dict's layout)."""
+        N, F = self.env.num_envs, self.env.num_fighters
+        players = [[self.drive.player_state(c, f) for f in range(F)] for c in range(N)]
         return {"players": players, "tracker_sha256": self.tracker_sha256}
 
     def load_state_dict(self, state: dict) -> None:
@@ -96,4 +102,6 @@ class CommandedFighters:
                 f"the checkpoint's commanded fighters followed tracker {state['tracker_sha256'][:12]}, "
                 f"env.fighter_tracker {self.drive.tracker_path} is {self.tracker_sha256[:12]}"
             )
-        self.clip_player = [[self.drive.restore_player(s) for s in row] for row in state["players"]]
+        for c, row in enumerate(state["players"]):
+            for f, saved in enumerate(row):
+                self.clip_player[c][f] = self.drive.restore_player(c, f, saved)

@@ -4,7 +4,8 @@ tracked partners (aip.tracked_partner: a command player chooses the commands) an
 fighters (aip.commanded_fighters: the AIP policy chooses them) are both this drive.
 
 Order per policy step of a copy, as the runtime runs it at 120 Hz physics and 60 Hz game ticks
-(two physics steps a tick, two ticks a policy step); a slot is a (copy, fighter, clip player):
+(two physics steps a tick, two ticks a policy step); a slot is a boxer (copy c, fighter f) and its
+clip player:
 
     write_ctrl  the first tick of each slot (its commands, auto-face); the tracker reads the
                 boxer's raw state and the clip player's poses at the tracker's offsets (policy
@@ -12,6 +13,11 @@ Order per policy step of a copy, as the runtime runs it at 120 Hz physics and 60
     physics     per physics step: the tick of each slot at every tick boundary but the first,
                 the clip player advances one physics step and is held within MAX_LAG_M of the
                 body's root, MuJoCo steps once
+
+The clip players of all N x F boxers are one `aip.clip_batch.BatchClipPlayer` (slot c * F + f),
+stepped, held and peeked for all slots at once; the ticks (commands, auto-face) run per slot on
+its view. The slots are independent (a tick reads its own clip player and the bodies), so this
+gives the numbers of one ClipPlayer per boxer played slot by slot.
 """
 
 from __future__ import annotations
@@ -26,7 +32,8 @@ import torch
 
 from aip import command_player as cp
 from aip import rules
-from aip.clip_player import Clip, ClipPlayer, load_library
+from aip.clip_batch import BatchClipPlayer, SlotPlayer
+from aip.clip_player import Clip, load_library
 from aip.partner import MAX_LAG_M
 from aip.tracker.policy import load_tracker
 
@@ -34,9 +41,7 @@ TICK_SUBSTEPS = int(rules.GAME_TICK_SUBSTEPS)  # physics steps per game tick (12
 REPO = Path(__file__).resolve().parents[2]
 DEFAULT_CLIPS = REPO / "demo_project" / "puppet" / "clips.txt"
 DEFAULT_TRACKER = REPO / "trainer" / "weights" / "tracker" / "policy.pt"
-# what a clip player's state is made of that its library rebuilds (not saved)
-Slot = tuple[int, int, ClipPlayer]  # copy, fighter, its clip player
-Tick = Callable[[int, int, ClipPlayer], None]
+Tick = Callable[[int, int, SlotPlayer], None]  # a game tick of (copy, fighter, its clip player)
 
 
 def sha256_of(path: str | Path) -> str:
@@ -57,35 +62,43 @@ class TrackedDrive:
         self.clips: list[Clip] = load_library(self.clips_path)
         self.dt = env.model.opt.timestep
         self.nq = env._qpos_idx.shape[1]
+        self.num_fighters = env.num_fighters
+        self.batch = BatchClipPlayer(self.clips, self.nq, env.num_envs * env.num_fighters)
 
-    def new_player(self, qpos: np.ndarray) -> ClipPlayer:
-        """A clip player that starts where the body stands (blending into the guard)."""
-        player = ClipPlayer(self.clips, self.nq)
-        player.reset(qpos)
-        return player
+    def player(self, c: int, f: int) -> SlotPlayer:
+        """The clip player of fighter f in copy c (a view of its slot)."""
+        return self.batch.slot(c * self.num_fighters + f)
 
-    def face(self, c: int, f: int, player: ClipPlayer) -> None:
+    def start(self, c: int, f: int) -> SlotPlayer:
+        """Fighter f of copy c's clip player afresh, where its body stands (blending into the guard)."""
+        k = c * self.num_fighters + f
+        self.batch.clear(k)  # as a new ClipPlayer
+        self.batch.reset(k, self.env.qpos[c, self.env._qpos_idx[f]])
+        return self.batch.slot(k)
+
+    def face(self, c: int, f: int, player: SlotPlayer) -> None:
         """Auto-face: the clip player of fighter f in copy c turns toward the other's root."""
         env = self.env
         cp.face(player, env.qpos[c, env._qpos_idx[1 - f][0:2]])
 
-    def write_ctrl(self, slots: list[Slot], tick: Tick) -> None:
-        """The first tick of every slot, then the tracker's ctrl for their boxers (no help)."""
-        if not slots:
+    def _tick_all(self, rows: np.ndarray, fighters: np.ndarray, tick: Tick) -> None:
+        for c, f in zip(rows.tolist(), fighters.tolist()):
+            tick(c, f, self.player(c, f))
+
+    def write_ctrl(self, rows: np.ndarray, fighters: np.ndarray, tick: Tick) -> None:
+        """The first tick of every slot (rows[i], fighters[i]), then the tracker's ctrl for their
+        boxers (no help)."""
+        if not len(rows):
             return
         env = self.env
         ahead = np.array(self.offsets, dtype=np.float64) * env.substeps * self.dt
-        refs = []
-        for c, f, player in slots:
-            tick(c, f, player)
-            refs.append(player.peek(ahead, self.dt))
-        rows = np.array([c for c, _, _ in slots])
-        fighters = np.array([f for _, f, _ in slots])
+        self._tick_all(rows, fighters, tick)
+        refs = self.batch.peek(ahead, self.dt, rows * self.num_fighters + fighters)
         q = env.qpos[rows[:, None], env._qpos_idx[fighters]]
         v = env.qvel[rows[:, None], env._qvel_idx[fighters]]
         x = env.xpos[rows[:, None], env._body_idx[fighters]]
         with torch.no_grad():
-            ctrl = self.tracker(*(torch.from_numpy(np.asarray(a)).float() for a in (q, v, x, np.stack(refs)))).numpy()
+            ctrl = self.tracker(*(torch.from_numpy(np.asarray(a)).float() for a in (q, v, x, refs))).numpy()
         # a copy may hold several slots: gather its row once, write every slot into it
         copies, at = np.unique(rows, return_inverse=True)
         c_rows = env.ctrl[copies]
@@ -95,30 +108,32 @@ class TrackedDrive:
         x_rows[:] = 0.0  # no help of any kind
         env.xfrc[copies] = x_rows
 
-    def physics(self, ids: np.ndarray, slots: list[Slot], tick: Tick, stage, clock: np.ndarray | None = None) -> None:
-        """The policy step's physics of copies ids, one physics step at a time for the clips
-        of slots; clock (per copy, optional) advances by a physics step for the copies of slots."""
+    def physics(self, ids: np.ndarray, rows: np.ndarray, fighters: np.ndarray, tick: Tick, stage,
+                clock: np.ndarray | None = None) -> None:
+        """The policy step's physics of copies ids, one physics step at a time for the clips of
+        the slots (rows[i], fighters[i]); clock (per copy, optional) advances by a physics step
+        for the copies of the slots."""
         env = self.env
-        copies = list(dict.fromkeys(c for c, _, _ in slots))
+        slots = rows * self.num_fighters + fighters
+        root_xy = env._qpos_idx[fighters][:, 0:2]  # (n, 2) qpos columns of each slot's root xy
+        copies = np.unique(rows)
         for k in range(env.substeps):
             if k and k % TICK_SUBSTEPS == 0:
-                for c, f, player in slots:
-                    tick(c, f, player)
-            for c, f, player in slots:
-                player.step(self.dt)
-                player.hold_within(env.qpos[c, env._qpos_idx[f][0:2]], MAX_LAG_M)
+                self._tick_all(rows, fighters, tick)
+            if len(slots):
+                self.batch.step(self.dt, slots)
+                self.batch.hold_within(slots, env.qpos[rows[:, None], root_xy], MAX_LAG_M)
             last = k == env.substeps - 1
             env.batch.step(ids=ids if len(ids) < env.num_envs else None, nstep=1,
                            stage=stage if last else mujoco.mjtStage.mjSTAGE_NONE)
             if clock is not None:
-                for c in copies:
-                    clock[c] += self.dt
+                clock[copies] += self.dt
 
-    # --- resume ----------------------------------------------------------------------------
+    # --- resume: a slot's state in ClipPlayer.state_dict's layout ---------------------------
 
-    @staticmethod
-    def player_state(player: ClipPlayer) -> dict:
-        return player.state_dict()
+    def player_state(self, c: int, f: int) -> dict:
+        return self.batch.slot_state(c * self.num_fighters + f)
 
-    def restore_player(self, state: dict) -> ClipPlayer:
-        return ClipPlayer.from_state(self.clips, self.nq, state)
+    def restore_player(self, c: int, f: int, state: dict) -> SlotPlayer:
+        self.batch.load_slot_state(c * self.num_fighters + f, state)
+        return self.player(c, f)

@@ -12,6 +12,9 @@ and 60 Hz game ticks (two physics steps a tick, two ticks a policy step; aip.tra
                 policy steps ahead (peeked in physics steps) and writes ctrl
     physics x4: the clip player advances one physics step; it is held within 0.25 m of the
                 body's root; MuJoCo steps once (the second tick plays before the third step)
+
+The partners' clip players are slots of the drive's batch; `clip_player[c]` is copy c's view
+(None without a partner).
 """
 
 from __future__ import annotations
@@ -21,7 +24,7 @@ import copy
 import numpy as np
 
 from aip import command_player as cp
-from aip.clip_player import ClipPlayer
+from aip.clip_batch import SlotPlayer
 from aip.tracked_drive import DEFAULT_CLIPS, TICK_SUBSTEPS, TrackedDrive
 
 __all__ = ["DEFAULT_CLIPS", "TICK_SUBSTEPS", "TrackedPartners"]
@@ -36,7 +39,7 @@ class TrackedPartners:
         )
         self.players = players
         n = env.num_envs
-        self.clip_player: list[ClipPlayer | None] = [None] * n
+        self.clip_player: list[SlotPlayer | None] = [None] * n
         self.command_player: list = [None] * n
         self.time = np.zeros(n)
 
@@ -48,7 +51,7 @@ class TrackedPartners:
             if f < 0:
                 self.clip_player[c] = self.command_player[c] = None
                 continue
-            player = self.drive.new_player(env.qpos[c, env._qpos_idx[f]])
+            player = self.drive.start(int(c), int(f))
             kind = self.players[int(rng.integers(len(self.players)))]
             self.clip_player[c] = player
             self.command_player[c] = cp.make_player(kind, player.commands(), int(rng.integers(1 << 30)))
@@ -64,16 +67,18 @@ class TrackedPartners:
         self.command_player[c].play(player, self.time[c], TICK_SUBSTEPS * self.dt, distance)
         self.drive.face(c, f, player)
 
-    def _slots(self, ids: np.ndarray) -> list:
-        return [(c, self.env.partner[c], self.clip_player[c]) for c in ids if self.clip_player[c] is not None]
+    def _slots(self, ids: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(copies, fighters) of the partners of copies ids."""
+        rows = np.array([c for c in ids if self.clip_player[c] is not None], dtype=np.int64)
+        return rows, np.asarray(self.env.partner[rows], dtype=np.int64)
 
     def write_ctrl(self, ids: np.ndarray) -> None:
         """The first tick of the policy step, then the tracker's ctrl for the partners of ids."""
-        self.drive.write_ctrl(self._slots(ids), lambda c, f, player: self._tick(c))
+        self.drive.write_ctrl(*self._slots(ids), lambda c, f, player: self._tick(c))
 
     def physics(self, ids: np.ndarray, stage) -> None:
         """The policy step's physics of copies ids, one physics step at a time for the clips."""
-        self.drive.physics(ids, self._slots(ids), lambda c, f, player: self._tick(c), stage, self.time)
+        self.drive.physics(ids, *self._slots(ids), lambda c, f, player: self._tick(c), stage, self.time)
 
     # --- resume ----------------------------------------------------------------------------
 
@@ -83,7 +88,8 @@ class TrackedPartners:
             if player is None:
                 players.append(None)
                 continue
-            players.append((self.drive.player_state(player), copy.deepcopy(self.command_player[c])))
+            state = self.drive.player_state(c, int(self.env.partner[c]))
+            players.append((state, copy.deepcopy(self.command_player[c])))
         return {"players": players, "time": self.time.copy()}
 
     def load_state_dict(self, state: dict) -> None:
@@ -92,5 +98,5 @@ class TrackedPartners:
             if saved is None:
                 self.clip_player[c] = self.command_player[c] = None
                 continue
-            self.clip_player[c] = self.drive.restore_player(saved[0])
+            self.clip_player[c] = self.drive.restore_player(c, int(self.env.partner[c]), saved[0])
             self.command_player[c] = copy.deepcopy(saved[1])
