@@ -131,8 +131,9 @@ def assert_steps_equal(a, b, envs, what: str) -> None:
 
 
 def run_pair(config, overrides, drive_of, players_of, act):
-    """Two envs, the second on ScalarDrive; 60 policy steps of act(i, env) on both, every step
-    compared; at step 30 a third env on the batch resumes from the scalar one's checkpoint."""
+    """Two envs, the second on ScalarDrive; 60 policy steps of act(i) on both, every step
+    compared (drive_of(env): what holds the drive and its clock or pending actions); at step 30
+    a third env on the batch resumes from the scalar one's checkpoint."""
     envs = [make_env(config, overrides) for _ in range(2)]
     holder = drive_of(envs[1])
     holder.drive = ScalarDrive(holder.drive)
@@ -149,6 +150,10 @@ def run_pair(config, overrides, drive_of, players_of, act):
         assert_steps_equal(a, b, envs, f"step {i}")
         states = [slot_states(players_of(env)) for env in envs]
         assert_players_equal(*states, f"step {i}")
+        for key in ("time", "pending"):
+            if hasattr(drive_of(envs[0]), key):
+                x, y = (getattr(drive_of(env), key) for env in envs)
+                assert np.abs(x - y).max() <= TOL, f"step {i}: {key}"
         if resumed is not None:
             r = resumed.step(actions)
             assert_steps_equal(a, r, (envs[0], resumed), f"resumed, step {i}")
