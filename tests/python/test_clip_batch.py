@@ -172,6 +172,22 @@ def test_state_round_trip(clips):
         batch.reset(0, np.zeros(7))
 
 
+def test_slot_view_reads_its_slot(clips):
+    """A slot view's now, peek, state_dict and clone are its slot's (the slot unchanged)."""
+    batch, players, _ = random_play(clips, 4, K=6, steps=60)
+    ahead = [1 / 30, 2 / 30, 8 / 30]
+    for k, p in enumerate(players):
+        view = batch.slot(k)
+        assert view.now.clip == p.now.clip and abs(view.now.time - p.now.time) <= TOL
+        assert np.abs(view.peek(ahead, DT) - p.peek(ahead, DT)).max() <= TOL
+        assert view.state_dict()["counter"] == p.counter
+        twin = view.clone()
+        assert isinstance(twin, ClipPlayer)
+        twin.command("hook")
+        twin.step(DT)
+        assert_slot(batch, k, p, "after its clone played on")
+
+
 def test_command_players_on_slot_views(clips):
     """The command players drive a slot view as they drive a ClipPlayer."""
     rng = np.random.default_rng(3)
