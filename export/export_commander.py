@@ -14,7 +14,8 @@ the normaliser as in a fighter policy's graph (export_onnx.NormalisedActor). Its
 `logits` [1, K] only: action 0 issues no new command, action k the clip-player command
 `aip/commands` word k; the runtime takes the argmax (the trainer's deterministic action: the
 first of equal maxima, as torch.argmax) or samples the softmax with its own seed. Metadata
-`aip/kind` = `commander`, `aip/commands`, `aip/decision_steps`, the tracker it was trained with.
+`aip/kind` = `commander`, `aip/commands`, `aip/decision_steps`, the tracker and clip library it
+was trained with (paths, repository-relative where inside it, and SHA-256).
 """
 
 from __future__ import annotations
@@ -34,6 +35,13 @@ from aip.networks import CommandActor
 
 KEEP_WORD = "keep"  # aip/commands word 0: the action that issues no new command
 OUTPUTS = ("logits",)
+REPO = Path(__file__).resolve().parents[1]
+
+
+def repo_path(path: str) -> str:
+    """path relative to the repository when inside it (what another checkout finds), else as given."""
+    p = Path(path).resolve()
+    return p.relative_to(REPO).as_posix() if p.is_relative_to(REPO) else str(p)
 
 
 class StateToLogits(nn.Module):
@@ -95,8 +103,10 @@ def metadata(payload: dict, fighter: str) -> dict[str, str]:
         "aip/kind": "commander",
         "aip/commands": " ".join([KEEP_WORD, *m["commands"]]),
         "aip/decision_steps": str(int(m["decision_steps"])),
+        "aip/tracker": repo_path(m["tracker"]),
         "aip/tracker_sha256": str(m["tracker_sha256"]),
         **tracker_provenance(m["tracker"]),
+        "aip/clips": repo_path(m["clips"]),
         "aip/clips_sha256": str(m["clips_sha256"]),
         "aip/outputs": " ".join(OUTPUTS),
     })

@@ -2,12 +2,15 @@
 
     python trainer/bout_bench.py [--bouts 32] [--seconds 60] [--policies demo_project/policies]
                                  [--tracker trainer/weights/tracker/policy.pt]
+                                 [--commanders DIR] [--watch-only]
 
 Prints `name: value` lines: the data's figures (the interaction set), the watch pair's (red.onnx
-against blue.onnx) with the standing baseline for the style figure, and the spar AI's
+against blue.onnx; with --commanders DIR, DIR/red_commander.onnx against DIR/blue_commander.onnx
+as commanded fighters on the tracker and clip library their metadata names, under the same
+names) with the standing baseline for the style figure, and the spar AI's
 (policies/spar/red.onnx, else red.onnx, no balance help) against the tracked player's boxer
 driven by each player (the demo's script, a random player, a pressing player). Without a tracker
-the spar figures are skipped, saying so.
+the spar figures are skipped, saying so; --watch-only skips them.
 """
 
 from __future__ import annotations
@@ -20,29 +23,10 @@ import numpy as np
 import torch
 
 from aip import bout_figures as bf
-from aip import features as feat
 from aip import names
-from aip.config import load_config
-from aip.demo_data import Kinematics
-from aip.env import ArenaLayout, load_arena
 
 REPO = Path(__file__).resolve().parents[1]
 PLAYERS = ("script", "random", "pressing")
-
-
-def single_self_features(hz: float) -> np.ndarray:
-    from aip.motion import dataset
-
-    cfg = load_config(None)
-    model, _ = load_arena(cfg)
-    kin = Kinematics(model, ArenaLayout.from_model(model, names))
-    spec = ArenaLayout.from_model(model, names).spec
-    out = []
-    for clip, _ in dataset.load_single_set():
-        c = clip.resample(hz) if abs(clip.fps - hz) > 1e-9 else clip
-        raw = kin.raw(c.qpos[:, None], c.qvel()[:, None])
-        out.append(feat.self_features(spec, feat.RawState(*(t[:, 0] for t in raw))).numpy())
-    return np.concatenate(out)
 
 
 def main(argv=None) -> None:
@@ -52,31 +36,41 @@ def main(argv=None) -> None:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--policies", type=Path, default=REPO / "demo_project" / "policies")
     ap.add_argument("--tracker", type=Path, default=REPO / "trainer" / "weights" / "tracker" / "policy.pt")
+    ap.add_argument("--commanders", type=Path, default=None, metavar="DIR",
+                    help="measure the commanded pair DIR/red_commander.onnx, DIR/blue_commander.onnx as the watch pair")
+    ap.add_argument("--watch-only", action="store_true", help="skip the spar AI's figures")
     args = ap.parse_args(argv)
     torch.set_num_threads(1)
     t0 = time.perf_counter()
     from aip.motion import dataset
 
+    if args.commanders is not None:  # refuse a wrong pair before the data's figures
+        commanders = [bf.OnnxCommander(args.commanders / f"{n}_commander.onnx") for n in names.FIGHTERS]
+        pair_env = bf.commanded_env(commanders, args.bouts, args.seconds)
+        pair = dict(enumerate(commanders))
+        which = (f"{args.commanders / 'red_commander.onnx'} against blue_commander.onnx, commanded "
+                 f"(argmax every {commanders[0].decision_steps} policy steps, tracker {pair_env.cfg.env.fighter_tracker})")
     data = bf.data_figures(dataset.load_pair_set(), None)
-    data_self = single_self_features(30.0)
+    data_self = bf.data_self_features(30.0)
     print(f"data_distance_median_m: {data['distance_median_m']:.2f}")
     print(f"data_attack_rate_per_min: {data['attack_rate_per_min']:.1f}")
     print(f"data_response_frac: {data['response_frac']:.2f}")
 
     # --- watch mode ---------------------------------------------------------------------------
     env = bf.make_env(args.bouts, args.seconds)
-    red, blue = (bf.OnnxFighter(args.policies / f"{n}.onnx") for n in names.FIGHTERS)
-    w = bf.figures(bf.run_bouts(env, {0: red, 1: blue}, args.seed), data_self)
+    if args.commanders is None:
+        pair_env = env
+        pair = {f: bf.OnnxFighter(args.policies / f"{n}.onnx") for f, n in enumerate(names.FIGHTERS)}
+        which = f"{args.policies / 'red.onnx'} against blue.onnx (ctrl out)"
+    print(f"watch_pair: {which}")
+    w = bf.figures(bf.run_bouts(pair_env, pair, args.seed), data_self)
+    # the same standing baseline for either pair (PD targets held), so the style figures compare
     stand = bf.figures(bf.run_bouts(env, {0: bf.Standing(env), 1: bf.Standing(env)}, args.seed), data_self)
-    case = f"({w['bouts']} bouts, {w['seconds'] / w['bouts']:.1f} s each on average)"
-    print(f"watch_both_standing_frac: {w['both_standing_frac']:.2f} {case}")
-    print(f"watch_distance_median_m: {w['distance_median_m']:.2f}")
-    print(f"watch_attack_rate_over_data: {w['attack_rate_per_min'] / data['attack_rate_per_min']:.2f} "
-          f"({w['attack_rate_per_min']:.1f} onsets per fighter-minute)")
-    print(f"watch_response_frac: {w['response_frac']:.2f} ({w['attacks_within_reach']} attacks within reach)")
-    print(f"watch_contacts_per_min: {w['contacts_per_min']:.1f}")
-    print(f"watch_style_over_standing: {w['style_frechet'] / stand['style_frechet']:.2f} "
-          f"(Frechet {w['style_frechet']:.0f}, standing {stand['style_frechet']:.0f})")
+    for line in bf.watch_lines(w, stand, data):
+        print(line)
+    if args.watch_only:
+        print(f"bout_bench_seconds: {time.perf_counter() - t0:.0f}")
+        return
 
     # --- spar mode: the spar AI against the tracked player ---------------------------------------
     spar_red = args.policies / "spar" / "red.onnx"
@@ -102,4 +96,8 @@ def main(argv=None) -> None:
 
 
 if __name__ == "__main__":
-    main()
+    import sys
+
+    from aip import cli
+
+    sys.exit(cli.run(main))  # a mistake in the input: one line, exit 2 (--debug: the traceback)

@@ -4,7 +4,11 @@ other, and the spar AI against the tracked player's boxer (`trainer/bout_bench.p
 A bout: every copy at the `stand` keyframe with joint-velocity noise 0.05 (seeded), run until the
 first fall or `seconds`. Fighters act through their ONNX models exactly as the runtime runs them
 (ONNX Runtime, raw state in, ctrl out); the spar player is the trainer's tracked partner
-(aip.tracked_partner: a command player on the clip player, the tracker, no help).
+(aip.tracked_partner: a command player on the clip player, the tracker, no help). A commanded
+pair (OnnxCommander: `<fighter>_commander.onnx`, logits out) plays in an env of
+`env.fighter_drive = "commanded"` on the tracker and clip library its metadata names: at each
+decision step the argmax of its logits is the clip player's next command, as the runtime's
+CONTROL_COMMANDED takes it. TorchPolicy runs a training run's own policies the same way.
 
 Figures (the rules of aip.motion.exchange and aip.motion.labels, on the simulated motion):
     both_standing_frac     bouts in which nobody fell
@@ -18,6 +22,8 @@ Figures (the rules of aip.motion.exchange and aip.motion.labels, on the simulate
 
 from __future__ import annotations
 
+import json
+import math
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -27,12 +33,15 @@ import torch
 
 from aip import features as feat
 from aip import names
+from aip.cli import UserError
 from aip.config import load_config
-from aip.env import ArenaEnv, ArenaLayout, load_arena
+from aip.demo_data import Kinematics
+from aip.env import ArenaEnv, ArenaLayout, load_arena, observations
 from aip.motion import exchange
 from aip.motion.clip import MotionClip
 from aip.motion.labels import label_clip
 
+REPO = Path(__file__).resolve().parents[2]
 AFTER_HIT_S = 1.0
 INPUTS = ("self_qpos", "self_qvel", "self_xpos", "opp_qpos", "opp_qvel", "opp_xpos")
 
@@ -53,6 +62,109 @@ class OnnxFighter:
             feed = {k: v.numpy()[None].astype(np.float32) for k, v in zip(INPUTS, me + opp)}
             out.append(self.session.run(["ctrl"], feed)[0][0])
         return np.stack(out)
+
+
+class OnnxCommander:
+    """An exported commander run per copy at batch 1, as the runtime runs it: the action is the
+    argmax of its logits (the first of equal maxima), at the decision steps only."""
+
+    def __init__(self, path: Path):
+        self.path = Path(path)
+        if not self.path.is_file():
+            raise FileNotFoundError(f"{path}: no such commander (export/export_onnx.py of a commanded run)")
+        opts = ort.SessionOptions()
+        opts.intra_op_num_threads = opts.inter_op_num_threads = 1
+        self.session = ort.InferenceSession(str(path), opts, providers=["CPUExecutionProvider"])
+        self.meta = self.session.get_modelmeta().custom_metadata_map
+        if self.meta.get("aip/kind") != "commander":
+            raise UserError(f"{path}: metadata aip/kind is {self.meta.get('aip/kind')!r}, expected 'commander' "
+                             "(export/export_commander.py)")
+        words = self.meta.get("aip/commands", "").split()
+        if len(words) < 2 or words[0] != "keep":
+            raise UserError(f"{path}: metadata aip/commands is {self.meta.get('aip/commands')!r}, expected 'keep' "
+                             "then the clip commands")
+        self.commands = words[1:]  # action k issues commands[k - 1]
+        self.decision_steps = int(self.meta["aip/decision_steps"])
+
+    def logits(self, raw, f: int, c: int) -> np.ndarray:
+        me = (raw.qpos[c, f], raw.qvel[c, f], raw.xpos[c, f])
+        opp = (raw.qpos[c, 1 - f], raw.qvel[c, 1 - f], raw.xpos[c, 1 - f])
+        feed = {k: v.numpy()[None].astype(np.float32) for k, v in zip(INPUTS, me + opp)}
+        return self.session.run(["logits"], feed)[0][0]
+
+    def __call__(self, raw, f: int) -> np.ndarray:
+        out = []
+        for c in range(raw.qpos.shape[0]):
+            z = self.logits(raw, f, c)
+            if not np.isfinite(z).all():  # the runtime stops the fighter on these
+                raise ValueError(f"{self.path}: non-finite logits {z.tolist()}")
+            out.append(int(np.argmax(z)))
+        return np.array(out, dtype=np.int64)
+
+
+class TorchPolicy:
+    """A run's own policies (aip.agent.AIPAgent) as bout controllers, deterministic as the
+    export: ctrl from the action means, or a commander's argmax."""
+
+    def __init__(self, agent):
+        self.agent = agent
+
+    @torch.no_grad()
+    def __call__(self, raw, f: int) -> np.ndarray:
+        agent = self.agent
+        out = agent.actors[f](observations(agent.spec, raw)[:, f].to(agent.device)).cpu()
+        if agent.commanded is not None:
+            return out.argmax(-1).numpy()
+        return feat.action_to_ctrl(out, agent.env.ctrl_low[f], agent.env.ctrl_high[f]).numpy()
+
+
+def resolve_file(word: str, default: Path) -> Path:
+    """A file a commander names (repository-relative where inside it), or default if unnamed."""
+    if not word:
+        return default
+    p = Path(word)
+    return p if p.is_absolute() else REPO / p
+
+
+def commanded_overrides(commanders: list[OnnxCommander], hz: float) -> list[str]:
+    """Config overrides of the env a commanded pair plays in: the drive, its decision steps, and
+    the tracker and clip library their metadata names, each checked against its SHA-256."""
+    from aip.tracked_drive import DEFAULT_CLIPS, DEFAULT_TRACKER, sha256_of
+
+    first = commanders[0]
+    for c in commanders:
+        for key in ("aip/commands", "aip/decision_steps", "aip/tracker_sha256", "aip/clips_sha256"):
+            if c.meta.get(key) != first.meta.get(key):
+                raise UserError(f"{c.path}: metadata {key} is {c.meta.get(key)!r}, {first.path} has "
+                                 f"{first.meta.get(key)!r}: a commanded pair must share it")
+        if not math.isclose(float(c.meta.get("aip/policy_hz", "nan")), hz):
+            raise UserError(f"{c.path}: metadata aip/policy_hz is {c.meta.get('aip/policy_hz')!r}, "
+                             f"the bouts run at {hz:g} Hz")
+    files = {}
+    for what, default in (("tracker", DEFAULT_TRACKER), ("clips", DEFAULT_CLIPS)):
+        path = resolve_file(first.meta.get(f"aip/{what}", ""), default)
+        want = first.meta.get(f"aip/{what}_sha256", "")
+        if not path.is_file():
+            raise FileNotFoundError(f"{path}: no such {what} file, which {first.path} was trained with "
+                                    f"(aip/{what}_sha256 {want[:12]})")
+        have = sha256_of(path)
+        if have != want:
+            raise UserError(f"{path}: {what} file is sha256 {have[:12]}, {first.path} was trained with "
+                             f"aip/{what}_sha256 {want[:12]}")
+        files[what] = path
+    return ['env.fighter_drive="commanded"', f"env.decision_steps={first.decision_steps}",
+            f"env.fighter_tracker={json.dumps(str(files['tracker']))}",
+            f"env.fighter_clips={json.dumps(str(files['clips']))}"]
+
+
+def commanded_env(commanders: list[OnnxCommander], bouts: int, seconds: float) -> ArenaEnv:
+    """The env of a commanded pair's bouts (commanded_overrides), its commands checked."""
+    env = make_env(bouts, seconds, more=commanded_overrides(commanders, load_config(None).sim.policy_hz))
+    for c in commanders:
+        if c.commands != list(env.commanded.commands):
+            raise UserError(f"{c.path}: metadata aip/commands {' '.join(c.commands)}, the clip library "
+                             f"{env.cfg.env.fighter_clips} has {' '.join(env.commanded.commands)}")
+    return env
 
 
 class Standing:
@@ -78,14 +190,16 @@ class Bouts:
 
 
 def make_env(bouts: int, seconds: float, partner: str | None = None, tracker: Path | None = None,
-             clips: Path | None = None) -> ArenaEnv:
-    over = [f"env.num_envs={bouts}", f"env.episode_s={seconds}"]
+             clips: Path | None = None, config: Path | None = None, more=()) -> ArenaEnv:
+    """An env of `bouts` copies for bouts of up to `seconds`: the default config (or config) with
+    the spar player as the tracked partner of blue, if asked, and the overrides `more`."""
+    over = [f"env.num_envs={bouts}", f"env.episode_s={seconds}", *more]
     if partner:
         over += ["env.partner_frac=0.5", "env.partner_drive=tracked", f"env.partner_tracker={tracker}",
                  "env.partner_fighters=[\"blue\"]", f"env.partner_players=[\"{partner}\"]"]  # fmt: skip
         if clips:
             over.append(f"env.partner_clips={clips}")
-    cfg = load_config(None, over)
+    cfg = load_config(config, over)
     model, _ = load_arena(cfg)
     from aip.demo_data import build_demo_data, synthetic_sets
 
@@ -97,7 +211,8 @@ def make_env(bouts: int, seconds: float, partner: str | None = None, tracker: Pa
 @torch.no_grad()
 def run_bouts(env: ArenaEnv, controllers: dict[int, object], seed: int) -> Bouts:
     """Bouts from the demo's start; controllers: fighter index -> controller (the others are
-    the tracked partner)."""
+    the tracked partner). A controller gives ctrl (n, A), or on commanded fighters action indices
+    (n,), asked only for the copies that decide at the step."""
     N, F = env.num_envs, env.num_fighters
     raw = env.reset_to_keyframe(names.STAND_KEY, 0.05, seed)
     partner = [f for f in range(F) if f not in controllers]
@@ -111,10 +226,18 @@ def run_bouts(env: ArenaEnv, controllers: dict[int, object], seed: int) -> Bouts
     touching = np.zeros((N, F), dtype=bool)
     spec = env.spec
     for t in range(steps):
-        actions = torch.zeros(N, F, env.act_size)
-        for f, ctl in controllers.items():
-            ctrl = torch.from_numpy(np.asarray(ctl(raw, f))).float()
-            actions[:, f] = feat.ctrl_to_action(ctrl, env.ctrl_low[f], env.ctrl_high[f])
+        if env.commanded is not None:
+            actions = torch.zeros(N, F, dtype=torch.long)  # 0 where nobody decides: nothing issued
+            rows = np.flatnonzero(env.commanded.decides(np.arange(N))[:, 0])
+            if len(rows):
+                sub = feat.RawState(*(a[rows] for a in raw))
+                for f, ctl in controllers.items():
+                    actions[rows, f] = torch.from_numpy(np.asarray(ctl(sub, f), dtype=np.int64))
+        else:
+            actions = torch.zeros(N, F, env.act_size)
+            for f, ctl in controllers.items():
+                ctrl = torch.from_numpy(np.asarray(ctl(raw, f))).float()
+                actions[:, f] = feat.ctrl_to_action(ctrl, env.ctrl_low[f], env.ctrl_high[f])
         qpos.append(raw.qpos.numpy().copy())
         selfs.append(feat.self_features(spec, raw).numpy())
         state = env.step(actions)
@@ -208,3 +331,34 @@ def data_figures(pairs, single) -> dict:
         "attack_rate_per_min": onsets / (2 * minutes),
         "response_frac": exchange.response_stats(found)["response_frac"],
     }
+
+
+def data_self_features(hz: float) -> np.ndarray:
+    """Self features of the single-actor set at hz (the style figure's reference)."""
+    from aip.motion import dataset
+
+    model, _ = load_arena(load_config(None))
+    layout = ArenaLayout.from_model(model, names)
+    kin = Kinematics(model, layout)
+    out = []
+    for clip, _ in dataset.load_single_set():
+        c = clip.resample(hz) if abs(clip.fps - hz) > 1e-9 else clip
+        raw = kin.raw(c.qpos[:, None], c.qvel()[:, None])
+        out.append(feat.self_features(layout.spec, feat.RawState(*(t[:, 0] for t in raw))).numpy())
+    return np.concatenate(out)
+
+
+def watch_lines(w: dict, stand: dict, data: dict) -> list[str]:
+    """The watch figures as `name: value` lines: a pair's figures w, the standing baseline's
+    stand (for the style) and the data's (for the attack rate)."""
+    case = f"({w['bouts']} bouts, {w['seconds'] / w['bouts']:.1f} s each on average)"
+    return [
+        f"watch_both_standing_frac: {w['both_standing_frac']:.2f} {case}",
+        f"watch_distance_median_m: {w['distance_median_m']:.2f}",
+        f"watch_attack_rate_over_data: {w['attack_rate_per_min'] / data['attack_rate_per_min']:.2f} "
+        f"({w['attack_rate_per_min']:.1f} onsets per fighter-minute)",
+        f"watch_response_frac: {w['response_frac']:.2f} ({w['attacks_within_reach']} attacks within reach)",
+        f"watch_contacts_per_min: {w['contacts_per_min']:.1f}",
+        f"watch_style_over_standing: {w['style_frechet'] / stand['style_frechet']:.2f} "
+        f"(Frechet {w['style_frechet']:.0f}, standing {stand['style_frechet']:.0f})",
+    ]
