@@ -2,13 +2,18 @@
 
     python trainer/evaluate.py RUN_DIR [--episodes 32] [--seed 100000] [--out DIR]
                                [--video SECONDS] [--policy RUN_DIR/policy_<iter>.pt]
+                               [--bouts 8] [--bout-seconds 30]
     python trainer/evaluate.py TRACKER_RUN_DIR [--clip FILE.npz|FILE.bvh]   (aip.tracker.evaluation)
 
 Rolls out the run's latest policy.pt (deterministic: the action means) from reference-state
 resets drawn with seeds the training never used, one arena copy per episode, for one episode
 length (fall rate and time standing from each copy's first episode), and a standing-still
-baseline (PD targets held at the guard pose of the `stand` keyframe) from the same resets, for
-scale. Writes to
+baseline (PD targets held at the guard pose of the `stand` keyframe; for commanded fighters,
+env.fighter_drive = "commanded": action 0 throughout, the clip player's guard followed by the
+tracker) from the same resets, for scale. Prints the watch figures of trainer/bout_bench.py under
+its names (aip.bout_figures: --bouts bouts of --bout-seconds from the demo's start, the run's
+policies in torch, deterministic; the standing baseline and the data as the bench's). Commanded
+runs have no partner figures (partners are refused with that drive). Writes to
 RUN_DIR/eval/ (or --out):
 
     eval.json        fall rate (per fighter), mean time standing, Frechet distance of the style
@@ -20,7 +25,8 @@ RUN_DIR/eval/ (or --out):
                      (`against_partner`, per acting fighter: the other does not act but plays
                      single-actor clips, held up as the demo's physical puppet is, aip.partner),
                      and against a ghost partner that collides with nothing
-                     (`against_ghost_partner`: what the sight of a moving opponent does alone)
+                     (`against_ghost_partner`: what the sight of a moving opponent does alone),
+                     and the watch figures (`watch`, aip.bout_figures.figures)
     curves.png       learning curves from metrics.jsonl (rewards, episode length, fall rate,
                      discriminator accuracies)
     distance.png     root distance histogram, policy vs interaction set
@@ -45,6 +51,7 @@ import mujoco
 import numpy as np
 import torch
 
+from aip import bout_figures as bf
 from aip import features as feat
 from aip.agent import AIPAgent
 from aip.bout_figures import frechet as frechet_distance
@@ -236,13 +243,31 @@ def _ghost(env, fighter: int):
         m.geom_contype[geoms], m.geom_conaffinity[geoms] = saved
 
 
+def watch_figures(agent: AIPAgent, config: Path, bouts: int, seconds: float, seed: int) -> dict:
+    """trainer/bout_bench.py's watch figures of the run's own policies (aip.bout_figures): bouts
+    from the demo's start in an env of the run's config; the standing baseline (PD targets held)
+    in that config on PD targets; the data's figures from the interaction set, as the bench's."""
+    from aip.motion import dataset
+
+    over = ["env.partner_frac=0", "sim.backend=cpu"]
+    data_self = bf.data_self_features(agent.cfg.sim.policy_hz)
+    env = bf.make_env(bouts, seconds, config=config, more=over)
+    pair = bf.figures(bf.run_bouts(env, {0: bf.TorchPolicy(agent), 1: bf.TorchPolicy(agent)}, seed), data_self)
+    held = bf.make_env(bouts, seconds, config=config, more=[*over, 'env.fighter_drive="policy"'])
+    stand = bf.figures(bf.run_bouts(held, {0: bf.Standing(held), 1: bf.Standing(held)}, seed), data_self)
+    return {"pair": pair, "standing": stand, "data": bf.data_figures(dataset.load_pair_set(), None)}
+
+
 def policy_fn(agent: AIPAgent):
     return lambda obs: agent.act(obs, deterministic=True)[0]
 
 
 def standing_fn(agent: AIPAgent):
-    """Hold the PD targets at the stand keyframe's hinge angles."""
+    """Hold the PD targets at the stand keyframe's hinge angles (commanded fighters: issue no
+    command, so that the clip player's guard plays on and the tracker holds it)."""
     env = agent.env
+    if agent.commanded is not None:
+        return lambda obs: torch.zeros(obs.shape[0], obs.shape[1], dtype=torch.long)
     key = env.model.key_qpos[env.model.key("stand").id] if env.model.nkey else env.model.qpos0
     hinge = torch.tensor(
         np.stack([key[f.qpos_idx[feat.QPOS_JOINTS_START :]] for f in env.layout.fighters]),
@@ -355,6 +380,8 @@ def plot_all(out: Path, report: dict, pol: dict, base: dict, demo, rows: list[di
             ax.axhline(episode_s, color="k", ls="--", lw=0.8)
             ax.set_ylim(0, episode_s * 1.1)
     partnered = report["policy"]["against_partner"]
+    if not partnered:
+        axes[6].axis("off")
     bars = axes[6].bar(list(partnered), [r["mean_time_standing_s"] for r in partnered.values()],
                        color=["tab:red", "tab:blue"][: len(partnered)])
     axes[6].bar_label(bars, fmt="%.2f", fontsize=9)
@@ -425,6 +452,8 @@ def evaluate(
     contacts: bool = True,
     video_s: float = 0.0,
     policy_path: Path | None = None,
+    bouts: int = 8,
+    bout_s: float = 30.0,
 ) -> dict:
     run_dir = Path(run_dir)
     out = Path(out) if out else run_dir / "eval"
@@ -450,14 +479,17 @@ def evaluate(
     base = rollout(agent, standing_fn(agent), seed, contacts)
     pol["demo_start"] = demo_start_rollout(agent, policy_fn(agent), seed + 7)
     base["demo_start"] = demo_start_rollout(agent, standing_fn(agent), seed + 7)
+    # partners are refused with commanded fighters: none to stand against
+    partnered = agent.commanded is None
     pol["against_partner"] = {
         name: demo_start_rollout(agent, policy_fn(agent), seed + 11, partner=1 - f)
-        for f, name in enumerate(agent.fighters)
+        for f, name in enumerate(agent.fighters) if partnered
     }
     pol["against_ghost_partner"] = {
         name: demo_start_rollout(agent, policy_fn(agent), seed + 11, partner=1 - f, ghost=True)
-        for f, name in enumerate(agent.fighters)
+        for f, name in enumerate(agent.fighters) if partnered
     }
+    pol["watch"] = watch_figures(agent, run_dir / "config.toml", bouts, bout_s, seed + 13) if bouts else {}
     data_self = agent.demo.single_self.numpy()
     if len(data_self) < 2:  # no single-actor clips: the pair actors' self blocks
         data_self = agent.demo.common[:, : agent.spec.self_size].numpy()
@@ -489,6 +521,7 @@ def evaluate(
         "env_steps": payload["env_steps"],
         "seed": seed,
         "reward_form": payload["reward_form"],
+        "drive": payload.get("drive", "policy"),
         "policy": clean(pol),
         "standing_baseline": clean(base),
         "interaction_set": {
@@ -557,6 +590,8 @@ def main() -> None:
         default=None,
         help="a policy file of the run (e.g. RUN_DIR/policy_001000.pt) instead of its policy.pt",
     )
+    ap.add_argument("--bouts", type=int, default=8, help="bouts of the watch figures (0: skip them)")
+    ap.add_argument("--bout-seconds", type=float, default=30.0, help="length of a watch figures' bout")
     ap.add_argument(
         "--clip",
         type=Path,
@@ -575,6 +610,8 @@ def main() -> None:
         not args.no_contacts,
         args.video,
         args.policy,
+        args.bouts,
+        args.bout_seconds,
     )
     p, b = report["policy"], report["standing_baseline"]
     print(
@@ -607,7 +644,15 @@ def main() -> None:
             f"hits per fighter-minute {r['hit_rate_per_min']:.2f}; against a ghost partner "
             f"(no contact) {ghost['mean_time_standing_s']:.2f} s"
         )
+    if not p["against_partner"]:
+        print("against a partner: not measured (partners are refused with env.fighter_drive = 'commanded')")
     print(f"interaction set: attack_time_frac {report['interaction_set']['attack_time_frac']:.3f}")
+    w = p["watch"]
+    if w:
+        drive = "commanded, argmax" if report.get("drive") == "commanded" else "deterministic"
+        print(f"watch_pair: the run's {report['policy_file']} in torch ({drive})")
+        for line in bf.watch_lines(w["pair"], w["standing"], w["data"]):
+            print(line)
     print(f"written to {args.out or args.run_dir / 'eval'}")
 
 
