@@ -452,9 +452,10 @@ def evaluate(
     contacts: bool = True,
     video_s: float = 0.0,
     policy_path: Path | None = None,
-    bouts: int = 8,
+    bouts: int = 0,
     bout_s: float = 30.0,
 ) -> dict:
+    """The report of the module doc; bouts = 0 skips the watch figures."""
     run_dir = Path(run_dir)
     out = Path(out) if out else run_dir / "eval"
     out.mkdir(parents=True, exist_ok=True)

@@ -216,7 +216,7 @@ def test_evaluate_writes_report_and_plots(smoke_run):
     import evaluate
 
     _, run_dir = smoke_run
-    report = evaluate.evaluate(run_dir, episodes=4, seed=100_000)
+    report = evaluate.evaluate(run_dir, episodes=4, seed=100_000, bouts=2, bout_s=2.0)
     for key in (
         "fall_rate",
         "mean_time_standing_s",
@@ -239,6 +239,9 @@ def test_evaluate_writes_report_and_plots(smoke_run):
         assert list(partnered) == ["red", "blue"]
         for r in partnered.values():
             assert r["copies"] == 4 and 0 < r["mean_time_standing_s"] <= r["episode_s"]
+    watch = report["policy"]["watch"]  # bout_bench's watch figures of the run's own policies
+    assert watch["pair"]["bouts"] == 2 and 0 <= watch["pair"]["both_standing_frac"] <= 1
+    assert math.isfinite(watch["pair"]["style_frechet"]) and watch["standing"]["style_frechet"] > 0
     for name in ("eval.json", "curves.png", "distance.png", "facing.png", "summary.png"):
         assert (run_dir / "eval" / name).stat().st_size > 0, name
     # the summary is a grid a person reads, not a strip: about 1320 x 715 pixels
