@@ -12,6 +12,10 @@
 #   --player-drive=physical|tracked|kinematic   how the player's boxer follows its clips in spar
 #                            mode (tracked: the motor layer's tracker, policies/tracker.onnx, a
 #                            boxer with no help that can be knocked down; default physical)
+#   --watch-pair=DIR         watch a commanded pair (docs/trainer.md "Commanded fighters"): DIR
+#                            holds red_commander.onnx, blue_commander.onnx and tracker.onnx, the
+#                            tracker they were trained with (res:// or a file path); spar keeps
+#                            its own red
 extends Node3D
 
 enum Mode { MENU, WATCH, SPAR }
@@ -37,7 +41,12 @@ var assist_on := true
 ## The player's boxer's drive in spar mode; physical until the tracker keeps a boxer up
 ## (docs/trainer.md "The tracker": its figures against their goals).
 @export_enum("kinematic", "physical", "tracked") var player_drive := 1
+## A commanded watch pair (--watch-pair=DIR): a folder with red_commander.onnx,
+## blue_commander.onnx and the tracker.onnx they were trained with; each boxer's commander
+## chooses what its clip player plays and the tracker moves it. Empty: the PD-target pair.
+@export_dir var watch_pair_dir := ""
 var watch_policy_path := ""
+var blue_watch_policy_path := ""
 
 var mode := Mode.MENU
 var screenshot_path := ""
@@ -81,6 +90,8 @@ func _ready() -> void:
 				push_warning("demo: unknown %s (expected kinematic, physical or tracked)" % arg)
 			else:
 				player_drive = drive
+		elif arg.begins_with("--watch-pair="):
+			watch_pair_dir = arg.trim_prefix("--watch-pair=")
 		elif arg.begins_with("--render-scale="):
 			get_viewport().scaling_3d_scale = clampf(float(arg.trim_prefix("--render-scale=")), 0.25, 2.0)
 	if not arena.is_loaded():
@@ -92,6 +103,7 @@ func _ready() -> void:
 		floor_mesh.visible = false
 	_simplify_geom_meshes()
 	watch_policy_path = red.policy_path
+	blue_watch_policy_path = blue.policy_path
 	autoplay = AutoPlay.new()
 	autoplay.name = "AutoPlay"
 	autoplay.process_mode = Node.PROCESS_MODE_PAUSABLE
@@ -128,14 +140,14 @@ func set_mode(p_mode: Mode) -> void:
 		if FileAccess.file_exists(puppet_clips_path):
 			blue.puppet_clips_path = puppet_clips_path
 	if spar and blue.puppet_clips_path != "":
-		blue.control_mode = AIPFighter.CONTROL_PUPPET
+		blue.set_control(AIPFighter.CONTROL_PUPPET, blue_watch_policy_path)
 	else:
-		blue.control_mode = AIPFighter.CONTROL_POLICY
+		blue.set_control(AIPFighter.CONTROL_POLICY, blue_watch_policy_path)
 	if spar and blue.get_active_mode() != AIPFighter.CONTROL_PUPPET:
 		warnings.append("spar needs the puppet clips (%s): run `make data` and " % puppet_clips_path
 			+ "`.venv/bin/python -m aip.motion puppet -o demo_project/puppet/clips.txt`")
 		mode = Mode.WATCH
-	_apply_red_policy()
+	_apply_watch_pair(warnings)
 	_apply_player_drive(warnings)
 	_apply_assist()
 	for f: AIPFighter in [red, blue]:
@@ -158,6 +170,8 @@ func _process(_delta: float) -> void:
 	frame += 1
 	_handle_actions()
 	hud.mode_text = ["WATCH  ·  AI vs AI", "WATCH  ·  AI vs AI", "SPAR  ·  you are BLUE"][mode]
+	if mode != Mode.SPAR and red.get_active_mode() == AIPFighter.CONTROL_COMMANDED:
+		hud.mode_text += "  ·  commanded"
 	hud.camera_text = "camera: %s (C)   ·   controls (H)" % camera_rig.view_name()
 	if mode == Mode.SPAR:
 		hud.camera_text += "\nyou: %s%s" % [blue.get_current_command(), "   auto-face" if player_input.auto_face else ""]
@@ -204,7 +218,34 @@ func _apply_red_policy() -> void:
 		red.policy_path = wanted
 
 
-## The red AI gets its balance help in spar mode only (watch mode is the pair as trained).
+## Outside spar mode, both boxers on the commanded pair of watch_pair_dir where it is complete;
+## otherwise (and in spar mode, which keeps its own red) red on _apply_red_policy's policy.
+func _apply_watch_pair(r_warnings: PackedStringArray) -> void:
+	var commanded := watch_pair_dir != "" and mode != Mode.SPAR
+	if commanded:
+		var missing: PackedStringArray = []
+		for path in [_pair_file("red_commander.onnx"), _pair_file("blue_commander.onnx"), _pair_file("tracker.onnx"), puppet_clips_path]:
+			if not FileAccess.file_exists(path):
+				missing.append(path)
+		if not missing.is_empty():
+			r_warnings.append("--watch-pair=%s: missing %s; watching the policy pair" % [watch_pair_dir, ", ".join(missing)])
+			commanded = false
+	for f: AIPFighter in [red, blue]:
+		if commanded:
+			f.puppet_clips_path = puppet_clips_path
+			f.tracker_path = _pair_file("tracker.onnx")
+			f.set_control(AIPFighter.CONTROL_COMMANDED, _pair_file(f.fighter + "_commander.onnx"))
+		elif f == red and red.policy_path.ends_with("_commander.onnx"):  # set_mode set blue's
+			red.set_control(AIPFighter.CONTROL_POLICY, watch_policy_path)
+	if not commanded:
+		_apply_red_policy()
+
+
+func _pair_file(file_name: String) -> String:
+	return watch_pair_dir.path_join(file_name)
+
+
+## The player's boxer on the drive of --player-drive (tracked only where the tracker is shipped).
 func _apply_player_drive(r_warnings: PackedStringArray) -> void:
 	if player_drive == AIPFighter.PUPPET_DRIVE_TRACKED:
 		if not FileAccess.file_exists(tracker_path):
@@ -215,6 +256,7 @@ func _apply_player_drive(r_warnings: PackedStringArray) -> void:
 	blue.puppet_drive = player_drive
 
 
+## The red AI gets its balance help in spar mode only (watch mode is the pair as trained).
 func _apply_assist() -> void:
 	red.balance_assist = spar_assist if mode == Mode.SPAR and assist_on else 0.0
 	blue.balance_assist = 0.0

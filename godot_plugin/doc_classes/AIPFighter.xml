@@ -65,6 +65,12 @@
 			<return type="bool" />
 			<description>Whether a body other than the feet touches the floor.</description>
 		</method>
+		<method name="set_control">
+			<return type="void" />
+			<param index="0" name="mode" type="int" />
+			<param index="1" name="policy_path" type="String" />
+			<description>Sets [member control_mode] and [member policy_path] together and loads once, as the mode says: a fighter policy for [constant CONTROL_POLICY], a commander for [constant CONTROL_COMMANDED]. Switching a boxer between a policy and a commander property by property would load the new model under the old mode, and be refused, for a moment. A mode out of range is refused as [member control_mode] refuses it, and nothing changes.</description>
+		</method>
 		<method name="set_turn_rate">
 			<return type="void" />
 			<param index="0" name="radians_per_second" type="float" />

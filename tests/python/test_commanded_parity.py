@@ -76,3 +76,21 @@ def test_godot_commanded_fighters(exported, tmp_path):
     print(run.stdout)
     assert run.returncode == 0 and not run.fails, run.stdout + run.stderr[-4000:]
     assert len(run.passes) == 11, run.stdout
+
+
+def test_demo_watches_a_commanded_pair(exported, tmp_path):
+    """The demo's --watch-pair=DIR (tests/godot/test_demo_commanded.gd): both boxers on the
+    smoke commanders and the tracker in watch mode, changing commands; spar mode puts red on
+    its policy and blue on the puppet; watch again restores the pair."""
+    from test_demo import assert_clean, demo_project
+
+    pair = tmp_path / "pair"
+    pair.mkdir()
+    for name in ("red_commander.onnx", "blue_commander.onnx"):
+        (pair / name).symlink_to(exported / name)
+    (pair / "tracker.onnx").symlink_to(TRACKER)
+    project = demo_project(tmp_path, ["test_demo_commanded.gd"])
+    run = run_godot(project, ["--fixed-fps", "60", "--script", "res://test_demo_commanded.gd", "--", f"--watch-pair={pair}"])
+    print(run.stdout)
+    assert_clean(run)
+    assert len(run.passes) == 11, run.stdout

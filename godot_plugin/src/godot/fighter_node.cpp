@@ -71,6 +71,7 @@ void AIPFighter::bind() {
   gdx::bind_method<&F::get_balance_assist>(c, "get_balance_assist");
   gdx::bind_method<&F::set_team_color>(c, "set_team_color", {"color"});
   gdx::bind_method<&F::get_team_color>(c, "get_team_color");
+  gdx::bind_method<&F::set_control>(c, "set_control", {"mode", "policy_path"});
   gdx::bind_method<&F::command>(c, "command", {"move"});
   gdx::bind_method<&F::set_turn_rate>(c, "set_turn_rate", {"radians_per_second"});
   gdx::bind_method<&F::get_current_command>(c, "get_current_command");
@@ -136,6 +137,17 @@ void AIPFighter::set_control_mode(int64_t p_mode) {
 
 void AIPFighter::set_policy_path(const std::string& p_path) {
   policy_path_ = p_path;
+  apply();
+}
+
+void AIPFighter::set_control(int64_t p_mode, const std::string& p_policy_path) {
+  if (p_mode < 0 || p_mode >= kControlCount) {
+    refuse("control_mode " + std::to_string(p_mode) + " refused: expected AIPFighter." + allowed(kControlConstants, kControlCount) +
+           "; it stays " + kControlConstants[mode_]);
+    return;
+  }
+  mode_ = p_mode;
+  policy_path_ = p_policy_path;
   apply();
 }
 
@@ -242,6 +254,7 @@ void AIPFighter::apply() {
   std::unique_ptr<Policy> policy;
   std::unique_ptr<Commander> commander;
   const bool commanded = mode_ == int64_t(ControlMode::kCommanded);
+  core->set_mode(index_, ControlMode::kPassive, nullptr);  // so that replacing the models is no loss to report
   if (!policy_path_.empty() && commanded) {
     commander = load_model<Commander>(policy_path_, core->contract(), &error);
     if (commander && !commander->fits(fighter_, &error)) commander.reset();

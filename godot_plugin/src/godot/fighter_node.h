@@ -38,6 +38,8 @@ class AIPFighter : public gdx::Wrapped {
   gdx::Color get_team_color() const { return team_color_; }
 
   // Methods.
+  // The mode and its model (policy or commander) in one step, so neither is loaded under the other.
+  void set_control(int64_t p_mode, const std::string& p_policy_path);
   bool command(const std::string& p_move);
   void set_turn_rate(double p_radians_per_s);
   std::string get_current_command() const;
