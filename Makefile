@@ -8,13 +8,14 @@
 #   make export CHECKPOINT=runs/<run>/checkpoint.pt [ARGS="-o DIR"]   (default: runs/<run>/export/)
 #   make ship CHECKPOINT=runs/<run>/checkpoint.pt   (replaces demo_project/policies' fighter pair)
 #   make ship-tracker CHECKPOINT=runs/<tracker run>/checkpoint.pt   (the motor layer's tracker)
+#   make ship-commanded CHECKPOINT=runs/<commanded run>/checkpoint.pt   (a commanded watch pair: policies/commanded/)
 SHELL := /bin/bash
 PY := .venv/bin/python
 TARGET ?= template_debug
 CONFIG ?= trainer/configs/shadowbox.toml
 JOBS ?= 2
 
-.PHONY: demo test setup setup-pictures build bench data train export ship ship-tracker lint clean assets puppet addon
+.PHONY: demo test setup setup-pictures build bench data train export ship ship-tracker ship-commanded lint clean assets puppet addon
 
 setup:
 	@tools/setup.sh
@@ -82,6 +83,12 @@ ship: setup
 ship-tracker: setup
 	@test -n "$(CHECKPOINT)" || { echo "make ship-tracker: give CHECKPOINT=runs/<tracker run>/checkpoint.pt" >&2; exit 2; }
 	@$(PY) export/ship_tracker.py $(CHECKPOINT) $(ARGS)
+
+# Ships a commanded run: demo_project/policies/commanded/ (both commanders, the tracker they were
+# trained with, parity, the watch figures) and the weights to continue it, trainer/weights/commanded/.
+ship-commanded: setup
+	@test -n "$(CHECKPOINT)" || { echo "make ship-commanded: give CHECKPOINT=runs/<commanded run>/checkpoint.pt" >&2; exit 2; }
+	@$(PY) export/ship_commanded.py $(CHECKPOINT) $(ARGS)
 
 # Regenerates the MJCF from aip.character and ships the arena with the Godot addon.
 assets: setup

@@ -160,3 +160,33 @@ def test_config_errors_name_key_value_and_what_is_allowed(tmp_path):
     with pytest.raises(FileNotFoundError, match="no clip library for the commanded fighters"):
         make_env(f"env.fighter_clips={json.dumps(str(tmp_path / 'clips.txt'))}")
 
+
+
+def test_ship_commanded_replaces_the_pair_and_its_weights_continue(tmp_path):
+    """export/ship_commanded.py on a smoke run: both commanders, the tracker they name, parity,
+    the watch figures and README in DEST; stripped weights (no optimiser, replay or simulator
+    state) that --init-from accepts; nothing replaced for a checkpoint of the wrong drive."""
+    import subprocess
+
+    assert train.main(["--config", str(SMOKE), *sum((["--set", o] for o in overrides(tmp_path, 2)), [])]) == 0
+    (run_dir,) = tmp_path.glob("smoke_commanded-*")
+    dest, weights = tmp_path / "pair", tmp_path / "weights"
+    ship = [sys.executable, str(ROOT / "export" / "ship_commanded.py")]
+    proc = subprocess.run([*ship, str(run_dir / "checkpoint.pt"), "--dest", str(dest), "--weights", str(weights),
+                           "--bouts", "2", "--seconds", "2"], capture_output=True, text=True, timeout=600)  # fmt: skip
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    for f in ("red_commander.onnx", "blue_commander.onnx", "tracker.onnx", "evaluation.json", "README.md"):
+        assert f"replaced: {dest / f}" in proc.stdout
+    assert (dest / "parity" / "commander_states.txt").is_file() and (dest / "parity" / "tracker_states.txt").is_file()
+    figures = json.loads((dest / "evaluation.json").read_text())
+    assert figures["pair"]["bouts"] == 2 and any(line.startswith("watch_style_over_standing: ") for line in figures["lines"])
+    assert "watch_distance_median_m" in (dest / "README.md").read_text()
+    state = torch.load(weights / "checkpoint.pt", weights_only=False)
+    assert not {"actor_opts", "critic_opt", "disc_opts", "replay_int", "replay_common", "env", "rng"} & set(state)
+    from aip.agent import AIPAgent
+
+    agent = AIPAgent(load_config(weights / "config.toml", ["env.num_envs=2", "env.data_source=synthetic"]))
+    assert agent.load_weights(state)["iteration"] == 2
+    bad = subprocess.run([*ship, str(ROOT / "trainer" / "weights" / "tracker" / "checkpoint.pt"), "--dest", str(dest),
+                          "--weights", str(weights)], capture_output=True, text=True, timeout=300)  # fmt: skip
+    assert bad.returncode == 2 and "not a commanded run" in bad.stderr, bad.stdout + bad.stderr

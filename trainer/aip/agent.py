@@ -659,9 +659,11 @@ class AIPAgent:
             ("motion prior", self.disc_common, state["disc_common"]),
         ]
         load_parts(parts)
-        # the source's agent transitions seed the replay buffers (the newest rows if they are smaller)
-        for r, s in zip([*self.replay_int, self.replay_common], [*state["replay_int"], state["replay_common"]]):
-            r.add(s["data"])
+        # the source's agent transitions seed the replay buffers (the newest rows if they are
+        # smaller); committed weights carry none, and the buffers fill from the first rollouts
+        if "replay_int" in state:
+            for r, s in zip([*self.replay_int, self.replay_common], [*state["replay_int"], state["replay_common"]]):
+                r.add(s["data"])
         return weights_origin(state)
 
     def policy_payload(self) -> dict:
