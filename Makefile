@@ -44,7 +44,8 @@ demo: setup-pictures build puppet
 	  source tools/godot_env.sh && "$$GODOT_BIN" --path demo_project; \
 	else \
 	  tools/render_demo.sh out 10 && tools/render_demo.sh out/spar 10 "" spar && \
-	  if [ -f demo_project/policies/tracker.onnx ]; then DEMO_ARGS=--player-drive=tracked tools/render_demo.sh out/spar_tracked 10 "" spar; fi; \
+	  if [ -f demo_project/policies/tracker.onnx ]; then DEMO_ARGS=--player-drive=tracked tools/render_demo.sh out/spar_tracked 10 "" spar; fi && \
+	  if [ -f demo_project/policies/commanded/red_commander.onnx ]; then DEMO_ARGS=--watch-pair=res://policies/commanded tools/render_demo.sh out/watch_commanded 10; fi; \
 	fi
 
 test: setup-pictures build puppet

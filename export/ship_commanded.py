@@ -35,9 +35,9 @@ REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO / "trainer"))
 sys.path.insert(0, str(REPO / "export"))
 
-import export_onnx as ex  # noqa: E402
 from ship_tracker import shown, training_time  # noqa: E402
 
+import export_onnx as ex  # noqa: E402
 from aip import cli, names  # noqa: E402
 from aip.runlog import atomic_save, load_checkpoint  # noqa: E402
 
