@@ -683,6 +683,10 @@ def main_tracker(args) -> None:
         c = r["commanded"]
         print(f"tracker_commanded_lost_per_min: {c['lost_per_min']:.2f}  (falls {c['falls']}, drifts {c['drifts']} "
               f"in {c['tracked_minutes']:.1f} min on the demo's script, both boxers)")
+    if "punches" in r:
+        pu = r["punches"]
+        print(f"tracker_punch_frac: {pu['punch_frac']:.2f}  ({pu['tracked_onsets']} tracked punch onsets by the labels' rule "
+              f"of {pu['reference_onsets']} in the clip player's poses, {pu['boxers']} boxers, {pu['seconds']:.1f} s)")
     hours = evaluation.train_hours(args.run_dir)
     if hours is not None:
         print(f"tracker_train_hours: {hours:.2f}  (measured wall time of the run's iterations to this snapshot)")

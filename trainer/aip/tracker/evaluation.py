@@ -366,6 +366,51 @@ def runtime_player_falls(policy: Path, seconds: float = 60.0, seeds: int = 4) ->
     return out
 
 
+PUNCH_COMMANDS = ("jab", "cross", "hook")
+
+
+def tracked_punches(policy: Path, copies: int = 4, seconds: float = 20.0, every_s: float = 1.0, seed: int = 0) -> dict:
+    """Do the tracker's punches land as punches? Both boxers of `copies` arenas (4 m apart, the
+    clip player of the commanded fighters, aip.tracked_drive, on this tracker) issue jab, cross and
+    hook in turn every `every_s`; the labels' rule (aip.motion.labels, the bout figures' attack
+    onsets) runs on the clip player's poses and on the tracked bodies: `punch_frac` is the tracked
+    onsets over the reference's."""
+    from aip import names
+    from aip.env import ArenaEnv, ArenaLayout, load_arena
+    from aip.config import load_config
+    from aip.demo_data import build_demo_data, synthetic_sets
+    from aip.motion import exchange
+    from aip.motion.clip import MotionClip
+    from aip.motion.labels import label_clip
+
+    cfg = load_config(None, [f"env.num_envs={copies}", f"env.episode_s={seconds + 1.0}", "env.fighter_drive=commanded",
+                             f"env.fighter_tracker={policy}", "env.decision_steps=1", "env.rsi_distance_m=[4.0, 4.0]"])  # fmt: skip
+    model, _ = load_arena(cfg)
+    single, pairs = synthetic_sets(0)
+    pool = build_demo_data(model, ArenaLayout.from_model(model, names), single, pairs, cfg.sim.policy_hz).pool
+    env = ArenaEnv(cfg, model, pool, names)
+    actions = ["keep", *env.commanded.commands]
+    raw = env.reset_to_keyframe(names.STAND_KEY, 0.05, seed)
+    hz, F = cfg.sim.policy_hz, env.num_fighters
+    steps, period = int(round(seconds * hz)), int(round(every_s * hz))
+    body, ref = [], []
+    for t in range(steps):
+        a = torch.zeros(copies, F, dtype=torch.long)
+        if t % period == 0:
+            a[:] = actions.index(PUNCH_COMMANDS[(t // period) % len(PUNCH_COMMANDS)])
+        state = env.step(a)
+        if state.done.any():
+            break
+        body.append(state.raw.qpos.numpy().astype(np.float64))
+        ref.append(np.array([[env.commanded.clip_player[c][f].pose for f in range(F)] for c in range(copies)]))
+    body, ref = np.array(body), np.array(ref)
+    onsets = lambda q: len(exchange.attack_onsets(label_clip(MotionClip("punches", hz, q))))  # noqa: E731
+    tracked = sum(onsets(body[:, c, f]) for c in range(copies) for f in range(F))
+    reference = sum(onsets(ref[:, c, f]) for c in range(copies) for f in range(F))
+    return {"tracked_onsets": tracked, "reference_onsets": reference, "punch_frac": tracked / max(reference, 1),
+            "seconds": len(body) / hz, "boxers": copies * F, "every_s": every_s}
+
+
 def evaluate_run(run_dir: Path, out: Path, policy: Path | None = None, clip: Path | None = None,
                  trials_per_direction: int = 10, sheet: bool = True, loops: int = 3,
                  commanded_s: float = 60.0, runtime_s: float = 60.0) -> dict:
@@ -404,6 +449,7 @@ def evaluate_run(run_dir: Path, out: Path, policy: Path | None = None, clip: Pat
         "pushes": push_trials(agent, trials_per_direction=trials_per_direction),
         "commanded": track_commanded(agent, seconds=commanded_s),
         "runtime": runtime_player_falls(policy, seconds=runtime_s),
+        "punches": tracked_punches(policy, seconds=min(20.0, commanded_s)),
     }
     if sheet:
         report["sheet"] = str(contact_sheet(agent, out / "tracking_sheet.png"))
