@@ -376,9 +376,9 @@ def tracked_punches(policy: Path, copies: int = 4, seconds: float = 20.0, every_
     onsets) runs on the clip player's poses and on the tracked bodies: `punch_frac` is the tracked
     onsets over the reference's."""
     from aip import names
-    from aip.env import ArenaEnv, ArenaLayout, load_arena
     from aip.config import load_config
     from aip.demo_data import build_demo_data, synthetic_sets
+    from aip.env import ArenaEnv, ArenaLayout, load_arena
     from aip.motion import exchange
     from aip.motion.clip import MotionClip
     from aip.motion.labels import label_clip
