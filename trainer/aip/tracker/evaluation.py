@@ -390,7 +390,7 @@ def tracked_punches(policy: Path, copies: int = 4, seconds: float = 20.0, every_
     pool = build_demo_data(model, ArenaLayout.from_model(model, names), single, pairs, cfg.sim.policy_hz).pool
     env = ArenaEnv(cfg, model, pool, names)
     actions = ["keep", *env.commanded.commands]
-    raw = env.reset_to_keyframe(names.STAND_KEY, 0.05, seed)
+    env.reset_to_keyframe(names.STAND_KEY, 0.05, seed)
     hz, F = cfg.sim.policy_hz, env.num_fighters
     steps, period = int(round(seconds * hz)), int(round(every_s * hz))
     body, ref = [], []
