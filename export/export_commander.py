@@ -133,7 +133,7 @@ def export(payload: dict, out: Path, arena: Path | None, n_states: int, syntheti
     states = ex.synthetic_states(layout, n_states, 0) if synthetic else ex.dataset_states(layout, n_states, 0)
     m = layout.model
     d = mujoco.MjData(m)
-    worst = lean = 0.0
+    worst = lean = scale = 0.0
     argmax_same = total = 0
     K = int(payload["act_size"])
     lines = [f"aip-commander-parity 1 {len(states)} {len(policies)} {K}"]
@@ -147,6 +147,7 @@ def export(payload: dict, out: Path, arena: Path | None, n_states: int, syntheti
                 want = p.module(*(torch.from_numpy(a) for a in state)).numpy()
                 training = p.module.reference(*(torch.from_numpy(a) for a in state)).numpy()
             worst = max(worst, float(np.abs(want - logits).max()))
+            scale = max(scale, float(np.abs(want).max()))
             lean = max(lean, float(np.abs(want - training).max()))
             argmax_same += int(np.argmax(logits) == np.argmax(training))
             total += 1
@@ -171,7 +172,9 @@ def export(payload: dict, out: Path, arena: Path | None, n_states: int, syntheti
         "torch_vs_onnxruntime_max_abs_diff": f"{worst:.3e}",
         "graph_vs_training_policy_max_abs_diff": f"{lean:.3e}",
         "argmax_same_as_training": f"{argmax_same}/{total}",
-        "parity_ok": worst <= 1e-5 and lean <= 1e-4 and argmax_same == total,
+        "logit_scale": f"{scale:.3g}",
+        # float32 rounds logits relative to their size: 1e-5 of the largest (at least 1e-5)
+        "parity_ok": worst <= 1e-5 * max(1.0, scale) and lean <= 1e-4 * max(1.0, scale) and argmax_same == total,
         "graph_batch1_us": f"{graph_us:.1f}",
         "bare_mlp_batch1_us": f"{mlp_us:.1f}",
         "graph_over_mlp": f"{graph_us / mlp_us:.2f}",
