@@ -4,10 +4,11 @@
                                  [--tracker trainer/weights/tracker/policy.pt]
                                  [--commanders DIR] [--watch-only]
 
-Prints `name: value` lines: the data's figures (the interaction set), the watch pair's (red.onnx
-against blue.onnx; with --commanders DIR, DIR/red_commander.onnx against DIR/blue_commander.onnx
-as commanded fighters on the tracker and clip library their metadata names, under the same
-names) with the standing baseline for the style figure, and the spar AI's
+Prints `name: value` lines: the data's figures (the interaction set), the demo's watch pair's
+(red.onnx against blue.onnx; with --commanders DIR, DIR/red_commander.onnx against
+DIR/blue_commander.onnx as commanded fighters on the tracker and clip library their metadata
+names, e.g. the shipped demo_project/policies/commanded, under the same names) with the standing
+baseline for the style figure, and the spar AI's
 (policies/spar/red.onnx, else red.onnx, no balance help) against the tracked player's boxer
 driven by each player (the demo's script, a random player, a pressing player). Without a tracker
 the spar figures are skipped, saying so; --watch-only skips them.

@@ -12,10 +12,11 @@
 #   --player-drive=physical|tracked|kinematic   how the player's boxer follows its clips in spar
 #                            mode (tracked: the motor layer's tracker, policies/tracker.onnx, a
 #                            boxer with no help that can be knocked down; default physical)
-#   --watch-pair=DIR         watch a commanded pair (docs/trainer.md "Commanded fighters"): DIR
-#                            holds red_commander.onnx, blue_commander.onnx and tracker.onnx, the
-#                            tracker they were trained with (res:// or a file path); spar keeps
-#                            its own red
+#   --watch-pair=DIR|policy  the watch pair: a commanded pair (docs/trainer.md "Commanded
+#                            fighters"), DIR holding red_commander.onnx, blue_commander.onnx and
+#                            tracker.onnx, the tracker they were trained with (res:// or a file
+#                            path, e.g. res://policies/commanded), or `policy` (the default):
+#                            the PD-target pair red.onnx and blue.onnx; spar keeps its own red
 extends Node3D
 
 enum Mode { MENU, WATCH, SPAR }
@@ -43,8 +44,11 @@ var assist_on := true
 @export_enum("kinematic", "physical", "tracked") var player_drive := 1
 ## A commanded watch pair (--watch-pair=DIR): a folder with red_commander.onnx,
 ## blue_commander.onnx and the tracker.onnx they were trained with; each boxer's commander
-## chooses what its clip player plays and the tracker moves it. Empty: the PD-target pair.
+## chooses what its clip player plays and the tracker moves it. Empty: the PD-target pair of the
+## boxers' policy_path (the shipped res://policies/commanded does not yet stand as well:
+## docs/trainer.md "Commanded runs").
 @export_dir var watch_pair_dir := ""
+var watch_pair_asked := false
 var watch_policy_path := ""
 var blue_watch_policy_path := ""
 
@@ -92,6 +96,8 @@ func _ready() -> void:
 				player_drive = drive
 		elif arg.begins_with("--watch-pair="):
 			watch_pair_dir = arg.trim_prefix("--watch-pair=")
+			watch_pair_dir = "" if watch_pair_dir == "policy" else watch_pair_dir
+			watch_pair_asked = watch_pair_dir != ""
 		elif arg.begins_with("--render-scale="):
 			get_viewport().scaling_3d_scale = clampf(float(arg.trim_prefix("--render-scale=")), 0.25, 2.0)
 	if not arena.is_loaded():
@@ -228,7 +234,8 @@ func _apply_watch_pair(r_warnings: PackedStringArray) -> void:
 			if not FileAccess.file_exists(path):
 				missing.append(path)
 		if not missing.is_empty():
-			r_warnings.append("--watch-pair=%s: missing %s; watching the policy pair" % [watch_pair_dir, ", ".join(missing)])
+			if watch_pair_asked:
+				r_warnings.append("--watch-pair=%s: missing %s; watching the policy pair" % [watch_pair_dir, ", ".join(missing)])
 			commanded = false
 	for f: AIPFighter in [red, blue]:
 		if commanded:
