@@ -80,7 +80,7 @@ Watch it: `godot --path demo_project -- --watch-pair=res://policies/commanded` (
     .venv/bin/python trainer/train.py --config trainer/configs/shadowbox_commanded.toml --init-from {shown(weights / 'checkpoint.pt')}
 
 Watch figures from the demo's start ({figures['bouts']} bouts of {figures['seconds']:g} s, `trainer/bout_bench.py
---commanders demo_project/policies/commanded`, the goals of docs/trainer.md "Commanded fighters"):
+--commanders demo_project/policies/commanded`; `make bench` prints them as `commanded_watch_*`):
 
 {lines}
 """

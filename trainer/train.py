@@ -364,7 +364,8 @@ def print_summary(agent, run_dir: Path, start_iter: int, start_steps: int, start
     print(f"export next:  make export CHECKPOINT={run_dir / 'checkpoint.pt'}   (ONNX into {run_dir / 'export'})")
     if agent.cfg.run.kind == "aip":
         print(f"evaluate:     .venv/bin/python trainer/evaluate.py {run_dir}")
-        print(f"ship to the demo: make ship CHECKPOINT={run_dir / 'checkpoint.pt'}")
+        target = "ship-commanded" if agent.cfg.env.fighter_drive == "commanded" else "ship"
+        print(f"ship to the demo: make {target} CHECKPOINT={run_dir / 'checkpoint.pt'}")
 
 
 def main(argv=None) -> int:
