@@ -369,12 +369,13 @@ def runtime_player_falls(policy: Path, seconds: float = 60.0, seeds: int = 4) ->
 PUNCH_COMMANDS = ("jab", "cross", "hook")
 
 
-def tracked_punches(policy: Path, copies: int = 4, seconds: float = 20.0, every_s: float = 1.0, seed: int = 0) -> dict:
+def tracked_punches(policy: Path, copies: int = 4, seconds: float = 20.0, every_s: float = 1.0, seed: int = 0,
+                    clips: Path | None = None) -> dict:
     """Do the tracker's punches land as punches? Both boxers of `copies` arenas (4 m apart, the
     clip player of the commanded fighters, aip.tracked_drive, on this tracker) issue jab, cross and
     hook in turn every `every_s`; the labels' rule (aip.motion.labels, the bout figures' attack
     onsets) runs on the clip player's poses and on the tracked bodies: `punch_frac` is the tracked
-    onsets over the reference's."""
+    onsets over the reference's. clips: another clip library (default the puppet's)."""
     from aip import names
     from aip.config import load_config
     from aip.demo_data import build_demo_data, synthetic_sets
@@ -384,7 +385,8 @@ def tracked_punches(policy: Path, copies: int = 4, seconds: float = 20.0, every_
     from aip.motion.labels import label_clip
 
     cfg = load_config(None, [f"env.num_envs={copies}", f"env.episode_s={seconds + 1.0}", "env.fighter_drive=commanded",
-                             f"env.fighter_tracker={policy}", "env.decision_steps=1", "env.rsi_distance_m=[4.0, 4.0]"])  # fmt: skip
+                             f"env.fighter_tracker={policy}", "env.decision_steps=1", "env.rsi_distance_m=[4.0, 4.0]",
+                             *([f"env.fighter_clips={clips}"] if clips else [])])  # fmt: skip
     model, _ = load_arena(cfg)
     single, pairs = synthetic_sets(0)
     pool = build_demo_data(model, ArenaLayout.from_model(model, names), single, pairs, cfg.sim.policy_hz).pool
