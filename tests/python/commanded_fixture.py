@@ -19,6 +19,8 @@ commander reads both raw states and its argmax is issued at the step's first gam
 
 from __future__ import annotations
 
+import subprocess
+import sys
 from pathlib import Path
 
 import torch
@@ -57,6 +59,13 @@ def commander_payload(path: Path, clips: Path, seed: int = 0) -> Path:
             last.bias.zero_()
     torch.save(agent.policy_payload(), path)
     return path
+
+
+def export_commander_pair(out: Path, clips: Path, states: int) -> subprocess.CompletedProcess:
+    """commander_payload's pair exported into out by export_onnx.py on synthetic parity states."""
+    policy = commander_payload(out / "policy.pt", clips)
+    return subprocess.run([sys.executable, str(REPO / "export" / "export_onnx.py"), str(policy), "-o", str(out),
+                           "--synthetic-states", "--states", str(states)], capture_output=True, text=True, timeout=300)  # fmt: skip
 
 
 def write_commanded_fixture(out: Path, policy_pt: Path, clips: Path) -> Path:

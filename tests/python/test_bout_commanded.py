@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 import onnx
 import pytest
-from commanded_fixture import SMOKE, commander_payload, make_agent
+from commanded_fixture import SMOKE, export_commander_pair, make_agent
 
 from aip import bout_figures as bf
 from aip import names
@@ -30,9 +30,7 @@ def exported(tmp_path_factory) -> Path:
     if not CLIPS.exists():
         pytest.fail(f"{CLIPS} missing: run `make puppet` first")
     out = tmp_path_factory.mktemp("commanders")
-    policy = commander_payload(out / "policy.pt", CLIPS)
-    proc = subprocess.run([sys.executable, str(REPO / "export" / "export_onnx.py"), str(policy), "-o", str(out),
-                           "--synthetic-states", "--states", "4"], capture_output=True, text=True, timeout=300)  # fmt: skip
+    proc = export_commander_pair(out, CLIPS, 4)
     assert proc.returncode == 0, proc.stdout + proc.stderr
     return out
 

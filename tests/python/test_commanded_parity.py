@@ -8,12 +8,11 @@ from __future__ import annotations
 
 import os
 import subprocess
-import sys
 from pathlib import Path
 
 import onnx
 import pytest
-from commanded_fixture import commander_payload, write_commanded_fixture
+from commanded_fixture import export_commander_pair, write_commanded_fixture
 from test_core_cpp import core_tests_binary
 
 from godot_env import make_project, run_godot
@@ -30,9 +29,7 @@ def exported(tmp_path_factory) -> Path:
     if not CLIPS.exists():
         pytest.fail(f"{CLIPS} missing: run `make puppet` first")
     out = tmp_path_factory.mktemp("commander")
-    policy = commander_payload(out / "policy.pt", CLIPS)
-    proc = subprocess.run([sys.executable, str(REPO / "export" / "export_onnx.py"), str(policy), "-o", str(out),
-                           "--synthetic-states", "--states", "16"], capture_output=True, text=True, timeout=300)  # fmt: skip
+    proc = export_commander_pair(out, CLIPS, 16)
     assert proc.returncode == 0, proc.stdout + proc.stderr
     print(proc.stdout)
     return out

@@ -377,20 +377,15 @@ def tracked_punches(policy: Path, copies: int = 4, seconds: float = 20.0, every_
     onsets) runs on the clip player's poses and on the tracked bodies: `punch_frac` is the tracked
     onsets over the reference's. clips: another clip library (default the puppet's)."""
     from aip import names
-    from aip.config import load_config
-    from aip.demo_data import build_demo_data, synthetic_sets
-    from aip.env import ArenaEnv, ArenaLayout, load_arena
+    from aip.bout_figures import make_env
     from aip.motion import exchange
     from aip.motion.clip import MotionClip
     from aip.motion.labels import label_clip
 
-    cfg = load_config(None, [f"env.num_envs={copies}", f"env.episode_s={seconds + 1.0}", "env.fighter_drive=commanded",
-                             f"env.fighter_tracker={policy}", "env.decision_steps=1", "env.rsi_distance_m=[4.0, 4.0]",
-                             *([f"env.fighter_clips={clips}"] if clips else [])])  # fmt: skip
-    model, _ = load_arena(cfg)
-    single, pairs = synthetic_sets(0)
-    pool = build_demo_data(model, ArenaLayout.from_model(model, names), single, pairs, cfg.sim.policy_hz).pool
-    env = ArenaEnv(cfg, model, pool, names)
+    env = make_env(copies, seconds + 1.0, more=["env.fighter_drive=commanded", f"env.fighter_tracker={policy}",
+                                               "env.decision_steps=1", "env.rsi_distance_m=[4.0, 4.0]",
+                                               *([f"env.fighter_clips={clips}"] if clips else [])])  # fmt: skip
+    cfg = env.cfg
     actions = ["keep", *env.commanded.commands]
     env.reset_to_keyframe(names.STAND_KEY, 0.05, seed)
     hz, F = cfg.sim.policy_hz, env.num_fighters
