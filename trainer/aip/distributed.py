@@ -82,6 +82,9 @@ class Ranks:
 
     def close(self) -> None:
         if self.distributed and dist.is_initialized():
+            # every rank reaches the end first: a rank tearing gloo down while another still
+            # talks to it aborts that one ("terminate called without an active exception")
+            dist.barrier()
             dist.destroy_process_group()
 
     # --- objects (setting up, checkpoints) ---------------------------------------------------
