@@ -275,7 +275,7 @@ def test_tracker_env_same_on_batch_and_clip_players():
                                    c.substeps, envs[1].tspec.ref_offsets, 4, 2)  # fmt: skip
     states = [env.reset(seed=5) for env in envs]
     actions = 0.3 * torch.randn(60, 4, 2, 28, generator=torch.Generator().manual_seed(0))
-    holds = 0
+    holds, ended = 0, 0
     for i in range(60):
         if i == 30:  # a batched env resumes from the per-slot one's checkpoint
             resumed = TrackerEnv(cfg, model, lib)
@@ -294,6 +294,6 @@ def test_tracker_env_same_on_batch_and_clip_players():
             assert np.abs(getattr(envs[0].cmd, k) - getattr(envs[1].cmd, k)).max() <= 1e-10, f"step {i}: {k}"
         now = [env.reference_now(np.arange(4)) for env in envs]
         assert np.abs(now[0].qvel - now[1].qvel).max() <= 1e-10, f"step {i}: the reference's velocity"
-        holds = envs[0].holds
+        holds, ended = envs[0].holds, ended + int(a.done.sum())
     assert holds == envs[1].holds and holds > 0, "the holds were exercised the same"
-    assert states[0].done.any(), "episodes ended and commanded ones started again"
+    assert ended > 0, "episodes ended and commanded ones started again"

@@ -67,3 +67,37 @@ def test_pick_chooses_the_guard_the_commands_stand_closest_to():
         segment("cross", wide(pose, 0.04)),
     ]
     assert pp.pick(library)[0].source == "guard_narrow"
+
+
+def straight_arm(pose: np.ndarray) -> np.ndarray:
+    """The same pose with the right arm straight (its glove at the arm's full reach)."""
+    q = pose.copy()
+    q[7 + names.JOINTS.index("right_elbow")] = 0.0
+    return q
+
+
+def test_a_guard_with_a_glove_out_is_not_picked():
+    pose = stand_pose()
+    library = [
+        segment("guard", pose, tag="_reaching"),  # the better stance, but a glove at full reach
+        segment("guard", wide(pose, 0.03), tag="_home"),
+        segment("jab", pose),
+    ]
+    library[0].qpos[10:] = straight_arm(pose)
+    assert pp.pick(library)[0].source == "guard_home"
+    library[0].qpos[:] = pose
+    assert pp.pick(library)[0].source == "guard_reaching"
+
+
+def test_punch_segments_start_with_the_throw_before_their_label():
+    from aip.motion.clip import MotionClip
+
+    pose = stand_pose()
+    clip = MotionClip("c", FPS, np.repeat(pose[None], 60, axis=0))
+    clip.labels = np.array(["guard"] * 20 + ["punch_left"] * 10 + ["step_back"] * 15 + ["guard"] * 15)
+    lead = round(pp.PUNCH_LEAD_S * FPS)
+    assert lead >= 3  # the throw: several frames before the label's 0.1 s pad
+    got = {(s.command, s.start, s.stop) for s in pp.segments(clip)}
+    assert ("jab", 20 - lead, 30) in got
+    assert ("step_back", 30, 45) in got and ("dodge", 30, 45) in got
+    assert ("guard", 0, 20) in got

@@ -58,26 +58,34 @@ def _dilate(mask: np.ndarray, n: int) -> np.ndarray:
     return out
 
 
-def label_clip(clip: MotionClip) -> np.ndarray:
-    """One label per frame (T,)."""
+def arms(qpos: np.ndarray) -> np.ndarray:
+    """(T, 2, 3): shoulder to glove centre (right, left) in the world of poses qpos (T, 35)."""
     model = boxer_model()
     data = mujoco.MjData(model)
-    T, fps = clip.num_frames, clip.fps
     hands = [model.geom(g).id for g in names.GLOVE_GEOMS]
     shoulders = [model.body(b).id for b in ("right_upper_arm", "left_upper_arm")]
-    glove = np.empty((T, 2, 3))
-    shoulder = np.empty((T, 2, 3))
-    for t in range(T):
-        data.qpos[:] = clip.qpos[t]
+    out = np.empty((len(qpos), 2, 3))
+    for t, q in enumerate(qpos):
+        data.qpos[:] = q
         mujoco.mj_kinematics(model, data)
-        glove[t] = data.geom_xpos[hands]
-        shoulder[t] = data.xpos[shoulders]
+        out[t] = data.geom_xpos[hands] - data.xpos[shoulders]
+    return out
+
+
+def glove_extension(qpos: np.ndarray) -> np.ndarray:
+    """(T, 2): each glove's distance from its shoulder over the arm's reach (right, left)."""
+    return np.linalg.norm(arms(qpos), axis=-1) / ARM_REACH_M
+
+
+def label_clip(clip: MotionClip) -> np.ndarray:
+    """One label per frame (T,)."""
+    T, fps = clip.num_frames, clip.fps
     yaw = rot.heading_yaw(clip.root_quat)
     fwd = np.stack([np.cos(yaw), np.sin(yaw)], -1)
     left = np.stack([-np.sin(yaw), np.cos(yaw)], -1)
 
     # Punches: reach frames of far-glove runs that went out fast and came back.
-    arm = glove - shoulder
+    arm = arms(clip.qpos)
     reach_m = np.linalg.norm(arm, axis=-1)
     extension = reach_m / ARM_REACH_M
     out_speed = np.gradient(reach_m, 1.0 / fps, axis=0) if T > 1 else np.zeros((T, 2))

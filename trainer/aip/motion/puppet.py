@@ -12,10 +12,11 @@ reuse the closest moves and say so in the clip names):
     dodge          step_back (short backward steps)
 
 Of the segments at least MIN_SEGMENT_S long and no faster than MAX_ROOT_SPEED_M_S, the library
-keeps one guard and one segment per command, those whose feet stand most alike under the pelvis at
-their ends (`stance`): the clip player places a new clip by the pelvis, so a segment whose feet
-stand elsewhere (the other foot forward, a wider stance) makes the blend slide the feet tens of
-centimetres in 0.2 s, which a body on its own feet cannot follow (docs/decisions.md).
+keeps one guard (with both gloves home) and one segment per command, those whose feet stand most
+alike under the pelvis at their ends (`stance`): the clip player places a new clip by the pelvis,
+so a segment whose feet stand elsewhere (the other foot forward, a wider stance) makes the blend slide the feet tens of
+centimetres in 0.2 s, which a body on its own feet cannot follow (docs/decisions.md). Punch
+segments start PUNCH_LEAD_S before their label, with the throw.
 """
 
 from __future__ import annotations
@@ -33,6 +34,12 @@ MIN_SEGMENT_S = {"guard": 0.8, "jab": 0.3, "cross": 0.3, "hook": 0.3, "dodge": 0
 DEFAULT_MIN_S = 0.4
 MAX_SEGMENT_S = 2.0
 MAX_ROOT_SPEED_M_S = 1.2  # faster segments are lunges and walks, not a boxer's steps
+# A punch's label starts 0.1 s before its far-glove run, when the throw is half done; its
+# segment starts this much earlier, so the clip player throws it as the capture did.
+PUNCH_LEAD_S = 0.17
+PUNCHES = {"jab", "cross", "hook"}
+# A guard holds both gloves home, well inside the punch rule's extension (labels.PUNCH_EXTENSION).
+GUARD_MAX_EXTENSION = 0.78
 COMMAND_OF_LABEL = {
     "guard": "guard",
     "step_forward": "step_forward",
@@ -70,8 +77,9 @@ def segments(clip: MotionClip) -> list[Segment]:
         if i == len(labels) or labels[i] != labels[start]:
             command = COMMAND_OF_LABEL.get(labels[start])
             if command:
-                stop = min(i, start + int(MAX_SEGMENT_S * clip.fps))
-                out.append(Segment(command, clip.name, start, stop, clip.qpos[start:stop], clip.fps))
+                first = max(0, start - round(PUNCH_LEAD_S * clip.fps)) if command in PUNCHES else start
+                stop = min(i, first + int(MAX_SEGMENT_S * clip.fps))
+                out.append(Segment(command, clip.name, first, stop, clip.qpos[first:stop], clip.fps))
             start = i
     # The side-punch clips give the hook; short backward steps give the dodge.
     extra = []
@@ -119,10 +127,12 @@ def stance_gap(a: np.ndarray, b: np.ndarray) -> float:
 def pick(all_segments: list[Segment]) -> list[Segment]:
     """One guard and, per command, the one segment whose ends stand closest to the guard's stance;
     the guard is the one whose commands stand closest to it in all (the sum of their gaps)."""
+    from aip.motion.labels import glove_extension
+
     ok = [s for s in all_segments
           if (s.stop - s.start) / s.fps >= MIN_SEGMENT_S.get(s.command, DEFAULT_MIN_S)
           and root_speed(s) <= MAX_ROOT_SPEED_M_S]
-    guards = [s for s in ok if s.command == "guard"]
+    guards = [s for s in ok if s.command == "guard" and glove_extension(s.qpos).max() <= GUARD_MAX_EXTENSION]
     if not guards:
         return []
     ends = {id(s): stance(s.qpos[[0, -1]]) for s in ok}
