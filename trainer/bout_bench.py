@@ -2,7 +2,7 @@
 
     python trainer/bout_bench.py [--bouts 32] [--seconds 60] [--policies demo_project/policies]
                                  [--tracker trainer/weights/tracker/policy.pt]
-                                 [--commanders DIR] [--watch-only]
+                                 [--commanders DIR] [--spar-commander ONNX] [--watch-only]
 
 Prints `name: value` lines: the data's figures (the interaction set), the demo's watch pair's
 (red.onnx against blue.onnx; with --commanders DIR, DIR/red_commander.onnx against
@@ -10,8 +10,10 @@ DIR/blue_commander.onnx as commanded fighters on the tracker and clip library th
 names, e.g. the shipped demo_project/policies/commanded, under the same names) with the standing
 baseline for the style figure, and the spar AI's
 (policies/spar/red.onnx, else red.onnx, no balance help) against the tracked player's boxer
-driven by each player (the demo's script, a random player, a pressing player). Without a tracker
-the spar figures are skipped, saying so; --watch-only skips them.
+driven by each player (the demo's script, a random player, a pressing player); with
+--spar-commander ONNX (default policies/spar/red_commander.onnx where it exists) the spar AI is
+that commander, and the player's boxer follows the commander's own tracker and clip library.
+Without a tracker the spar figures are skipped, saying so; --watch-only skips them.
 """
 
 from __future__ import annotations
@@ -30,6 +32,12 @@ REPO = Path(__file__).resolve().parents[1]
 PLAYERS = ("script", "random", "pressing")
 
 
+def shown(path: Path) -> str:
+    """path relative to the repository where inside it."""
+    path = path.resolve()
+    return str(path.relative_to(REPO)) if path.is_relative_to(REPO) else str(path)
+
+
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--bouts", type=int, default=32)
@@ -39,6 +47,8 @@ def main(argv=None) -> None:
     ap.add_argument("--tracker", type=Path, default=REPO / "trainer" / "weights" / "tracker" / "policy.pt")
     ap.add_argument("--commanders", type=Path, default=None, metavar="DIR",
                     help="measure the commanded pair DIR/red_commander.onnx, DIR/blue_commander.onnx as the watch pair")
+    ap.add_argument("--spar-commander", type=Path, default=None, metavar="ONNX",
+                    help="the spar AI is this commander (default: policies/spar/red_commander.onnx if it exists)")
     ap.add_argument("--watch-only", action="store_true", help="skip the spar AI's figures")
     args = ap.parse_args(argv)
     torch.set_num_threads(1)
@@ -76,17 +86,25 @@ def main(argv=None) -> None:
     # --- spar mode: the spar AI against the tracked player ---------------------------------------
     spar_red = args.policies / "spar" / "red.onnx"
     spar_red = spar_red if spar_red.exists() else args.policies / "red.onnx"
-    if not args.tracker.is_file():
+    spar_commander = args.spar_commander
+    if spar_commander is None and (args.policies / "spar" / "red_commander.onnx").exists():
+        spar_commander = args.policies / "spar" / "red_commander.onnx"
+    if spar_commander is not None:
+        ai = bf.OnnxCommander(spar_commander)
+        spar_red = spar_commander
+        make = lambda player: bf.commanded_env([ai], args.bouts, args.seconds, player)  # noqa: E731
+    else:
+        ai = bf.OnnxFighter(spar_red) if args.tracker.is_file() else None
+        make = lambda player: bf.make_env(args.bouts, args.seconds, player, args.tracker)  # noqa: E731
+    if ai is None:
         print(f"spar_ai figures skipped: no tracker at {args.tracker} (make ship-tracker)")
     else:
-        ai = bf.OnnxFighter(spar_red)
         per = {}
         for player in PLAYERS:
-            env = bf.make_env(args.bouts, args.seconds, player, args.tracker)
-            per[player] = bf.figures(bf.run_bouts(env, {0: ai}, args.seed), None, fighters=(0,))
+            per[player] = bf.figures(bf.run_bouts(make(player), {0: ai}, args.seed), None, fighters=(0,))
         kd = {p: per[p]["knockdowns_unhit_per_min"] for p in PLAYERS}
         print("spar_ai_knockdowns_unhit_per_min: " + f"{max(kd.values()):.2f} (worst of: "
-              + ", ".join(f"{p} {v:.2f}" for p, v in kd.items()) + f"; {spar_red.relative_to(REPO)}, no help)")
+              + ", ".join(f"{p} {v:.2f}" for p, v in kd.items()) + f"; {shown(spar_red)}, no help)")
         rate = np.mean([per[p]["attack_rate_per_min"] for p in PLAYERS])
         print(f"spar_ai_attack_rate_over_data: {rate / data['attack_rate_per_min']:.2f} ({rate:.1f} onsets per minute)")
         within = sum(per[p]["attacks_within_reach"] for p in PLAYERS)

@@ -128,3 +128,23 @@ def test_refuses_a_tracker_other_than_the_one_trained_with(exported, tmp_path):
                            "--watch-only"], capture_output=True, text=True, timeout=120)  # fmt: skip
     assert proc.returncode == 2 and "aip/tracker_sha256 000000000000" in proc.stderr, proc.stderr
     assert len(proc.stderr.strip().splitlines()) == 1, proc.stderr
+
+
+def test_bout_bench_measures_a_commanded_spar_ai(exported):
+    """--spar-commander: the spar figures of red's commander against the tracked player's boxer,
+    which follows the commander's own tracker and clips; the same as its bouts measured here."""
+    proc = subprocess.run([sys.executable, str(REPO / "trainer" / "bout_bench.py"), "--commanders", str(exported),
+                           "--spar-commander", str(exported / "red_commander.onnx"), "--bouts", "2",
+                           "--seconds", str(BOUT_S)], capture_output=True, text=True, timeout=600)  # fmt: skip
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    lines = dict(line.split(": ", 1) for line in proc.stdout.splitlines() if ": " in line)
+    assert "red_commander.onnx, no help" in lines["spar_ai_knockdowns_unhit_per_min"]
+    worst = float(lines["spar_ai_knockdowns_unhit_per_min"].split()[0])
+    ai = bf.OnnxCommander(exported / "red_commander.onnx")
+    per = []
+    for player in ("script", "random", "pressing"):
+        env = bf.commanded_env([ai], 2, BOUT_S, player)
+        assert env.commanded is not None and env.cfg.env.partner_players == [player]
+        per.append(bf.figures(bf.run_bouts(env, {0: ai}, seed=0), None, fighters=(0,))["knockdowns_unhit_per_min"])
+    assert abs(worst - max(per)) <= 0.005
+    assert float(lines["spar_ai_attack_rate_over_data"].split()[0]) >= 0

@@ -4,6 +4,7 @@ train.py, its policy file and its exact resume."""
 
 from __future__ import annotations
 
+import copy
 import json
 import math
 import sys
@@ -97,6 +98,44 @@ def test_both_fighters_ctrl_come_from_the_tracker():
     assert np.allclose(env.xfrc, 0.0), "no help of any kind"
 
 
+def test_a_partner_is_the_players_boxer_on_the_same_drive():
+    """Partner episodes of commanded fighters: blue, the partner, is driven by the demo's script
+    on its clip player (its policy's actions are never issued nor count as decided), red decides
+    as before, both are moved by the tracker with no help; a checkpoint resumes the partner's
+    command player exactly."""
+    spar = ["env.partner_frac=0.5", "env.partner_drive=tracked", 'env.partner_fighters=["blue"]',
+            'env.partner_players=["script"]']  # fmt: skip
+    envs = [make_env(*spar) for _ in range(3)]
+    for env, seed in zip(envs, (3, 3, 99)):
+        env.reset(seed=seed)
+        env.hold_as_partner(1)  # every copy a spar bout (falls reset to partner_frac's draw)
+    t = envs[0].commanded
+    assert (envs[0].partner == 1).all() and all(p is not None for p in t.command_player)
+    K = t.num_actions
+    gen = torch.Generator().manual_seed(0)
+    red = torch.randint(0, K, (90, 2), generator=gen)
+    blue_commands, spar_steps = set(), 0
+    for i in range(90):
+        held = envs[0].partner == 1  # (a copy that falls draws its next episode's partner anew)
+        zero = torch.stack([red[i], torch.zeros(2, dtype=torch.long)], -1)
+        noise = zero.clone()
+        noise[held, 1] = torch.randint(1, K, (int(held.sum()),), generator=gen)  # blue's, as a partner
+        if i == 45:  # the third env (another seed) resumes from the first's checkpoint
+            envs[2].load_state_dict(copy.deepcopy(envs[0].state_dict()))
+        sa = envs[0].step(noise)
+        envs[1].step(zero)
+        assert np.array_equal(envs[0].qpos, envs[1].qpos), f"step {i}: blue's actions moved something"
+        if i >= 45:
+            envs[2].step(zero)
+            assert np.array_equal(envs[0].qpos, envs[2].qpos), f"step {i}: the resumed env differs"
+        assert not sa.decided[held, 1].any() and not sa.acting[held, 1].any() and sa.acting[held, 0].all()
+        assert np.allclose(envs[0].xfrc, 0.0), "no help of any kind"
+        blue_commands |= {t.clip_player[c][1].current_command for c in np.flatnonzero(held)}
+        spar_steps += int(held.sum())
+    assert spar_steps >= 90, "most steps were spar bouts"
+    assert blue_commands - {"guard"}, "the script issued moves to the partner"
+
+
 def test_smoke_training_writes_a_self_describing_policy(tmp_path):
     assert train.main(["--config", str(SMOKE), *sum((["--set", o] for o in overrides(tmp_path, 2)), [])]) == 0
     (run_dir,) = tmp_path.glob("smoke_commanded-*")
@@ -148,8 +187,14 @@ def test_config_errors_name_key_value_and_what_is_allowed(tmp_path):
         load_config(None, ["env.fighter_drive=puppet"])
     with pytest.raises(ConfigError, match=r"env.decision_steps = 0: must be a whole number >= 1"):
         load_config(None, ["env.decision_steps=0"])
-    with pytest.raises(ConfigError, match=r"env.partner_frac = 0.5: must be 0 when env.fighter_drive = 'commanded'"):
+    with pytest.raises(ConfigError, match=r"env.partner_drive = \"physical\": must be 'tracked' when env.fighter_drive = 'commanded'"):
         load_config(SMOKE, ["env.partner_frac=0.5"])
+    spar = ["env.partner_frac=0.5", "env.partner_drive=tracked"]
+    with pytest.raises(ConfigError, match=r"env.partner_tracker = \"t.pt\": must be '' when env.fighter_drive = 'commanded': the partner follows env.fighter_tracker"):
+        load_config(SMOKE, [*spar, "env.partner_tracker=t.pt"])
+    with pytest.raises(ConfigError, match=r"env.partner_assist = 0.3: must be 0 when"):
+        load_config(SMOKE, [*spar, "env.partner_assist=0.3"])
+    load_config(SMOKE, spar)
     with pytest.raises(ConfigError, match=r"ppo.bc_pretrain_iters = 10: must be 0 when"):
         load_config(SMOKE, ["ppo.bc_pretrain_iters=10"])
     with pytest.raises(ConfigError, match=r"ppo.entropy_coef = -0.1: must be >= 0"):

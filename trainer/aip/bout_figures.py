@@ -157,9 +157,11 @@ def commanded_overrides(commanders: list[OnnxCommander], hz: float) -> list[str]
             f"env.fighter_clips={json.dumps(str(files['clips']))}"]
 
 
-def commanded_env(commanders: list[OnnxCommander], bouts: int, seconds: float) -> ArenaEnv:
-    """The env of a commanded pair's bouts (commanded_overrides), its commands checked."""
-    env = make_env(bouts, seconds, more=commanded_overrides(commanders, load_config(None).sim.policy_hz))
+def commanded_env(commanders: list[OnnxCommander], bouts: int, seconds: float, partner: str | None = None) -> ArenaEnv:
+    """The env of a commanded pair's bouts (commanded_overrides), its commands checked; with
+    partner (a command player), blue is the player's boxer on the commanders' tracker and clips."""
+    over = commanded_overrides(commanders, load_config(None).sim.policy_hz)
+    env = make_env(bouts, seconds, partner, more=over)
     for c in commanders:
         if c.commands != list(env.commanded.commands):
             raise UserError(f"{c.path}: metadata aip/commands {' '.join(c.commands)}, the clip library "
@@ -195,8 +197,10 @@ def make_env(bouts: int, seconds: float, partner: str | None = None, tracker: Pa
     the spar player as the tracked partner of blue, if asked, and the overrides `more`."""
     over = [f"env.num_envs={bouts}", f"env.episode_s={seconds}", *more]
     if partner:
-        over += ["env.partner_frac=0.5", "env.partner_drive=tracked", f"env.partner_tracker={tracker}",
+        over += ["env.partner_frac=0.5", "env.partner_drive=tracked",
                  "env.partner_fighters=[\"blue\"]", f"env.partner_players=[\"{partner}\"]"]  # fmt: skip
+        if tracker:  # commanded fighters' partners follow their own tracker
+            over.append(f"env.partner_tracker={tracker}")
         if clips:
             over.append(f"env.partner_clips={clips}")
     cfg = load_config(config, over)

@@ -12,14 +12,22 @@ Order per policy step (aip.tracked_drive, the runtime's): the first tick issues 
 turns, the tracker's ctrl from the peeked reference, the physics with the clip players stepped
 every physics step and held within reach of the body, the second tick (turning only) halfway.
 The clip players of all copies are slots of the drive's batch; `clip_player[c][f]` are their views.
+
+Partner episodes (`env.partner_frac`, `env.partner_drive = "tracked"`): the partner fighter of a
+copy (env.partner) is the player's boxer of spar mode on the same drive: a command player
+(aip.command_player: `env.partner_players`) chooses its commands at every game tick, as
+aip.tracked_partner does, and its policy's actions are not issued.
 """
 
 from __future__ import annotations
 
+import copy
+
 import numpy as np
 
+from aip import command_player as cp
 from aip.clip_batch import SlotPlayer
-from aip.tracked_drive import TrackedDrive, sha256_of
+from aip.tracked_drive import TICK_SUBSTEPS, TrackedDrive, sha256_of
 
 KEEP = 0  # the action that issues no new command
 
@@ -35,6 +43,9 @@ class CommandedFighters:
         N, F = env.num_envs, env.num_fighters
         self.clip_player: list[list[SlotPlayer | None]] = [[None] * F for _ in range(N)]
         self.pending = np.zeros((N, F), dtype=np.int64)  # the action issued at the coming first tick
+        self.players = list(e.partner_players)
+        self.command_player: list = [None] * N  # the partner's command player of each copy (None: none)
+        self.time = np.zeros(N)  # seconds since the partner's command player started
         self.tracker_sha256 = sha256_of(self.drive.tracker_path)
         self.clips_sha256 = sha256_of(self.drive.clips_path)
 
@@ -51,17 +62,33 @@ class CommandedFighters:
         }
 
     def start(self, ids: np.ndarray) -> None:
-        """Fresh clip players for both fighters of copies ids, where their bodies stand."""
+        """Fresh clip players for both fighters of copies ids, where their bodies stand, and a
+        command player for the partner of each copy that has one (env.partner, already drawn)."""
         env = self.env
         for c in ids:
             for f in range(env.num_fighters):
                 self.clip_player[c][f] = self.drive.start(int(c), f)
         self.pending[ids] = KEEP
+        self.start_partners(ids)
+
+    def start_partners(self, ids: np.ndarray) -> None:
+        """A fresh command player for the partner of each of copies ids (none where it has none);
+        the partner's clip player plays on from where it is."""
+        env = self.env
+        for c in np.asarray(ids, dtype=np.int64).tolist():
+            if env.partner[c] < 0:
+                self.command_player[c] = None
+                continue
+            kind = self.players[int(env.rng.integers(len(self.players)))]
+            self.command_player[c] = cp.make_player(kind, list(self.commands), int(env.rng.integers(1 << 30)))
+            self.time[c] = 0.0
 
     def decides(self, ids: np.ndarray) -> np.ndarray:
-        """(n, F) bool: whether the fighters of copies ids decide at their coming step."""
+        """(n, F) bool: whether the fighters of copies ids decide at their coming step (a partner
+        never does: its command player chooses)."""
         d = (self.env.steps[ids] % self.decision_steps) == 0
-        return np.repeat(d[:, None], self.env.num_fighters, 1)
+        F = self.env.num_fighters
+        return np.repeat(d[:, None], F, 1) & (self.env.partner[ids][:, None] != np.arange(F)[None])
 
     def issue(self, player: SlotPlayer, action: int) -> None:
         """Action index -> the clip player's command (0: nothing)."""
@@ -74,10 +101,29 @@ class CommandedFighters:
         ids = np.asarray(ids, dtype=np.int64)
         return np.repeat(ids, F), np.tile(np.arange(F), len(ids))
 
+    def _partner_tick(self, c: int, f: int, player: SlotPlayer) -> None:
+        """One game tick of copy c's partner f: its command player plays, then auto-face (the
+        order of aip.tracked_partner and the runtime's puppet)."""
+        env = self.env
+        me, opp = env.qpos[c, env._qpos_idx[f][0:2]], env.qpos[c, env._qpos_idx[1 - f][0:2]]
+        distance = float(np.hypot(*(opp - me)))
+        self.command_player[c].play(player, self.time[c], TICK_SUBSTEPS * self.drive.dt, distance)
+        self.drive.face(c, f, player)
+
     def _first_tick(self, c: int, f: int, player: SlotPlayer) -> None:
+        if self.env.partner[c] == f:
+            self._partner_tick(c, f, player)
+            return
         self.issue(player, int(self.pending[c, f]))
         self.pending[c, f] = KEEP
         self.drive.face(c, f, player)
+
+    def _tick(self, c: int, f: int, player: SlotPlayer) -> None:
+        """A game tick after the first: a partner's command player plays; every boxer turns."""
+        if self.env.partner[c] == f:
+            self._partner_tick(c, f, player)
+        else:
+            self.drive.face(c, f, player)
 
     def write_ctrl(self, ids: np.ndarray, actions: np.ndarray, decided: np.ndarray) -> None:
         """Issue the decisions (actions (n, F) ints where decided (n, F)) at the first tick, then
@@ -86,7 +132,7 @@ class CommandedFighters:
         self.drive.write_ctrl(*self._slots(ids), self._first_tick)
 
     def physics(self, ids: np.ndarray, stage) -> None:
-        self.drive.physics(ids, *self._slots(ids), self.drive.face, stage)
+        self.drive.physics(ids, *self._slots(ids), self._tick, stage, self.time)
 
     # --- resume ----------------------------------------------------------------------------
 
@@ -94,7 +140,8 @@ class CommandedFighters:
         """Per fighter its clip player's state (ClipPlayer.state_dict's layout)."""
         N, F = self.env.num_envs, self.env.num_fighters
         players = [[self.drive.player_state(c, f) for f in range(F)] for c in range(N)]
-        return {"players": players, "tracker_sha256": self.tracker_sha256}
+        return {"players": players, "tracker_sha256": self.tracker_sha256,
+                "command_players": copy.deepcopy(self.command_player), "time": self.time.copy()}
 
     def load_state_dict(self, state: dict) -> None:
         if state["tracker_sha256"] != self.tracker_sha256:
@@ -105,3 +152,6 @@ class CommandedFighters:
         for c, row in enumerate(state["players"]):
             for f, saved in enumerate(row):
                 self.clip_player[c][f] = self.drive.restore_player(c, f, saved)
+        # checkpoints of runs without partners before these keys: no partner command players
+        self.command_player = copy.deepcopy(state.get("command_players", [None] * self.env.num_envs))
+        self.time[:] = state.get("time", 0.0)

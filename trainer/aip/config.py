@@ -98,7 +98,7 @@ class EnvConfig:
     partner_task_scale: float = 1.0
     """the strike and hit terms of the acting fighter of a partner episode are multiplied by this"""
     partner_drive: str = "physical"
-    """how a partner follows its clips: 'physical' (clips of the single-actor set, gravity cancelled, a root spring: aip.partner) or 'tracked' (the runtime's tracked drive: a command player on the puppet clip player and the tracker of env.partner_tracker, no help: aip.tracked_partner)"""
+    """how a partner follows its clips: 'physical' (clips of the single-actor set, gravity cancelled, a root spring: aip.partner) or 'tracked' (the runtime's tracked drive: a command player on the puppet clip player and the tracker of env.partner_tracker, no help: aip.tracked_partner; with commanded fighters, their own drive and tracker: aip.commanded_fighters)"""
     partner_tracker: str = ""
     """tracker file (policy.pt or checkpoint.pt of a tracker run) that moves tracked partners"""
     partner_clips: str = ""
@@ -476,13 +476,22 @@ def validate(cfg: TrainConfig) -> None:
         raise _fail("env.partner_players", cfg.env.partner_players, f"a non-empty list of {list(players)}")
     if not cfg.tracker.command_players or not set(cfg.tracker.command_players) <= set(players):
         raise _fail("tracker.command_players", cfg.tracker.command_players, f"a non-empty list of {list(players)}")
-    if cfg.env.partner_drive == "tracked" and cfg.env.partner_frac > 0 and not cfg.env.partner_tracker:
+    if (cfg.env.partner_drive == "tracked" and cfg.env.partner_frac > 0 and not cfg.env.partner_tracker
+            and cfg.env.fighter_drive != "commanded"):
         raise _fail("env.partner_tracker", "", "a tracker run's policy.pt when env.partner_drive = 'tracked'")
     if cfg.env.fighter_drive == "commanded":
         # both fighters act through their own clip players: no partner, no cloning of PD targets
         why = "when env.fighter_drive = 'commanded'"
         if cfg.env.partner_frac > 0:
-            raise _fail("env.partner_frac", cfg.env.partner_frac, f"0 {why} (both fighters are commanded)")
+            # the partner is the player's boxer on the commanded fighters' own drive
+            if cfg.env.partner_drive != "tracked":
+                raise _fail("env.partner_drive", cfg.env.partner_drive, f"'tracked' {why} and env.partner_frac > 0")
+            for key in ("partner_tracker", "partner_clips"):
+                if getattr(cfg.env, key):
+                    raise _fail(f"env.{key}", getattr(cfg.env, key), f"'' {why}: the partner follows "
+                                "env.fighter_tracker on env.fighter_clips, as the commanded fighters")
+            if cfg.env.partner_assist > 0:
+                raise _fail("env.partner_assist", cfg.env.partner_assist, f"0 {why} (the tracked drive applies no help)")
         if cfg.ppo.bc_pretrain_iters > 0:
             raise _fail("ppo.bc_pretrain_iters", cfg.ppo.bc_pretrain_iters, f"0 {why} (it clones PD targets)")
         if cfg.run.kind != "aip":

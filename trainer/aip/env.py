@@ -322,7 +322,7 @@ class ArenaEnv:
         self.sim_failures = 0
         # partners on the runtime's tracked drive (aip.tracked_partner), if asked for
         self.tracked = None
-        if cfg.env.partner_drive == "tracked" and cfg.env.partner_frac > 0:
+        if cfg.env.partner_drive == "tracked" and cfg.env.partner_frac > 0 and cfg.env.fighter_drive != "commanded":
             from aip.tracked_partner import TrackedPartners
 
             e = cfg.env
@@ -504,7 +504,7 @@ class ArenaEnv:
         held = who >= 0
         self.partner_pose[ids[held]] = qpos[held, who[held]]
         self.partner_frame[ids] = -1
-        if self._partners_play_clips and self.tracked is None:
+        if self._partners_play_clips and self.tracked is None and self.commanded is None:
             self._start_partner_clips(ids[held])
 
     def _start_partner_clips(self, c: np.ndarray) -> None:
@@ -542,6 +542,8 @@ class ArenaEnv:
         self.partner_frame[:] = -1
         if self.tracked is not None:
             self.tracked.start(np.arange(self.num_envs), self.rng)
+        elif self.commanded is not None:
+            self.commanded.start_partners(np.arange(self.num_envs))
         elif self._partners_play_clips:
             self._start_partner_clips(np.arange(self.num_envs))
 
