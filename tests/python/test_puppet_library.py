@@ -90,14 +90,18 @@ def test_a_guard_with_a_glove_out_is_not_picked():
 
 
 def test_punch_segments_start_with_the_throw_before_their_label():
+    """Up to PUNCH_LEAD_S of guard frames before a punch's label belong to its segment."""
     from aip.motion.clip import MotionClip
 
     pose = stand_pose()
     clip = MotionClip("c", FPS, np.repeat(pose[None], 60, axis=0))
-    clip.labels = np.array(["guard"] * 20 + ["punch_left"] * 10 + ["step_back"] * 15 + ["guard"] * 15)
+    clip.labels = np.array(["guard"] * 20 + ["punch_left"] * 10 + ["step_back"] * 15 + ["guard"] * 15, dtype="<U12")
     lead = round(pp.PUNCH_LEAD_S * FPS)
     assert lead >= 3  # the throw: several frames before the label's 0.1 s pad
     got = {(s.command, s.start, s.stop) for s in pp.segments(clip)}
-    assert ("jab", 20 - lead, 30) in got
+    assert ("jab", 20 - lead, 30) in got and ("guard", 0, 20) in got
     assert ("step_back", 30, 45) in got and ("dodge", 30, 45) in got
-    assert ("guard", 0, 20) in got
+    # out of a step, the punch keeps its label's start but for the guard frames between them
+    clip.labels[:18] = "step_forward"
+    got = {(s.command, s.start, s.stop) for s in pp.segments(clip)}
+    assert ("jab", 18, 30) in got and ("step_forward", 0, 18) in got

@@ -16,7 +16,7 @@ keeps one guard (with both gloves home) and one segment per command, those whose
 alike under the pelvis at their ends (`stance`): the clip player places a new clip by the pelvis,
 so a segment whose feet stand elsewhere (the other foot forward, a wider stance) makes the blend slide the feet tens of
 centimetres in 0.2 s, which a body on its own feet cannot follow (docs/decisions.md). Punch
-segments start PUNCH_LEAD_S before their label, with the throw.
+segments start up to PUNCH_LEAD_S before their label, with the throw.
 """
 
 from __future__ import annotations
@@ -35,7 +35,8 @@ DEFAULT_MIN_S = 0.4
 MAX_SEGMENT_S = 2.0
 MAX_ROOT_SPEED_M_S = 1.2  # faster segments are lunges and walks, not a boxer's steps
 # A punch's label starts 0.1 s before its far-glove run, when the throw is half done; its
-# segment starts this much earlier, so the clip player throws it as the capture did.
+# segment starts up to this much earlier, over guard frames (a punch thrown out of a step keeps
+# its label's start: the step is not part of it), so the clip player throws it as the capture did.
 PUNCH_LEAD_S = 0.17
 PUNCHES = {"jab", "cross", "hook"}
 # A guard holds both gloves home, well inside the punch rule's extension (labels.PUNCH_EXTENSION).
@@ -77,7 +78,11 @@ def segments(clip: MotionClip) -> list[Segment]:
         if i == len(labels) or labels[i] != labels[start]:
             command = COMMAND_OF_LABEL.get(labels[start])
             if command:
-                first = max(0, start - round(PUNCH_LEAD_S * clip.fps)) if command in PUNCHES else start
+                first = start
+                if command in PUNCHES:  # back over the guard frames before it, not into a step
+                    lead_to = max(0, start - round(PUNCH_LEAD_S * clip.fps))
+                    while first > lead_to and labels[first - 1] == "guard":
+                        first -= 1
                 stop = min(i, first + int(MAX_SEGMENT_S * clip.fps))
                 out.append(Segment(command, clip.name, first, stop, clip.qpos[first:stop], clip.fps))
             start = i
