@@ -8,6 +8,7 @@
 //
 //   spar_bench ARENA_XML POLICY_DIR PUPPET_CLIPS [SECONDS] [SEEDS] [--assist S,S,...] [--spar-red ONNX]
 //              [--tracker ONNX] [--script FILE] [--player random:SEED|pressing] [--commanders DIR]
+//              [--spar-commander ONNX]
 //
 // --assist repeats the spar cases (not watch mode) with the red AI's balance assist at each
 // strength S (Arena::set_balance_assist); the demo's spar mode uses one of them. --spar-red
@@ -39,6 +40,13 @@
 // argmax), its own clips of PUPPET_CLIPS and the tracker, from the same bout starts as watch; the
 // watch figures under the prefix commanded_watch_, and commanded_watch_<fighter>_commands_per_min
 // (decisions that issued a command, per minute).
+//
+// --spar-commander ONNX (with --tracker) adds the commanded spar cases after all others: red in
+// ControlMode::kCommanded on that commander (argmax), the tracker and its own clips of PUPPET_CLIPS,
+// no balance help (the demo's --spar-ai), against blue on the tracked drive driven by each player
+// in turn: the script (autoplay or --script FILE), random:SEED (--player's seed, else 0), pressing.
+// Per player, under commanded_spar_<player>_: the spar figures, red_knockdowns_unhit_per_min (falls
+// not within 1 s of a hit taken) and red_commands_per_min.
 //
 // POLICY_DIR holds red.onnx and blue.onnx. A knockdown (a fall, the training's rule) resets the
 // bout, as the demo does after its count. Bouts start from the stand keyframe with joint-velocity
@@ -100,6 +108,60 @@ struct PlayerKind {
 
 constexpr int kSubsteps = 2;  // a 60 Hz game tick of 120 Hz physics
 
+// The player's part of a game tick on its boxer p_puppet: its commands for the distance to
+// p_target_xy, then auto-face toward it.
+void play_tick(aip::Arena& p_arena, int p_puppet, aip::CommandPlayer& p_player, const double* p_target_xy, double p_t,
+               double p_tick_s) {
+  aip::Puppet& P = *p_arena.puppet(p_puppet);
+  const double* me = p_arena.world().data()->qpos + p_arena.layout(p_puppet).qpos_index[0];
+  p_player.play(P, p_t, p_tick_s, std::hypot(p_target_xy[0] - me[0], p_target_xy[1] - me[1]));
+  aip::face(P, p_target_xy);
+}
+
+// Whether the tick about to run makes a decision of fighter p_f's commander: the first tick of a
+// policy step on a decision step of the bout's clock (Arena::command_fighter).
+bool decides(aip::Arena& p_arena, int p_f) {
+  if (p_arena.mode(p_f) != aip::ControlMode::kCommanded) return false;
+  const long step = p_arena.step_count(), every = p_arena.policy_decimation();
+  return step % every == 0 && (step / every) % p_arena.commander(p_f)->decision_steps() == 0;
+}
+
+// After a game tick ending at p_t of the bout sequence: its hits, the boxers' distance and their
+// falls (a fall within kAfterHitS of a hit taken also as the hit's) into r_out. True if a boxer
+// fell: the caller starts a new bout (p_last_hit_taken is cleared for it).
+bool score_tick(aip::Arena& p_arena, double p_t, double* p_last_hit_taken, Figures* r_out) {
+  for (const aip::HitEvent& h : p_arena.hits()) {
+    r_out->hits[h.attacker] += 1;
+    p_last_hit_taken[h.target] = p_t;
+  }
+  const mjData* d = p_arena.world().data();
+  const double* r0 = d->qpos + p_arena.layout(0).qpos_index[0];
+  const double* r1 = d->qpos + p_arena.layout(1).qpos_index[0];
+  r_out->distance_sum += std::hypot(r0[0] - r1[0], r0[1] - r1[1]);
+  r_out->samples += 1;
+  bool down = false;
+  for (int f = 0; f < 2; ++f)
+    if (p_arena.fallen(f)) {
+      r_out->falls[f] += 1;
+      if (p_t - p_last_hit_taken[f] <= kAfterHitS) r_out->falls_after_hit[f] += 1;
+      down = true;
+    }
+  if (down) p_last_hit_taken[0] = p_last_hit_taken[1] = -1e9;
+  return down;
+}
+
+// The figures every case prints, per minute of its bouts, under p_prefix.
+void print_figures(const std::string& p_prefix, const Figures& p_fig) {
+  const double minutes = p_fig.seconds / 60.0;
+  const char* name = p_prefix.c_str();
+  std::printf("%s_red_knockdowns_per_min: %.2f\n", name, p_fig.falls[0] / minutes);
+  std::printf("%s_red_knockdowns_after_a_hit_per_min: %.2f\n", name, p_fig.falls_after_hit[0] / minutes);
+  std::printf("%s_blue_knockdowns_per_min: %.2f\n", name, p_fig.falls[1] / minutes);
+  std::printf("%s_red_hits_per_min: %.1f\n", name, p_fig.hits[0] / minutes);
+  std::printf("%s_blue_hits_per_min: %.1f\n", name, p_fig.hits[1] / minutes);
+  std::printf("%s_mean_distance_m: %.2f\n", name, p_fig.distance_sum / double(p_fig.samples));
+}
+
 // One bout sequence of p_seconds.
 void spar(aip::Arena& p_arena, Opponent p_opponent, aip::PuppetDrive p_drive, const PlayerKind& p_player, double p_seconds,
           int p_seed, Figures* r_out) {
@@ -120,78 +182,47 @@ void spar(aip::Arena& p_arena, Opponent p_opponent, aip::PuppetDrive p_drive, co
   double t = 0;
   double last_hit_taken[2] = {-1e9, -1e9};
   while (t < p_seconds) {
-    const double* me = d->qpos + Lp.qpos_index[0];
     const double* opp = d->qpos + La.qpos_index[0];
-    if (scripted) player->play(P, t, tick_s, std::hypot(opp[0] - me[0], opp[1] - me[1]));
-    aip::face(P, opp);
-
+    if (scripted) {
+      play_tick(p_arena, puppet, *player, opp, t, tick_s);
+    } else {
+      aip::face(P, opp);
+    }
     p_arena.tick(kSubsteps, &error);
     t += tick_s;
-    for (const aip::HitEvent& h : p_arena.hits()) {
-      r_out->hits[h.attacker] += 1;
-      last_hit_taken[h.target] = t;
-    }
     const double* rp = d->qpos + Lp.qpos_index[0];
-    const double* ra = d->qpos + La.qpos_index[0];
-    r_out->distance_sum += std::hypot(rp[0] - ra[0], rp[1] - ra[1]);
     const double lag = std::hypot(P.pose()[0] - rp[0], P.pose()[1] - rp[1]);
     r_out->lag_sum += lag;
     r_out->lag_max = std::max(r_out->lag_max, lag);
-    r_out->samples += 1;
-    bool down = false;
-    for (int f = 0; f < 2; ++f)
-      if (p_arena.fallen(f)) {
-        r_out->falls[f] += 1;
-        if (t - last_hit_taken[f] <= kAfterHitS) r_out->falls_after_hit[f] += 1;
-        down = true;
-      }
-    if (down) {
-      new_bout(p_arena, &rng);
-      last_hit_taken[0] = last_hit_taken[1] = -1e9;
-    }
+    if (score_tick(p_arena, t, last_hit_taken, r_out)) new_bout(p_arena, &rng);
   }
   r_out->seconds += t;
 }
 
-// --- both boxers commanded (--commanders) --------------------------------------------------------
+// --- commanded fighters (--commanders, --spar-commander) ------------------------------------------
 
-// One bout sequence of p_seconds with both fighters in kCommanded (set up by the caller); the
-// commands issued per fighter go to r_commands.
-void commanded_watch(aip::Arena& p_arena, double p_seconds, int p_seed, Figures* r_out, int* r_commands) {
+// One bout sequence of p_seconds with red (and blue, without a player) in kCommanded, set up by the
+// caller; with p_player, blue is the player's boxer (its puppet on the caller's drive) that the
+// player drives toward red. The commands issued per fighter go to r_commands.
+void commanded_bouts(aip::Arena& p_arena, const PlayerKind* p_player, double p_seconds, int p_seed, Figures* r_out,
+                     int* r_commands) {
   std::mt19937 rng(unsigned(p_seed) + 1);
   new_bout(p_arena, &rng);
   const mjData* d = p_arena.world().data();
   const double tick_s = kSubsteps * p_arena.world().timestep();
+  std::unique_ptr<aip::CommandPlayer> player = p_player ? p_player->make(p_seed) : nullptr;
   double t = 0;
   double last_hit_taken[2] = {-1e9, -1e9};
   std::string error;
   while (t < p_seconds) {
-    // this tick starts a policy step: a decision step of the bout's clock decides (Arena::command_fighter)
-    const long step = p_arena.step_count(), every = p_arena.policy_decimation();
+    if (player) play_tick(p_arena, 1, *player, d->qpos + p_arena.layout(0).qpos_index[0], t, tick_s);
+    bool deciding[2];
+    for (int f = 0; f < 2; ++f) deciding[f] = decides(p_arena, f);
     p_arena.tick(kSubsteps, &error);
     t += tick_s;
     for (int f = 0; f < 2; ++f)
-      if (step % every == 0 && (step / every) % p_arena.commander(f)->decision_steps() == 0)
-        r_commands[f] += p_arena.last_action(f) > aip::Commander::kKeep;
-    for (const aip::HitEvent& h : p_arena.hits()) {
-      r_out->hits[h.attacker] += 1;
-      last_hit_taken[h.target] = t;
-    }
-    const double* r0 = d->qpos + p_arena.layout(0).qpos_index[0];
-    const double* r1 = d->qpos + p_arena.layout(1).qpos_index[0];
-    r_out->distance_sum += std::hypot(r0[0] - r1[0], r0[1] - r1[1]);
-    r_out->samples += 1;
-    bool down = false;
-    for (int f = 0; f < 2; ++f)
-      if (p_arena.fallen(f)) {
-        r_out->falls[f] += 1;
-        if (t - last_hit_taken[f] <= kAfterHitS) r_out->falls_after_hit[f] += 1;
-        down = true;
-      }
-    if (down) {
-      new_bout(p_arena, &rng);
-      last_hit_taken[0] = last_hit_taken[1] = -1e9;
-    }
+      if (deciding[f]) r_commands[f] += p_arena.last_action(f) > aip::Commander::kKeep;
+    if (score_tick(p_arena, t, last_hit_taken, r_out)) new_bout(p_arena, &rng);
   }
   r_out->seconds += t;
 }
@@ -224,15 +255,11 @@ void player_alone(aip::Arena& p_arena, const PlayerKind& p_player, double p_seco
   const mjData* d = p_arena.world().data();
   const double face_xy[2] = {d->qpos[p_arena.layout(0).qpos_index[0]], d->qpos[p_arena.layout(0).qpos_index[1]]};
   take_out_ai(p_arena);
-  aip::Puppet& P = *p_arena.puppet(puppet);
-  const auto& Lp = p_arena.layout(puppet);
   const double tick_s = kSubsteps * p_arena.world().timestep();
   std::unique_ptr<aip::CommandPlayer> player = p_player.make(p_seed);
   double t = 0;
   while (t < p_seconds) {
-    const double* me = d->qpos + Lp.qpos_index[0];
-    player->play(P, t, tick_s, std::hypot(face_xy[0] - me[0], face_xy[1] - me[1]));
-    aip::face(P, face_xy);
+    play_tick(p_arena, puppet, *player, face_xy, t, tick_s);
     p_arena.tick(kSubsteps, &error);
     t += tick_s;
     if (p_arena.fallen(puppet)) {
@@ -317,12 +344,32 @@ void print_spread(const char* p_name, const std::vector<double>& p_ms, const cha
   std::printf("%s: %.0f (mean of %zu jabs, max %.0f; %s)\n", p_name, sum / double(p_ms.size()), p_ms.size(), most, p_what);
 }
 
+// A commander for fighter p_f (loaded, checked against the arena and the fighter); null with the reason.
+std::unique_ptr<aip::Commander> load_commander(aip::Arena& p_arena, int p_f, const std::string& p_path, std::string* r_error) {
+  auto commander = aip::Commander::load(p_path, p_arena.contract(), r_error);
+  if (commander && !commander->fits(p_arena.layout(p_f).name, r_error)) commander.reset();
+  return commander;
+}
+
+// Fighter p_f in ControlMode::kCommanded: p_commander (its argmax), the tracker p_tracker, its own
+// clips of p_clips, no balance help. False with the reason.
+bool set_commanded(aip::Arena& p_arena, int p_f, std::unique_ptr<aip::Commander> p_commander, const std::string& p_tracker,
+                   const std::vector<aip::PuppetClip>& p_clips, std::string* r_error) {
+  auto tracker = aip::Tracker::load(p_tracker, p_arena.contract(), r_error);
+  if (!tracker) return false;
+  p_arena.set_balance_assist(p_f, aip::BalanceAssist{0.0});
+  p_arena.set_commander(p_f, std::move(p_commander));
+  p_arena.set_tracker(p_f, std::move(tracker));
+  p_arena.set_puppet(p_f, std::make_unique<aip::Puppet>(p_clips, int(p_arena.layout(p_f).qpos_index.size())));
+  return p_arena.set_mode(p_f, aip::ControlMode::kCommanded, r_error);
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
   std::vector<std::string> args;
   std::vector<double> assists;
-  std::string spar_red, tracker_path, script_path, player, commanders_dir;
+  std::string spar_red, tracker_path, script_path, player, commanders_dir, spar_commander_path;
   bool player_only = false;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
@@ -334,6 +381,8 @@ int main(int argc, char** argv) {
       player_only = true;
     } else if (a == "--commanders" && i + 1 < argc) {
       commanders_dir = argv[++i];
+    } else if (a == "--spar-commander" && i + 1 < argc) {
+      spar_commander_path = argv[++i];
     } else if (a == "--script" && i + 1 < argc) {
       script_path = argv[++i];
     } else if (a == "--player" && i + 1 < argc) {
@@ -352,7 +401,8 @@ int main(int argc, char** argv) {
   if (args.size() < 3) {
     std::fprintf(stderr,
                  "usage: %s ARENA_XML POLICY_DIR PUPPET_CLIPS [SECONDS] [SEEDS] [--assist S,S,...] [--spar-red ONNX]\n"
-                 "       [--tracker ONNX [--player-only]] [--script FILE] [--player random:SEED|pressing] [--commanders DIR]\n",
+                 "       [--tracker ONNX [--player-only]] [--script FILE] [--player random:SEED|pressing] [--commanders DIR]\n"
+                 "       [--spar-commander ONNX]\n",
                  argv[0]);
     return 2;
   }
@@ -363,6 +413,13 @@ int main(int argc, char** argv) {
   if (!commanders_dir.empty() && tracker_path.empty()) {
     std::fprintf(stderr, "spar_bench: --commanders %s needs --tracker ONNX: commanded fighters follow their clips by it\n",
                  commanders_dir.c_str());
+    return 2;
+  }
+  if (!spar_commander_path.empty() && tracker_path.empty()) {
+    std::fprintf(stderr,
+                 "spar_bench: --spar-commander %s needs --tracker ONNX: the commanded red and the player's boxer follow "
+                 "their clips by it\n",
+                 spar_commander_path.c_str());
     return 2;
   }
   const double seconds = args.size() > 3 ? std::atof(args[3].c_str()) : 60.0;
@@ -396,30 +453,52 @@ int main(int argc, char** argv) {
     }
     arena->set_tracker(1, std::move(tracker));
   }
-  // The player: the autoplay script, a script file, random entries, or the pressing player.
-  Script script = aip::kDemoScript;
-  const std::vector<std::string> commands = arena->puppet(1)->commands();
-  if (!script_path.empty()) {
-    script = aip::load_script(script_path, commands, &error);
-    if (script.empty()) {
+  // The commanders, checked before any case runs.
+  std::unique_ptr<aip::Commander> watch_commanders[2], spar_commander;
+  for (int f = 0; f < 2 && !commanders_dir.empty() && !player_only; ++f) {
+    watch_commanders[f] = load_commander(*arena, f, commanders_dir + "/" + arena->layout(f).name + "_commander.onnx", &error);
+    if (!watch_commanders[f]) {
       std::fprintf(stderr, "spar_bench: %s\n", error.c_str());
       return 1;
     }
-  } else if (player.rfind("random:", 0) == 0) {
-    script = aip::random_script(commands, unsigned(std::strtoul(player.c_str() + 7, nullptr, 10)), 500);
-  } else if (!player.empty() && player != "pressing") {
+  }
+  if (!spar_commander_path.empty() && !player_only) {
+    spar_commander = load_commander(*arena, 0, spar_commander_path, &error);
+    if (!spar_commander) {
+      std::fprintf(stderr, "spar_bench: %s\n", error.c_str());
+      return 1;
+    }
+  }
+  // The players: the autoplay script or a script file, random entries, the pressing player; the
+  // spar cases take the one --script / --player names, the commanded spar cases each in turn.
+  Script scripted = aip::kDemoScript;
+  const std::vector<std::string> commands = arena->puppet(1)->commands();
+  if (!script_path.empty()) {
+    scripted = aip::load_script(script_path, commands, &error);
+    if (scripted.empty()) {
+      std::fprintf(stderr, "spar_bench: %s\n", error.c_str());
+      return 1;
+    }
+  }
+  const bool random_asked = player.rfind("random:", 0) == 0;
+  const unsigned random_seed = random_asked ? unsigned(std::strtoul(player.c_str() + 7, nullptr, 10)) : 0;
+  if (!random_asked && !player.empty() && player != "pressing") {
     std::fprintf(stderr, "spar_bench: --player '%s': expected random:SEED or pressing\n", player.c_str());
     return 2;
   }
+  const Script random_entries = aip::random_script(commands, random_seed, 500);
+  const std::string script_name = !script_path.empty() ? script_path : "autoplay";
+  const std::string random_name = "random:" + std::to_string(random_seed);
+  const PlayerKind script_player{&scripted}, random_player{&random_entries}, pressing_player{nullptr};
   const bool pressing = player == "pressing" && script_path.empty();
-  PlayerKind kind;
-  kind.script = pressing ? nullptr : &script;
+  const bool random = random_asked && script_path.empty();
+  const PlayerKind kind = pressing ? pressing_player : random ? random_player : script_player;
   std::printf("spar_seconds_per_drive: %.0f (%d spars of %.0f s)\n", seconds * seeds, seeds, seconds);
   if (pressing) {
     std::printf("player_script: pressing (steps in to 1.1 m, jab jab cross hook, steps back 0.6 s)\n");
   } else {
-    std::printf("player_script: %s (%zu entries)\n",
-                !script_path.empty() ? script_path.c_str() : (!player.empty() ? player.c_str() : "autoplay"), script.size());
+    const Script& s = *kind.script;
+    std::printf("player_script: %s (%zu entries)\n", (random ? random_name : script_name).c_str(), s.size());
   }
   // Blue on its own policy (watch mode, the pair the policies were trained as), a puppet that
   // stands in guard (turning to face the AI), then the script on each drive.
@@ -461,21 +540,13 @@ int main(int argc, char** argv) {
       std::printf("spar_red_policy: %s\n", spar_red.c_str());
     }
     const aip::PuppetDrive drive = c.drive;
-    const bool scripted = c.opponent == Opponent::kScripted;
+    const bool scripted_case = c.opponent == Opponent::kScripted;
     arena->set_balance_assist(0, aip::BalanceAssist{c.assist});
     Figures fig;
     for (int s = 0; s < seeds; ++s) spar(*arena, c.opponent, drive, kind, seconds, s * 5, &fig);
-    const double minutes = fig.seconds / 60.0;
-    const std::string label = c.label;
-    const char* name = label.c_str();
-    std::printf("%s_red_knockdowns_per_min: %.2f\n", name, fig.falls[0] / minutes);
-    std::printf("%s_red_knockdowns_after_a_hit_per_min: %.2f\n", name, fig.falls_after_hit[0] / minutes);
-    std::printf("%s_blue_knockdowns_per_min: %.2f\n", name, fig.falls[1] / minutes);
-    std::printf("%s_red_hits_per_min: %.1f\n", name, fig.hits[0] / minutes);
-    std::printf("%s_blue_hits_per_min: %.1f\n", name, fig.hits[1] / minutes);
-    std::printf("%s_mean_distance_m: %.2f\n", name, fig.distance_sum / double(fig.samples));
-    if (drive != aip::PuppetDrive::kKinematic && scripted)
-      std::printf("%s_puppet_lag_cm: mean %.1f, max %.1f\n", name, 100 * fig.lag_sum / double(fig.samples),
+    print_figures(c.label, fig);
+    if (drive != aip::PuppetDrive::kKinematic && scripted_case)
+      std::printf("%s_puppet_lag_cm: mean %.1f, max %.1f\n", c.label.c_str(), 100 * fig.lag_sum / double(fig.samples),
                   100 * fig.lag_max);
   }
   // The player's boxer alone on the tracked drive: falls under the script, and the jab's latency
@@ -492,38 +563,45 @@ int main(int argc, char** argv) {
     if (latency.no_start > 0) std::printf("tracked_player_punch_no_start: %d jabs (glove not started within 0.5 s)\n", latency.no_start);
     print_spread("tracked_player_punch_ctrl_latency_ms", latency.ctrl_ms, "first policy step whose ctrl differs");
   }
-  // Both boxers commanded, each with its own clips and a tracker: last, it changes red's setup.
-  if (!commanders_dir.empty() && !player_only) {
-    for (int f = 0; f < 2; ++f) {
-      const aip::FighterLayout& L = arena->layout(f);
-      auto commander = aip::Commander::load(commanders_dir + "/" + L.name + "_commander.onnx", arena->contract(), &error);
-      auto tracker = commander ? aip::Tracker::load(tracker_path, arena->contract(), &error) : nullptr;
-      if (!tracker) {
+  // Both boxers commanded, each with its own clips and a tracker: it changes both boxers' setup.
+  if (watch_commanders[0]) {
+    for (int f = 0; f < 2; ++f)
+      if (!set_commanded(*arena, f, std::move(watch_commanders[f]), tracker_path, clip_library, &error)) {
         std::fprintf(stderr, "spar_bench: %s\n", error.c_str());
         return 1;
       }
-      arena->set_balance_assist(f, aip::BalanceAssist{0.0});
-      arena->set_commander(f, std::move(commander));
-      arena->set_tracker(f, std::move(tracker));
-      arena->set_puppet(f, std::make_unique<aip::Puppet>(clip_library, int(L.qpos_index.size())));
-      if (!arena->set_mode(f, aip::ControlMode::kCommanded, &error)) {
-        std::fprintf(stderr, "spar_bench: %s\n", error.c_str());
-        return 1;
-      }
-    }
     Figures fig;
     int issued[2] = {0, 0};
-    for (int s = 0; s < seeds; ++s) commanded_watch(*arena, seconds, s * 5, &fig, issued);
+    for (int s = 0; s < seeds; ++s) commanded_bouts(*arena, nullptr, seconds, s * 5, &fig, issued);
     const double minutes = fig.seconds / 60.0;
     std::printf("commanded_watch_commanders: %s (argmax)\n", commanders_dir.c_str());
-    std::printf("commanded_watch_red_knockdowns_per_min: %.2f\n", fig.falls[0] / minutes);
-    std::printf("commanded_watch_red_knockdowns_after_a_hit_per_min: %.2f\n", fig.falls_after_hit[0] / minutes);
-    std::printf("commanded_watch_blue_knockdowns_per_min: %.2f\n", fig.falls[1] / minutes);
-    std::printf("commanded_watch_red_hits_per_min: %.1f\n", fig.hits[0] / minutes);
-    std::printf("commanded_watch_blue_hits_per_min: %.1f\n", fig.hits[1] / minutes);
-    std::printf("commanded_watch_mean_distance_m: %.2f\n", fig.distance_sum / double(fig.samples));
+    print_figures("commanded_watch", fig);
     std::printf("commanded_watch_red_commands_per_min: %.1f\n", issued[0] / minutes);
     std::printf("commanded_watch_blue_commands_per_min: %.1f\n", issued[1] / minutes);
+  }
+  // Red commanded by the spar commander against the player's boxer on the tracked drive, under each
+  // player in turn: last, as the demo's spar mode with --spar-ai.
+  if (spar_commander) {
+    if (!set_commanded(*arena, 0, std::move(spar_commander), tracker_path, clip_library, &error) ||
+        !arena->set_puppet_drive(1, aip::PuppetDrive::kTracked, &error) ||
+        !arena->set_mode(1, aip::ControlMode::kPuppet, &error)) {
+      std::fprintf(stderr, "spar_bench: %s\n", error.c_str());
+      return 1;
+    }
+    std::printf("commanded_spar_commander: %s (argmax, no balance help; players script %s, %s, pressing)\n",
+                spar_commander_path.c_str(), script_name.c_str(), random_name.c_str());
+    const std::pair<const char*, const PlayerKind*> players[] = {
+        {"script", &script_player}, {"random", &random_player}, {"pressing", &pressing_player}};
+    for (const auto& [label, who] : players) {
+      Figures fig;
+      int issued[2] = {0, 0};
+      for (int s = 0; s < seeds; ++s) commanded_bouts(*arena, who, seconds, s * 5, &fig, issued);
+      const double minutes = fig.seconds / 60.0;
+      const std::string prefix = std::string("commanded_spar_") + label;
+      print_figures(prefix, fig);
+      std::printf("%s_red_knockdowns_unhit_per_min: %.2f\n", prefix.c_str(), (fig.falls[0] - fig.falls_after_hit[0]) / minutes);
+      std::printf("%s_red_commands_per_min: %.1f\n", prefix.c_str(), issued[0] / minutes);
+    }
   }
   return 0;
 }

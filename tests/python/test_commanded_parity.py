@@ -2,10 +2,13 @@
 logits, tests/python/commanded_fixture.py) exported by export_onnx.py; the C++ core reproduces its
 logits (CommanderParity), refuses the wrong kinds and missing parts (CommanderModel, CommandedMode),
 and plays the trainer's closed loop of two commanded fighters on the shipped tracker with the same
-actions and state (CommandedParity, godot_plugin/tests/test_commanded_parity.cpp)."""
+actions and state (CommandedParity, godot_plugin/tests/test_commanded_parity.cpp). The demo and
+spar_bench run it as watch pair (--watch-pair, --commanders) and red as spar AI (--spar-ai,
+--spar-commander)."""
 
 from __future__ import annotations
 
+import math
 import os
 import subprocess
 from pathlib import Path
@@ -91,3 +94,27 @@ def test_demo_watches_a_commanded_pair(exported, tmp_path):
     print(run.stdout)
     assert_clean(run)
     assert len(run.passes) == 11, run.stdout
+
+
+def test_spar_bench_commanded_spar(exported, tmp_path):
+    """spar_bench --spar-commander: red commanded by the smoke commander against the tracked player
+    under each player prints finite figures with commands issued; without --tracker it is refused."""
+    bench = core_tests_binary().parent / "spar_bench"
+    args = [str(bench), str(ARENA), str(REPO / "demo_project" / "policies"), str(CLIPS), "4", "1",
+            "--spar-commander", str(exported / "red_commander.onnx")]  # fmt: skip
+    proc = subprocess.run([*args, "--tracker", str(TRACKER)], capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
+    figures = dict(line.split(": ", 1) for line in proc.stdout.splitlines() if ": " in line)
+    keys = ("red_knockdowns_per_min", "red_knockdowns_unhit_per_min", "blue_knockdowns_per_min", "red_hits_per_min",
+            "blue_hits_per_min", "mean_distance_m", "red_commands_per_min")  # fmt: skip
+    for player in ("script", "random", "pressing"):
+        values = {k: float(figures[f"commanded_spar_{player}_{k}"]) for k in keys}
+        assert all(math.isfinite(v) and v >= 0 for v in values.values()), (player, values)
+        assert values["red_commands_per_min"] > 0, (player, values)
+        assert values["red_knockdowns_unhit_per_min"] <= values["red_knockdowns_per_min"], (player, values)
+        assert 0.3 < values["mean_distance_m"] < 10, (player, values)
+    refused = subprocess.run(args, capture_output=True, text=True, timeout=60)
+    assert refused.returncode == 2 and "--spar-commander" in refused.stderr and "needs --tracker" in refused.stderr, refused.stderr
+    blue = subprocess.run([*args[:-1], str(exported / "blue_commander.onnx"), "--tracker", str(TRACKER)],
+                          capture_output=True, text=True, timeout=60)  # fmt: skip
+    assert blue.returncode == 1 and "trained as blue" in blue.stderr, blue.stderr
