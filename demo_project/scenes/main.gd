@@ -1,6 +1,7 @@
 # The demo: two physics-simulated boxers in a ring.
 #   watch  AI against AI, both boxers run their shipped ONNX policies
-#   spar   the player drives the blue boxer as a puppet; the red AI keeps its policy
+#   spar   the player drives the blue boxer as a puppet; the red AI keeps its policy (or, with
+#          --spar-ai=PATH, a commander chooses its clips)
 # The start menu shows first (a watch bout runs behind it). Command-line options (after `--`):
 #   --mode=menu|watch|spar   start there (default: menu)
 #   --camera=broadcast|follow|orbit
@@ -17,6 +18,10 @@
 #                            tracker.onnx, the tracker they were trained with (res:// or a file
 #                            path, e.g. res://policies/commanded), or `policy` (the default):
 #                            the PD-target pair red.onnx and blue.onnx; spar keeps its own red
+#   --spar-ai=PATH|policy    spar mode's red AI: a commander (PATH, res:// or a file path, e.g. an
+#                            export's red_commander.onnx) with the tracker.onnx it was trained with
+#                            beside it, commanding red's clip player from the puppet clips, no
+#                            balance help; or `policy` (the default): the spar policy
 extends Node3D
 
 enum Mode { MENU, WATCH, SPAR }
@@ -49,6 +54,11 @@ var assist_on := true
 ## docs/trainer.md "Commanded runs").
 @export_dir var watch_pair_dir := ""
 var watch_pair_asked := false
+## A commanded spar AI (--spar-ai=PATH): red's commander in spar mode, with the tracker.onnx it was
+## trained with in the same folder; it chooses what red's clip player (puppet_clips_path) plays and
+## the tracker moves red, with no balance help. Empty: red on spar_policy_path.
+@export_file("*.onnx") var spar_ai_path := ""
+var spar_ai_asked := false
 var watch_policy_path := ""
 var blue_watch_policy_path := ""
 
@@ -98,6 +108,10 @@ func _ready() -> void:
 			watch_pair_dir = arg.trim_prefix("--watch-pair=")
 			watch_pair_dir = "" if watch_pair_dir == "policy" else watch_pair_dir
 			watch_pair_asked = watch_pair_dir != ""
+		elif arg.begins_with("--spar-ai="):
+			spar_ai_path = arg.trim_prefix("--spar-ai=")
+			spar_ai_path = "" if spar_ai_path == "policy" else spar_ai_path
+			spar_ai_asked = spar_ai_path != ""
 		elif arg.begins_with("--render-scale="):
 			get_viewport().scaling_3d_scale = clampf(float(arg.trim_prefix("--render-scale=")), 0.25, 2.0)
 	if not arena.is_loaded():
@@ -176,12 +190,15 @@ func _process(_delta: float) -> void:
 	frame += 1
 	_handle_actions()
 	hud.mode_text = ["WATCH  ·  AI vs AI", "WATCH  ·  AI vs AI", "SPAR  ·  you are BLUE"][mode]
-	if mode != Mode.SPAR and red.get_active_mode() == AIPFighter.CONTROL_COMMANDED:
-		hud.mode_text += "  ·  commanded"
+	if red.get_active_mode() == AIPFighter.CONTROL_COMMANDED:
+		hud.mode_text += "  ·  commanded" if mode != Mode.SPAR else "  ·  commanded AI"
 	hud.camera_text = "camera: %s (C)   ·   controls (H)" % camera_rig.view_name()
 	if mode == Mode.SPAR:
 		hud.camera_text += "\nyou: %s%s" % [blue.get_current_command(), "   auto-face" if player_input.auto_face else ""]
-		hud.camera_text += "\nAI balance help: %s (B)" % ("%d%%" % roundi(100 * red.balance_assist) if red.balance_assist > 0 else "off")
+		if red.get_active_mode() == AIPFighter.CONTROL_COMMANDED:
+			hud.camera_text += "\nAI balance help: none (commanded AI)"
+		else:
+			hud.camera_text += "\nAI balance help: %s (B)" % ("%d%%" % roundi(100 * red.balance_assist) if red.balance_assist > 0 else "off")
 		if autoplay.enabled:
 			hud.camera_text += "   (autoplay: press any key to take over)"
 	if screenshot_path != "" and frame == screenshot_frame:
@@ -224,8 +241,9 @@ func _apply_red_policy() -> void:
 		red.policy_path = wanted
 
 
-## Outside spar mode, both boxers on the commanded pair of watch_pair_dir where it is complete;
-## otherwise (and in spar mode, which keeps its own red) red on _apply_red_policy's policy.
+## Outside spar mode, both boxers on the commanded pair of watch_pair_dir where it is complete; in
+## spar mode red on the commanded spar AI where there is one (_apply_spar_ai); otherwise red on
+## _apply_red_policy's policy.
 func _apply_watch_pair(r_warnings: PackedStringArray) -> void:
 	var commanded := watch_pair_dir != "" and mode != Mode.SPAR
 	if commanded:
@@ -237,19 +255,43 @@ func _apply_watch_pair(r_warnings: PackedStringArray) -> void:
 			if watch_pair_asked:
 				r_warnings.append("--watch-pair=%s: missing %s; watching the policy pair" % [watch_pair_dir, ", ".join(missing)])
 			commanded = false
-	for f: AIPFighter in [red, blue]:
-		if commanded:
+	if commanded:
+		for f: AIPFighter in [red, blue]:
 			f.puppet_clips_path = puppet_clips_path
 			f.tracker_path = _pair_file("tracker.onnx")
 			f.set_control(AIPFighter.CONTROL_COMMANDED, _pair_file(f.fighter + "_commander.onnx"))
-		elif f == red and red.policy_path.ends_with("_commander.onnx"):  # set_mode set blue's
+	elif not _apply_spar_ai(r_warnings):
+		if red.control_mode == AIPFighter.CONTROL_COMMANDED:  # set_mode set blue's
 			red.set_control(AIPFighter.CONTROL_POLICY, watch_policy_path)
-	if not commanded:
 		_apply_red_policy()
 
 
 func _pair_file(file_name: String) -> String:
 	return watch_pair_dir.path_join(file_name)
+
+
+## In spar mode, red commanded by spar_ai_path, the tracker.onnx beside it and the puppet clips,
+## where all are there and load; true if red is commanded so. Otherwise the caller puts red back
+## on its policy, and a missing or refused file asked for is named in r_warnings.
+func _apply_spar_ai(r_warnings: PackedStringArray) -> bool:
+	if mode != Mode.SPAR or spar_ai_path == "":
+		return false
+	var tracker := spar_ai_path.get_base_dir().path_join("tracker.onnx")
+	var missing: PackedStringArray = []
+	for path in [spar_ai_path, tracker, puppet_clips_path]:
+		if not FileAccess.file_exists(path):
+			missing.append(path)
+	if not missing.is_empty():
+		if spar_ai_asked:
+			r_warnings.append("--spar-ai=%s: missing %s; red keeps its spar policy" % [spar_ai_path, ", ".join(missing)])
+		return false
+	red.puppet_clips_path = puppet_clips_path
+	red.tracker_path = tracker
+	red.set_control(AIPFighter.CONTROL_COMMANDED, spar_ai_path)
+	if red.get_active_mode() == AIPFighter.CONTROL_COMMANDED:
+		return true
+	r_warnings.append("--spar-ai=%s: %s; red keeps its spar policy" % [spar_ai_path, red.get_last_error()])
+	return false
 
 
 ## The player's boxer on the drive of --player-drive (tracked only where the tracker is shipped).
@@ -263,9 +305,11 @@ func _apply_player_drive(r_warnings: PackedStringArray) -> void:
 	blue.puppet_drive = player_drive
 
 
-## The red AI gets its balance help in spar mode only (watch mode is the pair as trained).
+## The red AI gets its balance help in spar mode only (watch mode is the pair as trained), and
+## none when commanded (it was trained on the tracked drive, which has none).
 func _apply_assist() -> void:
-	red.balance_assist = spar_assist if mode == Mode.SPAR and assist_on else 0.0
+	var helped := mode == Mode.SPAR and assist_on and red.get_active_mode() != AIPFighter.CONTROL_COMMANDED
+	red.balance_assist = spar_assist if helped else 0.0
 	blue.balance_assist = 0.0
 
 

@@ -96,6 +96,30 @@ def test_demo_watches_a_commanded_pair(exported, tmp_path):
     assert len(run.passes) == 11, run.stdout
 
 
+def spar_ai_folder(exported: Path, root: Path) -> Path:
+    """The smoke red commander with the shipped tracker beside it (the folder --spar-ai reads)."""
+    folder = root / "spar_ai"
+    folder.mkdir()
+    (folder / "red_commander.onnx").symlink_to(exported / "red_commander.onnx")
+    (folder / "tracker.onnx").symlink_to(TRACKER)
+    return folder
+
+
+def test_demo_spars_a_commanded_ai(exported, tmp_path):
+    """The demo's --spar-ai=PATH (tests/godot/test_demo_spar_commanded.gd): spar mode's red on the
+    smoke commander and the tracker beside it, no help, changing commands, against blue on the
+    tracked drive; watch mode restores red's policy; missing files fall back to the policy."""
+    from test_demo import assert_clean, demo_project
+
+    commander = spar_ai_folder(exported, tmp_path) / "red_commander.onnx"
+    project = demo_project(tmp_path, ["test_demo_spar_commanded.gd"])
+    run = run_godot(project, ["--fixed-fps", "60", "--script", "res://test_demo_spar_commanded.gd", "--",
+                              f"--spar-ai={commander}", "--player-drive=tracked"])  # fmt: skip
+    print(run.stdout)
+    assert_clean(run)
+    assert len(run.passes) == 15, run.stdout
+
+
 def test_spar_bench_commanded_spar(exported, tmp_path):
     """spar_bench --spar-commander: red commanded by the smoke commander against the tracked player
     under each player prints finite figures with commands issued; without --tracker it is refused."""
