@@ -69,28 +69,9 @@ def test_pick_chooses_the_guard_the_commands_stand_closest_to():
     assert pp.pick(library)[0].source == "guard_narrow"
 
 
-def straight_arm(pose: np.ndarray) -> np.ndarray:
-    """The same pose with the right arm straight (its glove at the arm's full reach)."""
-    q = pose.copy()
-    q[7 + names.JOINTS.index("right_elbow")] = 0.0
-    return q
-
-
-def test_a_guard_with_a_glove_out_is_not_picked():
-    pose = stand_pose()
-    library = [
-        segment("guard", pose, tag="_reaching"),  # the better stance, but a glove at full reach
-        segment("guard", wide(pose, 0.03), tag="_home"),
-        segment("jab", pose),
-    ]
-    library[0].qpos[10:] = straight_arm(pose)
-    assert pp.pick(library)[0].source == "guard_home"
-    library[0].qpos[:] = pose
-    assert pp.pick(library)[0].source == "guard_reaching"
-
-
 def test_punch_segments_start_with_the_throw_before_their_label():
-    """Up to PUNCH_LEAD_S of guard frames before a punch's label belong to its segment."""
+    """Up to PUNCH_LEAD_S of guard frames before a punch's label belong to its segment (after
+    the pick, which is made on the segments as labelled)."""
     from aip.motion.clip import MotionClip
 
     pose = stand_pose()
@@ -98,10 +79,12 @@ def test_punch_segments_start_with_the_throw_before_their_label():
     clip.labels = np.array(["guard"] * 20 + ["punch_left"] * 10 + ["step_back"] * 15 + ["guard"] * 15, dtype="<U12")
     lead = round(pp.PUNCH_LEAD_S * FPS)
     assert lead >= 3  # the throw: several frames before the label's 0.1 s pad
-    got = {(s.command, s.start, s.stop) for s in pp.segments(clip)}
-    assert ("jab", 20 - lead, 30) in got and ("guard", 0, 20) in got
-    assert ("step_back", 30, 45) in got and ("dodge", 30, 45) in got
+    cut = {s.command: s for s in pp.segments(clip)}
+    assert (cut["jab"].start, cut["jab"].stop) == (20, 30) and (cut["dodge"].start, cut["dodge"].stop) == (30, 45)
+    thrown = pp.with_throw(cut["jab"], clip)
+    assert (thrown.start, thrown.stop) == (20 - lead, 30) and np.array_equal(thrown.qpos, clip.qpos[20 - lead : 30])
+    assert pp.with_throw(cut["step_back"], clip) is cut["step_back"], "only punches take the lead"
     # out of a step, the punch keeps its label's start but for the guard frames between them
     clip.labels[:18] = "step_forward"
-    got = {(s.command, s.start, s.stop) for s in pp.segments(clip)}
-    assert ("jab", 18, 30) in got and ("step_forward", 0, 18) in got
+    thrown = pp.with_throw(pp.segments(clip)[2], clip)
+    assert (thrown.command, thrown.start, thrown.stop) == ("jab", 18, 30)

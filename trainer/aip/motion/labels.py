@@ -72,11 +72,6 @@ def arms(qpos: np.ndarray) -> np.ndarray:
     return out
 
 
-def glove_extension(qpos: np.ndarray) -> np.ndarray:
-    """(T, 2): each glove's distance from its shoulder over the arm's reach (right, left)."""
-    return np.linalg.norm(arms(qpos), axis=-1) / ARM_REACH_M
-
-
 def label_clip(clip: MotionClip) -> np.ndarray:
     """One label per frame (T,)."""
     T, fps = clip.num_frames, clip.fps

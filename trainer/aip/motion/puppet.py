@@ -12,11 +12,11 @@ reuse the closest moves and say so in the clip names):
     dodge          step_back (short backward steps)
 
 Of the segments at least MIN_SEGMENT_S long and no faster than MAX_ROOT_SPEED_M_S, the library
-keeps one guard (with both gloves home) and one segment per command, those whose feet stand most
-alike under the pelvis at their ends (`stance`): the clip player places a new clip by the pelvis,
-so a segment whose feet stand elsewhere (the other foot forward, a wider stance) makes the blend slide the feet tens of
-centimetres in 0.2 s, which a body on its own feet cannot follow (docs/decisions.md). Punch
-segments start up to PUNCH_LEAD_S before their label, with the throw.
+keeps one guard and one segment per command, those whose feet stand most alike under the pelvis
+at their ends (`stance`): the clip player places a new clip by the pelvis, so a segment whose
+feet stand elsewhere (the other foot forward, a wider stance) makes the blend slide the feet tens
+of centimetres in 0.2 s, which a body on its own feet cannot follow (docs/decisions.md). The chosen
+punch segments then start up to PUNCH_LEAD_S before their label, with the throw.
 """
 
 from __future__ import annotations
@@ -34,13 +34,12 @@ MIN_SEGMENT_S = {"guard": 0.8, "jab": 0.3, "cross": 0.3, "hook": 0.3, "dodge": 0
 DEFAULT_MIN_S = 0.4
 MAX_SEGMENT_S = 2.0
 MAX_ROOT_SPEED_M_S = 1.2  # faster segments are lunges and walks, not a boxer's steps
-# A punch's label starts 0.1 s before its far-glove run, when the throw is half done; its
-# segment starts up to this much earlier, over guard frames (a punch thrown out of a step keeps
-# its label's start: the step is not part of it), so the clip player throws it as the capture did.
+# A punch's label starts 0.1 s before its far-glove run, when the throw is half done; the chosen
+# punch segment starts up to this much earlier, over guard frames (a punch thrown out of a step
+# keeps its label's start: the step is not part of it), so the clip player throws it as the
+# capture did. The picks are made on the segments as labelled (docs/decisions.md).
 PUNCH_LEAD_S = 0.17
 PUNCHES = {"jab", "cross", "hook"}
-# A guard holds both gloves home, well inside the punch rule's extension (labels.PUNCH_EXTENSION).
-GUARD_MAX_EXTENSION = 0.78
 COMMAND_OF_LABEL = {
     "guard": "guard",
     "step_forward": "step_forward",
@@ -78,13 +77,8 @@ def segments(clip: MotionClip) -> list[Segment]:
         if i == len(labels) or labels[i] != labels[start]:
             command = COMMAND_OF_LABEL.get(labels[start])
             if command:
-                first = start
-                if command in PUNCHES:  # back over the guard frames before it, not into a step
-                    lead_to = max(0, start - round(PUNCH_LEAD_S * clip.fps))
-                    while first > lead_to and labels[first - 1] == "guard":
-                        first -= 1
-                stop = min(i, first + int(MAX_SEGMENT_S * clip.fps))
-                out.append(Segment(command, clip.name, first, stop, clip.qpos[first:stop], clip.fps))
+                stop = min(i, start + int(MAX_SEGMENT_S * clip.fps))
+                out.append(Segment(command, clip.name, start, stop, clip.qpos[start:stop], clip.fps))
             start = i
     # The side-punch clips give the hook; short backward steps give the dodge.
     extra = []
@@ -94,6 +88,17 @@ def segments(clip: MotionClip) -> list[Segment]:
         if s.command == "step_back" and (s.stop - s.start) / s.fps <= 1.0:
             extra.append(Segment("dodge", s.source, s.start, s.stop, s.qpos, s.fps))
     return out + extra
+
+
+def with_throw(s: Segment, clip: MotionClip) -> Segment:
+    """Punch segment s of clip, started up to PUNCH_LEAD_S earlier over the guard frames before
+    it (not into a step it is thrown from); other segments as they are."""
+    if s.command not in PUNCHES or clip.labels is None:
+        return s
+    first, lead_to = s.start, max(0, s.start - round(PUNCH_LEAD_S * clip.fps))
+    while first > lead_to and clip.labels[first - 1] == "guard":
+        first -= 1
+    return Segment(s.command, s.source, first, s.stop, clip.qpos[first : s.stop], s.fps)
 
 
 def stance(qpos: np.ndarray) -> np.ndarray:
@@ -132,12 +137,10 @@ def stance_gap(a: np.ndarray, b: np.ndarray) -> float:
 def pick(all_segments: list[Segment]) -> list[Segment]:
     """One guard and, per command, the one segment whose ends stand closest to the guard's stance;
     the guard is the one whose commands stand closest to it in all (the sum of their gaps)."""
-    from aip.motion.labels import glove_extension
-
     ok = [s for s in all_segments
           if (s.stop - s.start) / s.fps >= MIN_SEGMENT_S.get(s.command, DEFAULT_MIN_S)
           and root_speed(s) <= MAX_ROOT_SPEED_M_S]
-    guards = [s for s in ok if s.command == "guard" and glove_extension(s.qpos).max() <= GUARD_MAX_EXTENSION]
+    guards = [s for s in ok if s.command == "guard"]
     if not guards:
         return []
     ends = {id(s): stance(s.qpos[[0, -1]]) for s in ok}
@@ -180,10 +183,11 @@ def write_library(chosen: list[Segment], path: Path) -> str:
 def build(path: Path, cache_dir: Path | None = None) -> str:
     from aip.motion.dataset import load_single_set
 
-    all_segments = []
+    all_segments, clips = [], {}
     for clip, _weight in load_single_set(cache_dir):
         all_segments += segments(clip)
+        clips[clip.name] = clip
     chosen = pick(all_segments)
     if not chosen:
         raise ValueError("no labelled segments in the single-actor set (run `make data` first)")
-    return write_library(chosen, path)
+    return write_library([with_throw(s, clips[s.source]) for s in chosen], path)
