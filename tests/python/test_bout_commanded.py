@@ -80,9 +80,15 @@ def test_commander_choices_are_the_torch_policys_greedy_choices(exported):
     bouts = bf.run_bouts(env, rec, seed=3)
     torch_policy = bf.TorchPolicy(make_agent(CLIPS, exported / "policy.pt"))
     chosen = set()
+    # asked at the decision steps only: every aip/decision_steps policy steps of a copy's episode,
+    # and a copy whose bout ended goes on from a fresh episode (its own count from 0)
+    T, every = int(bouts.length.max()), pair[0].decision_steps
+    ends = bouts.length.tolist()
+    asked = [t for t in range(T) if any((t if t < e else t - e) % every == 0 for e in ends)]
     for f, r in rec.items():
-        # asked at the decision steps only (every aip/decision_steps policy steps of a bout)
-        assert len(r.calls) == math.ceil(int(bouts.length.max()) / pair[f].decision_steps)
+        assert len(r.calls) == len(asked), (len(r.calls), asked)
+        assert [len(raw.qpos) for raw, _, _ in r.calls] == [
+            sum((t if t < e else t - e) % every == 0 for e in ends) for t in asked]
         for raw, g, actions in r.calls:
             assert np.array_equal(actions, torch_policy(raw, g)), f
             chosen.update(actions.tolist())
