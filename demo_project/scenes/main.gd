@@ -295,13 +295,17 @@ func _apply_spar_ai(r_warnings: PackedStringArray) -> bool:
 
 
 ## The player's boxer on the drive of --player-drive (tracked only where the tracker is shipped).
+## Against a commanded spar AI it follows the AI's own tracker, the one the AI trained against.
 func _apply_player_drive(r_warnings: PackedStringArray) -> void:
 	if player_drive == AIPFighter.PUPPET_DRIVE_TRACKED:
-		if not FileAccess.file_exists(tracker_path):
-			r_warnings.append("--player-drive=tracked needs %s (make ship-tracker); the drive stays physical" % tracker_path)
+		var tracker := tracker_path
+		if mode == Mode.SPAR and red.get_active_mode() == AIPFighter.CONTROL_COMMANDED:
+			tracker = red.tracker_path
+		if not FileAccess.file_exists(tracker):
+			r_warnings.append("--player-drive=tracked needs %s (make ship-tracker); the drive stays physical" % tracker)
 			blue.puppet_drive = AIPFighter.PUPPET_DRIVE_PHYSICAL
 			return
-		blue.tracker_path = tracker_path
+		blue.tracker_path = tracker
 	blue.puppet_drive = player_drive
 
 

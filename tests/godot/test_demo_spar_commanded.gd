@@ -50,6 +50,8 @@ func _physics_process(_delta: float) -> bool:
 			red_is_commanded("spar")
 			check(blue.get_active_mode() == AIPFighter.CONTROL_PUPPET and blue.puppet_drive == AIPFighter.PUPPET_DRIVE_TRACKED,
 				"spar: blue is the player's puppet on the tracked drive", "mode %d, drive %d" % [blue.get_active_mode(), blue.puppet_drive])
+			check(blue.tracker_path == red.tracker_path, "spar: the player's boxer follows the AI's tracker",
+				"%s, %s" % [blue.tracker_path, red.tracker_path])
 			check(main.hud.warning == "", "spar: no warning", main.hud.warning)
 		if frames == SPAR_FRAMES:
 			check(red_commands.size() >= 2, "spar: red's clip player changed commands", str(red_commands.keys()))

@@ -117,7 +117,7 @@ def test_demo_spars_a_commanded_ai(exported, tmp_path):
                               f"--spar-ai={commander}", "--player-drive=tracked"])  # fmt: skip
     print(run.stdout)
     assert_clean(run)
-    assert len(run.passes) == 15, run.stdout
+    assert len(run.passes) == 16, run.stdout
 
 
 def test_spar_bench_commanded_spar(exported, tmp_path):
