@@ -10,13 +10,14 @@ as the demo's commanded watch pair, and commit-sized weights to continue it.
    blue_commander.onnx, parity checked;
 2. exports the tracker they were trained with (their `aip/tracker`) beside them as tracker.onnx,
    parity checked, so that the pair plays in the game on the motor layer it learned on;
-3. measures the pair's watch figures from the demo's start (aip.bout_figures, the figures and
-   rules of `make bench`) into evaluation.json;
+3. measures the pair's watch figures, and red's spar figures against the tracked player, from
+   the demo's start (aip.bout_figures, the figures and rules of `make bench`) into
+   evaluation.json;
 4. replaces, in DEST: the two commanders, tracker.onnx, parity/, evaluation.json and README.md;
    in WEIGHTS: checkpoint.pt (the actors with their normalisers, critic, value normaliser,
    discriminators and the policy payload; no optimiser, replay buffer or simulator state: a new
-   machine continues with `train.py --config trainer/configs/shadowbox_commanded.toml
-   --init-from WEIGHTS/checkpoint.pt`), config.toml, training.json and README.md. Every replaced
+   machine continues with `train.py --config WEIGHTS/config.toml --init-from
+   WEIGHTS/checkpoint.pt`), config.toml, training.json and README.md. Every replaced
    file is printed; nothing changes unless every step succeeds.
 
 The demo watches DEST with `-- --watch-pair=res://policies/commanded` (docs/demo.md).
@@ -60,12 +61,19 @@ def watch_figures(pair_dir: Path, bouts: int, seconds: float, seed: int = 0) -> 
     w = bf.figures(bf.run_bouts(pair_env, dict(enumerate(commanders)), seed), data_self)
     env = bf.make_env(bouts, seconds)
     stand = bf.figures(bf.run_bouts(env, {0: bf.Standing(env), 1: bf.Standing(env)}, seed), data_self)
-    return {"pair": w, "standing": stand, "data": data, "lines": bf.watch_lines(w, stand, data),
-            "tracker": pair_env.cfg.env.fighter_tracker, "bouts": bouts, "seconds": seconds, "seed": seed}
+    out = {"pair": w, "standing": stand, "data": data, "lines": bf.watch_lines(w, stand, data),
+           "tracker": pair_env.cfg.env.fighter_tracker, "bouts": bouts, "seconds": seconds, "seed": seed}
+    # red's commander as the spar AI against the player's tracked boxer (make bench's spar_ai_*)
+    red = commanders[0]
+    per = bf.spar_figures(red, lambda player: bf.commanded_env([red], bouts, seconds, player), seed)
+    out["spar"] = per
+    out["spar_lines"] = bf.spar_lines(per, data, "red_commander.onnx")
+    return out
 
 
 def readme(info: dict, policy_payload: dict, figures: dict, weights: Path) -> str:
     lines = "\n".join(f"    {line}" for line in figures["lines"])
+    spar = "\n".join(f"    {line}" for line in figures["spar_lines"])
     return f"""# The commanded watch pair (the AI through the motor layer)
 
 Run `{policy_payload.get('run_id')}`, iteration {policy_payload.get('iteration')} ({policy_payload.get('env_steps')} env
@@ -75,14 +83,22 @@ steps); the weights to continue it are those of iteration {info['iteration']}, w
 clip player every {policy_payload['action_mapping']['decision_steps']} policy steps (the argmax of its logits) and
 `tracker.onnx`, the tracker it was trained with (`{shown(Path(figures['tracker']))}`), moves the boxer along the clip.
 
-Watch it: `godot --path demo_project -- --watch-pair=res://policies/commanded` (docs/demo.md). Continue it:
+Watch it: `godot --path demo_project -- --watch-pair=res://policies/commanded`; spar its red:
+`-- --mode=spar --spar-ai=res://policies/commanded/red_commander.onnx --player-drive=tracked`
+(docs/demo.md). Continue it with the run's own config (its tracker and clip library included):
 
-    .venv/bin/python trainer/train.py --config trainer/configs/shadowbox_commanded.toml --init-from {shown(weights / 'checkpoint.pt')}
+    .venv/bin/python trainer/train.py --config {shown(weights / 'config.toml')} --init-from {shown(weights / 'checkpoint.pt')} --set run.runs_dir=runs
 
 Watch figures from the demo's start ({figures['bouts']} bouts of {figures['seconds']:g} s, `trainer/bout_bench.py
 --commanders demo_project/policies/commanded`; `make bench` prints them as `commanded_watch_*`):
 
 {lines}
+
+Red's commander as the spar AI against the player's boxer on the same tracker (the demo's script, a
+random player, a pressing player; {figures['bouts']} bouts of {figures['seconds']:g} s each, `trainer/bout_bench.py
+--spar-commander demo_project/policies/commanded/red_commander.onnx`):
+
+{spar}
 """
 
 

@@ -22,16 +22,12 @@ import argparse
 import time
 from pathlib import Path
 
-import numpy as np
 import torch
 
 from aip import bout_figures as bf
 from aip import names
 
 REPO = Path(__file__).resolve().parents[1]
-PLAYERS = ("script", "random", "pressing")
-
-
 def shown(path: Path) -> str:
     """path relative to the repository where inside it."""
     path = path.resolve()
@@ -99,18 +95,8 @@ def main(argv=None) -> None:
     if ai is None:
         print(f"spar_ai figures skipped: no tracker at {args.tracker} (make ship-tracker)")
     else:
-        per = {}
-        for player in PLAYERS:
-            per[player] = bf.figures(bf.run_bouts(make(player), {0: ai}, args.seed), None, fighters=(0,))
-        kd = {p: per[p]["knockdowns_unhit_per_min"] for p in PLAYERS}
-        print("spar_ai_knockdowns_unhit_per_min: " + f"{max(kd.values()):.2f} (worst of: "
-              + ", ".join(f"{p} {v:.2f}" for p, v in kd.items()) + f"; {shown(spar_red)}, no help)")
-        rate = np.mean([per[p]["attack_rate_per_min"] for p in PLAYERS])
-        print(f"spar_ai_attack_rate_over_data: {rate / data['attack_rate_per_min']:.2f} ({rate:.1f} onsets per minute)")
-        within = sum(per[p]["attacks_within_reach"] for p in PLAYERS)
-        met = [per[p]["response_frac"] * per[p]["attacks_within_reach"] for p in PLAYERS if per[p]["attacks_within_reach"]]
-        frac = sum(met) / within if within else float("nan")
-        print(f"spar_ai_response_frac: {frac:.2f} ({within} player attacks within reach)")
+        for line in bf.spar_lines(bf.spar_figures(ai, make, args.seed), data, shown(spar_red)):
+            print(line)
     print(f"bout_bench_seconds: {time.perf_counter() - t0:.0f}")
 
 

@@ -352,6 +352,30 @@ def data_self_features(hz: float) -> np.ndarray:
     return np.concatenate(out)
 
 
+SPAR_PLAYERS = ("script", "random", "pressing")
+
+
+def spar_figures(ai, make_env_for, seed: int) -> dict[str, dict]:
+    """The spar AI's figures (red, `ai` a controller) against the tracked player's boxer under
+    each player of SPAR_PLAYERS; make_env_for(player) gives the env of that player's bouts."""
+    return {p: figures(run_bouts(make_env_for(p), {0: ai}, seed), None, fighters=(0,)) for p in SPAR_PLAYERS}
+
+
+def spar_lines(per: dict[str, dict], data: dict, who: str) -> list[str]:
+    """`make bench`'s spar_ai_* lines of spar_figures (who: the AI, named in the first line)."""
+    kd = {p: per[p]["knockdowns_unhit_per_min"] for p in per}
+    rate = float(np.mean([per[p]["attack_rate_per_min"] for p in per]))
+    within = sum(per[p]["attacks_within_reach"] for p in per)
+    met = sum(per[p]["response_frac"] * per[p]["attacks_within_reach"] for p in per if per[p]["attacks_within_reach"])
+    frac = met / within if within else float("nan")
+    return [
+        f"spar_ai_knockdowns_unhit_per_min: {max(kd.values()):.2f} (worst of: "
+        + ", ".join(f"{p} {v:.2f}" for p, v in kd.items()) + f"; {who}, no help)",
+        f"spar_ai_attack_rate_over_data: {rate / data['attack_rate_per_min']:.2f} ({rate:.1f} onsets per minute)",
+        f"spar_ai_response_frac: {frac:.2f} ({within} player attacks within reach)",
+    ]
+
+
 def watch_lines(w: dict, stand: dict, data: dict) -> list[str]:
     """The watch figures as `name: value` lines: a pair's figures w, the standing baseline's
     stand (for the style) and the data's (for the attack rate)."""
