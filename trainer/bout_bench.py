@@ -28,6 +28,12 @@ from aip import bout_figures as bf
 from aip import names
 
 REPO = Path(__file__).resolve().parents[1]
+def sample_seeds(args) -> tuple:
+    """Per fighter the seed of its commander's draws (None: argmax)."""
+    s = args.sample_commanders
+    return (None, None) if s is None else (s, s + 1)
+
+
 def shown(path: Path) -> str:
     """path relative to the repository where inside it."""
     path = path.resolve()
@@ -45,6 +51,8 @@ def main(argv=None) -> None:
                     help="measure the commanded pair DIR/red_commander.onnx, DIR/blue_commander.onnx as the watch pair")
     ap.add_argument("--spar-commander", type=Path, default=None, metavar="ONNX",
                     help="the spar AI is this commander (default: policies/spar/red_commander.onnx if it exists)")
+    ap.add_argument("--sample-commanders", type=int, default=None, metavar="SEED",
+                    help="commanders draw their actions from the softmax (seeded) instead of the argmax")
     ap.add_argument("--watch-only", action="store_true", help="skip the spar AI's figures")
     args = ap.parse_args(argv)
     torch.set_num_threads(1)
@@ -52,11 +60,13 @@ def main(argv=None) -> None:
     from aip.motion import dataset
 
     if args.commanders is not None:  # refuse a wrong pair before the data's figures
-        commanders = [bf.OnnxCommander(args.commanders / f"{n}_commander.onnx") for n in names.FIGHTERS]
+        commanders = [bf.OnnxCommander(args.commanders / f"{n}_commander.onnx", seed)
+                      for n, seed in zip(names.FIGHTERS, sample_seeds(args))]
         pair_env = bf.commanded_env(commanders, args.bouts, args.seconds)
         pair = dict(enumerate(commanders))
+        how = "argmax" if args.sample_commanders is None else f"drawn from the softmax, seed {args.sample_commanders}"
         which = (f"{args.commanders / 'red_commander.onnx'} against blue_commander.onnx, commanded "
-                 f"(argmax every {commanders[0].decision_steps} policy steps, tracker {pair_env.cfg.env.fighter_tracker})")
+                 f"({how} every {commanders[0].decision_steps} policy steps, tracker {pair_env.cfg.env.fighter_tracker})")
     data = bf.data_figures(dataset.load_pair_set(), None)
     data_self = bf.data_self_features(30.0)
     print(f"data_distance_median_m: {data['distance_median_m']:.2f}")
@@ -86,7 +96,7 @@ def main(argv=None) -> None:
     if spar_commander is None and (args.policies / "spar" / "red_commander.onnx").exists():
         spar_commander = args.policies / "spar" / "red_commander.onnx"
     if spar_commander is not None:
-        ai = bf.OnnxCommander(spar_commander)
+        ai = bf.OnnxCommander(spar_commander, sample_seeds(args)[0])
         spar_red = spar_commander
         make = lambda player: bf.commanded_env([ai], args.bouts, args.seconds, player)  # noqa: E731
     else:

@@ -66,10 +66,12 @@ class OnnxFighter:
 
 class OnnxCommander:
     """An exported commander run per copy at batch 1, as the runtime runs it: the action is the
-    argmax of its logits (the first of equal maxima), at the decision steps only."""
+    argmax of its logits (the first of equal maxima), at the decision steps only; with
+    sample_seed, drawn from the softmax of the logits instead (as training draws them)."""
 
-    def __init__(self, path: Path):
+    def __init__(self, path: Path, sample_seed: int | None = None):
         self.path = Path(path)
+        self.rng = np.random.default_rng(sample_seed) if sample_seed is not None else None
         if not self.path.is_file():
             raise FileNotFoundError(f"{path}: no such commander (export/export_onnx.py of a commanded run)")
         opts = ort.SessionOptions()
@@ -98,7 +100,11 @@ class OnnxCommander:
             z = self.logits(raw, f, c)
             if not np.isfinite(z).all():  # the runtime stops the fighter on these
                 raise ValueError(f"{self.path}: non-finite logits {z.tolist()}")
-            out.append(int(np.argmax(z)))
+            if self.rng is None:
+                out.append(int(np.argmax(z)))
+                continue
+            p = np.exp(z - z.max())
+            out.append(int(self.rng.choice(len(z), p=p / p.sum())))
         return np.array(out, dtype=np.int64)
 
 
