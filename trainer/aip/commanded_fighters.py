@@ -27,7 +27,7 @@ import numpy as np
 
 from aip import command_player as cp
 from aip.clip_batch import SlotPlayer
-from aip.tracked_drive import TICK_SUBSTEPS, TrackedDrive, sha256_of
+from aip.tracked_drive import TrackedDrive, sha256_of
 
 KEEP = 0  # the action that issues no new command
 
@@ -102,13 +102,8 @@ class CommandedFighters:
         return np.repeat(ids, F), np.tile(np.arange(F), len(ids))
 
     def _partner_tick(self, c: int, f: int, player: SlotPlayer) -> None:
-        """One game tick of copy c's partner f: its command player plays, then auto-face (the
-        order of aip.tracked_partner and the runtime's puppet)."""
-        env = self.env
-        me, opp = env.qpos[c, env._qpos_idx[f][0:2]], env.qpos[c, env._qpos_idx[1 - f][0:2]]
-        distance = float(np.hypot(*(opp - me)))
-        self.command_player[c].play(player, self.time[c], TICK_SUBSTEPS * self.drive.dt, distance)
-        self.drive.face(c, f, player)
+        """One game tick of copy c's partner f (aip.tracked_drive.play_partner)."""
+        self.drive.play_partner(c, f, player, self.command_player[c], self.time[c])
 
     def _first_tick(self, c: int, f: int, player: SlotPlayer) -> None:
         if self.env.partner[c] == f:

@@ -81,6 +81,14 @@ class TrackedDrive:
         env = self.env
         cp.face(player, env.qpos[c, env._qpos_idx[1 - f][0:2]])
 
+    def play_partner(self, c: int, f: int, player: SlotPlayer, command_player, t: float) -> None:
+        """A game tick of the player's boxer f in copy c: its command player plays (given the
+        boxers' root distance), then auto-face; the runtime's tracked puppet's order."""
+        env = self.env
+        me, opp = env.qpos[c, env._qpos_idx[f][0:2]], env.qpos[c, env._qpos_idx[1 - f][0:2]]
+        command_player.play(player, t, TICK_SUBSTEPS * self.dt, float(np.hypot(*(opp - me))))
+        self.face(c, f, player)
+
     def _tick_all(self, rows: np.ndarray, fighters: np.ndarray, tick: Tick) -> None:
         for c, f in zip(rows.tolist(), fighters.tolist()):
             tick(c, f, self.player(c, f))

@@ -59,13 +59,7 @@ class TrackedPartners:
 
     def _tick(self, c: int) -> None:
         """One game tick of copy c's command player and auto-face."""
-        env, f = self.env, self.env.partner[c]
-        me = env.qpos[c, env._qpos_idx[f]]
-        opp = env.qpos[c, env._qpos_idx[1 - f]]
-        player = self.clip_player[c]
-        distance = float(np.hypot(*(opp[0:2] - me[0:2])))
-        self.command_player[c].play(player, self.time[c], TICK_SUBSTEPS * self.dt, distance)
-        self.drive.face(c, f, player)
+        self.drive.play_partner(c, int(self.env.partner[c]), self.clip_player[c], self.command_player[c], self.time[c])
 
     def _slots(self, ids: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(copies, fighters) of the partners of copies ids."""
