@@ -3,12 +3,10 @@
 # stops it. Run by tests/python/test_demo.py:
 #   godot --headless --fixed-fps 60 --script res://test_demo_autoplay.gd
 # Prints PASS/FAIL lines and quits with the number of failures.
-extends SceneTree
+extends "res://demo_test.gd"
 
 const TICKS := 60 * 12  # the script loops in about 8.5 s
 
-var failures := 0
-var main: Node3D
 var blue: AIPFighter
 var ticks := 0
 var pressed: Array[String] = []
@@ -16,12 +14,6 @@ var played := {}  # puppet commands seen as blue's current command
 var start := Vector3.ZERO
 var farthest := 0.0
 var flash: MeshInstance3D = null
-
-
-func check(ok: bool, what: String, detail: String = "") -> void:
-	print(("PASS " if ok else "FAIL ") + what + (("  (" + detail + ")") if detail != "" else ""))
-	if not ok:
-		failures += 1
 
 
 func _physics_process(_delta: float) -> bool:

@@ -3,12 +3,10 @@
 # commands; spar mode puts red back on its own policy and blue on the puppet; watch again
 # restores the pair. Run by tests/python/test_commanded_parity.py with --fixed-fps 60.
 # Prints PASS/FAIL lines and quits with the number of failures.
-extends SceneTree
+extends "res://demo_test.gd"
 
 const WATCH_FRAMES := 240
 
-var failures := 0
-var main: Node3D
 var red: AIPFighter
 var blue: AIPFighter
 var frames := 0
@@ -16,16 +14,8 @@ var phase := "watch"
 var commands := {"red": {}, "blue": {}}
 
 
-func check(ok: bool, what: String, detail: String = "") -> void:
-	print(("PASS " if ok else "FAIL ") + what + (("  (" + detail + ")") if detail != "" else ""))
-	if not ok:
-		failures += 1
-
-
 func _initialize() -> void:
-	main = (load("res://scenes/main.tscn") as PackedScene).instantiate()
-	main.start_mode = "watch"
-	root.add_child(main)
+	start_demo("watch")
 	red = main.get_node("Arena/Red")
 	blue = main.get_node("Arena/Blue")
 

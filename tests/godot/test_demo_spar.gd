@@ -3,14 +3,12 @@
 # when it steps than when it stands. Each case runs a fresh copy of the scene for TICKS ticks.
 # Run by tests/python/test_demo.py:  godot --headless --fixed-fps 60 --script res://test_demo_spar.gd
 # Prints PASS/FAIL lines and quits with the number of failures.
-extends SceneTree
+extends "res://demo_test.gd"
 
 const TICKS := 60  # one second at 60 Hz: red's reaction before its (tiny) policy falls
 
-var failures := 0
 var cases := ["stand", "stand_again", "forward", "left", "jab", "turn", "assist"]
 var case_index := -1
-var main: Node3D
 var arena: AIPArena
 var blue: AIPFighter
 var red: AIPFighter
@@ -18,12 +16,6 @@ var start_position := Vector3.ZERO
 var start_heading := 0.0
 var red_after := {}  # case -> PackedVector3Array of red's body positions after TICKS ticks
 var jab_seen := false
-
-
-func check(ok: bool, what: String, detail: String = "") -> void:
-	print(("PASS " if ok else "FAIL ") + what + (("  (" + detail + ")") if detail != "" else ""))
-	if not ok:
-		failures += 1
 
 
 func _initialize() -> void:
@@ -36,9 +28,7 @@ func next_case() -> void:
 	case_index += 1
 	if case_index >= cases.size():
 		return
-	main = (load("res://scenes/main.tscn") as PackedScene).instantiate()
-	main.start_mode = "spar"
-	root.add_child(main)
+	start_demo("spar")
 	arena = main.get_node("Arena")
 	red = main.get_node("Arena/Red")
 	blue = main.get_node("Arena/Blue")

@@ -5,12 +5,10 @@
 # missing is named in the HUD's warning and red spars on its policy. Run by
 # tests/python/test_commanded_parity.py with --fixed-fps 60.
 # Prints PASS/FAIL lines and quits with the number of failures.
-extends SceneTree
+extends "res://demo_test.gd"
 
 const SPAR_FRAMES := 300
 
-var failures := 0
-var main: Node3D
 var red: AIPFighter
 var blue: AIPFighter
 var frames := 0
@@ -18,16 +16,8 @@ var phase := "spar"
 var red_commands := {}
 
 
-func check(ok: bool, what: String, detail: String = "") -> void:
-	print(("PASS " if ok else "FAIL ") + what + (("  (" + detail + ")") if detail != "" else ""))
-	if not ok:
-		failures += 1
-
-
 func _initialize() -> void:
-	main = (load("res://scenes/main.tscn") as PackedScene).instantiate()
-	main.start_mode = "spar"
-	root.add_child(main)
+	start_demo("spar")
 	red = main.get_node("Arena/Red")
 	blue = main.get_node("Arena/Blue")
 

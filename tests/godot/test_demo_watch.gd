@@ -4,12 +4,10 @@
 # frame per frame):  godot --headless --fixed-fps 60 --script res://test_demo_watch.gd
 # Prints PASS/FAIL lines, a STAND line (how long both boxers stayed up) and quits with the number
 # of failures.
-extends SceneTree
+extends "res://demo_test.gd"
 
 const FRAMES := 600
 
-var failures := 0
-var main: Node3D
 var arena: AIPArena
 var bout: Node
 var physics_frames := 0
@@ -23,16 +21,8 @@ var time_before := 0.0
 var bouts_before := 0
 
 
-func check(ok: bool, what: String, detail: String = "") -> void:
-	print(("PASS " if ok else "FAIL ") + what + (("  (" + detail + ")") if detail != "" else ""))
-	if not ok:
-		failures += 1
-
-
 func _initialize() -> void:
-	main = (load("res://scenes/main.tscn") as PackedScene).instantiate()
-	main.start_mode = "watch"
-	root.add_child(main)
+	start_demo("watch")
 	arena = main.get_node("Arena")
 	bout = main.get_node("Bout")
 	arena.fighter_fell.connect(func(_f: String) -> void:

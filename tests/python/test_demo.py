@@ -37,7 +37,7 @@ def demo_project(root: Path, scripts: list[str]) -> Path:
             (project / folder).symlink_to(DEMO / folder, target_is_directory=True)
     (project / ".godot").mkdir()
     (project / ".godot" / "extension_list.cfg").write_text("res://addons/aip/aip.gdextension\n")
-    for name in scripts:
+    for name in ["demo_test.gd", *scripts]:  # the tests' shared base, then the tests
         shutil.copy(GODOT_TESTS / name, project / name)
     return project
 
