@@ -14,7 +14,8 @@ the normaliser as in a fighter policy's graph (export_onnx.NormalisedActor). Its
 `logits` [1, K] only: action 0 issues no new command, action k the clip-player command
 `aip/commands` word k; the runtime takes the argmax (the trainer's deterministic action: the
 first of equal maxima, as torch.argmax) or samples the softmax with its own seed. Metadata
-`aip/kind` = `commander`, `aip/commands`, `aip/decision_steps`, the tracker and clip library it
+`aip/kind` = `commander`, `aip/commands`, `aip/decision_steps`, `aip/commit_moves` ("1": it
+decides only while its clip player plays the looping guard), the tracker and clip library it
 was trained with (paths, repository-relative where inside it, and SHA-256).
 """
 
@@ -103,6 +104,8 @@ def metadata(payload: dict, fighter: str) -> dict[str, str]:
         "aip/kind": "commander",
         "aip/commands": " ".join([KEEP_WORD, *m["commands"]]),
         "aip/decision_steps": str(int(m["decision_steps"])),
+        # payloads of runs before the rule decided at every decision step
+        "aip/commit_moves": "1" if m.get("commit_moves", False) else "0",
         "aip/tracker": repo_path(m["tracker"]),
         "aip/tracker_sha256": str(m["tracker_sha256"]),
         **tracker_provenance(m["tracker"]),

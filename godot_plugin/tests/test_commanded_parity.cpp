@@ -74,6 +74,7 @@ TEST(CommandedParity, ActionsAndStateMatchTheTrainersCommandedPair) {
   const int step_half = int(std::lround(0.5 / policy_dt)), step_one = int(std::lround(1.0 / policy_dt));
   double worst = 0, at_half = -1, at_one = -1, last = 0;
   int worst_step = -1, decisions = 0, commands_issued = 0;
+  std::vector<int> counted(size_t(fighters), 0);
   for (int s = 1; s <= steps; ++s) {
     for (int k = 0; k < substeps / tick; ++k) {
       arena->tick(tick, &error);
@@ -86,6 +87,11 @@ TEST(CommandedParity, ActionsAndStateMatchTheTrainersCommandedPair) {
       ASSERT_TRUE(arena->take_fighter_error(f).empty());
       int want = 0;
       ASSERT_TRUE(bool(row >> want));
+      // the core decides exactly where the trainer did (a decision step, and with commit_moves a
+      // clip player in its guard)
+      ASSERT_EQ(arena->decision_count(f) - counted[size_t(f)], want >= 0 ? 1 : 0)
+          << "fighter " << arena->layout(f).name << " at policy step " << s - 1;
+      counted[size_t(f)] = arena->decision_count(f);
       if (want < 0) continue;
       ++decisions;
       commands_issued += want != aip::Commander::kKeep;

@@ -120,6 +120,17 @@ TEST(CommanderModel, ReadsItsCommandsAndRefusesTheOtherKinds) {
   EXPECT_TRUE(contains(error, "): load it in policy control mode, not as a commander")) << error;
 }
 
+TEST(CommanderModel, RefusesAnUnknownCommitMoves) {
+  // AIP_BAD_COMMIT_ONNX: an exported commander whose aip/commit_moves the test rewrote to "yes"
+  const std::string bad = env("AIP_BAD_COMMIT_ONNX");
+  if (bad.empty() || env("AIP_ARENA_XML").empty()) GTEST_SKIP() << "AIP_BAD_COMMIT_ONNX / AIP_ARENA_XML not set (run through pytest)";
+  std::string error;
+  auto arena = aip::Arena::load_file(env("AIP_ARENA_XML"), &error);
+  ASSERT_NE(arena, nullptr) << error;
+  EXPECT_EQ(aip::Commander::load(bad, arena->contract(), &error), nullptr);
+  EXPECT_TRUE(contains(error, "metadata aip/commit_moves is 'yes', expected 0 or 1")) << error;
+}
+
 TEST(CommandedMode, NeedsCommanderClipsAndTracker) {
   SKIP_WITHOUT_FIXTURES();
   std::string error;

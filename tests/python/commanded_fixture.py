@@ -10,7 +10,8 @@ choose the same actions and reproduce the state.
 
 Writes `out/commanded_rollout.txt`:
     aip-commanded-rollout 1 <policy steps> <substeps> <nq> <decision steps> <fighters>
-    <line per policy step: the action of each fighter (-1 where it did not decide), then the
+    <line per policy step: the action of each fighter (-1 where it did not decide: not a decision
+     step, or with env.commit_moves its clip player playing a move), then the
      arena's whole qpos (nq) after the step>
 Setting (both sides): every body at the `stand` keyframe at rest with its ctrl; each clip player
 reset to its boxer's pose; from policy step 0 every `decision steps` policy steps each fighter's
@@ -36,9 +37,10 @@ SECONDS = 1.5
 LOGIT_SCALE = 0.5  # std of the redrawn last layer: logits that differ by units, so argmax varies
 
 
-def make_agent(clips: Path, policy_pt: Path | None = None) -> AIPAgent:
+def make_agent(clips: Path, policy_pt: Path | None = None, commit_moves: bool = False) -> AIPAgent:
     cfg = load_config(SMOKE, ["env.num_envs=1", "env.data_source=synthetic", "sim.num_threads=1",
-                              f"env.fighter_clips={clips}", "env.episode_s=100.0", "run.progress_bar=false"])  # fmt: skip
+                              f"env.fighter_clips={clips}", "env.episode_s=100.0", "run.progress_bar=false",
+                              f"env.commit_moves={'true' if commit_moves else 'false'}"])  # fmt: skip
     agent = AIPAgent(cfg)
     if policy_pt is not None:
         payload = torch.load(policy_pt, weights_only=False)
@@ -47,10 +49,10 @@ def make_agent(clips: Path, policy_pt: Path | None = None) -> AIPAgent:
     return agent
 
 
-def commander_payload(path: Path, clips: Path, seed: int = 0) -> Path:
+def commander_payload(path: Path, clips: Path, seed: int = 0, commit_moves: bool = False) -> Path:
     """An untrained smoke commander pair whose last layers are redrawn (seeded) so that their
     argmax changes with the state, saved as a policy file at path."""
-    agent = make_agent(clips)
+    agent = make_agent(clips, commit_moves=commit_moves)
     g = torch.Generator().manual_seed(seed)
     with torch.no_grad():
         for actor in agent.actors:
@@ -61,15 +63,15 @@ def commander_payload(path: Path, clips: Path, seed: int = 0) -> Path:
     return path
 
 
-def export_commander_pair(out: Path, clips: Path, states: int) -> subprocess.CompletedProcess:
+def export_commander_pair(out: Path, clips: Path, states: int, commit_moves: bool = False) -> subprocess.CompletedProcess:
     """commander_payload's pair exported into out by export_onnx.py on synthetic parity states."""
-    policy = commander_payload(out / "policy.pt", clips)
+    policy = commander_payload(out / "policy.pt", clips, commit_moves=commit_moves)
     return subprocess.run([sys.executable, str(REPO / "export" / "export_onnx.py"), str(policy), "-o", str(out),
                            "--synthetic-states", "--states", str(states)], capture_output=True, text=True, timeout=300)  # fmt: skip
 
 
-def write_commanded_fixture(out: Path, policy_pt: Path, clips: Path) -> Path:
-    agent = make_agent(clips, policy_pt)
+def write_commanded_fixture(out: Path, policy_pt: Path, clips: Path, commit_moves: bool = False) -> Path:
+    agent = make_agent(clips, policy_pt, commit_moves)
     env = agent.env
     env.reset_to_keyframe(names.STAND_KEY)
     decide_every = env.commanded.decision_steps
@@ -81,7 +83,7 @@ def write_commanded_fixture(out: Path, policy_pt: Path, clips: Path) -> Path:
         state = env.step(actions)
         if bool(state.done[0]):
             break  # a fall ends the bout (the state is reset): the rollout stops before it
-        issued = [int(a) if k % decide_every == 0 else -1 for a in actions[0]]
+        issued = [int(a) if d else -1 for a, d in zip(actions[0], state.decided[0])]
         rows.append(" ".join([*(str(a) for a in issued), *(f"{v:.17g}" for v in env.qpos[0])]))
     header = (f"aip-commanded-rollout 1 {len(rows)} {env.substeps} {env.model.nq} {decide_every} "
               f"{env.num_fighters}")  # fmt: skip

@@ -48,9 +48,11 @@ def start_pose(clips, rng) -> np.ndarray:
 
 
 def assert_same(batch: BatchClipPlayer, players: list[ClipPlayer], what: str) -> None:
-    """Every slot's state equal to its ClipPlayer's."""
+    """Every slot's state equal to its ClipPlayer's, and whether it plays a move."""
     for k, p in enumerate(players):
         assert_slot(batch, k, p, what)
+    moving = batch.moving(np.arange(len(players)))
+    assert moving.tolist() == [p.moving for p in players], f"{what}: moving"
 
 
 def assert_slot(batch: BatchClipPlayer, k: int, p: ClipPlayer, what: str) -> None:

@@ -45,6 +45,7 @@ def test_export_writes_a_commander_per_fighter(exported):
         assert meta["aip/kind"] == "commander" and meta["aip/fighter"] == fighter
         commands = meta["aip/commands"].split()
         assert commands[0] == "keep" and "jab" in commands and meta["aip/decision_steps"] == "2"
+        assert meta["aip/commit_moves"] == "0"  # the smoke config decides at every decision step
         assert len(meta["aip/tracker_sha256"]) == 64 and meta["aip/tracker_run_id"]
         tracker = {p.key: p.value for p in onnx.load(str(TRACKER)).metadata_props}
         assert (meta["aip/tracker_run_id"], meta["aip/tracker_iteration"]) == (tracker["aip/run_id"], tracker["aip/iteration"])
@@ -58,7 +59,7 @@ def test_core_commander_and_commanded_closed_loop_parity(exported):
     fixture = write_commanded_fixture(exported, exported / "policy.pt", CLIPS)
     steps = int(fixture.read_text().split()[2])
     assert steps >= 30, f"a commanded fighter fell after {steps} policy steps: too short a comparison"
-    proc = subprocess.run([str(core_tests_binary()), "--gtest_filter=CommanderParity.*:CommanderModel.*:CommandedMode.*:CommandedParity.*"],
+    proc = subprocess.run([str(core_tests_binary()), "--gtest_filter=CommanderParity.*:CommanderModel.ReadsItsCommandsAndRefusesTheOtherKinds:CommandedMode.*:CommandedParity.*"],
                           capture_output=True, text=True, timeout=300,
                           env=dict(os.environ, AIP_COMMANDER_DIR=str(exported), AIP_COMMANDED_DIR=str(exported),
                                    AIP_ARENA_XML=str(ARENA), AIP_PUPPET_CLIPS=str(CLIPS), AIP_TRACKER_ONNX=str(TRACKER),
@@ -66,6 +67,35 @@ def test_core_commander_and_commanded_closed_loop_parity(exported):
     print(proc.stdout[-4000:])
     assert proc.returncode == 0, proc.stdout[-6000:] + proc.stderr[-3000:]
     assert "SKIPPED" not in proc.stdout and "[  PASSED  ] 4 tests" in proc.stdout, proc.stdout[-3000:]
+
+
+def test_core_commits_to_moves_as_the_trainer(tmp_path):
+    """env.commit_moves (aip/commit_moves "1"): a commander decides only while its clip player
+    plays the guard; the core skips the same decision steps as the trainer and plays the same
+    closed loop (CommandedParity counts the core's decisions step by step)."""
+    proc = export_commander_pair(tmp_path, CLIPS, 16, commit_moves=True)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    meta = {p.key: p.value for p in onnx.load(str(tmp_path / "red_commander.onnx")).metadata_props}
+    assert meta["aip/commit_moves"] == "1"
+    fixture = write_commanded_fixture(tmp_path, tmp_path / "policy.pt", CLIPS, commit_moves=True)
+    lines = fixture.read_text().splitlines()
+    every, fighters = int(lines[0].split()[5]), int(lines[0].split()[6])
+    rows = [[int(a) for a in line.split()[:fighters]] for line in lines[1:]]
+    assert len(rows) >= 30, f"a commanded fighter fell after {len(rows)} policy steps: too short a comparison"
+    skipped = sum(a < 0 for k, row in enumerate(rows) if k % every == 0 for a in row)
+    moves = sum(a > 0 for row in rows for a in row)
+    assert skipped > 0 and moves > 0, f"{skipped} decision steps skipped in a move, {moves} commands: the rule is not exercised"
+    bad = onnx.load(str(tmp_path / "red_commander.onnx"))
+    next(p for p in bad.metadata_props if p.key == "aip/commit_moves").value = "yes"
+    onnx.save(bad, str(tmp_path / "bad_commit.onnx"))
+    proc = subprocess.run([str(core_tests_binary()), "--gtest_filter=CommandedParity.*:CommanderModel.RefusesAnUnknownCommitMoves"],
+                          capture_output=True, text=True, timeout=300,
+                          env=dict(os.environ, AIP_COMMANDED_DIR=str(tmp_path), AIP_ARENA_XML=str(ARENA),
+                                   AIP_PUPPET_CLIPS=str(CLIPS), AIP_TRACKER_ONNX=str(TRACKER),
+                                   AIP_BAD_COMMIT_ONNX=str(tmp_path / "bad_commit.onnx")))  # fmt: skip
+    print(proc.stdout[-2000:])
+    assert proc.returncode == 0, proc.stdout[-4000:] + proc.stderr[-2000:]
+    assert "SKIPPED" not in proc.stdout and "[  PASSED  ] 2 tests" in proc.stdout, proc.stdout[-3000:]
 
 
 def test_godot_commanded_fighters(exported, tmp_path):

@@ -67,6 +67,35 @@ def test_action_indices_issue_commands_at_decisions():
         env.step(torch.tensor([[t.num_actions, 0], [0, 0]]))
 
 
+def test_committed_moves_play_to_their_end():
+    """env.commit_moves: a fighter whose clip player plays a move does not decide until the move
+    has handed back to the guard; the other fighter goes on deciding at every decision step."""
+    env = make_env("env.commit_moves=true", n=1)
+    env.reset(seed=0)
+    t = env.commanded
+    jab = 1 + t.commands.index("jab")
+    red, blue = t.clip_player[0]
+    assert red.moving is False and t.decides(np.arange(1)).all()
+    env.step(torch.tensor([[jab, 0]]))
+    assert red.moving and red.current_command == "jab"
+    clip = red.now.clip
+    decided, steps = [], 0
+    while red.moving:
+        state = env.step(torch.tensor([[jab, 0]]))  # a repeated jab must not restart the one playing
+        decided.append(state.decided[0].tolist())
+        steps += 1
+        assert steps < 60, "the jab never handed back to the guard"
+        if red.moving:
+            assert red.now.clip == clip
+    assert all(not d[0] for d in decided[:-1]), "red decided while its jab played"
+    assert any(d[1] for d in decided), "blue in its guard decides at its decision steps"
+    length = len(t.drive.batch.clips[clip].frames) / t.drive.batch.clips[clip].fps
+    assert steps >= int(0.8 * length * 30), f"the jab played {steps} policy steps of its {length:.2f} s"
+    while not t.decides(np.arange(1))[0, 0]:  # the next decision step in the guard
+        env.step(torch.zeros(1, 2, dtype=torch.long))
+    assert red.current_command == "guard" and not red.moving
+
+
 def test_both_fighters_ctrl_come_from_the_tracker():
     env = make_env()
     env.reset(seed=1)

@@ -87,6 +87,8 @@ class OnnxCommander:
                              "then the clip commands")
         self.commands = words[1:]  # action k issues commands[k - 1]
         self.decision_steps = int(self.meta["aip/decision_steps"])
+        # commanders exported before the key decided at every decision step
+        self.commit_moves = self.meta.get("aip/commit_moves", "0") == "1"
 
     def logits(self, raw, f: int, c: int) -> np.ndarray:
         me = (raw.qpos[c, f], raw.qvel[c, f], raw.xpos[c, f])
@@ -139,7 +141,8 @@ def commanded_overrides(commanders: list[OnnxCommander], hz: float) -> list[str]
 
     first = commanders[0]
     for c in commanders:
-        for key in ("aip/commands", "aip/decision_steps", "aip/tracker_sha256", "aip/clips_sha256"):
+        for key in ("aip/commands", "aip/decision_steps", "aip/commit_moves", "aip/tracker_sha256",
+                    "aip/clips_sha256"):
             if c.meta.get(key) != first.meta.get(key):
                 raise UserError(f"{c.path}: metadata {key} is {c.meta.get(key)!r}, {first.path} has "
                                  f"{first.meta.get(key)!r}: a commanded pair must share it")
@@ -159,6 +162,7 @@ def commanded_overrides(commanders: list[OnnxCommander], hz: float) -> list[str]
                              f"aip/{what}_sha256 {want[:12]}")
         files[what] = path
     return ['env.fighter_drive="commanded"', f"env.decision_steps={first.decision_steps}",
+            f"env.commit_moves={'true' if first.commit_moves else 'false'}",
             f"env.fighter_tracker={json.dumps(str(files['tracker']))}",
             f"env.fighter_clips={json.dumps(str(files['clips']))}"]
 

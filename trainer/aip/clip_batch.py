@@ -110,6 +110,11 @@ class BatchClipPlayer:
         of = self._of[command]
         return of[int(s.counter[k]) % len(of)] if of else -1
 
+    def moving(self, slots) -> np.ndarray:
+        """(len(slots),) bool: ClipPlayer.moving of each slot."""
+        clip = self.s.clip[np.asarray(slots, dtype=np.int64), NOW]
+        return (clip >= 0) & ~np.asarray(self.loop, dtype=bool)[np.maximum(clip, 0)]
+
     def clear(self, k: int) -> None:
         """Slot k as a new ClipPlayer is."""
         self.s.put(k, _Slots.fresh(1, self.nq, self.guard).take(0))
@@ -354,6 +359,10 @@ class SlotPlayer:
     @property
     def current_command(self) -> str:
         return self.batch.names[self.batch.s.command[self.k]]
+
+    @property
+    def moving(self) -> bool:
+        return bool(self.batch.moving([self.k])[0])
 
     @property
     def pose(self) -> np.ndarray:

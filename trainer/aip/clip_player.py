@@ -139,6 +139,11 @@ class ClipPlayer:
         self.current_command = command
         self._start(clip, self.pose)
 
+    @property
+    def moving(self) -> bool:
+        """Whether a one-shot move (punch, step, dodge) plays, not the looping guard."""
+        return self.now.clip >= 0 and not self.clips[self.now.clip].loop
+
     def reset(self, qpos: np.ndarray) -> None:
         self.start_pose = None
         self.pose = np.array(qpos, dtype=np.float64)

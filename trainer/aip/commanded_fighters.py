@@ -40,6 +40,7 @@ class CommandedFighters:
         self.commands = self.drive.batch.commands()
         self.num_actions = 1 + len(self.commands)
         self.decision_steps = e.decision_steps
+        self.commit_moves = e.commit_moves
         N, F = env.num_envs, env.num_fighters
         self.clip_player: list[list[SlotPlayer | None]] = [[None] * F for _ in range(N)]
         self.pending = np.zeros((N, F), dtype=np.int64)  # the action issued at the coming first tick
@@ -55,6 +56,7 @@ class CommandedFighters:
             "commands": list(self.commands),
             "keep_index": KEEP,
             "decision_steps": self.decision_steps,
+            "commit_moves": self.commit_moves,
             "tracker": str(self.drive.tracker_path),
             "tracker_sha256": self.tracker_sha256,
             "clips": str(self.drive.clips_path),
@@ -88,7 +90,11 @@ class CommandedFighters:
         never does: its command player chooses)."""
         d = (self.env.steps[ids] % self.decision_steps) == 0
         F = self.env.num_fighters
-        return np.repeat(d[:, None], F, 1) & (self.env.partner[ids][:, None] != np.arange(F)[None])
+        out = np.repeat(d[:, None], F, 1) & (self.env.partner[ids][:, None] != np.arange(F)[None])
+        if self.commit_moves:
+            copies, fighters = self._slots(ids)
+            out &= ~self.drive.batch.moving(copies * F + fighters).reshape(len(ids), F)
+        return out
 
     def issue(self, player: SlotPlayer, action: int) -> None:
         """Action index -> the clip player's command (0: nothing)."""

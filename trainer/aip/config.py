@@ -117,6 +117,8 @@ class EnvConfig:
     """clip library of commanded fighters (the runtime's puppet clip file); empty: demo_project/puppet/clips.txt (`make puppet`)"""
     decision_steps: int = 1
     """policy steps from one decision of a commanded fighter to its next (in between its clip player plays on)"""
+    commit_moves: bool = False
+    """commanded fighters decide only while their clip player plays the looping guard, so that a move they chose (punch, step, dodge) plays to its end; false: at every decision step (a move chosen again restarts, so a policy can hold a punch's first frames by repeating it)"""
     fighter_keep_logit: float = 0.0
     """initial logit of a commanded fighter's action 0 (no new command) over the commands' 0, so that a fresh policy does not restart clips at every decision"""
 

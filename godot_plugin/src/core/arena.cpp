@@ -224,6 +224,7 @@ void Arena::set_commander(int p_fighter, std::unique_ptr<Commander> p_commander)
   if (p_commander) decimation_ = p_commander->decimation();
   f.commander = std::move(p_commander);
   f.last_action = -1;
+  f.decision_count = 0;
   if (!f.commander && f.mode == ControlMode::kCommanded) {
     f.mode = ControlMode::kPassive;
     f.error = "fighter '" + f.layout.name + "' lost its commander: it is passive now";
@@ -331,7 +332,8 @@ void Arena::run_controllers(TickStats* r_stats) {
     } else if (follows_by_tracker(F)) {
       std::string error;
       const bool commanded = F.mode == ControlMode::kCommanded;
-      if (commanded && !command_fighter(f, &error)) {
+      bool decided = false;
+      if (commanded && !command_fighter(f, &decided, &error)) {
         F.mode = ControlMode::kPassive;
         F.error = error + "; the fighter is passive now";
         ctrl = F.passive_ctrl;
@@ -342,7 +344,7 @@ void Arena::run_controllers(TickStats* r_stats) {
       } else {
         r_stats->policy_usec += F.tracker->last_run_usec();
         r_stats->policy_steps += 1;
-        if (commanded && (steps_ / decimation_) % F.commander->decision_steps() == 0) {
+        if (decided) {
           r_stats->policy_usec += F.commander->last_run_usec();
           r_stats->policy_steps += 1;
         }
@@ -359,21 +361,29 @@ void Arena::run_controllers(TickStats* r_stats) {
   }
 }
 
-bool Arena::command_fighter(int p_fighter, std::string* r_error) {
+bool Arena::decides(const Fighter& p_fighter) const {
+  // Every decision_steps policy steps of the bout (the trainer's episode clock); a commander that
+  // commits to its moves lets a punch, step or dodge play to its end first.
+  if ((steps_ / decimation_) % p_fighter.commander->decision_steps() != 0) return false;
+  return !(p_fighter.commander->commit_moves() && p_fighter.puppet->moving());
+}
+
+bool Arena::command_fighter(int p_fighter, bool* r_decided, std::string* r_error) {
   Fighter& F = fighters_[size_t(p_fighter)];
   const int opponent = (p_fighter + 1) % fighter_count();
   if (!F.commander || !F.puppet) {
     if (r_error) *r_error = "fighter '" + F.layout.name + "' is commanded without a commander or puppet clips";
     return false;
   }
-  // A decision every decision_steps policy steps of the bout (the trainer's episode clock).
-  if ((steps_ / decimation_) % F.commander->decision_steps() == 0) {
+  *r_decided = decides(F);
+  if (*r_decided) {
     RawState self, opp;
     gather(p_fighter, &self);
     gather(opponent, &opp);
     const int action = F.commander->decide(self, opp, r_error);
     if (action < 0) return false;
     F.last_action = action;
+    ++F.decision_count;
     if (action != Commander::kKeep && !F.puppet->command(F.commander->command_of(action), r_error)) return false;
   }
   face(*F.puppet, world_->data()->qpos + fighters_[size_t(opponent)].layout.qpos_index[0]);

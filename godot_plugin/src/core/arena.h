@@ -49,7 +49,8 @@ struct RawState {
 };
 
 // kCommanded: the fighter's Commander picks its clip player's (Puppet's) commands every
-// decision_steps() policy steps from its state and its opponent's, auto-face turns the clips toward
+// decision_steps() policy steps from its state and its opponent's (with commit_moves(), only at
+// those steps on which the clip player plays the looping guard), auto-face turns the clips toward
 // the opponent, and its Tracker moves the body along them as PuppetDrive::kTracked does, in the
 // trainer's order (aip.tracked_drive; docs/godot_runtime.md "Commanded fighters").
 enum class ControlMode { kPassive, kPolicy, kPuppet, kCommanded };
@@ -109,6 +110,8 @@ class Arena {
   Commander* commander(int p_fighter) { return fighters_[p_fighter].commander.get(); }
   // The action its commander chose at its last decision (-1 before the first; 0: no new command).
   int last_action(int p_fighter) const { return fighters_[p_fighter].last_action; }
+  // How many decisions its commander has taken (a commander committed to a move takes none).
+  int decision_count(int p_fighter) const { return fighters_[p_fighter].decision_count; }
 
   // Puts a policy (already checked against contract()) in charge of a fighter.
   void set_policy(int p_fighter, std::unique_ptr<Policy> p_policy);
@@ -183,6 +186,7 @@ class Arena {
     std::unique_ptr<Tracker> tracker;
     std::unique_ptr<Commander> commander;
     int last_action = -1;
+    int decision_count = 0;
     PuppetDrive drive = PuppetDrive::kPhysical;
     BalanceAssist assist;
     std::vector<int> subtree_bodies;   // every body under the root (gravity is cancelled on these)
@@ -197,8 +201,11 @@ class Arena {
   // ctrl of a tracked puppet for this policy step; false with the reason when its tracker fails.
   bool track_puppet(int p_fighter, std::vector<double>* r_ctrl, std::string* r_error);
   // The first game tick of a commanded fighter's policy step: at a decision step its commander's
-  // action goes to its puppet; auto-face turns the puppet toward the opponent's root.
-  bool command_fighter(int p_fighter, std::string* r_error);
+  // action goes to its puppet; auto-face turns the puppet toward the opponent's root. r_decided:
+  // whether its commander ran.
+  bool command_fighter(int p_fighter, bool* r_decided, std::string* r_error);
+  // Whether a commanded fighter decides at this policy step (aip.commanded_fighters.decides).
+  bool decides(const Fighter& p_fighter) const;
   // Whether a fighter's body follows its puppet by its tracker (a tracked puppet or a commanded fighter).
   static bool follows_by_tracker(const Fighter& p_fighter);
   // One physics step of a physical puppet toward the clip's pose p_qpos (velocity p_qvel).

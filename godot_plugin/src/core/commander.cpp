@@ -43,6 +43,9 @@ std::unique_ptr<Commander> Commander::checked(std::unique_ptr<OnnxModel> p_model
   if (end == steps_text.c_str() || *end != '\0' || steps < 1 || steps > kMaxDecisionSteps)
     return refuse("metadata aip/decision_steps is '" + steps_text.substr(0, 20) + "', expected a whole number from 1 to " +
                   std::to_string(kMaxDecisionSteps));
+  const std::string commit_text = metadata_value(model->metadata(), "aip/commit_moves");
+  if (!commit_text.empty() && commit_text != "0" && commit_text != "1")
+    return refuse("metadata aip/commit_moves is '" + commit_text.substr(0, 20) + "', expected 0 or 1");
 
   // Signature: a fighter policy's raw state in, one logit per action out.
   const int64_t nq = p_contract.nq, nv = p_contract.nv, nb = p_contract.nbody, k = int64_t(commands.size());
@@ -60,6 +63,7 @@ std::unique_ptr<Commander> Commander::checked(std::unique_ptr<OnnxModel> p_model
   commander->out_ = model->output_index("logits");
   commander->commands_ = commands;
   commander->decision_steps_ = int(steps);
+  commander->commit_moves_ = commit_text == "1";
   commander->policy_hz_ = rates.policy_hz;
   commander->decimation_ = rates.decimation;
   commander->model_ = std::move(model);

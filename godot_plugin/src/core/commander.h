@@ -6,7 +6,7 @@
 //
 // Output logits [1, K]. Action 0 issues no new command; action k issues command_of(k), the word k
 // of metadata aip/commands (word 0 is "keep"). Metadata: a fighter policy's keys with aip/kind =
-// commander, aip/commands, aip/decision_steps and the tracker it was trained with
+// commander, aip/commands, aip/decision_steps, aip/commit_moves (optional) and the tracker it was trained with
 // (aip/tracker_run_id, aip/tracker_iteration, aip/tracker_sha256). docs/policy_format.md.
 #pragma once
 
@@ -50,6 +50,10 @@ class Commander {
   // Every command it may issue (aip/commands without "keep").
   std::vector<std::string> commands() const { return {commands_.begin() + 1, commands_.end()}; }
   int decision_steps() const { return decision_steps_; }
+  // Whether it decides only while its clip player plays the looping guard (metadata
+  // aip/commit_moves "1"), so that a move it chose plays to its end; commanders exported
+  // before the key decide at every decision step.
+  bool commit_moves() const { return commit_moves_; }
   const std::vector<float>& last_logits() const;
 
   const std::string& path() const { return model_->path(); }
@@ -74,6 +78,7 @@ class Commander {
   int out_ = 0;
   std::vector<std::string> commands_;  // aip/commands: "keep", then the commands in action order
   int decision_steps_ = 1;
+  bool commit_moves_ = false;
   double policy_hz_ = 0;
   int decimation_ = 1;
   double last_usec_ = 0;

@@ -47,6 +47,8 @@ class Puppet {
   bool command(const std::string& p_command, std::string* r_error);
   std::vector<std::string> commands() const;
   const std::string& current_command() const { return current_command_; }
+  // Whether a one-shot move (punch, step, dodge) plays, not the looping guard.
+  bool moving() const { return now_.clip >= 0 && !(*clips_)[size_t(now_.clip)].loop; }
   // Extra turn applied to the root while clips play (radians per second, + = left).
   double turn_rate = 0.0;
   double blend_s = 0.2;
