@@ -66,7 +66,8 @@ def main(argv=None) -> None:
         pair = dict(enumerate(commanders))
         how = "argmax" if args.sample_commanders is None else f"drawn from the softmax, seed {args.sample_commanders}"
         which = (f"{args.commanders / 'red_commander.onnx'} against blue_commander.onnx, commanded "
-                 f"({how} every {commanders[0].decision_steps} policy steps, tracker {pair_env.cfg.env.fighter_tracker})")
+                 f"({how} every {commanders[0].decision_steps} policy steps"
+                 f"{' while its guard plays' if commanders[0].commit_moves else ''}, tracker {pair_env.cfg.env.fighter_tracker})")
     data = bf.data_figures(dataset.load_pair_set(), None)
     data_self = bf.data_self_features(30.0)
     print(f"data_distance_median_m: {data['distance_median_m']:.2f}")

@@ -118,14 +118,6 @@ void play_tick(aip::Arena& p_arena, int p_puppet, aip::CommandPlayer& p_player, 
   aip::face(P, p_target_xy);
 }
 
-// Whether the tick about to run makes a decision of fighter p_f's commander: the first tick of a
-// policy step on a decision step of the bout's clock (Arena::command_fighter).
-bool decides(aip::Arena& p_arena, int p_f) {
-  if (p_arena.mode(p_f) != aip::ControlMode::kCommanded) return false;
-  const long step = p_arena.step_count(), every = p_arena.policy_decimation();
-  return step % every == 0 && (step / every) % p_arena.commander(p_f)->decision_steps() == 0;
-}
-
 // After a game tick ending at p_t of the bout sequence: its hits, the boxers' distance and their
 // falls (a fall within kAfterHitS of a hit taken also as the hit's) into r_out. True if a boxer
 // fell: the caller starts a new bout (p_last_hit_taken is cleared for it).
@@ -216,12 +208,13 @@ void commanded_bouts(aip::Arena& p_arena, const PlayerKind* p_player, double p_s
   std::string error;
   while (t < p_seconds) {
     if (player) play_tick(p_arena, 1, *player, d->qpos + p_arena.layout(0).qpos_index[0], t, tick_s);
-    bool deciding[2];
-    for (int f = 0; f < 2; ++f) deciding[f] = decides(p_arena, f);
+    // a decision of the tick (Arena::decides) shows in the commander's decision count
+    int decisions[2];
+    for (int f = 0; f < 2; ++f) decisions[f] = p_arena.decision_count(f);
     p_arena.tick(kSubsteps, &error);
     t += tick_s;
     for (int f = 0; f < 2; ++f)
-      if (deciding[f]) r_commands[f] += p_arena.last_action(f) > aip::Commander::kKeep;
+      if (p_arena.decision_count(f) > decisions[f]) r_commands[f] += p_arena.last_action(f) > aip::Commander::kKeep;
     if (score_tick(p_arena, t, last_hit_taken, r_out)) new_bout(p_arena, &rng);
   }
   r_out->seconds += t;
