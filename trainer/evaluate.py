@@ -687,6 +687,10 @@ def main_tracker(args) -> None:
         pu = r["punches"]
         print(f"tracker_punch_frac: {pu['punch_frac']:.2f}  ({pu['tracked_onsets']} tracked punch onsets by the labels' rule "
               f"of {pu['reference_onsets']} in the clip player's poses, {pu['boxers']} boxers, {pu['seconds']:.1f} s)")
+        if "by_command" in pu:
+            print("tracker_punches_by_command: " + ", ".join(
+                f"{c} {v['tracked']}/{v['reference']} of {v['issued']} issued" for c, v in pu["by_command"].items())
+                + "  (tracked / clip player onsets)")
     hours = evaluation.train_hours(args.run_dir)
     if hours is not None:
         print(f"tracker_train_hours: {hours:.2f}  (measured wall time of the run's iterations to this snapshot)")

@@ -278,6 +278,10 @@ def test_ship_tracker_replaces_only_after_export_and_evaluation(tmp_path):
     # and counted the punches of the clip player's poses and of the tracked bodies by one rule
     punches = json.loads((dest / "tracker_evaluation.json").read_text())["punches"]
     assert punches["reference_onsets"] > 0 and 0 <= punches["tracked_onsets"] and punches["boxers"] == 8, punches
+    by = punches["by_command"]
+    assert set(by) == {"jab", "cross", "hook"} and sum(v["issued"] for v in by.values()) > 0, by
+    assert sum(v["reference"] for v in by.values()) == punches["reference_onsets"], by
+    assert sum(v["tracked"] for v in by.values()) == punches["tracked_onsets"], by
     state = torch.load(weights / "checkpoint.pt", weights_only=False)
     assert "actor_opt" not in state and "env" not in state and state["format"] == "aip.tracker_checkpoint/1"
     assert (weights / "training.json").is_file() and "train_hours" in (weights / "training.json").read_text()

@@ -375,7 +375,9 @@ def tracked_punches(policy: Path, copies: int = 4, seconds: float = 20.0, every_
     clip player of the commanded fighters, aip.tracked_drive, on this tracker) issue jab, cross and
     hook in turn every `every_s`; the labels' rule (aip.motion.labels, the bout figures' attack
     onsets) runs on the clip player's poses and on the tracked bodies: `punch_frac` is the tracked
-    onsets over the reference's. clips: another clip library (default the puppet's)."""
+    onsets over the reference's; `by_command` counts, per punch command, the punches issued and the
+    onsets of each (an onset is the punch issued last before it). clips: another clip library
+    (default the puppet's)."""
     from aip import names
     from aip.bout_figures import make_env
     from aip.motion import exchange
@@ -401,11 +403,19 @@ def tracked_punches(policy: Path, copies: int = 4, seconds: float = 20.0, every_
         body.append(state.raw.qpos.numpy().astype(np.float64))
         ref.append(np.array([[env.commanded.clip_player[c][f].pose for f in range(F)] for c in range(copies)]))
     body, ref = np.array(body), np.array(ref)
-    onsets = lambda q: len(exchange.attack_onsets(label_clip(MotionClip("punches", hz, q))))  # noqa: E731
-    tracked = sum(onsets(body[:, c, f]) for c in range(copies) for f in range(F))
-    reference = sum(onsets(ref[:, c, f]) for c in range(copies) for f in range(F))
+    # each onset is the punch's issued last before it (a command every `period` policy steps)
+    by_command = {c: {"issued": 0, "reference": 0, "tracked": 0} for c in PUNCH_COMMANDS}
+    for t in range(0, len(body), period):
+        by_command[PUNCH_COMMANDS[(t // period) % len(PUNCH_COMMANDS)]]["issued"] += copies * F
+    for key, poses in (("tracked", body), ("reference", ref)):
+        for c in range(copies):
+            for f in range(F):
+                for o in exchange.attack_onsets(label_clip(MotionClip("punches", hz, poses[:, c, f]))):
+                    by_command[PUNCH_COMMANDS[(int(o) // period) % len(PUNCH_COMMANDS)]][key] += 1
+    tracked = sum(v["tracked"] for v in by_command.values())
+    reference = sum(v["reference"] for v in by_command.values())
     return {"tracked_onsets": tracked, "reference_onsets": reference, "punch_frac": tracked / max(reference, 1),
-            "seconds": len(body) / hz, "boxers": copies * F, "every_s": every_s}
+            "by_command": by_command, "seconds": len(body) / hz, "boxers": copies * F, "every_s": every_s}
 
 
 def evaluate_run(run_dir: Path, out: Path, policy: Path | None = None, clip: Path | None = None,
