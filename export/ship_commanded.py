@@ -74,13 +74,15 @@ def watch_figures(pair_dir: Path, bouts: int, seconds: float, seed: int = 0) -> 
 def readme(info: dict, policy_payload: dict, figures: dict, weights: Path) -> str:
     lines = "\n".join(f"    {line}" for line in figures["lines"])
     spar = "\n".join(f"    {line}" for line in figures["spar_lines"])
+    committed = " while its clip player plays the guard, so that a move it chose plays to its end" if (
+        policy_payload["action_mapping"].get("commit_moves")) else ""
     return f"""# The commanded watch pair (the AI through the motor layer)
 
 Run `{policy_payload.get('run_id')}`, iteration {policy_payload.get('iteration')} ({policy_payload.get('env_steps')} env
 steps); the weights to continue it are those of iteration {info['iteration']}, with the runs it started from
 ({'; '.join(info['lineage'])}): {info['env_steps']} env steps, {info['train_hours']:.2f} h of training on a
 2-core machine. Each boxer's commander (`red_commander.onnx`, `blue_commander.onnx`) chooses the next command of its
-clip player every {policy_payload['action_mapping']['decision_steps']} policy steps (the argmax of its logits) and
+clip player every {policy_payload['action_mapping']['decision_steps']} policy steps{committed} (the argmax of its logits) and
 `tracker.onnx`, the tracker it was trained with (`{shown(Path(figures['tracker']))}`), moves the boxer along the clip.
 
 Watch it: `godot --path demo_project -- --watch-pair=res://policies/commanded`; spar its red:
