@@ -44,9 +44,8 @@ demo: setup-pictures build puppet
 	  source tools/godot_env.sh && "$$GODOT_BIN" --path demo_project; \
 	else \
 	  tools/render_demo.sh out 10 && tools/render_demo.sh out/spar 10 "" spar && \
-	  if [ -f demo_project/policies/tracker.onnx ]; then DEMO_ARGS=--player-drive=tracked tools/render_demo.sh out/spar_tracked 10 "" spar; fi && \
-	  if [ -f demo_project/policies/commanded/red_commander.onnx ]; then DEMO_ARGS=--watch-pair=res://policies/commanded tools/render_demo.sh out/watch_commanded 10 && \
-	    DEMO_ARGS="--spar-ai=res://policies/commanded/red_commander.onnx --player-drive=tracked" tools/render_demo.sh out/spar_commanded 10 "" spar; fi; \
+	  DEMO_ARGS=--spar-ai=policy tools/render_demo.sh out/spar_policy 10 "" spar && \
+	  if [ -f demo_project/policies/commanded/red_commander.onnx ]; then DEMO_ARGS=--watch-pair=res://policies/commanded tools/render_demo.sh out/watch_commanded 10; fi; \
 	fi
 
 test: setup-pictures build puppet
@@ -62,8 +61,9 @@ bench: build puppet
 	@build/$(TARGET)/spar_bench trainer/aip/assets/arena.xml demo_project/policies demo_project/puppet/clips.txt 60 4 --assist 0.3,0.6,0.9 --spar-red demo_project/policies/spar/red.onnx $(if $(wildcard demo_project/policies/tracker.onnx),--tracker demo_project/policies/tracker.onnx)
 	@if [ -f trainer/weights/tracker/policy.pt ]; then $(PY) trainer/evaluate.py trainer/weights/tracker --out out/bench/tracker; fi
 	@$(PY) trainer/bout_bench.py
+	@$(PY) trainer/bout_bench.py --spar-commander policy | sed -n -e "s/^spar_ai_/policy_spar_ai_/p"
 	@if [ -f demo_project/policies/commanded/red_commander.onnx ]; then \
-	  $(PY) trainer/bout_bench.py --commanders demo_project/policies/commanded --spar-commander demo_project/policies/commanded/red_commander.onnx | sed -n -e "s/^watch_/commanded_watch_/p" -e "s/^spar_ai_/commanded_spar_ai_/p"; fi
+	  $(PY) trainer/bout_bench.py --commanders demo_project/policies/commanded --watch-only | sed -n -e "s/^watch_/commanded_watch_/p"; fi
 	@$(PY) trainer/ddp_check.py
 
 data: setup

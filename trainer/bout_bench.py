@@ -8,12 +8,13 @@ Prints `name: value` lines: the data's figures (the interaction set), the demo's
 (red.onnx against blue.onnx; with --commanders DIR, DIR/red_commander.onnx against
 DIR/blue_commander.onnx as commanded fighters on the tracker and clip library their metadata
 names, e.g. the shipped demo_project/policies/commanded, under the same names) with the standing
-baseline for the style figure, and the spar AI's
-(policies/spar/red.onnx, else red.onnx, no balance help) against the tracked player's boxer
-driven by each player (the demo's script, a random player, a pressing player); with
---spar-commander ONNX (default policies/spar/red_commander.onnx where it exists) the spar AI is
-that commander, and the player's boxer follows the commander's own tracker and clip library.
-Without a tracker the spar figures are skipped, saying so; --watch-only skips them.
+baseline for the style figure, and the spar AI's against the tracked player's boxer driven by
+each player (the demo's script, a random player, a pressing player), no balance help. The spar
+AI is the demo's: the commander of --spar-commander ONNX (default policies/commanded/
+red_commander.onnx where it exists), the player's boxer on the commander's own tracker and clip
+library; or, with --spar-commander policy or no commander shipped, the spar policy
+(policies/spar/red.onnx, else red.onnx) against the player's boxer on --tracker, whose figures
+are skipped without it, saying so; --watch-only skips them.
 """
 
 from __future__ import annotations
@@ -49,8 +50,9 @@ def main(argv=None) -> None:
     ap.add_argument("--tracker", type=Path, default=REPO / "trainer" / "weights" / "tracker" / "policy.pt")
     ap.add_argument("--commanders", type=Path, default=None, metavar="DIR",
                     help="measure the commanded pair DIR/red_commander.onnx, DIR/blue_commander.onnx as the watch pair")
-    ap.add_argument("--spar-commander", type=Path, default=None, metavar="ONNX",
-                    help="the spar AI is this commander (default: policies/spar/red_commander.onnx if it exists)")
+    ap.add_argument("--spar-commander", default=None, metavar="ONNX|policy",
+                    help="the spar AI is this commander (default: the demo's, policies/commanded/red_commander.onnx "
+                         "if it exists), or 'policy': the spar policy")
     ap.add_argument("--sample-commanders", type=int, default=None, metavar="SEED",
                     help="commanders draw their actions from the softmax (seeded) instead of the argmax")
     ap.add_argument("--watch-only", action="store_true", help="skip the spar AI's figures")
@@ -93,9 +95,10 @@ def main(argv=None) -> None:
     # --- spar mode: the spar AI against the tracked player ---------------------------------------
     spar_red = args.policies / "spar" / "red.onnx"
     spar_red = spar_red if spar_red.exists() else args.policies / "red.onnx"
-    spar_commander = args.spar_commander
-    if spar_commander is None and (args.policies / "spar" / "red_commander.onnx").exists():
-        spar_commander = args.policies / "spar" / "red_commander.onnx"
+    spar_commander = None if args.spar_commander == "policy" else args.spar_commander
+    if args.spar_commander is None and (args.policies / "commanded" / "red_commander.onnx").exists():
+        spar_commander = args.policies / "commanded" / "red_commander.onnx"
+    spar_commander = Path(spar_commander) if spar_commander is not None else None
     if spar_commander is not None:
         ai = bf.OnnxCommander(spar_commander, sample_seeds(args)[0])
         spar_red = spar_commander

@@ -1,7 +1,8 @@
 # The demo: two physics-simulated boxers in a ring.
 #   watch  AI against AI, both boxers run their shipped ONNX policies
-#   spar   the player drives the blue boxer as a puppet; the red AI keeps its policy (or, with
-#          --spar-ai=PATH, a commander chooses its clips)
+#   spar   the player drives the blue boxer as a puppet; the red AI is the shipped commanded spar
+#          AI (its commander chooses its clips, the tracker moves it, no help), or with
+#          --spar-ai=policy the spar policy with its balance help
 # The start menu shows first (a watch bout runs behind it). Command-line options (after `--`):
 #   --mode=menu|watch|spar   start there (default: menu)
 #   --camera=broadcast|follow|orbit
@@ -11,17 +12,20 @@
 #   --render-scale=F         draw the 3D view at F times the window's resolution (the HUD stays
 #                            sharp); software rendering records faster with F below 1
 #   --player-drive=physical|tracked|kinematic   how the player's boxer follows its clips in spar
-#                            mode (tracked: the motor layer's tracker, policies/tracker.onnx, a
-#                            boxer with no help that can be knocked down; default physical)
+#                            mode (tracked: the motor layer's tracker, a boxer with no help that
+#                            can be knocked down: the commanded spar AI's own tracker against it,
+#                            else policies/tracker.onnx; default tracked against the commanded
+#                            spar AI, physical against the spar policy)
 #   --watch-pair=DIR|policy  the watch pair: a commanded pair (docs/trainer.md "Commanded
 #                            fighters"), DIR holding red_commander.onnx, blue_commander.onnx and
 #                            tracker.onnx, the tracker they were trained with (res:// or a file
 #                            path, e.g. res://policies/commanded), or `policy` (the default):
 #                            the PD-target pair red.onnx and blue.onnx; spar keeps its own red
 #   --spar-ai=PATH|policy    spar mode's red AI: a commander (PATH, res:// or a file path, e.g. an
-#                            export's red_commander.onnx) with the tracker.onnx it was trained with
-#                            beside it, commanding red's clip player from the puppet clips, no
-#                            balance help; or `policy` (the default): the spar policy
+#                            export's red_commander.onnx; default the shipped
+#                            res://policies/commanded/red_commander.onnx) with the tracker.onnx it
+#                            was trained with beside it, commanding red's clip player from the
+#                            puppet clips, no balance help; or `policy`: the spar policy
 extends Node3D
 
 enum Mode { MENU, WATCH, SPAR }
@@ -44,9 +48,11 @@ var assist_on := true
 @export_file("*.onnx") var spar_policy_path := "res://policies/spar/red.onnx"
 ## The motor layer's tracker for the player's boxer on the tracked drive (--player-drive=tracked).
 @export_file("*.onnx") var tracker_path := "res://policies/tracker.onnx"
-## The player's boxer's drive in spar mode; physical until the tracker keeps a boxer up
-## (docs/trainer.md "The tracker": its figures against their goals).
+## The player's boxer's drive in spar mode where --player-drive= does not name one: tracked
+## against a commanded spar AI (on the AI's own tracker, the one it trained against), otherwise
+## this (physical: the shipped tracker does not yet keep the boxer up on the puppet clips).
 @export_enum("kinematic", "physical", "tracked") var player_drive := 1
+var player_drive_asked := false
 ## A commanded watch pair (--watch-pair=DIR): a folder with red_commander.onnx,
 ## blue_commander.onnx and the tracker.onnx they were trained with; each boxer's commander
 ## chooses what its clip player plays and the tracker moves it. Empty: the PD-target pair of the
@@ -54,10 +60,11 @@ var assist_on := true
 ## docs/trainer.md "Commanded runs").
 @export_dir var watch_pair_dir := ""
 var watch_pair_asked := false
-## A commanded spar AI (--spar-ai=PATH): red's commander in spar mode, with the tracker.onnx it was
+## The commanded spar AI (--spar-ai=PATH): red's commander in spar mode, with the tracker.onnx it was
 ## trained with in the same folder; it chooses what red's clip player (puppet_clips_path) plays and
-## the tracker moves red, with no balance help. Empty: red on spar_policy_path.
-@export_file("*.onnx") var spar_ai_path := ""
+## the tracker moves red, with no balance help. Empty (--spar-ai=policy), or its files missing: red
+## on spar_policy_path.
+@export_file("*.onnx") var spar_ai_path := "res://policies/commanded/red_commander.onnx"
 var spar_ai_asked := false
 var watch_policy_path := ""
 var blue_watch_policy_path := ""
@@ -104,6 +111,7 @@ func _ready() -> void:
 				push_warning("demo: unknown %s (expected kinematic, physical or tracked)" % arg)
 			else:
 				player_drive = drive
+				player_drive_asked = true
 		elif arg.begins_with("--watch-pair="):
 			watch_pair_dir = arg.trim_prefix("--watch-pair=")
 			watch_pair_dir = "" if watch_pair_dir == "policy" else watch_pair_dir
@@ -297,16 +305,20 @@ func _apply_spar_ai(r_warnings: PackedStringArray) -> bool:
 ## The player's boxer on the drive of --player-drive (tracked only where the tracker is shipped).
 ## Against a commanded spar AI it follows the AI's own tracker, the one the AI trained against.
 func _apply_player_drive(r_warnings: PackedStringArray) -> void:
-	if player_drive == AIPFighter.PUPPET_DRIVE_TRACKED:
+	var against_commander := mode == Mode.SPAR and red.get_active_mode() == AIPFighter.CONTROL_COMMANDED
+	var drive := player_drive
+	if not player_drive_asked and against_commander:
+		drive = AIPFighter.PUPPET_DRIVE_TRACKED
+	if drive == AIPFighter.PUPPET_DRIVE_TRACKED:
 		var tracker := tracker_path
-		if mode == Mode.SPAR and red.get_active_mode() == AIPFighter.CONTROL_COMMANDED:
+		if against_commander:
 			tracker = red.tracker_path
 		if not FileAccess.file_exists(tracker):
 			r_warnings.append("--player-drive=tracked needs %s (make ship-tracker); the drive stays physical" % tracker)
 			blue.puppet_drive = AIPFighter.PUPPET_DRIVE_PHYSICAL
 			return
 		blue.tracker_path = tracker
-	blue.puppet_drive = player_drive
+	blue.puppet_drive = drive
 
 
 ## The red AI gets its balance help in spar mode only (watch mode is the pair as trained), and

@@ -1,9 +1,11 @@
-# Headless test of the demo's commanded spar AI (--spar-ai=PATH and --player-drive=tracked, after
-# `--`): spar mode puts red on the commander of PATH and the tracker.onnx beside it, without balance
+# Headless test of the demo's commanded spar AI (the default, or --spar-ai=PATH and
+# --player-drive=tracked after `--`): spar mode puts red on the commander of PATH (default the
+# shipped res://policies/commanded/red_commander.onnx) and the tracker.onnx beside it, without balance
 # help, its clip player changing commands; blue is the player's puppet on the tracked drive. Watch
 # mode puts red back on its watch policy, spar again on the commander; a spar AI whose files are
 # missing is named in the HUD's warning and red spars on its policy. Run by
-# tests/python/test_commanded_parity.py with --fixed-fps 60.
+# tests/python/test_commanded_parity.py (on a smoke commander) and test_demo.py (the default) with
+# --fixed-fps 60.
 # Prints PASS/FAIL lines and quits with the number of failures.
 extends "res://demo_test.gd"
 
@@ -36,7 +38,7 @@ func _physics_process(_delta: float) -> bool:
 	if phase == "spar":
 		red_commands[red.get_current_command()] = true
 		if frames == 2:
-			check(main.spar_ai_path.ends_with("red_commander.onnx"), "spar: --spar-ai read", main.spar_ai_path)
+			check(main.spar_ai_path.ends_with("red_commander.onnx"), "spar: a commander is the spar AI", main.spar_ai_path)
 			red_is_commanded("spar")
 			check(blue.get_active_mode() == AIPFighter.CONTROL_PUPPET and blue.puppet_drive == AIPFighter.PUPPET_DRIVE_TRACKED,
 				"spar: blue is the player's puppet on the tracked drive", "mode %d, drive %d" % [blue.get_active_mode(), blue.puppet_drive])
@@ -58,6 +60,7 @@ func _physics_process(_delta: float) -> bool:
 	elif phase == "spar_again" and frames == 30:
 		red_is_commanded("spar again")
 		main.spar_ai_path = "res://no_such_folder/red_commander.onnx"
+		main.spar_ai_asked = true  # as --spar-ai= does: a missing file asked for is named
 		main.set_mode(main.Mode.SPAR)
 		phase = "missing"
 		frames = 0

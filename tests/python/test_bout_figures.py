@@ -41,7 +41,8 @@ def test_frechet_of_a_sample_with_itself_is_zero_and_grows_with_a_shift():
 
 def test_bout_bench_runs_the_shipped_watch_pair(tmp_path):
     proc = subprocess.run([sys.executable, str(REPO / "trainer" / "bout_bench.py"), "--bouts", "2", "--seconds", "2",
-                           "--tracker", str(tmp_path / "none.pt")], capture_output=True, text=True, timeout=600)  # fmt: skip
+                           "--tracker", str(tmp_path / "none.pt"), "--spar-commander", "policy"],
+                          capture_output=True, text=True, timeout=600)  # fmt: skip
     assert proc.returncode == 0, proc.stdout + proc.stderr
     lines = dict(line.split(": ", 1) for line in proc.stdout.splitlines() if ": " in line)
     for key in ("data_distance_median_m", "data_response_frac", "watch_both_standing_frac", "watch_distance_median_m",

@@ -120,7 +120,8 @@ def test_demo_watches_a_commanded_pair(exported, tmp_path):
         (pair / name).symlink_to(exported / name)
     (pair / "tracker.onnx").symlink_to(TRACKER)
     project = demo_project(tmp_path, ["test_demo_commanded.gd"])
-    run = run_godot(project, ["--fixed-fps", "60", "--script", "res://test_demo_commanded.gd", "--", f"--watch-pair={pair}"])
+    run = run_godot(project, ["--fixed-fps", "60", "--script", "res://test_demo_commanded.gd", "--", f"--watch-pair={pair}",
+                              "--spar-ai=policy"])
     print(run.stdout)
     assert_clean(run)
     assert len(run.passes) == 11, run.stdout

@@ -60,10 +60,12 @@ def assert_passed(run: GodotRun, *checks: str) -> None:
             f"no PASS line for {check!r}\n{run.stdout}\n{run.stderr[-3000:]}"
 
 
-def run_test_script(root: Path, script: str, timeout_s: float = 90) -> GodotRun:
-    """Run tests/godot/<script> in a fresh copy of the demo project (60 Hz fixed frames)."""
+def run_test_script(root: Path, script: str, timeout_s: float = 90, demo_args: tuple[str, ...] = ()) -> GodotRun:
+    """Run tests/godot/<script> in a fresh copy of the demo project (60 Hz fixed frames), the
+    demo's own options demo_args after `--`."""
     project = demo_project(root, [script])
-    run = run_godot(project, ["--fixed-fps", "60", "--script", f"res://{script}"], timeout_s=timeout_s)
+    extra = ["--", *demo_args] if demo_args else []
+    run = run_godot(project, ["--fixed-fps", "60", "--script", f"res://{script}", *extra], timeout_s=timeout_s)
     print(run.stdout)
     return run
 
@@ -123,7 +125,9 @@ def test_reset_and_pause_actions(watch_run):
 @pytest.fixture(scope="module")
 def spar_run(tmp_path_factory) -> GodotRun:
     require_puppet_clips()
-    return run_test_script(tmp_path_factory.mktemp("demo_spar"), "test_demo_spar.gd")
+    # the spar policy with its balance help against the physical puppet (the default spar AI is
+    # the commanded one: test_spar_defaults_to_the_commanded_ai)
+    return run_test_script(tmp_path_factory.mktemp("demo_spar"), "test_demo_spar.gd", demo_args=("--spar-ai=policy",))
 
 
 def test_spar_mode_runs_without_errors(spar_run):
@@ -149,13 +153,28 @@ def test_spar_check_passed(spar_run, check):
 
 def test_autoplay_plays_every_move_of_its_script(tmp_path):
     require_puppet_clips()
-    run = run_test_script(tmp_path, "test_demo_autoplay.gd", timeout_s=120)
+    run = run_test_script(tmp_path, "test_demo_autoplay.gd", timeout_s=120, demo_args=("--spar-ai=policy",))
     assert_clean(run)
     assert_passed(run, "autoplay drives the blue puppet in spar mode", "the puppet played every move of the script",
                   "the puppet moved about the ring", "a key of the player's stops the autoplay",
                   "a scored hit flashes on the struck body", "the flash fades out",
                   "the thud and the bell are synthesised", "the bell rang at the start of the round",
                   "a scored hit plays a thud")
+
+
+def test_spar_defaults_to_the_commanded_ai(tmp_path):
+    """With no options spar mode's red is the shipped commanded spar AI
+    (policies/commanded/red_commander.onnx and its tracker, no help) and the player's boxer is on
+    the tracked drive with the AI's tracker (tests/godot/test_demo_spar_commanded.gd)."""
+    require_puppet_clips()
+    shipped = REPO / "demo_project" / "policies" / "commanded"
+    if not (shipped / "red_commander.onnx").is_file() or not (shipped / "tracker.onnx").is_file():
+        pytest.fail(f"{shipped}: no commanded spar AI shipped (make ship-commanded)")
+    run = run_test_script(tmp_path, "test_demo_spar_commanded.gd", timeout_s=120)
+    assert_clean(run)
+    assert len(run.passes) == 16, run.stdout
+    assert_passed(run, "spar: red is commanded", "spar: blue is the player's puppet on the tracked drive",
+                  "spar: the player's boxer follows the AI's tracker", "spar: no balance help for the commanded red")
 
 
 # --- a picture under Xvfb --------------------------------------------------------------------
