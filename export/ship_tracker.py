@@ -59,9 +59,16 @@ def training_time(run_dir: Path, iteration: int) -> dict:
             break
         run_dir, iteration = Path(parent["checkpoint"]).parent, int(parent["iteration"])
         shipped = run_dir / "training.json"
-        if not (run_dir / "metrics.jsonl").is_file() and shipped.is_file():
-            # weights shipped before (trainer/weights/tracker): their own lineage, as recorded
-            before = json.loads(shipped.read_text())
+        if not (run_dir / "metrics.jsonl").is_file() and ("shipped_training" in parent or shipped.is_file()):
+            # weights shipped before (trainer/weights/tracker): their own lineage, as recorded when
+            # the run started from them (run.json), else as the file beside them records it now
+            before = parent.get("shipped_training") or json.loads(shipped.read_text())
+            chain = {r.split(" to iteration")[0] for r in runs}
+            if before.get("run_id") in chain:
+                raise ValueError(
+                    f"{shipped} records run {before['run_id']}, which this lineage already counts: the weights "
+                    f"were shipped again from a run started from them; restore the {shipped.name} they had "
+                    f"when {runs[0].split(' to iteration')[0]} started (git) and ship again")
             hours += float(before["train_hours"])
             steps += int(before["env_steps"])
             runs += [r if "(recorded in " in r else f"{r} (recorded in {shipped})" for r in before["lineage"]]

@@ -317,6 +317,11 @@ def _prepare(cfg: TrainConfig, run_dir: Path, resume: bool, init_from: str | Non
             except (ValueError, KeyError) as e:
                 raise CheckpointError(f"--init-from {init_from}: {e}") from e
             del source
+            # shipped weights carry their lineage beside them; keep it as it was, since a later
+            # ship of this run replaces that file (export/ship_tracker.training_time)
+            shipped = Path(init_from).parent / "training.json"
+            if shipped.is_file():
+                info["init_from"]["shipped_training"] = json.loads(shipped.read_text())
             if main:
                 print(
                     f"networks from {init_from} (run {info['init_from']['run_id']}, "

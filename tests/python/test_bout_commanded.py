@@ -95,6 +95,30 @@ def test_commander_choices_are_the_torch_policys_greedy_choices(exported):
     assert len(chosen) > 1, "the decisive logits choose more than one action"
 
 
+def test_committed_fighters_are_asked_when_each_decides(tmp_path):
+    """With committed moves the boxers decide at different steps (each while its own guard
+    plays): each commander is asked for exactly the copies where it decides, the other's moves
+    notwithstanding."""
+    proc = export_commander_pair(tmp_path, CLIPS, 4, commit_moves=True)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    pair = commanders(tmp_path)
+    env = bf.commanded_env(pair, 2, 3.0)
+    decided, step = [], env.step
+
+    def recorded_step(actions):
+        state = step(actions)
+        decided.append(state.decided.numpy().copy())
+        return state
+
+    env.step = recorded_step
+    rec = {f: Recording(c) for f, c in enumerate(pair)}
+    bf.run_bouts(env, rec, seed=3)
+    assert any((d[:, 0] != d[:, 1]).any() for d in decided), "the boxers never decided apart: nothing tested"
+    for f, r in rec.items():
+        want = [int(d[:, f].sum()) for d in decided if d[:, f].any()]
+        assert [len(raw.qpos) for raw, _, _ in r.calls] == want, f
+
+
 def test_evaluate_watch_figures_are_the_bench_figures(exported):
     """evaluate.py's watch figures of the run's torch policies equal the exported pair's."""
     sys.path.insert(0, str(REPO / "trainer"))

@@ -242,10 +242,11 @@ def run_bouts(env: ArenaEnv, controllers: dict[int, object], seed: int) -> Bouts
     for t in range(steps):
         if env.commanded is not None:
             actions = torch.zeros(N, F, dtype=torch.long)  # 0 where nobody decides: nothing issued
-            rows = np.flatnonzero(env.commanded.decides(np.arange(N))[:, 0])
-            if len(rows):
-                sub = feat.RawState(*(a[rows] for a in raw))
-                for f, ctl in controllers.items():
+            deciding = env.commanded.decides(np.arange(N))  # per fighter: with committed moves they differ
+            for f, ctl in controllers.items():
+                rows = np.flatnonzero(deciding[:, f])
+                if len(rows):
+                    sub = feat.RawState(*(a[rows] for a in raw))
                     actions[rows, f] = torch.from_numpy(np.asarray(ctl(sub, f), dtype=np.int64))
         else:
             actions = torch.zeros(N, F, env.act_size)
