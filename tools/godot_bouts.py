@@ -28,9 +28,10 @@ REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO / "tests" / "python"))  # the headless Godot runner of the tests
 sys.path.insert(0, str(REPO / "tools"))
 
+from godot_bench import demo_copy  # noqa: E402
+
 from aip import bout_figures as bf  # noqa: E402
 from aip import names  # noqa: E402
-from godot_bench import demo_copy  # noqa: E402
 from godot_env import run_godot  # noqa: E402
 
 SCRIPT = REPO / "godot_plugin" / "bench" / "godot_bouts.gd"

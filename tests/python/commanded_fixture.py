@@ -77,7 +77,7 @@ def write_commanded_fixture(out: Path, policy_pt: Path, clips: Path, commit_move
     decide_every = env.commanded.decision_steps
     steps = round(SECONDS * agent.cfg.sim.policy_hz)
     rows = []
-    for k in range(steps):
+    for _step in range(steps):
         obs = observations(env.spec, env.gather())
         actions, _ = agent.act(obs, deterministic=True)
         state = env.step(actions)
