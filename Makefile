@@ -63,7 +63,7 @@ bench: build puppet
 	@build/$(TARGET)/spar_bench trainer/aip/assets/arena.xml demo_project/policies demo_project/puppet/clips.txt 60 4 --assist 0.3,0.6,0.9 --spar-red demo_project/policies/spar/red.onnx $(if $(wildcard demo_project/policies/tracker.onnx),--tracker demo_project/policies/tracker.onnx)
 	@if [ -f trainer/weights/tracker/policy.pt ]; then $(PY) trainer/evaluate.py trainer/weights/tracker --out out/bench/tracker; fi
 	@$(PY) trainer/bout_bench.py
-	@$(PY) trainer/bout_bench.py --spar-commander policy | sed -n -e "s/^spar_ai_/policy_spar_ai_/p"
+	@$(PY) trainer/bout_bench.py --spar-only --spar-commander policy | sed -n -e "s/^spar_ai_/policy_spar_ai_/p"
 	@if [ -f demo_project/policies/commanded/red_commander.onnx ]; then \
 	  $(PY) trainer/bout_bench.py --commanders demo_project/policies/commanded --watch-only | sed -n -e "s/^watch_/commanded_watch_/p"; fi
 	@$(PY) trainer/ddp_check.py

@@ -14,7 +14,7 @@ AI is the demo's: the commander of --spar-commander ONNX (default policies/comma
 red_commander.onnx where it exists), the player's boxer on the commander's own tracker and clip
 library; or, with --spar-commander policy or no commander shipped, the spar policy
 (policies/spar/red.onnx, else red.onnx) against the player's boxer on --tracker, whose figures
-are skipped without it, saying so; --watch-only skips them.
+are skipped without it, saying so; --watch-only skips them, --spar-only the watch figures.
 """
 
 from __future__ import annotations
@@ -56,6 +56,7 @@ def main(argv=None) -> None:
     ap.add_argument("--sample-commanders", type=int, default=None, metavar="SEED",
                     help="commanders draw their actions from the softmax (seeded) instead of the argmax")
     ap.add_argument("--watch-only", action="store_true", help="skip the spar AI's figures")
+    ap.add_argument("--spar-only", action="store_true", help="skip the watch pair's figures")
     args = ap.parse_args(argv)
     torch.set_num_threads(1)
     t0 = time.perf_counter()
@@ -77,17 +78,18 @@ def main(argv=None) -> None:
     print(f"data_response_frac: {data['response_frac']:.2f}")
 
     # --- watch mode ---------------------------------------------------------------------------
-    env = bf.make_env(args.bouts, args.seconds)
-    if args.commanders is None:
-        pair_env = env
-        pair = {f: bf.OnnxFighter(args.policies / f"{n}.onnx") for f, n in enumerate(names.FIGHTERS)}
-        which = f"{args.policies / 'red.onnx'} against blue.onnx (ctrl out)"
-    print(f"watch_pair: {which}")
-    w = bf.figures(bf.run_bouts(pair_env, pair, args.seed), data_self)
-    # the same standing baseline for either pair (PD targets held), so the style figures compare
-    stand = bf.figures(bf.run_bouts(env, {0: bf.Standing(env), 1: bf.Standing(env)}, args.seed), data_self)
-    for line in bf.watch_lines(w, stand, data):
-        print(line)
+    if not args.spar_only:
+        env = bf.make_env(args.bouts, args.seconds)
+        if args.commanders is None:
+            pair_env = env
+            pair = {f: bf.OnnxFighter(args.policies / f"{n}.onnx") for f, n in enumerate(names.FIGHTERS)}
+            which = f"{args.policies / 'red.onnx'} against blue.onnx (ctrl out)"
+        print(f"watch_pair: {which}")
+        w = bf.figures(bf.run_bouts(pair_env, pair, args.seed), data_self)
+        # the same standing baseline for either pair (PD targets held), so the style figures compare
+        stand = bf.figures(bf.run_bouts(env, {0: bf.Standing(env), 1: bf.Standing(env)}, args.seed), data_self)
+        for line in bf.watch_lines(w, stand, data):
+            print(line)
     if args.watch_only:
         print(f"bout_bench_seconds: {time.perf_counter() - t0:.0f}")
         return

@@ -51,3 +51,8 @@ def test_bout_bench_runs_the_shipped_watch_pair(tmp_path):
         # no attack within reach in a short bout: no response fraction to give
         assert key in lines and (np.isfinite(value) or "(0 attacks" in lines[key]), key
     assert "spar_ai figures skipped: no tracker" in proc.stdout
+    spar_only = subprocess.run([sys.executable, str(REPO / "trainer" / "bout_bench.py"), "--bouts", "1", "--seconds", "2",
+                                "--tracker", str(tmp_path / "none.pt"), "--spar-commander", "policy", "--spar-only"],
+                               capture_output=True, text=True, timeout=600)  # fmt: skip
+    assert spar_only.returncode == 0, spar_only.stdout + spar_only.stderr
+    assert "watch_" not in spar_only.stdout and "spar_ai figures skipped" in spar_only.stdout, spar_only.stdout
