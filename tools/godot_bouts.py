@@ -10,7 +10,7 @@ godot_plugin/bench/godot_bouts.gd records the arena's qpos every policy step and
 and resets; each bout runs from a reset to the first fall or the end of the round's fight, as the
 bench's bouts end at the first fall. Prints `godot_spar_ai_*` (red: knockdowns not within 1 s of
 a hit taken, attack rate over the data's, response to the player's attacks within reach) or
-`godot_watch_*` (both boxers), and the seconds of fight they cover. Long bouts give the figures
+`godot_watch_*` (both boxers), the bench's lines (`aip.bout_figures.spar_lines`, `watch_lines`). Long bouts give the figures
 the bench's noise: 180 s is about three of the bench's 32 bouts of 60 s.
 """
 
@@ -112,10 +112,9 @@ def bench_spar(bouts: int) -> dict:
 
 
 def print_spar(prefix: str, f: dict, data: dict, what: str) -> None:
-    print(f"{prefix}knockdowns_unhit_per_min: {f['knockdowns_unhit_per_min']:.2f} ({what})")
-    print(f"{prefix}attack_rate_over_data: {f['attack_rate_per_min'] / data['attack_rate_per_min']:.2f} "
-          f"({f['attack_rate_per_min']:.1f} onsets per minute)")
-    print(f"{prefix}response_frac: {f['response_frac']:.2f} ({f['attacks_within_reach']} player attacks within reach)")
+    """bout_figures.spar_lines of one player's figures f, under prefix, and red's hits."""
+    for line in bf.spar_lines({"script": f}, data, what):
+        print(prefix + line.removeprefix("spar_ai_"))
     print(f"{prefix}hits_per_min: {f['contacts_per_min']:.1f}")
 
 
@@ -152,14 +151,8 @@ def main(argv=None) -> None:
             print_spar("bench_spar_ai_", bench_spar(args.bench_bouts), data, f"{args.bench_bouts} bouts of 60 s, the script player")
         print_spar("godot_spar_ai_", f, data, f"{len(bouts)} bouts, {seconds:.0f} s of fight, the demo's autoplay script")
     else:
-        f = bf.figures(b, None)
-        print(f"godot_watch_both_standing_frac: {f['both_standing_frac']:.2f} ({len(bouts)} bouts, {seconds:.0f} s of fight)")
-        print(f"godot_watch_distance_median_m: {f['distance_median_m']:.2f}")
-        print(f"godot_watch_attack_rate_over_data: {f['attack_rate_per_min'] / data['attack_rate_per_min']:.2f} "
-              f"({f['attack_rate_per_min']:.1f} onsets per fighter-minute)")
-        print(f"godot_watch_response_frac: {f['response_frac']:.2f} ({f['attacks_within_reach']} attacks within reach)")
-        print(f"godot_watch_contacts_per_min: {f['contacts_per_min']:.1f}")
-
+        for line in bf.watch_lines(bf.figures(b, None), None, data):  # no style figure here
+            print("godot_" + line)
 
 if __name__ == "__main__":
     main()

@@ -97,10 +97,13 @@ def main(argv=None) -> None:
     # --- spar mode: the spar AI against the tracked player ---------------------------------------
     spar_red = args.policies / "spar" / "red.onnx"
     spar_red = spar_red if spar_red.exists() else args.policies / "red.onnx"
-    spar_commander = None if args.spar_commander == "policy" else args.spar_commander
-    if args.spar_commander is None and (args.policies / "commanded" / "red_commander.onnx").exists():
-        spar_commander = args.policies / "commanded" / "red_commander.onnx"
-    spar_commander = Path(spar_commander) if spar_commander is not None else None
+    default = args.policies / "commanded" / "red_commander.onnx"  # the demo's spar AI
+    if args.spar_commander == "policy":
+        spar_commander = None
+    elif args.spar_commander is not None:
+        spar_commander = Path(args.spar_commander)
+    else:
+        spar_commander = default if default.exists() else None
     if spar_commander is not None:
         ai = bf.OnnxCommander(spar_commander, sample_seeds(args)[0])
         spar_red = spar_commander

@@ -387,10 +387,14 @@ def spar_lines(per: dict[str, dict], data: dict, who: str) -> list[str]:
     ]
 
 
-def watch_lines(w: dict, stand: dict, data: dict) -> list[str]:
+def watch_lines(w: dict, stand: dict | None, data: dict) -> list[str]:
     """The watch figures as `name: value` lines: a pair's figures w, the standing baseline's
-    stand (for the style) and the data's (for the attack rate)."""
+    stand (for the style; None, or w without a style figure: no style line) and the data's (for
+    the attack rate)."""
     case = f"({w['bouts']} bouts, {w['seconds'] / w['bouts']:.1f} s each on average)"
+    style = [] if stand is None or "style_frechet" not in w else [
+        f"watch_style_over_standing: {w['style_frechet'] / stand['style_frechet']:.2f} "
+        f"(Frechet {w['style_frechet']:.0f}, standing {stand['style_frechet']:.0f})"]
     return [
         f"watch_both_standing_frac: {w['both_standing_frac']:.2f} {case}",
         f"watch_distance_median_m: {w['distance_median_m']:.2f}",
@@ -398,6 +402,5 @@ def watch_lines(w: dict, stand: dict, data: dict) -> list[str]:
         f"({w['attack_rate_per_min']:.1f} onsets per fighter-minute)",
         f"watch_response_frac: {w['response_frac']:.2f} ({w['attacks_within_reach']} attacks within reach)",
         f"watch_contacts_per_min: {w['contacts_per_min']:.1f}",
-        f"watch_style_over_standing: {w['style_frechet'] / stand['style_frechet']:.2f} "
-        f"(Frechet {w['style_frechet']:.0f}, standing {stand['style_frechet']:.0f})",
+        *style,
     ]
