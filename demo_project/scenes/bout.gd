@@ -23,6 +23,12 @@ enum Phase { FIGHT, COUNT, BREAK, OVER }
 @export var count_s := 3.0
 ## Seconds the result stays up before the next fight starts.
 @export var result_s := 6.0
+## Joint-velocity noise (standard deviation, in the model's qvel units) given to both boxers at each
+## reset, so that bouts differ as the bench's do (the trainer's reset_to_keyframe, 0.05); with 0
+## every bout starts at rest and, the physics and policies being deterministic, repeats the last.
+@export var start_qvel_noise := 0.05
+## Seed of that noise: one seed, one sequence of bouts (a recording replays exactly).
+@export var noise_seed := 0
 
 var phase := Phase.FIGHT
 var round_number := 1
@@ -37,11 +43,13 @@ var bouts := 0  # bouts started in this fight (each reset starts one)
 var standing_s := 0.0  # how long both boxers have been up in this bout
 var stand_times: Array[float] = []  # per finished bout: seconds until the first fall
 var _silent_reset_s := -1.0  # a fall outside the fight (break, result) resets without a count
+var _rng := RandomNumberGenerator.new()
 
 @onready var arena: AIPArena = get_node(arena_path)
 
 
 func _ready() -> void:
+	_rng.seed = noise_seed
 	arena.reset_after_fall_s = 0.0  # the count below decides when to reset
 	arena.hit_landed.connect(_on_hit_landed)
 	arena.fighter_fell.connect(_on_fighter_fell)
@@ -144,7 +152,18 @@ func _on_fighter_fell(fighter: String) -> void:
 		_silent_reset_s = 1.0
 
 
+## Restarts the sequence of start noises from p_seed (the bouts that follow replay exactly).
+func set_noise_seed(p_seed: int) -> void:
+	noise_seed = p_seed
+	_rng.seed = p_seed
+
+
 func _on_bout_reset() -> void:
+	if start_qvel_noise > 0.0:
+		var qvel := arena.get_qvel()
+		for i in qvel.size():
+			qvel[i] = _rng.randfn(0.0, start_qvel_noise)
+		arena.set_qvel(qvel)
 	bouts += 1
 	standing_s = 0.0
 	down.clear()

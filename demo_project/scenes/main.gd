@@ -9,6 +9,9 @@
 #   --screenshot=PATH        save a PNG of frame --screenshot-frame (default 150), keep running
 #   --autoplay               in spar mode, a scripted player drives the blue boxer through the
 #                            same input actions (steps and punches) until a key is pressed
+#   --bout-noise=F           joint-velocity noise (std) at each reset so that bouts differ
+#                            (default 0.05, the bench's; 0: every bout the same)
+#   --bout-seed=N            seed of that noise (default 0: one launch replays the last)
 #   --render-scale=F         draw the 3D view at F times the window's resolution (the HUD stays
 #                            sharp); software rendering records faster with F below 1
 #   --player-drive=physical|tracked|kinematic   how the player's boxer follows its clips in spar
@@ -120,6 +123,10 @@ func _ready() -> void:
 			spar_ai_path = arg.trim_prefix("--spar-ai=")
 			spar_ai_path = "" if spar_ai_path == "policy" else spar_ai_path
 			spar_ai_asked = spar_ai_path != ""
+		elif arg.begins_with("--bout-noise="):
+			bout.start_qvel_noise = maxf(0.0, float(arg.trim_prefix("--bout-noise=")))
+		elif arg.begins_with("--bout-seed="):
+			bout.set_noise_seed(int(arg.trim_prefix("--bout-seed=")))
 		elif arg.begins_with("--render-scale="):
 			get_viewport().scaling_3d_scale = clampf(float(arg.trim_prefix("--render-scale=")), 0.25, 2.0)
 	if not arena.is_loaded():

@@ -19,6 +19,7 @@ var phase := "watch"
 var phase_frames := 0
 var time_before := 0.0
 var bouts_before := 0
+var start_qvels: Array[PackedFloat64Array] = []  # qvel at each bout's start, after the bout's noise
 
 
 func _initialize() -> void:
@@ -29,6 +30,8 @@ func _initialize() -> void:
 		falls += 1
 		if down_since < 0:
 			down_since = physics_frames)
+	# deferred: after the bout's own handler has given the start its noise, before the next tick
+	arena.bout_reset.connect(func() -> void: start_qvels.append(arena.get_qvel()), CONNECT_DEFERRED)
 	arena.bout_reset.connect(func() -> void:
 		resets += 1
 		down_since = -1)
@@ -53,6 +56,7 @@ func _physics_process(_delta: float) -> bool:
 		Input.action_release("reset_bout")
 		check(bout.bouts == bouts_before + 1, "the reset_bout action resets the bout",
 			"bouts %d -> %d" % [bouts_before, bout.bouts])
+		check_start_noise()
 		next_phase("pause")
 		Input.action_press("pause")
 	elif phase == "pause" and phase_frames == 3:
@@ -73,6 +77,22 @@ func _physics_process(_delta: float) -> bool:
 		quit(failures)
 		return true
 	return false
+
+
+## Each bout starts with its own joint-velocity noise of about bout.start_qvel_noise (so bouts
+## differ), not the last bout's.
+func check_start_noise() -> void:
+	var first := start_qvels[0]
+	var last := start_qvels[start_qvels.size() - 1]
+	var sq := 0.0
+	var apart := 0.0
+	for i in last.size():
+		sq += last[i] * last[i]
+		apart = maxf(apart, absf(last[i] - first[i]))
+	var std := sqrt(sq / last.size())
+	check(start_qvels.size() >= 2 and apart > 0.0 and std > 0.5 * bout.start_qvel_noise and std < 2.0 * bout.start_qvel_noise,
+		"each bout starts with its own joint-velocity noise",
+		"%d starts, std %.4f (noise %.3f), max difference from the first %.4f" % [start_qvels.size(), std, bout.start_qvel_noise, apart])
 
 
 func next_phase(p_phase: String) -> void:

@@ -115,7 +115,8 @@ def test_watch_mode_reports_standing_time(watch_run):
 
 
 def test_reset_and_pause_actions(watch_run):
-    assert_passed(watch_run, "the reset_bout action resets the bout", "the pause action stops the simulation",
+    assert_passed(watch_run, "the reset_bout action resets the bout", "each bout starts with its own joint-velocity noise",
+                  "the pause action stops the simulation",
                   "pausing again resumes it")
 
 
