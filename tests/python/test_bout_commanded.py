@@ -58,7 +58,8 @@ def test_bout_bench_measures_the_commanded_pair(exported):
     assert proc.returncode == 0, proc.stdout + proc.stderr
     lines = dict(line.split(": ", 1) for line in proc.stdout.splitlines() if ": " in line)
     assert "red_commander.onnx" in lines["watch_pair"] and "commanded" in lines["watch_pair"]
-    value = {k: float(v.split()[0]) for k, v in lines.items() if k.startswith("watch_") and k != "watch_pair"}
+    value = {k: float(v.split()[0]) for k, v in lines.items()
+             if k.startswith("watch_") and k not in ("watch_pair", "watch_move_share")}
     assert 0 <= value["watch_both_standing_frac"] <= 1
     assert 0.3 < value["watch_distance_median_m"] < 4.0
     assert value["watch_attack_rate_over_data"] >= 0 and value["watch_contacts_per_min"] >= 0
@@ -71,6 +72,11 @@ def test_bout_bench_measures_the_commanded_pair(exported):
     w = bf.figures(bf.run_bouts(bf.commanded_env(pair, 2, BOUT_S), dict(enumerate(pair)), seed=0))
     assert abs(value["watch_distance_median_m"] - w["distance_median_m"]) <= 0.005
     assert abs(value["watch_both_standing_frac"] - w["both_standing_frac"]) <= 0.005
+    # what the commanders played: every fighter-step in one of the library's moves
+    share = {m: float(v) for m, v in (item.split() for item in lines["watch_move_share"].split(", "))}
+    assert set(share) == set(w["move_share"]) and "guard" in share
+    assert abs(sum(share.values()) - 1.0) <= 0.01
+    assert all(abs(share[m] - w["move_share"][m]) <= 0.005 for m in share)
 
 
 def test_commander_choices_are_the_torch_policys_greedy_choices(exported):

@@ -53,6 +53,8 @@ def assert_same(batch: BatchClipPlayer, players: list[ClipPlayer], what: str) ->
         assert_slot(batch, k, p, what)
     moving = batch.moving(np.arange(len(players)))
     assert moving.tolist() == [p.moving for p in players], f"{what}: moving"
+    playing = [batch.names[i] for i in batch.current_commands(np.arange(len(players)))]
+    assert playing == [p.current_command for p in players], f"{what}: current_commands"
 
 
 def assert_slot(batch: BatchClipPlayer, k: int, p: ClipPlayer, what: str) -> None:

@@ -199,6 +199,8 @@ class Bouts:
     fell: np.ndarray  # (N, F) who fell at the first end
     last_hit_taken: np.ndarray  # (N, F) step of the last hit taken before the first end (-1: none)
     hz: float
+    playing: np.ndarray | None = None  # commanded fighters: (T, N, F) index into moves of what each clip player plays
+    moves: tuple = ()  # the clip player's commands, guard among them
 
 
 def make_env(bouts: int, seconds: float, partner: str | None = None, tracker: Path | None = None,
@@ -233,7 +235,9 @@ def run_bouts(env: ArenaEnv, controllers: dict[int, object], seed: int) -> Bouts
     if partner:
         env.hold_as_partner(partner[0])
     steps = env.episode_steps_max
-    qpos, selfs, hits = [], [], []
+    qpos, selfs, hits, playing = [], [], [], []
+    batch = env.commanded.drive.batch if env.commanded is not None else None
+    moves = tuple(batch.names) if batch is not None else ()
     length = np.full(N, -1)
     fell = np.zeros((N, F), dtype=bool)
     last_hit = np.full((N, F), -10**9)
@@ -255,6 +259,8 @@ def run_bouts(env: ArenaEnv, controllers: dict[int, object], seed: int) -> Bouts
                 actions[:, f] = feat.ctrl_to_action(ctrl, env.ctrl_low[f], env.ctrl_high[f])
         qpos.append(raw.qpos.numpy().copy())
         selfs.append(feat.self_features(spec, raw).numpy())
+        if batch is not None:
+            playing.append(batch.current_commands(np.arange(N * F)).reshape(N, F))
         state = env.step(actions)
         landed = state.hits.numpy()
         onset = landed & ~touching
@@ -270,7 +276,8 @@ def run_bouts(env: ArenaEnv, controllers: dict[int, object], seed: int) -> Bouts
         if (length >= 0).all():
             break
     length[length < 0] = len(qpos)
-    return Bouts(np.stack(qpos), selfs, np.stack(hits), length, fell, last_hit, env.cfg.sim.policy_hz)
+    return Bouts(np.stack(qpos), selfs, np.stack(hits), length, fell, last_hit, env.cfg.sim.policy_hz,
+                 np.stack(playing) if batch is not None else None, moves)
 
 
 def frechet(a: np.ndarray, b: np.ndarray) -> float:
@@ -325,6 +332,10 @@ def figures(b: Bouts, data_self: np.ndarray | None = None, fighters=(0, 1)) -> d
     }
     if data_self is not None and selfs:
         out["style_frechet"] = frechet(np.concatenate(selfs), data_self)
+    if b.playing is not None:  # what the commanders play: the share of fighter-steps in each move
+        live = np.arange(b.playing.shape[0])[:, None] < b.length[None, :]
+        played = b.playing[:, :, list(fighters)][live]
+        out["move_share"] = {m: float((played == k).mean()) for k, m in enumerate(b.moves)}
     return out
 
 
@@ -403,4 +414,7 @@ def watch_lines(w: dict, stand: dict | None, data: dict) -> list[str]:
         f"watch_response_frac: {w['response_frac']:.2f} ({w['attacks_within_reach']} attacks within reach)",
         f"watch_contacts_per_min: {w['contacts_per_min']:.1f}",
         *style,
+        *([] if "move_share" not in w else [
+            "watch_move_share: " + ", ".join(f"{m} {v:.2f}" for m, v in
+                                             sorted(w["move_share"].items(), key=lambda kv: -kv[1]))]),
     ]

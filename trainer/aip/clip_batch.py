@@ -115,6 +115,10 @@ class BatchClipPlayer:
         clip = self.s.clip[np.asarray(slots, dtype=np.int64), NOW]
         return (clip >= 0) & ~np.asarray(self.loop, dtype=bool)[np.maximum(clip, 0)]
 
+    def current_commands(self, slots) -> np.ndarray:
+        """(len(slots),) ClipPlayer.current_command of each slot, as an index into names."""
+        return self.s.command[np.asarray(slots, dtype=np.int64)].copy()
+
     def clear(self, k: int) -> None:
         """Slot k as a new ClipPlayer is."""
         self.s.put(k, _Slots.fresh(1, self.nq, self.guard).take(0))
