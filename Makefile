@@ -62,6 +62,11 @@ bench: build puppet
 	@$(PY) tools/godot_bouts.py --mode watch --seconds 300
 	@build/$(TARGET)/spar_bench trainer/aip/assets/arena.xml demo_project/policies demo_project/puppet/clips.txt 60 4 --assist 0.3,0.6,0.9 --spar-red demo_project/policies/spar/red.onnx $(if $(wildcard demo_project/policies/tracker.onnx),--tracker demo_project/policies/tracker.onnx)
 	@if [ -f trainer/weights/tracker/policy.pt ]; then $(PY) trainer/evaluate.py trainer/weights/tracker --out out/bench/tracker; fi
+	@# the player's boxer of spar mode's default: the commanded spar AI's tracker, alone and unhit per player
+	@if [ -f demo_project/policies/commanded/tracker.onnx ]; then for p in script random:1 pressing; do \
+	  build/$(TARGET)/spar_bench trainer/aip/assets/arena.xml demo_project/policies demo_project/puppet/clips.txt 60 4 \
+	    --tracker demo_project/policies/commanded/tracker.onnx --player-only $$([ $$p = script ] || echo --player $$p) \
+	  | sed -n -e "s/^tracked_player_falls_per_min: /spar_mode_player_falls_per_min_$${p%%:*}: /p"; done; fi
 	@$(PY) trainer/bout_bench.py
 	@$(PY) trainer/bout_bench.py --spar-only --spar-commander policy | sed -n -e "s/^spar_ai_/policy_spar_ai_/p"
 	@if [ -f demo_project/policies/commanded/red_commander.onnx ]; then \
