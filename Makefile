@@ -58,8 +58,8 @@ bench: build puppet
 	@$(PY) export/export_bench.py
 	@build/$(TARGET)/runtime_bench trainer/aip/assets/arena.xml demo_project/policies
 	@$(PY) tools/godot_bench.py
-	@$(PY) tools/godot_bouts.py --seconds 300
-	@$(PY) tools/godot_bouts.py --mode watch --seconds 300
+	@$(PY) tools/godot_bouts.py --seconds 1200
+	@$(PY) tools/godot_bouts.py --mode watch --seconds 1200
 	@build/$(TARGET)/spar_bench trainer/aip/assets/arena.xml demo_project/policies demo_project/puppet/clips.txt 60 4 --assist 0.3,0.6,0.9 --spar-red demo_project/policies/spar/red.onnx $(if $(wildcard demo_project/policies/tracker.onnx),--tracker demo_project/policies/tracker.onnx)
 	@if [ -f trainer/weights/tracker/policy.pt ]; then $(PY) trainer/evaluate.py trainer/weights/tracker --out out/bench/tracker; fi
 	@# the player's boxer of spar mode's default: the commanded spar AI's tracker, alone and unhit per player
