@@ -432,6 +432,7 @@ int main(int argc, char** argv) {
     arena->set_policy(f, std::move(policy));
   }
   auto clips = aip::load_puppet_clips(args[2], &error);
+  if (clips && !aip::check_reference_clips(*clips, arena->layout(1).hinges, args[2], &error)) clips.reset();
   if (!clips) {
     std::fprintf(stderr, "spar_bench: %s\n", error.c_str());
     return 1;

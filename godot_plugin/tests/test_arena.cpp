@@ -172,6 +172,33 @@ TEST(Puppet, LibraryErrorsNameFileAndLine) {
   EXPECT_NE(error.find("bad3.txt:3"), std::string::npos) << error;
 }
 
+// A library of one clip of 9 qpos values (2 hinges), frame 1 changed by p_frame1 (the root's x
+// and the first hinge); tests/python/test_reference_clips.py checks the same cases in the trainer.
+std::string reference_library(double p_root_x, double p_hinge) {
+  return "aip-puppet-clips 1\nclip a jab 30 3 9 0\n0 0 1 1 0 0 0 0.2 0\n" + std::to_string(p_root_x) + " 0 1 1 0 0 0 " +
+         std::to_string(p_hinge) + " 0\n" + std::to_string(p_root_x) + " 0 1 1 0 0 0 0.2 0\n";
+}
+
+TEST(Puppet, RefusesAReferenceClipOutOfRangeOrJumpingNamingLineAndFrame) {
+  const std::vector<aip::HingeRange> hinges = {{"abdomen_z", -1.0, 1.0}, {"abdomen_y", -1.0, 1.0}};
+  std::string error;
+  auto check = [&](double p_root_x, double p_hinge) {
+    auto clips = aip::parse_puppet_clips(reference_library(p_root_x, p_hinge), "ref.txt", &error);
+    EXPECT_NE(clips, nullptr) << error;
+    return clips && aip::check_reference_clips(*clips, hinges, "ref.txt", &error);
+  };
+  EXPECT_TRUE(check(0.49, 1.049)) << error;  // within the jump and the range's tolerance
+  EXPECT_FALSE(check(0.0, 1.051));
+  EXPECT_EQ(error, "ref.txt:4: clip 'a' frame 1: hinge abdomen_z = 1.051 rad is outside its range [-1.000, 1.000] (tolerance 0.050)");
+  EXPECT_FALSE(check(0.0, -1.2));
+  EXPECT_EQ(error, "ref.txt:4: clip 'a' frame 1: hinge abdomen_z = -1.200 rad is outside its range [-1.000, 1.000] (tolerance 0.050)");
+  EXPECT_FALSE(check(0.51, 0.2));
+  EXPECT_EQ(error, "ref.txt:4: clip 'a' frame 1: the root jumps 0.510 m from the frame before (at most 0.500 m)");
+  // a clip of another size is not played on this fighter, so not checked
+  EXPECT_TRUE(aip::check_reference_clips(*aip::parse_puppet_clips(reference_library(3.0, 9.0), "ref.txt", &error),
+                                         {{"abdomen_z", -1.0, 1.0}}, "ref.txt", &error)) << error;
+}
+
 TEST(Puppet, LibraryParsesFromTextAsFromTheFile) {
   std::string error;
   auto clips = aip::parse_puppet_clips(clip_library(), "res://puppet/clips.txt", &error);

@@ -40,6 +40,7 @@ class Clip:
     fps: float
     loop: bool
     frames: np.ndarray  # (T, nq)
+    first_line: int = 0  # line of its first frame in the library file (0: not read from one)
 
 
 def load_library(path: str | Path) -> list[Clip]:
@@ -64,7 +65,7 @@ def load_library(path: str | Path) -> list[Clip]:
         frames = np.array([[float(v) for v in r.split()] for r in rows])
         if frames.shape != (n, nq) or not np.isfinite(frames).all():
             raise ValueError(f"{path}:{i + 2}: clip {name!r} needs {n} rows of {nq} finite numbers")
-        clips.append(Clip(name, command, float(fps), loop != "0", frames))
+        clips.append(Clip(name, command, float(fps), loop != "0", frames, i + 2))
         i += 1 + n
     if not clips:
         raise ValueError(f"{path}: no clips in the library")

@@ -47,6 +47,12 @@ FACE_GAIN = 3.0
 FACE_MAX_RAD_S = 2.5
 """largest auto-face turn rate"""
 
+# --- reference clips (aip.tracker.reference.check_clip, core/puppet.h check_reference_clips) ---
+REFERENCE_RANGE_TOLERANCE_RAD = 0.05
+"""a reference clip is refused where a hinge leaves its model range by more than this"""
+REFERENCE_MAX_ROOT_JUMP_M = 0.5
+"""a reference clip is refused where its root moves farther than this between two frames"""
+
 # --- game ticks (aip.tracked_drive, core/arena.cpp commanded fighters) ------------------------
 GAME_TICK_SUBSTEPS = 2
 """physics steps per game tick (120 Hz physics, 60 Hz ticks): commands and auto-face act once a tick"""

@@ -36,6 +36,7 @@ from aip.clip_batch import BatchClipPlayer, SlotPlayer
 from aip.clip_player import Clip, load_library
 from aip.partner import MAX_LAG_M
 from aip.tracker.policy import load_tracker
+from aip.tracker.reference import check_library, hinge_ranges
 
 TICK_SUBSTEPS = int(rules.GAME_TICK_SUBSTEPS)  # physics steps per game tick (120 Hz physics, 60 Hz ticks)
 REPO = Path(__file__).resolve().parents[2]
@@ -60,6 +61,7 @@ class TrackedDrive:
         if not self.clips_path.is_file():
             raise FileNotFoundError(f"{self.clips_path}: no clip library for {who} (run `make puppet`)")
         self.clips: list[Clip] = load_library(self.clips_path)
+        check_library(self.clips_path, self.clips, hinge_ranges(env.model, env._qvel_idx[0]))
         self.dt = env.model.opt.timestep
         self.nq = env._qpos_idx.shape[1]
         self.num_fighters = env.num_fighters

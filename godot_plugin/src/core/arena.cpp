@@ -123,6 +123,8 @@ bool Arena::build_layouts(std::string* r_error) {
       if (!id_of(mjOBJ_JOINT, f + "/" + j, &id)) return fail("no joint " + f + "/" + j);
       L.qpos_index.push_back(m->jnt_qposadr[id]);
       L.qvel_index.push_back(m->jnt_dofadr[id]);
+      const bool limited = m->jnt_limited[id] != 0;
+      L.hinges.push_back({j, limited ? m->jnt_range[2 * id] : -INFINITY, limited ? m->jnt_range[2 * id + 1] : INFINITY});
     }
     std::set<int> foot_ids, target_ids;
     for (const std::string& b : bodies_) {

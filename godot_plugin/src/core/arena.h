@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "mujoco_world.h"
+#include "puppet.h"
 #include "rules.h"
 
 namespace aip {
@@ -25,6 +26,7 @@ struct FighterLayout {
   std::string name;                // e.g. "red"
   std::vector<int> qpos_index;     // root pos (3), root quat (4), hinges: the policy's qpos input
   std::vector<int> qvel_index;     // root lin vel (3), root ang vel (3), hinges
+  std::vector<HingeRange> hinges;  // name and model range of each hinge, in qpos order
   std::vector<int> body_ids;       // in the model's aip:bodies order
   std::vector<int> actuator_ids;   // in the model's aip:actuators order
   std::vector<double> ctrl_low, ctrl_high;

@@ -2,8 +2,11 @@
 
 #include <mujoco/mujoco.h>
 
+#include "aip_rules.gen.h"
+
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <fstream>
 #include <sstream>
 
@@ -75,6 +78,7 @@ static std::unique_ptr<std::vector<PuppetClip>> read_puppet_clips(std::istream& 
       return fail(line_no, "expected 'clip <name> <command> <fps> <frames> <nq> <loop>', found '" + line.substr(0, 60) + "'");
     clip.loop = loop != 0;
     clip.frames.reserve(size_t(frames) * size_t(clip.nq));
+    clip.first_line = line_no + 1;
     for (int f = 0; f < frames; ++f) {
       if (!std::getline(p_in, line)) return fail(line_no, "clip '" + clip.name + "' ends after " + std::to_string(f) + " of " + std::to_string(frames) + " frames");
       ++line_no;
@@ -90,6 +94,46 @@ static std::unique_ptr<std::vector<PuppetClip>> read_puppet_clips(std::istream& 
   }
   if (clips->empty()) return fail(line_no, "no clips in the library");
   return clips;
+}
+
+bool check_reference_clips(const std::vector<PuppetClip>& p_clips, const std::vector<HingeRange>& p_hinges,
+                           const std::string& p_source, std::string* r_error) {
+  const int nq = 7 + int(p_hinges.size());
+  auto fail = [&](const PuppetClip& p_clip, int p_frame, const std::string& p_what) {
+    if (r_error) {
+      const std::string line = p_clip.first_line > 0 ? ":" + std::to_string(p_clip.first_line + p_frame) : "";
+      *r_error = p_source + line + ": clip '" + p_clip.name + "' frame " + std::to_string(p_frame) + ": " + p_what;
+    }
+    return false;
+  };
+  auto fixed3 = [](double v) {
+    char buf[32];
+    std::snprintf(buf, sizeof buf, "%.3f", v);
+    return std::string(buf);
+  };
+  for (const PuppetClip& c : p_clips) {
+    if (c.nq != nq) continue;
+    // the hinges of every frame first, then the root's steps (the trainer's order)
+    for (int f = 0; f < c.frame_count(); ++f) {
+      const double* q = c.frames.data() + size_t(f) * size_t(nq);
+      for (size_t j = 0; j < p_hinges.size(); ++j) {
+        const HingeRange& h = p_hinges[j];
+        const double v = q[7 + j];
+        if (std::max(h.low - v, v - h.high) > rules::kReferenceRangeToleranceRad)
+          return fail(c, f, "hinge " + h.name + " = " + fixed3(v) + " rad is outside its range [" + fixed3(h.low) + ", " +
+                                fixed3(h.high) + "] (tolerance " + fixed3(rules::kReferenceRangeToleranceRad) + ")");
+      }
+    }
+    for (int f = 1; f < c.frame_count(); ++f) {
+      const double* q = c.frames.data() + size_t(f) * size_t(nq);
+      const double* p = q - nq;
+      const double jump = std::sqrt((q[0] - p[0]) * (q[0] - p[0]) + (q[1] - p[1]) * (q[1] - p[1]) + (q[2] - p[2]) * (q[2] - p[2]));
+      if (jump > rules::kReferenceMaxRootJumpM)
+        return fail(c, f, "the root jumps " + fixed3(jump) + " m from the frame before (at most " +
+                              fixed3(rules::kReferenceMaxRootJumpM) + " m)");
+    }
+  }
+  return true;
 }
 
 Puppet::Puppet(std::vector<PuppetClip> p_clips, int p_nq) : nq_(p_nq) {

@@ -28,7 +28,14 @@ struct PuppetClip {
   bool loop = false;
   int nq = 0;
   std::vector<double> frames;  // frame-major, nq per frame
+  int first_line = 0;          // line of its first frame in the library (0: not read from one)
   int frame_count() const { return nq ? int(frames.size() / nq) : 0; }
+};
+
+// A hinge of the fighter a clip is played on: its name and model range (radians).
+struct HingeRange {
+  std::string name;
+  double low, high;
 };
 
 // Reads a clip library; null and r_error ("file:line: expected ..., found ...") on bad input.
@@ -36,6 +43,13 @@ std::unique_ptr<std::vector<PuppetClip>> load_puppet_clips(const std::string& p_
 // The same from the library's text, read by the caller (Godot's file API); p_source names it.
 std::unique_ptr<std::vector<PuppetClip>> parse_puppet_clips(const std::string& p_text, const std::string& p_source,
                                                             std::string* r_error);
+// Refuses a library with a clip a tracker must not be asked to follow (docs/rules.md "Reference
+// clips"; the trainer's aip.tracker.reference.check_clip): a hinge beyond its range by more than
+// rules::kReferenceRangeToleranceRad, or a root moving farther than rules::kReferenceMaxRootJumpM
+// between two frames. p_hinges: the fighter's, in qpos order after the root's 7 values; clips of
+// another nq are not played on it and not checked. r_error names the source, line, clip and frame.
+bool check_reference_clips(const std::vector<PuppetClip>& p_clips, const std::vector<HingeRange>& p_hinges,
+                           const std::string& p_source, std::string* r_error);
 
 class Puppet {
  public:

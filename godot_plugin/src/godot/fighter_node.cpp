@@ -273,9 +273,10 @@ void AIPFighter::apply() {
   if (!puppet_clips_path_.empty()) {
     std::unique_ptr<std::vector<PuppetClip>> clips;
     std::string text;
-    if (gdx::read_file(puppet_clips_path_, &text, &error))
+    if (gdx::read_file(puppet_clips_path_, &text, &error)) {
       clips = parse_puppet_clips(text, puppet_clips_path_, &error);
-    else
+      if (clips && !check_reference_clips(*clips, core->layout(index_).hinges, puppet_clips_path_, &error)) clips.reset();
+    } else
       error = puppet_clips_path_ + ": cannot open the puppet clip library: " + error;
     if (!clips) {
       clips_error_ = error;

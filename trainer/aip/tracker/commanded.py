@@ -34,6 +34,7 @@ from aip import command_player as cp
 from aip.clip_batch import BatchClipPlayer, SlotPlayer
 from aip.clip_player import load_library
 from aip.tracker import reward as rw
+from aip.tracker.reference import check_library, hinge_ranges
 
 TICK_SUBSTEPS = 2  # physics steps per game tick (120 Hz physics, 60 Hz ticks)
 DEFAULT_CLIPS = Path(__file__).resolve().parents[3] / "demo_project" / "puppet" / "clips.txt"
@@ -46,6 +47,7 @@ class CommandedReferences:
         if not path.is_file():
             raise FileNotFoundError(f"{path}: no clip library for commanded references (run `make puppet`)")
         self.clips = load_library(path)
+        check_library(path, self.clips, hinge_ranges(model, layout.fighters[0].qvel_idx))
         self.players = list(players)
         if not self.players:
             raise ValueError("tracker.command_players: name at least one of script, random, pressing")

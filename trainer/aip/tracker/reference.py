@@ -17,44 +17,68 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
+from aip import rules
 from aip.env import ArenaLayout, place, rotate_z
 
 # a placement row: yaw, anchor x, anchor y, pivot x, pivot y
 PLACE_SIZE = 5
 
 
-# a reference clip is refused when a hinge leaves its range by more than this, or its root
-# moves farther than MAX_ROOT_JUMP_M between two frames
-RANGE_TOLERANCE_RAD = 0.05
-MAX_ROOT_JUMP_M = 0.5
+# a reference clip is refused where a hinge leaves its range by more than this, or its root
+# moves farther than MAX_ROOT_JUMP_M between two frames (docs/rules.md "Reference clips")
+RANGE_TOLERANCE_RAD = rules.REFERENCE_RANGE_TOLERANCE_RAD
+MAX_ROOT_JUMP_M = rules.REFERENCE_MAX_ROOT_JUMP_M
 
 
 class ReferenceError(ValueError):
     """A reference clip the tracker must not be asked to follow."""
 
 
-def check_clip(name: str, qpos: np.ndarray, hinge_range: np.ndarray) -> None:
-    """Refuse non-finite frames, hinges out of range and root jumps, naming the frame."""
+def check_clip(name: str, qpos: np.ndarray, hinge_range: np.ndarray, source: str = "", first_line: int = 0) -> None:
+    """Refuse non-finite frames, hinges out of range and root jumps, naming the frame (and, given
+    the clip's source file and the line of its first frame, the file and line)."""
+    def where(t: int) -> str:
+        at = f"{source}:{first_line + t}: " if source and first_line else f"{source}: " if source else ""
+        return f"{at}clip {name!r} frame {t}"
+
     bad = ~np.isfinite(qpos).all(-1)
     if bad.any():
-        raise ReferenceError(f"clip {name!r} frame {int(np.argmax(bad))}: non-finite values")
+        raise ReferenceError(f"{where(int(np.argmax(bad)))}: non-finite values")
     hinges = qpos[:, 7:]
     over = np.maximum(hinge_range[:, 0] - hinges, hinges - hinge_range[:, 1])
     if (over > RANGE_TOLERANCE_RAD).any():
-        t, j = np.unravel_index(int(np.argmax(over)), over.shape)
+        t, j = np.unravel_index(int(np.argmax(over > RANGE_TOLERANCE_RAD)), over.shape)
         from aip import names
 
         raise ReferenceError(
-            f"clip {name!r} frame {t}: hinge {names.JOINTS[j]} = {hinges[t, j]:.3f} rad is outside its "
-            f"range [{hinge_range[j, 0]:.3f}, {hinge_range[j, 1]:.3f}] (tolerance {RANGE_TOLERANCE_RAD})"
+            f"{where(int(t))}: hinge {names.JOINTS[j]} = {hinges[t, j]:.3f} rad is outside its "
+            f"range [{hinge_range[j, 0]:.3f}, {hinge_range[j, 1]:.3f}] (tolerance {RANGE_TOLERANCE_RAD:.3f})"
         )
     jump = np.linalg.norm(np.diff(qpos[:, 0:3], axis=0), axis=-1)
-    if len(jump) and jump.max() > MAX_ROOT_JUMP_M:
-        t = int(np.argmax(jump))
+    if len(jump) and (jump > MAX_ROOT_JUMP_M).any():
+        t = int(np.argmax(jump > MAX_ROOT_JUMP_M))
         raise ReferenceError(
-            f"clip {name!r} frame {t + 1}: the root jumps {jump[t]:.2f} m from the frame before "
-            f"(at most {MAX_ROOT_JUMP_M} m)"
+            f"{where(t + 1)}: the root jumps {jump[t]:.3f} m from the frame before "
+            f"(at most {MAX_ROOT_JUMP_M:.3f} m)"
         )
+
+
+def hinge_ranges(model: mujoco.MjModel, qvel_idx: np.ndarray) -> np.ndarray:
+    """(J, 2) model range of each hinge of a fighter (its qvel indices, the root's 6 first);
+    an unlimited hinge is (-inf, inf)."""
+    joints = [model.dof_jntid[d] for d in np.asarray(qvel_idx)[6:]]
+    limited = np.asarray(model.jnt_limited[joints], dtype=bool)
+    return np.where(limited[:, None], model.jnt_range[joints], [[-np.inf, np.inf]])
+
+
+def check_library(path, clips, hinge_range: np.ndarray) -> None:
+    """check_clip on every clip of a clip-player library (aip.clip_player.load_library) that a
+    fighter with these hinges plays, naming the file and line: the runtime's
+    check_reference_clips refuses the same clips."""
+    nq = 7 + len(hinge_range)
+    for c in clips:
+        if c.frames.shape[1] == nq:
+            check_clip(c.name, c.frames, hinge_range, str(path), c.first_line)
 
 
 @dataclass
