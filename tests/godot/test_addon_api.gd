@@ -189,6 +189,15 @@ func check_file_paths() -> void:
 	f.puppet_clips_path = "res://no_such_clips.txt"
 	check(f.get_last_error().contains("res://no_such_clips.txt: cannot open the puppet clip library: file not found"),
 		"a missing clip library is named by its res:// path", f.get_last_error())
+	# a clip with a hinge far outside its range is refused where it is loaded (docs/rules.md)
+	var row := "0 0 1 1 0 0 0" + " 0".repeat(28)
+	var bad_row := "0 0 1 1 0 0 0 9.0" + " 0".repeat(27)
+	var bad_clips := FileAccess.open("user://bad_clips.txt", FileAccess.WRITE)
+	bad_clips.store_string("aip-puppet-clips 1\nclip bad guard 30 2 35 1\n%s\n%s\n" % [row, bad_row])
+	bad_clips.close()
+	f.puppet_clips_path = "user://bad_clips.txt"
+	check(f.get_last_error().contains("user://bad_clips.txt:4: clip 'bad' frame 1: hinge abdomen_z = 9.000 rad is outside its range"),
+		"a clip library with a hinge out of range is refused, naming file, line and frame", f.get_last_error())
 	var model := AIPPolicyModel.new()
 	check(not model.load("res://no_such_model.onnx", {}, {})
 		and model.get_last_error().contains("cannot load ONNX model 'res://no_such_model.onnx': file not found"),
