@@ -45,7 +45,7 @@ demo: setup-pictures build puppet
 	else \
 	  tools/render_demo.sh out 10 && tools/render_demo.sh out/spar 10 "" spar && \
 	  DEMO_ARGS=--spar-ai=policy tools/render_demo.sh out/spar_policy 10 "" spar && \
-	  if [ -f demo_project/policies/commanded/red_commander.onnx ]; then DEMO_ARGS=--watch-pair=res://policies/commanded tools/render_demo.sh out/watch_commanded 10; fi; \
+	  DEMO_ARGS=--watch-pair=policy tools/render_demo.sh out/watch_policy 10; \
 	fi
 
 test: setup-pictures build puppet
@@ -69,8 +69,7 @@ bench: build puppet
 	  | sed -n -e "s/^tracked_player_falls_per_min: /spar_mode_player_falls_per_min_$${p%%:*}: /p"; done; fi
 	@$(PY) trainer/bout_bench.py
 	@$(PY) trainer/bout_bench.py --spar-only --spar-commander policy | sed -n -e "s/^spar_ai_/policy_spar_ai_/p"
-	@if [ -f demo_project/policies/commanded/red_commander.onnx ]; then \
-	  $(PY) trainer/bout_bench.py --commanders demo_project/policies/commanded --watch-only | sed -n -e "s/^watch_/commanded_watch_/p"; fi
+	@$(PY) trainer/bout_bench.py --commanders policy --watch-only | sed -n -e "s/^watch_/policy_watch_/p"
 	@$(PY) trainer/ddp_check.py
 
 data: setup

@@ -92,7 +92,7 @@ Watch it: `godot --path demo_project -- --watch-pair=res://policies/commanded`; 
     .venv/bin/python trainer/train.py --config {shown(weights / 'config.toml')} --init-from {shown(weights / 'checkpoint.pt')} --set run.runs_dir=runs
 
 Watch figures from the demo's start ({figures['bouts']} bouts of {figures['seconds']:g} s, `trainer/bout_bench.py
---commanders demo_project/policies/commanded`; `make bench` prints them as `commanded_watch_*`):
+--commanders demo_project/policies/commanded`; `make bench` prints the shipped pair's as `watch_*`):
 
 {lines}
 

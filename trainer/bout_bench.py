@@ -2,12 +2,13 @@
 
     python trainer/bout_bench.py [--bouts 32] [--seconds 60] [--policies demo_project/policies]
                                  [--tracker trainer/weights/tracker/policy.pt]
-                                 [--commanders DIR] [--spar-commander ONNX] [--watch-only]
+                                 [--commanders DIR|policy] [--spar-commander ONNX|policy] [--watch-only]
 
 Prints `name: value` lines: the data's figures (the interaction set), the demo's watch pair's
-(red.onnx against blue.onnx; with --commanders DIR, DIR/red_commander.onnx against
-DIR/blue_commander.onnx as commanded fighters on the tracker and clip library their metadata
-names, e.g. the shipped demo_project/policies/commanded, under the same names) with the standing
+(the commanded pair of --commanders DIR, default the shipped demo_project/policies/commanded where
+it exists: DIR/red_commander.onnx against DIR/blue_commander.onnx as commanded fighters on the
+tracker and clip library their metadata names; with --commanders policy or none shipped, red.onnx
+against blue.onnx) with the standing
 baseline for the style figure, and the spar AI's against the tracked player's boxer driven by
 each player (the demo's script, a random player, a pressing player), no balance help. The spar
 AI is the demo's: the commander of --spar-commander ONNX (default policies/commanded/
@@ -48,8 +49,9 @@ def main(argv=None) -> None:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--policies", type=Path, default=REPO / "demo_project" / "policies")
     ap.add_argument("--tracker", type=Path, default=REPO / "trainer" / "weights" / "tracker" / "policy.pt")
-    ap.add_argument("--commanders", type=Path, default=None, metavar="DIR",
-                    help="measure the commanded pair DIR/red_commander.onnx, DIR/blue_commander.onnx as the watch pair")
+    ap.add_argument("--commanders", default=None, metavar="DIR|policy",
+                    help="the watch pair: the commanded pair DIR/red_commander.onnx, DIR/blue_commander.onnx (default: "
+                         "the demo's, policies/commanded, where it exists), or 'policy': red.onnx against blue.onnx")
     ap.add_argument("--spar-commander", default=None, metavar="ONNX|policy",
                     help="the spar AI is this commander (default: the demo's, policies/commanded/red_commander.onnx "
                          "if it exists), or 'policy': the spar policy")
@@ -62,6 +64,13 @@ def main(argv=None) -> None:
     t0 = time.perf_counter()
     from aip.motion import dataset
 
+    shipped_pair = args.policies / "commanded"
+    if args.commanders == "policy":
+        args.commanders = None
+    elif args.commanders is not None:
+        args.commanders = Path(args.commanders)
+    elif (shipped_pair / "red_commander.onnx").is_file():
+        args.commanders = shipped_pair  # the demo's watch pair
     if args.commanders is not None:  # refuse a wrong pair before the data's figures
         commanders = [bf.OnnxCommander(args.commanders / f"{n}_commander.onnx", seed)
                       for n, seed in zip(names.FIGHTERS, sample_seeds(args))]

@@ -58,10 +58,10 @@ var assist_on := true
 var player_drive_asked := false
 ## A commanded watch pair (--watch-pair=DIR): a folder with red_commander.onnx,
 ## blue_commander.onnx and the tracker.onnx they were trained with; each boxer's commander
-## chooses what its clip player plays and the tracker moves it. Empty: the PD-target pair of the
-## boxers' policy_path (the shipped res://policies/commanded does not yet stand as well:
-## docs/trainer.md "Commanded runs").
-@export_dir var watch_pair_dir := ""
+## chooses what its clip player plays and the tracker moves it (default: the shipped pair,
+## docs/decisions.md "Watch mode defaults to the commanded pair"). Empty (--watch-pair=policy), or
+## its files missing: the PD-target pair of the boxers' policy_path.
+@export_dir var watch_pair_dir := "res://policies/commanded"
 var watch_pair_asked := false
 ## The commanded spar AI (--spar-ai=PATH): red's commander in spar mode, with the tracker.onnx it was
 ## trained with in the same folder; it chooses what red's clip player (puppet_clips_path) plays and

@@ -145,7 +145,7 @@ def test_demo_spars_a_commanded_ai(exported, tmp_path):
     commander = spar_ai_folder(exported, tmp_path) / "red_commander.onnx"
     project = demo_project(tmp_path, ["test_demo_spar_commanded.gd"])
     run = run_godot(project, ["--fixed-fps", "60", "--script", "res://test_demo_spar_commanded.gd", "--",
-                              f"--spar-ai={commander}", "--player-drive=tracked"])  # fmt: skip
+                              f"--spar-ai={commander}", "--player-drive=tracked", "--watch-pair=policy"])  # fmt: skip
     print(run.stdout)
     assert_clean(run)
     assert len(run.passes) == 16, run.stdout

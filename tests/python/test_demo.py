@@ -84,7 +84,8 @@ def require_puppet_clips() -> None:
 
 @pytest.fixture(scope="module")
 def watch_run(tmp_path_factory) -> GodotRun:
-    return run_test_script(tmp_path_factory.mktemp("demo_watch"), "test_demo_watch.gd")
+    # the PD-target pair (the default watch pair is the commanded one: test_watch_defaults_to_the_commanded_pair)
+    return run_test_script(tmp_path_factory.mktemp("demo_watch"), "test_demo_watch.gd", demo_args=("--watch-pair=policy",))
 
 
 def test_watch_mode_runs_600_frames_without_errors(watch_run):
@@ -163,6 +164,19 @@ def test_autoplay_plays_every_move_of_its_script(tmp_path):
                   "a scored hit plays a thud")
 
 
+def test_watch_defaults_to_the_commanded_pair(tmp_path):
+    """With no --watch-pair the watch pair is the shipped commanded pair (policies/commanded/: both
+    commanders and their tracker), their clip players changing commands (tests/godot/test_demo_commanded.gd)."""
+    require_puppet_clips()
+    shipped = REPO / "demo_project" / "policies" / "commanded"
+    if not all((shipped / f).is_file() for f in ("red_commander.onnx", "blue_commander.onnx", "tracker.onnx")):
+        pytest.fail(f"{shipped}: no commanded pair shipped (make ship-commanded)")
+    run = run_test_script(tmp_path, "test_demo_commanded.gd", timeout_s=120, demo_args=("--spar-ai=policy",))
+    assert_clean(run)
+    assert_passed(run, "watch: red is commanded", "watch: blue is commanded", "watch: red's clip player changed commands",
+                  "watch: blue's clip player changed commands")
+
+
 def test_spar_defaults_to_the_commanded_ai(tmp_path):
     """With no options spar mode's red is the shipped commanded spar AI
     (policies/commanded/red_commander.onnx and its tracker, no help) and the player's boxer is on
@@ -171,7 +185,7 @@ def test_spar_defaults_to_the_commanded_ai(tmp_path):
     shipped = REPO / "demo_project" / "policies" / "commanded"
     if not (shipped / "red_commander.onnx").is_file() or not (shipped / "tracker.onnx").is_file():
         pytest.fail(f"{shipped}: no commanded spar AI shipped (make ship-commanded)")
-    run = run_test_script(tmp_path, "test_demo_spar_commanded.gd", timeout_s=120)
+    run = run_test_script(tmp_path, "test_demo_spar_commanded.gd", timeout_s=120, demo_args=("--watch-pair=policy",))
     assert_clean(run)
     assert len(run.passes) == 16, run.stdout
     assert_passed(run, "spar: red is commanded", "spar: blue is the player's puppet on the tracked drive",
