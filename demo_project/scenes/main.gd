@@ -1,5 +1,6 @@
 # The demo: two physics-simulated boxers in a ring.
-#   watch  AI against AI, both boxers run their shipped ONNX policies
+#   watch  AI against AI: the shipped commanded pair (each commander chooses its boxer's clips,
+#          the tracker moves it), or with --watch-pair=policy the PD-target pair
 #   spar   the player drives the blue boxer as a puppet; the red AI is the shipped commanded spar
 #          AI (its commander chooses its clips, the tracker moves it, no help), or with
 #          --spar-ai=policy the spar policy with its balance help
@@ -22,8 +23,8 @@
 #   --watch-pair=DIR|policy  the watch pair: a commanded pair (docs/trainer.md "Commanded
 #                            fighters"), DIR holding red_commander.onnx, blue_commander.onnx and
 #                            tracker.onnx, the tracker they were trained with (res:// or a file
-#                            path, e.g. res://policies/commanded), or `policy` (the default):
-#                            the PD-target pair red.onnx and blue.onnx; spar keeps its own red
+#                            path; default res://policies/commanded), or `policy`: the
+#                            PD-target pair red.onnx and blue.onnx; spar keeps its own red
 #   --spar-ai=PATH|policy    spar mode's red AI: a commander (PATH, res:// or a file path, e.g. an
 #                            export's red_commander.onnx; default the shipped
 #                            res://policies/commanded/red_commander.onnx) with the tracker.onnx it
