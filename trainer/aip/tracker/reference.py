@@ -156,9 +156,7 @@ class ReferenceLibrary:
                 todo.append((clip.mirrored(), w))
         ids = layout.fighters[0]
         root = int(ids.body_ids[0])
-        hinge_range = model.jnt_range[
-            [model.dof_jntid[d] for d in ids.qvel_idx[6:]]
-        ]  # (J, 2) of fighter 0's hinges, in names.JOINTS order
+        hinge_range = hinge_ranges(model, ids.qvel_idx)  # (J, 2) of fighter 0's hinges, in names.JOINTS order
         data = mujoco.MjData(model)
         base = model.key_qpos[0].copy() if model.nkey else model.qpos0.copy()
         parts = {k: [] for k in ("qpos", "qvel", "xpos", "com", "weight", "clip_of")}
