@@ -42,6 +42,16 @@ def shown(path: Path) -> str:
     return str(path.relative_to(REPO)) if path.is_relative_to(REPO) else str(path)
 
 
+def commanded_choice(word: str | None, default: Path, shipped_file: Path) -> Path | None:
+    """An option naming commanded models: 'policy' (None: the PD-target models), a path, or
+    nothing (default where shipped_file exists, else None)."""
+    if word == "policy":
+        return None
+    if word is not None:
+        return Path(word)
+    return default if shipped_file.is_file() else None
+
+
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--bouts", type=int, default=32)
@@ -64,13 +74,8 @@ def main(argv=None) -> None:
     t0 = time.perf_counter()
     from aip.motion import dataset
 
-    shipped_pair = args.policies / "commanded"
-    if args.commanders == "policy":
-        args.commanders = None
-    elif args.commanders is not None:
-        args.commanders = Path(args.commanders)
-    elif (shipped_pair / "red_commander.onnx").is_file():
-        args.commanders = shipped_pair  # the demo's watch pair
+    shipped = args.policies / "commanded"  # the demo's watch pair and spar AI
+    args.commanders = commanded_choice(args.commanders, shipped, shipped / "red_commander.onnx")
     if args.commanders is not None:  # refuse a wrong pair before the data's figures
         commanders = [bf.OnnxCommander(args.commanders / f"{n}_commander.onnx", seed)
                       for n, seed in zip(names.FIGHTERS, sample_seeds(args))]
@@ -107,12 +112,7 @@ def main(argv=None) -> None:
     spar_red = args.policies / "spar" / "red.onnx"
     spar_red = spar_red if spar_red.exists() else args.policies / "red.onnx"
     default = args.policies / "commanded" / "red_commander.onnx"  # the demo's spar AI
-    if args.spar_commander == "policy":
-        spar_commander = None
-    elif args.spar_commander is not None:
-        spar_commander = Path(args.spar_commander)
-    else:
-        spar_commander = default if default.exists() else None
+    spar_commander = commanded_choice(args.spar_commander, default, default)
     if spar_commander is not None:
         ai = bf.OnnxCommander(spar_commander, sample_seeds(args)[0])
         spar_red = spar_commander
