@@ -212,7 +212,7 @@ def test_resume_continues_exactly(tmp_path):
 
 
 def test_config_errors_name_key_value_and_what_is_allowed(tmp_path):
-    with pytest.raises(ConfigError, match=r"env.fighter_drive = \"puppet\": must be one of 'policy', 'commanded'"):
+    with pytest.raises(ConfigError, match=r"env.fighter_drive = \"puppet\": must be one of 'policy', 'commanded', 'proposed'"):
         load_config(None, ["env.fighter_drive=puppet"])
     with pytest.raises(ConfigError, match=r"env.decision_steps = 0: must be a whole number >= 1"):
         load_config(None, ["env.decision_steps=0"])

@@ -163,7 +163,7 @@ class AIPAgent:
             self.actors = [CommandActor(obs_size, K, p.actor_hidden, keep).to(dev) for _ in range(F)]
         else:
             self.actors = [Actor(obs_size, A, p.actor_hidden, p.action_std).to(dev) for _ in range(F)]
-            if p.init_stand_pose:
+            if p.init_stand_pose and self.env.proposed is None:  # a proposal's zero is the guard already
                 self._init_stand_pose()
         self.critic = CentralCritic(obs_size, p.critic_hidden, F).to(dev)
         self.value_norm = ValueNorm(F, p.value_norm_beta).to(dev)
@@ -646,10 +646,19 @@ class AIPAgent:
         critic, value normaliser, discriminators and their replay buffers, from a checkpoint of
         the same arena and network sizes. Optimisers, simulator, RNG and counters stay fresh, so
         the config may differ in anything else (e.g. task terms added for fine-tuning). Returns
-        where the weights came from (for run.json)."""
+        where the weights came from (for run.json). Actors of another drive (a commanded run's
+        for proposed fighters) do not fit: only their observation normalisers carry over."""
         self._check_checkpoint(state)
+        theirs = state.get("policy", {}).get("drive", "policy")
+        same_drive = theirs == self.cfg.env.fighter_drive
+        if same_drive:
+            actors = [("actor " + n, m, s) for n, m, s in zip(self.fighters, self.actors, state["actors"])]
+        else:
+            actors = [(f"actor {n}'s observation normaliser (its actor drove {theirs!r})", m.obs_norm,
+                       {k[len("obs_norm."):]: v for k, v in s.items() if k.startswith("obs_norm.")})
+                      for n, m, s in zip(self.fighters, self.actors, state["actors"])]  # fmt: skip
         parts = [
-            *(("actor " + n, m, s) for n, m, s in zip(self.fighters, self.actors, state["actors"])),
+            *actors,
             ("critic", self.critic, state["critic"]),
             ("value normaliser", self.value_norm, state["value_norm"]),
             *(
@@ -664,7 +673,7 @@ class AIPAgent:
         if "replay_int" in state:
             for r, s in zip([*self.replay_int, self.replay_common], [*state["replay_int"], state["replay_common"]]):
                 r.add(s["data"])
-        return weights_origin(state)
+        return weights_origin(state) | ({} if same_drive else {"actors": f"fresh (the checkpoint's drove {theirs!r})"})
 
     def policy_payload(self) -> dict:
         """Everything the exporter needs, and nothing to train with (small)."""
@@ -674,6 +683,10 @@ class AIPAgent:
             # and clip library it was trained with
             mapping = {"function": "aip.commanded_fighters.CommandedFighters.issue", **self.commanded.describe()}
             act_size = self.commanded.num_actions
+        elif self.env.proposed is not None:
+            # a hinge residual and a root velocity on the clip player's guard, followed by the tracker
+            mapping = {"function": "aip.proposed_fighters.ProposedFighters.propose", **self.env.proposed.describe()}
+            act_size = self.env.act_size
         else:
             mapping = {
                 "function": "aip.features.action_to_ctrl",

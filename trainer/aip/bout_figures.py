@@ -123,6 +123,8 @@ class TorchPolicy:
         out = agent.actors[f](observations(agent.spec, raw)[:, f].to(agent.device)).cpu()
         if agent.commanded is not None:
             return out.argmax(-1).numpy()
+        if agent.env.proposed is not None:
+            return out.numpy()  # the proposal itself (aip.proposed_fighters)
         return feat.action_to_ctrl(out, agent.env.ctrl_low[f], agent.env.ctrl_high[f]).numpy()
 
 
@@ -255,8 +257,9 @@ def run_bouts(env: ArenaEnv, controllers: dict[int, object], seed: int) -> Bouts
         else:
             actions = torch.zeros(N, F, env.act_size)
             for f, ctl in controllers.items():
-                ctrl = torch.from_numpy(np.asarray(ctl(raw, f))).float()
-                actions[:, f] = feat.ctrl_to_action(ctrl, env.ctrl_low[f], env.ctrl_high[f])
+                out = torch.from_numpy(np.asarray(ctl(raw, f))).float()
+                # proposed fighters' controllers give the proposal, the others ctrl
+                actions[:, f] = out if env.proposed is not None else feat.ctrl_to_action(out, env.ctrl_low[f], env.ctrl_high[f])
         qpos.append(raw.qpos.numpy().copy())
         selfs.append(feat.self_features(spec, raw).numpy())
         if batch is not None:

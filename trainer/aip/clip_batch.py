@@ -286,14 +286,23 @@ class BatchClipPlayer:
         gap = np.hypot(d[:, 0], d[:, 1])
         far = gap > max_m
         if far.any():
-            k, d, gap = slots[far], d[far], gap[far]
-            shift = d * (gap - max_m)[:, None] / gap[:, None]
-            s.anchor_xy[k] -= shift[:, None, :]
-            s.pose[k, 0:2] -= shift
-            s.last_pose[k, 0:2] -= shift
-            started = s.has_start[k]
-            s.start_pose[k[started], 0:2] -= shift[started]
+            d, gap = d[far], gap[far]
+            self.shift(slots[far], -d * (gap - max_m)[:, None] / gap[:, None])
         return far
+
+    def shift(self, slots, dxy: np.ndarray) -> None:
+        """Move the clips of slots (distinct) along the floor by dxy (len(slots), 2): their
+        anchors, pose, last pose and blend start (what hold_within moves)."""
+        k, s = np.asarray(slots, dtype=np.int64), self.s
+        s.anchor_xy[k] += dxy[:, None, :]
+        s.pose[k, 0:2] += dxy
+        s.last_pose[k, 0:2] += dxy
+        started = s.has_start[k]
+        s.start_pose[k[started], 0:2] += dxy[started]
+
+    def facings(self, slots) -> np.ndarray:
+        """facing() of each slot of slots."""
+        return np.array([self.facing(int(k)) for k in np.asarray(slots, dtype=np.int64)])
 
     # --- checkpoints -----------------------------------------------------------------------
 

@@ -110,9 +110,13 @@ class EnvConfig:
     data_source: str = "dataset"
     """'dataset': aip.motion.dataset sets (built if the cache is empty); 'synthetic': made-up clips"""
     fighter_drive: str = "policy"
-    """how the AIP fighters move: 'policy' (each policy's Gaussian actions are the PD targets of its actuators) or 'commanded' (each policy chooses clip-player commands, and the tracker of env.fighter_tracker makes its boxer follow its own clip player: aip.commanded_fighters)"""
+    """how the AIP fighters move: 'policy' (each policy's Gaussian actions are the PD targets of its actuators) , 'commanded' (each policy chooses clip-player commands, and the tracker of env.fighter_tracker makes its boxer follow its own clip player: aip.commanded_fighters) or 'proposed' (each policy's Gaussian actions compose the reference that tracker follows: a hinge residual and a root velocity on its clip player's guard, aip.proposed_fighters)"""
+    proposal_hinge_rad: float = 0.5
+    """proposed fighters: the hinge residual on the reference at action 1 (aip.proposed_fighters)"""
+    proposal_root_mps: float = 1.0
+    """proposed fighters: the reference root's planar speed at action 1, in its heading frame"""
     fighter_tracker: str = ""
-    """tracker file (policy.pt or checkpoint.pt of a tracker run) of commanded fighters; empty: the shipped trainer/weights/tracker/policy.pt"""
+    """tracker file (policy.pt or checkpoint.pt of a tracker run) of commanded or proposed fighters; empty: the shipped trainer/weights/tracker/policy.pt"""
     fighter_clips: str = ""
     """clip library of commanded fighters (the runtime's puppet clip file); empty: demo_project/puppet/clips.txt (`make puppet`)"""
     decision_steps: int = 1
@@ -376,6 +380,8 @@ RANGES: dict[str, tuple[str, Any]] = {
     "env.partner_task_scale": _NON_NEGATIVE,
     "env.partner_assist": _FRACTION,
     "env.decision_steps": _COUNT,
+    "env.proposal_hinge_rad": _POSITIVE,
+    "env.proposal_root_mps": _NON_NEGATIVE,
     "disc.hidden": _WIDTHS,
     "disc.lr": _POSITIVE,
     "disc.reward_max": _POSITIVE,
@@ -431,7 +437,7 @@ CHOICES: dict[str, tuple[str, ...]] = {
     "env.data_source": ("dataset", "synthetic"),
     "run.kind": ("aip", "tracker"),
     "env.partner_drive": ("physical", "tracked"),
-    "env.fighter_drive": ("policy", "commanded"),
+    "env.fighter_drive": ("policy", "commanded", "proposed"),
     "tracker.reset_weighting": ("duration", "clip"),
     "tracker.command_loss": ("world", "pose"),
     "run.device": ("cpu", "cuda", "auto"),
@@ -494,6 +500,14 @@ def validate(cfg: TrainConfig) -> None:
                                 "env.fighter_tracker on env.fighter_clips, as the commanded fighters")
             if cfg.env.partner_assist > 0:
                 raise _fail("env.partner_assist", cfg.env.partner_assist, f"0 {why} (the tracked drive applies no help)")
+        if cfg.ppo.bc_pretrain_iters > 0:
+            raise _fail("ppo.bc_pretrain_iters", cfg.ppo.bc_pretrain_iters, f"0 {why} (it clones PD targets)")
+        if cfg.run.kind != "aip":
+            raise _fail("run.kind", cfg.run.kind, f"'aip' {why}")
+    if cfg.env.fighter_drive == "proposed":
+        why = "when env.fighter_drive = 'proposed' (aip.proposed_fighters: no partners yet)"
+        if cfg.env.partner_frac > 0:
+            raise _fail("env.partner_frac", cfg.env.partner_frac, f"0 {why}")
         if cfg.ppo.bc_pretrain_iters > 0:
             raise _fail("ppo.bc_pretrain_iters", cfg.ppo.bc_pretrain_iters, f"0 {why} (it clones PD targets)")
         if cfg.run.kind != "aip":

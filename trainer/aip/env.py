@@ -335,6 +335,17 @@ class ArenaEnv:
             if self._stand_key < 0:
                 raise ValueError("env.fighter_drive = 'commanded' starts from the arena's stand keyframe: the arena has none")
             self.commanded = CommandedFighters(self)
+        # both fighters composing the reference their tracker follows (aip.proposed_fighters)
+        self.proposed = None
+        if cfg.env.fighter_drive == "proposed":
+            from aip.proposed_fighters import ProposedFighters
+
+            if self._stand_key < 0:
+                raise ValueError("env.fighter_drive = 'proposed' starts from the arena's stand keyframe: the arena has none")
+            self.proposed = ProposedFighters(self)
+            self.act_size = self.proposed.act_size
+        # the fighters that follow their own clip players by a tracker, either kind
+        self.clip_fighters = self.commanded if self.commanded is not None else self.proposed
         # which glove touched which target body of the opponent at the copy's last step (a touch
         # scores once, aip.strikes)
         G, Tb = self._glove_geoms.shape[1], len(np.unique(L[0].target_body_ids))
@@ -395,7 +406,7 @@ class ArenaEnv:
 
     def _sample_reset(self, n: int) -> tuple[np.ndarray, np.ndarray]:
         """(n, F, 35) qpos and (n, F, 34) qvel of fresh episodes."""
-        if self.commanded is not None:
+        if self.clip_fighters is not None:
             return self._sample_stand_reset(n)
         pool, rng, F = self.pool, self.rng, self.num_fighters
         qpos = np.zeros((n, F, self._qpos_idx.shape[1]))
@@ -488,8 +499,8 @@ class ArenaEnv:
         self.touching[ids] = False
         if self.tracked is not None:
             self.tracked.start(ids, self.rng)
-        if self.commanded is not None:
-            self.commanded.start(ids)
+        if self.clip_fighters is not None:
+            self.clip_fighters.start(ids)
 
     def _draw_partners(self, ids: np.ndarray, qpos: np.ndarray) -> None:
         """Whether each fresh episode of copies ids has a partner, and which fighter it is."""
@@ -658,8 +669,8 @@ class ArenaEnv:
         self.batch.forward(ids, stage=STAGE)
         self.steps[ids] = 0
         self.touching[ids] = False
-        if self.commanded is not None:
-            self.commanded.start(ids)
+        if self.clip_fighters is not None:
+            self.clip_fighters.start(ids)
         return self.gather()
 
     def reset(self, seed: int | None = None) -> EnvState:
@@ -792,6 +803,8 @@ class ArenaEnv:
         ids = np.arange(self.num_envs) if ids is None else np.asarray(ids)
         if self.commanded is not None:
             return self._step_commanded_async(actions, ids, inline, ctrl)
+        if self.proposed is not None:
+            return self._step_proposed_async(actions, ids, inline, ctrl)
         if ctrl is None:
             ctrl = feat.action_to_ctrl(actions.detach().cpu().float(), self.ctrl_low, self.ctrl_high).numpy()
         rows = self.ctrl[ids]
@@ -819,6 +832,17 @@ class ArenaEnv:
         self.commanded.write_ctrl(ids, actions, decided)
         return self._launch_physics(ids, inline, decided)
 
+    def _step_proposed_async(self, actions, ids: np.ndarray, inline: bool, ctrl) -> _StepHandle:
+        """step_async of proposed fighters: actions (n, F, A) are proposals
+        (aip.proposed_fighters); the tracker writes the ctrl."""
+        if actions is None or ctrl is not None:
+            raise ValueError("env.fighter_drive = 'proposed' steps on proposals (n, F, A), not on ctrl")
+        actions = np.asarray(actions.detach().cpu() if isinstance(actions, torch.Tensor) else actions, dtype=np.float64)
+        if actions.shape != (len(ids), self.num_fighters, self.act_size):
+            raise ValueError(f"proposals have shape {actions.shape}, expected {(len(ids), self.num_fighters, self.act_size)}")
+        self.proposed.write_ctrl(ids, actions)
+        return self._launch_physics(ids, inline)
+
     def _launch_physics(self, ids: np.ndarray, inline: bool, decided=None) -> _StepHandle:
         """The policy step's physics of copies ids, here (inline) or on the worker thread."""
         warnings_before = self.batch.warning[ids][:, BAD_STATE_WARNINGS, 1].copy()
@@ -838,9 +862,9 @@ class ArenaEnv:
     def _physics(self, ids: np.ndarray) -> np.ndarray:
         """Step copies ids (runs on the worker thread); the ids whose simulation raised. Copies
         with a partner step one physics step at a time, their help recomputed before each."""
-        if self.commanded is not None:
+        if self.clip_fighters is not None:
             try:
-                self.commanded.physics(ids, STAGE)
+                self.clip_fighters.physics(ids, STAGE)
             except mujoco.batch.SimulationError as err:
                 return np.asarray(err.ids)
             return np.zeros(0, dtype=int)
@@ -946,6 +970,7 @@ class ArenaEnv:
             "sim_failures": self.sim_failures,
             "tracked": self.tracked.state_dict() if self.tracked is not None else None,
             "commanded": self.commanded.state_dict() if self.commanded is not None else None,
+            "proposed": self.proposed.state_dict() if self.proposed is not None else None,
         }
 
     def load_state_dict(self, state: dict) -> None:
@@ -971,6 +996,10 @@ class ArenaEnv:
             if state.get("commanded") is None:
                 raise ValueError("the checkpoint has no commanded fighters' state: it was not a run of env.fighter_drive = 'commanded'")
             self.commanded.load_state_dict(state["commanded"])
+        if self.proposed is not None:
+            if state.get("proposed") is None:
+                raise ValueError("the checkpoint has no proposed fighters' state: it was not a run of env.fighter_drive = 'proposed'")
+            self.proposed.load_state_dict(state["proposed"])
 
 
 @dataclass

@@ -43,6 +43,7 @@ REPO = Path(__file__).resolve().parents[2]
 DEFAULT_CLIPS = REPO / "demo_project" / "puppet" / "clips.txt"
 DEFAULT_TRACKER = REPO / "trainer" / "weights" / "tracker" / "policy.pt"
 Tick = Callable[[int, int, SlotPlayer], None]  # a game tick of (copy, fighter, its clip player)
+Propose = Callable[[np.ndarray, np.ndarray], np.ndarray]  # (slots, peeked refs) -> the refs followed
 
 
 def sha256_of(path: str | Path) -> str:
@@ -95,15 +96,18 @@ class TrackedDrive:
         for c, f in zip(rows.tolist(), fighters.tolist()):
             tick(c, f, self.player(c, f))
 
-    def write_ctrl(self, rows: np.ndarray, fighters: np.ndarray, tick: Tick) -> None:
+    def write_ctrl(self, rows: np.ndarray, fighters: np.ndarray, tick: Tick, propose: Propose | None = None) -> None:
         """The first tick of every slot (rows[i], fighters[i]), then the tracker's ctrl for their
-        boxers (no help)."""
+        boxers (no help); propose (optional) turns the peeked references into those followed."""
         if not len(rows):
             return
         env = self.env
         ahead = np.array(self.offsets, dtype=np.float64) * env.substeps * self.dt
         self._tick_all(rows, fighters, tick)
-        refs = self.batch.peek(ahead, self.dt, rows * self.num_fighters + fighters)
+        slots = rows * self.num_fighters + fighters
+        refs = self.batch.peek(ahead, self.dt, slots)
+        if propose is not None:
+            refs = propose(slots, refs)
         q = env.qpos[rows[:, None], env._qpos_idx[fighters]]
         v = env.qvel[rows[:, None], env._qvel_idx[fighters]]
         x = env.xpos[rows[:, None], env._body_idx[fighters]]

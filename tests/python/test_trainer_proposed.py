@@ -1,0 +1,163 @@
+"""Proposed fighters (env.fighter_drive = "proposed", the kinematic-proposal route): each boxer's
+Gaussian action composes the reference its tracker follows (aip.proposed_fighters): a zero
+proposal is the clip player's guard, the root velocity moves the clips in the heading frame,
+the hinge residual stays in the joint ranges; train.py trains it, resumes it exactly, and starts
+it from a commanded run's critic and discriminators."""
+
+from __future__ import annotations
+
+import json
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+
+from aip import names
+from aip.config import ConfigError, load_config
+from aip.demo_data import build_demo_data, synthetic_sets
+from aip.env import ArenaEnv, ArenaLayout, load_arena
+from aip.runlog import read_metrics
+from aip.tracked_drive import DEFAULT_CLIPS
+
+ROOT = Path(__file__).resolve().parents[2]
+sys.path.insert(0, str(ROOT / "trainer"))
+import train  # noqa: E402  (trainer/train.py, the CLI, after its folder is on sys.path)
+
+SMOKE = ROOT / "trainer" / "configs" / "smoke_proposed.toml"
+SMOKE_COMMANDED = ROOT / "trainer" / "configs" / "smoke_commanded.toml"
+
+
+def overrides(tmp_path: Path, iterations: int) -> list[str]:
+    return ["env.data_source=synthetic", f"run.runs_dir={json.dumps(str(tmp_path))}",
+            f"run.iterations={iterations}", "run.progress_bar=false"]  # fmt: skip
+
+
+def make_env(*more, n=2) -> ArenaEnv:
+    if not DEFAULT_CLIPS.exists():
+        pytest.fail(f"{DEFAULT_CLIPS} missing: run `make puppet` first")
+    cfg = load_config(SMOKE, [f"env.num_envs={n}", "env.data_source=synthetic", *more])
+    model, _ = load_arena(cfg)
+    layout = ArenaLayout.from_model(model, names)
+    single, pairs = synthetic_sets(0)
+    return ArenaEnv(cfg, model, build_demo_data(model, layout, single, pairs, cfg.sim.policy_hz).pool, names)
+
+
+def peeked(env: ArenaEnv, slots) -> np.ndarray:
+    d = env.proposed.drive
+    return d.batch.peek(np.array(d.offsets, dtype=np.float64) * env.substeps * d.dt, d.dt, slots)
+
+
+def test_a_zero_proposal_is_the_guard_and_the_velocity_moves_the_clips():
+    env = make_env(n=1)
+    env.reset(seed=0)
+    p = env.proposed
+    H = p.num_hinges
+    assert env.act_size == p.act_size == H + 2 == len(env.layout.fighters[0].actuator_ids) + 2
+    slots = np.arange(2)
+    refs = peeked(env, slots)
+    pose = p.drive.batch.pose[slots].copy()
+    p._actions = np.zeros((1, 2, p.act_size))
+    assert np.array_equal(p.propose(slots, refs), refs), "a zero proposal changes nothing"
+    assert np.array_equal(p.drive.batch.pose[slots], pose)
+    # red forward at half speed, blue to its left at full speed
+    a = np.zeros((1, 2, p.act_size))
+    a[0, 0, H], a[0, 1, H + 1] = 0.5, 1.0
+    p._actions = a
+    out = p.propose(slots, refs)
+    step = env.substeps * p.drive.dt
+    yaw = p.drive.batch.facings(slots)
+    want = np.stack([0.5 * p.root_mps * np.array([np.cos(yaw[0]), np.sin(yaw[0])]),
+                     p.root_mps * np.array([-np.sin(yaw[1]), np.cos(yaw[1])])]) * step  # fmt: skip
+    assert np.allclose(p.drive.batch.pose[slots, 0:2] - pose[:, 0:2], want, atol=1e-12)
+    for i, k in enumerate(p.offsets):  # the frame k steps ahead is k steps further on
+        assert np.allclose(out[:, i, 0:2] - refs[:, i, 0:2], want * (1 + k), atol=1e-12)
+    assert np.array_equal(out[:, :, 2:], refs[:, :, 2:]), "the velocity moves the root's xy only"
+    # the clips moved with their anchors: the next peek starts from the moved pose
+    assert np.allclose(peeked(env, slots)[:, :, 0:2] - refs[:, :, 0:2], want[:, None, :], atol=1e-12)
+
+
+def test_the_hinge_residual_is_scaled_and_clipped_to_the_joint_ranges():
+    env = make_env(n=1)
+    env.reset(seed=0)
+    p = env.proposed
+    slots = np.arange(2)
+    refs = peeked(env, slots)
+    a = np.zeros((1, 2, p.act_size))
+    a[0, 0, 0] = 0.2
+    a[0, 1, : p.num_hinges] = 5.0  # beyond the action bound: taken as 1
+    p._actions = a
+    out = p.propose(slots, refs)
+    assert np.allclose(out[0, :, 7] - refs[0, :, 7], 0.2 * p.hinge_rad, atol=1e-12) or out[0, 0, 7] == p.hinge_high[0]
+    assert np.array_equal(out[0, :, 8:], refs[0, :, 8:])
+    want = np.clip(refs[1, :, 7:] + p.hinge_rad, p.hinge_low, p.hinge_high)
+    assert np.allclose(out[1, :, 7:], want)
+    assert (out[1, :, 7:] <= p.hinge_high + 1e-12).all() and (out[1, :, 7:] == p.hinge_high).any()
+
+
+def test_the_tracker_follows_the_proposal():
+    """A boxer asked forward walks forward; one given no proposal holds its guard."""
+    env = make_env(n=1)
+    state = env.reset(seed=0)
+    x0 = state.raw.qpos[0, :, 0:2].numpy().copy()
+    a = torch.zeros(1, 2, env.act_size)
+    a[0, 0, env.proposed.num_hinges] = 0.5  # red: 0.5 m/s forward, toward blue
+    for _ in range(45):
+        state = env.step(a)
+        assert not state.done.any()
+    x1 = state.raw.qpos[0, :, 0:2].numpy()
+    toward = (x0[1] - x0[0]) / np.linalg.norm(x0[1] - x0[0])
+    assert (x1[0] - x0[0]) @ toward > 0.4, "red walked toward blue (1.5 s at 0.5 m/s)"
+    assert np.linalg.norm(x1[1] - x0[1]) < 0.3, "blue kept its place"
+    with pytest.raises(ValueError, match=r"proposals have shape \(1, 2, 3\), expected \(1, 2, 30\)"):
+        env.step(torch.zeros(1, 2, 3))
+
+
+def test_smoke_training_resumes_exactly_and_says_what_it_proposes(tmp_path):
+    over = overrides(tmp_path, 4) + ["run.checkpoint_every_iters=2", "sim.pipeline_groups=2"]
+    straight_dir = tmp_path / "straight"
+    straight_dir.mkdir()
+    straight = train.train(load_config(SMOKE, over), straight_dir, resume=False)
+    split_dir = tmp_path / "split"
+    split_dir.mkdir()
+    train.train(load_config(SMOKE, over + ["run.iterations=2"]), split_dir, resume=False)
+    train.main(["--resume", str(split_dir), "--set", "run.iterations=4"])
+    resumed = torch.load(split_dir / "checkpoint.pt", weights_only=False)
+    expect = straight.state_dict()
+    for key in ("actors", "disc_int"):
+        for a, b in zip(expect[key], resumed[key]):
+            for name in a:
+                assert torch.equal(a[name], b[name]), f"{key}.{name} differs after resume"
+    assert np.array_equal(expect["env"]["sim_state"], resumed["env"]["sim_state"])
+    rows = read_metrics(split_dir)
+    assert len(rows) == 4 and all(math.isfinite(r["reward/style/red"]) for r in rows)
+    policy = torch.load(split_dir / "policy.pt", weights_only=False)
+    mapping = policy["action_mapping"]
+    assert policy["drive"] == "proposed" and policy["act_size"] == mapping["num_hinges"] + 2
+    assert mapping["function"] == "aip.proposed_fighters.ProposedFighters.propose"
+    assert mapping["hinge_rad"] == 0.5 and mapping["root_mps"] == 1.0 and len(mapping["tracker_sha256"]) == 64
+
+
+def test_init_from_a_commanded_run_takes_all_but_the_actors(tmp_path):
+    assert train.main(["--config", str(SMOKE_COMMANDED), *sum((["--set", o] for o in overrides(tmp_path, 1)), [])]) == 0
+    (source_dir,) = tmp_path.glob("smoke_commanded-*")
+    source = torch.load(source_dir / "checkpoint.pt", weights_only=False)
+    agent = train.make_agent(load_config(SMOKE, overrides(tmp_path, 1)))
+    origin = agent.load_weights(source)
+    assert origin["actors"] == "fresh (the checkpoint's drove 'commanded')" and origin["iteration"] == 1
+    mine = agent.state_dict()
+    for key in ("critic", "disc_common", "value_norm"):
+        for name in source[key]:
+            assert torch.equal(source[key][name], mine[key][name]), f"{key}.{name}"
+    for a, b in zip(source["actors"], mine["actors"]):
+        assert torch.equal(a["obs_norm.mean"], b["obs_norm.mean"]) and a["obs_norm.mean"].any()
+        assert b["net.2.bias"].shape == (30,) and not b["net.2.bias"].any(), "the actor is fresh"
+
+
+def test_config_errors_name_key_value_and_what_is_allowed():
+    with pytest.raises(ConfigError, match=r"env.partner_frac = 0.3: must be 0 when env.fighter_drive = 'proposed'"):
+        load_config(SMOKE, ["env.partner_frac=0.3", "env.partner_drive=tracked", "env.partner_tracker=x.pt"])
+    with pytest.raises(ConfigError, match=r"env.proposal_hinge_rad = 0.0: must be"):
+        load_config(SMOKE, ["env.proposal_hinge_rad=0"])
