@@ -10,10 +10,11 @@ resets drawn with seeds the training never used, one arena copy per episode, for
 length (fall rate and time standing from each copy's first episode), and a standing-still
 baseline (PD targets held at the guard pose of the `stand` keyframe; for commanded fighters,
 env.fighter_drive = "commanded": action 0 throughout, the clip player's guard followed by the
-tracker) from the same resets, for scale. Prints the watch figures of trainer/bout_bench.py under
+tracker; for proposed fighters, env.fighter_drive = "proposed": the zero proposal, that guard
+again) from the same resets, for scale. Prints the watch figures of trainer/bout_bench.py under
 its names (aip.bout_figures: --bouts bouts of --bout-seconds from the demo's start, the run's
 policies in torch, deterministic; the standing baseline and the data as the bench's). Commanded
-runs have no partner figures (partners are refused with that drive). Writes to
+and proposed runs have no partner figures (partners are refused with those drives). Writes to
 RUN_DIR/eval/ (or --out):
 
     eval.json        fall rate (per fighter), mean time standing, Frechet distance of the style
@@ -264,10 +265,13 @@ def policy_fn(agent: AIPAgent):
 
 def standing_fn(agent: AIPAgent):
     """Hold the PD targets at the stand keyframe's hinge angles (commanded fighters: issue no
-    command, so that the clip player's guard plays on and the tracker holds it)."""
+    command, so that the clip player's guard plays on and the tracker holds it; proposed
+    fighters: propose nothing, the same guard)."""
     env = agent.env
     if agent.commanded is not None:
         return lambda obs: torch.zeros(obs.shape[0], obs.shape[1], dtype=torch.long)
+    if env.proposed is not None:
+        return lambda obs: torch.zeros(obs.shape[0], obs.shape[1], env.act_size)
     key = env.model.key_qpos[env.model.key("stand").id] if env.model.nkey else env.model.qpos0
     hinge = torch.tensor(
         np.stack([key[f.qpos_idx[feat.QPOS_JOINTS_START :]] for f in env.layout.fighters]),
@@ -480,8 +484,8 @@ def evaluate(
     base = rollout(agent, standing_fn(agent), seed, contacts)
     pol["demo_start"] = demo_start_rollout(agent, policy_fn(agent), seed + 7)
     base["demo_start"] = demo_start_rollout(agent, standing_fn(agent), seed + 7)
-    # partners are refused with commanded fighters: none to stand against
-    partnered = agent.commanded is None
+    # partners are refused with commanded and proposed fighters: none to stand against
+    partnered = agent.env.clip_fighters is None
     pol["against_partner"] = {
         name: demo_start_rollout(agent, policy_fn(agent), seed + 11, partner=1 - f)
         for f, name in enumerate(agent.fighters) if partnered
@@ -646,7 +650,7 @@ def main() -> None:
             f"(no contact) {ghost['mean_time_standing_s']:.2f} s"
         )
     if not p["against_partner"]:
-        print("against a partner: not measured (partners are refused with env.fighter_drive = 'commanded')")
+        print(f"against a partner: not measured (partners are refused with env.fighter_drive = '{report.get('drive')}')")
     print(f"interaction set: attack_time_frac {report['interaction_set']['attack_time_frac']:.3f}")
     w = p["watch"]
     if w:

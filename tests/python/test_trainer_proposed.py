@@ -138,6 +138,14 @@ def test_smoke_training_resumes_exactly_and_says_what_it_proposes(tmp_path):
     assert policy["drive"] == "proposed" and policy["act_size"] == mapping["num_hinges"] + 2
     assert mapping["function"] == "aip.proposed_fighters.ProposedFighters.propose"
     assert mapping["hinge_rad"] == 0.5 and mapping["root_mps"] == 1.0 and len(mapping["tracker_sha256"]) == 64
+    # evaluate.py's watch figures of the run (the zero proposal is its own standing baseline)
+    import evaluate
+
+    agent = train.make_agent(load_config(split_dir / "config.toml"))
+    agent.load_state_dict(resumed)
+    w = evaluate.watch_figures(agent, split_dir / "config.toml", 2, 2.0, seed=5)
+    assert 0.0 <= w["pair"]["both_standing_frac"] <= 1.0 and w["pair"]["distance_median_m"] > 0.3
+    assert evaluate.standing_fn(agent)(torch.zeros(3, 2, 5)).shape == (3, 2, 30)
 
 
 def test_init_from_a_commanded_run_takes_all_but_the_actors(tmp_path):
