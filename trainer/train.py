@@ -21,7 +21,9 @@ give the same weights. On resume only `run.*` fields may be changed with --set.
 --init-from starts a new run from another run's networks, normalisers, discriminators and
 replay buffers (fine-tuning: the config may add task terms or change step sizes, not network
 sizes or the arena); optimisers, simulator state and counters start fresh, and run.json records
-which checkpoint it came from.
+which checkpoint it came from. --init-actors POLICY takes the actors (with their observation
+normalisers) from a policy file instead, e.g. a snapshot policy_<iter>.pt of the same run, beside
+the critic and discriminators of a later checkpoint.
 
 Several processes (aip.distributed), each with its own arena copies and seed, train as one:
 
@@ -40,6 +42,7 @@ import os
 import signal
 import sys
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 import torch
@@ -107,6 +110,11 @@ def parse_args(argv=None) -> argparse.Namespace:
         metavar="CHECKPOINT",
         help="new run (--config) starting from the networks of another run's checkpoint.pt",
     )
+    ap.add_argument(
+        "--init-actors",
+        metavar="POLICY",
+        help="with --init-from: the actors from this policy file (a run's policy.pt or policy_<iter>.pt) instead",
+    )
     ap.add_argument("--debug", action="store_true", help="show the traceback of an error")
     args = ap.parse_args(argv)
     if bool(args.config) == bool(args.resume):
@@ -116,18 +124,24 @@ def parse_args(argv=None) -> argparse.Namespace:
     # (rank 0 of a torchrun run reads the file and hands it on: other machines need no copy)
     if args.init_from and os.environ.get("RANK", "0") == "0" and not Path(args.init_from).is_file():
         ap.error(f"--init-from {args.init_from}: no such file")
+    if args.init_actors and not args.init_from:
+        ap.error("--init-actors replaces the actors of --init-from: give both")
+    if args.init_actors and os.environ.get("RANK", "0") == "0" and not Path(args.init_actors).is_file():
+        ap.error(f"--init-actors {args.init_actors}: no such file")
     return args
 
 
-def resolve(args: argparse.Namespace) -> tuple[TrainConfig, Path, bool, str | None]:
-    """The config, run folder, whether it resumes from a checkpoint, and --init-from. A run
-    folder without a checkpoint (stopped before its first iteration ended) starts again in the
-    same folder, from its config.toml (and the --init-from its run.json names)."""
+def resolve(args: argparse.Namespace) -> tuple[TrainConfig, Path, bool, Init]:
+    """The config, run folder, whether it resumes from a checkpoint, and --init-from (with
+    --init-actors). A run folder without a checkpoint (stopped before its first iteration ended)
+    starts again in the same folder, from its config.toml (and the --init-from its run.json names)."""
     if not args.resume:
         cfg = load_config(args.config, args.set)
         if args.init_from:
             check_checkpoint_file(args.init_from)
-        return cfg, new_run_dir(cfg.run.runs_dir, cfg.run.name), False, args.init_from
+        if args.init_actors:
+            check_checkpoint_file(args.init_actors, "policy file")
+        return cfg, new_run_dir(cfg.run.runs_dir, cfg.run.name), False, Init(args.init_from, args.init_actors)
     run_dir = Path(args.resume)
     if not (run_dir / "config.toml").is_file():
         raise cli.UserError(f"--resume {run_dir}: not a run folder (no config.toml in it)")
@@ -139,11 +153,24 @@ def resolve(args: argparse.Namespace) -> tuple[TrainConfig, Path, bool, str | No
             f"--resume: only run.* may change, but --set changed section(s) {', '.join(changed)}"
         )
     if (run_dir / "checkpoint.pt").exists():
-        return cfg, run_dir, True, None
+        return cfg, run_dir, True, Init()
     info = json.loads((run_dir / "run.json").read_text()) if (run_dir / "run.json").is_file() else {}
-    init_from = info.get("init_from", {}).get("checkpoint")
+    init = info.get("init_from", {})
     print(f"{run_dir} has no checkpoint yet: starting it again from iteration 0", flush=True)
-    return cfg, run_dir, False, init_from
+    return cfg, run_dir, False, Init(init.get("checkpoint"), init.get("actors_from"))
+
+
+@dataclass(frozen=True)
+class Init:
+    """Where a new run's networks come from: --init-from's checkpoint, and --init-actors' policy
+    file for the actors alone (None: none)."""
+
+    checkpoint: str | None = None
+    actors: str | None = None
+
+    def record(self) -> dict:
+        """run.json's init_from (how a restart without a checkpoint finds them again)."""
+        return {"checkpoint": str(self.checkpoint)} | ({"actors_from": str(self.actors)} if self.actors else {})
 
 
 def make_agent(cfg: TrainConfig, ranks: Ranks = SINGLE):
@@ -216,7 +243,7 @@ class _SignalStop:
 
 
 def train(
-    cfg: TrainConfig, run_dir: Path, resume: bool, init_from: str | None = None,
+    cfg: TrainConfig, run_dir: Path, resume: bool, init_from: str | Init | None = None,
     ranks: Ranks = SINGLE,
 ) -> AIPAgent:
     """Train (or resume) to cfg.run.iterations; returns the agent (an AIPAgent or TrackerAgent).
@@ -224,8 +251,9 @@ def train(
     the end; SIGINT or SIGTERM (from the start on) writes one and raises Stopped. With several
     ranks every rank calls it; rank 0 alone logs, prints and writes."""
     main = ranks.is_main
+    init = init_from if isinstance(init_from, Init) else Init(init_from)
     with _SignalStop() as stop:
-        agent, start = _prepare(cfg, run_dir, resume, init_from, ranks)
+        agent, start = _prepare(cfg, run_dir, resume, init, ranks)
         log = RunLog(run_dir, cfg.run.iterations, agent.iteration, cfg.run.progress_bar) if main else None
         if main and not cfg.run.progress_bar:
             print(f"run {run_dir} from iteration {agent.iteration} to {cfg.run.iterations}", flush=True)
@@ -261,7 +289,7 @@ def train(
     return agent
 
 
-def _prepare(cfg: TrainConfig, run_dir: Path, resume: bool, init_from: str | None, ranks: Ranks = SINGLE):
+def _prepare(cfg: TrainConfig, run_dir: Path, resume: bool, init: Init, ranks: Ranks = SINGLE):
     """The agent, loaded from the checkpoint or started (from --init-from, or the warm start),
     with the run folder's config.toml and run.json written (by rank 0, which hands checkpoints
     to the other ranks); and (iteration, env steps, time) at the start of this session."""
@@ -275,8 +303,8 @@ def _prepare(cfg: TrainConfig, run_dir: Path, resume: bool, init_from: str | Non
     if main and not resume:  # written first, so that a run stopped before its first checkpoint can restart
         write_config(cfg, run_dir / "config.toml")
         stub = {"run_id": run_dir.name, "config_hash": cfg.hash(), "command": sys.argv}
-        if init_from:
-            stub["init_from"] = {"checkpoint": str(init_from)}
+        if init.checkpoint:
+            stub["init_from"] = init.record()
         atomic_write_text(json.dumps(stub, indent=2) + "\n", info_path)
     agent = make_agent(cfg, ranks)
     agent.run_id = run_dir.name
@@ -310,13 +338,20 @@ def _prepare(cfg: TrainConfig, run_dir: Path, resume: bool, init_from: str | Non
         }
         if ranks.distributed:
             info["world_size"] = ranks.world_size
-        if init_from:
+        if init.checkpoint:
+            init_from = init.checkpoint
             source = ranks.from_main(lambda: load_checkpoint(init_from))
             try:
-                info["init_from"] = {"checkpoint": str(init_from), **agent.load_weights(source)}
+                info["init_from"] = {**init.record(), **agent.load_weights(source)}
             except (ValueError, KeyError) as e:
                 raise CheckpointError(f"--init-from {init_from}: {e}") from e
             del source
+            if init.actors:
+                policy = ranks.from_main(lambda: load_checkpoint(init.actors, "policy file"))
+                try:
+                    info["init_from"]["actors"] = agent.load_actors(policy)
+                except (ValueError, KeyError) as e:
+                    raise CheckpointError(f"--init-actors {init.actors}: {e}") from e
             # shipped weights carry their lineage beside them; keep it as it was, since a later
             # ship of this run replaces that file (export/ship_tracker.training_time)
             shipped = Path(init_from).parent / "training.json"
@@ -325,7 +360,8 @@ def _prepare(cfg: TrainConfig, run_dir: Path, resume: bool, init_from: str | Non
             if main:
                 print(
                     f"networks from {init_from} (run {info['init_from']['run_id']}, "
-                    f"iteration {info['init_from']['iteration']})",
+                    f"iteration {info['init_from']['iteration']})"
+                    + (f", actors from {init.actors}" if init.actors else ""),
                     flush=True,
                 )
         elif cfg.ppo.bc_pretrain_iters and cfg.run.kind == "aip" and main:
@@ -377,11 +413,11 @@ def main(argv=None) -> int:
     args = parse_args(argv)
     ranks = Ranks.start()  # one process, or one of torchrun's
     try:
-        cfg, run_dir, resume, init_from = ranks.from_main(lambda: resolve(args))
+        cfg, run_dir, resume, init = ranks.from_main(lambda: resolve(args))
         if ranks.is_main:
             print(f"run dir: {run_dir}", flush=True)
         try:
-            train(cfg, run_dir, resume, init_from, ranks)
+            train(cfg, run_dir, resume, init, ranks)
         except Stopped as e:
             return e.exit_status
         return 0

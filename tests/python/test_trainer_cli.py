@@ -212,6 +212,11 @@ def test_checkpoint_and_policy_mistakes_are_reported_as_such(tiny_run, tmp_path,
                     "evaluate.py", f"{policy}: truncated or not a torch file")
     assert_one_line(tool("train.py", "--config", SMOKE, "--init-from", bad), "train.py",
                     f"checkpoint {bad}: truncated ({size} bytes")
+    assert_one_line(tool("train.py", "--config", SMOKE, "--init-from", tiny_run / "checkpoint.pt", "--init-actors", policy),
+                    "train.py", f"policy file {policy}: truncated ({policy.stat().st_size} bytes")
+    alone = run_tool(REPO / "trainer" / "train.py", "--config", SMOKE, "--init-actors", policy)  # argparse: usage, then the error
+    assert alone.returncode == 2
+    assert alone.stderr.strip().splitlines()[-1] == "train.py: error: --init-actors replaces the actors of --init-from: give both"
     assert_one_line(tool("export_onnx.py", tmp_path / "none.pt"), "export_onnx.py",
                     f"checkpoint {tmp_path / 'none.pt'}: no such file")
     assert_one_line(tool("evaluate.py", tmp_path / "norun"), "evaluate.py",

@@ -169,3 +169,30 @@ def test_config_errors_name_key_value_and_what_is_allowed():
         load_config(SMOKE, ["env.partner_frac=0.3", "env.partner_drive=tracked", "env.partner_tracker=x.pt"])
     with pytest.raises(ConfigError, match=r"env.proposal_hinge_rad = 0.0: must be"):
         load_config(SMOKE, ["env.proposal_hinge_rad=0"])
+
+
+def test_init_actors_takes_the_actors_from_a_policy_snapshot(tmp_path):
+    """--init-from CHECKPOINT --init-actors POLICY: the critic and discriminators of the
+    checkpoint, the actors of the (earlier) policy snapshot; another drive's actors are refused."""
+    over = overrides(tmp_path, 2) + ["run.snapshot_every_iters=1"]
+    assert train.main(["--config", str(SMOKE_COMMANDED), *sum((["--set", o] for o in over), [])]) == 0
+    (source_dir,) = tmp_path.glob("smoke_commanded-*")
+    checkpoint, early = source_dir / "checkpoint.pt", source_dir / "policy_000001.pt"
+    source, snapshot = (torch.load(p, weights_only=False) for p in (checkpoint, early))
+    assert not torch.equal(source["actors"][0]["net.2.weight"], snapshot["actors"][0]["net.2.weight"])
+    out = tmp_path / "tuned"
+    assert train.main(["--config", str(SMOKE_COMMANDED), "--init-from", str(checkpoint), "--init-actors", str(early),
+                       *sum((["--set", o] for o in overrides(out, 1)), [])]) == 0  # fmt: skip
+    (run_dir,) = out.glob("smoke_commanded-*")
+    info = json.loads((run_dir / "run.json").read_text())
+    assert info["init_from"]["actors_from"] == str(early) and info["init_from"]["actors"].endswith("iteration 1")
+    agent = train.make_agent(load_config(SMOKE_COMMANDED, overrides(out, 1)))
+    agent.load_weights(source)
+    agent.load_actors(snapshot)
+    mine = agent.state_dict()
+    for a, b in zip(snapshot["actors"], mine["actors"]):
+        assert all(torch.equal(a[k], b[k]) for k in a)
+    assert all(torch.equal(source["critic"][k], mine["critic"][k]) for k in source["critic"])
+    proposed = train.make_agent(load_config(SMOKE, overrides(out, 1)))
+    with pytest.raises(ValueError, match=r"its actors drove 'commanded', this config's env.fighter_drive is 'proposed'"):
+        proposed.load_actors(snapshot)

@@ -675,6 +675,17 @@ class AIPAgent:
                 r.add(s["data"])
         return weights_origin(state) | ({} if same_drive else {"actors": f"fresh (the checkpoint's drove {theirs!r})"})
 
+    def load_actors(self, payload: dict) -> str:
+        """The actors (with their observation normalisers) of a policy file (policy.pt or a
+        snapshot policy_<iter>.pt) of the same arena, drive and sizes; says which."""
+        if payload.get("arena_sha256") != self.arena_sha256:
+            raise ValueError(f"trained on arena {str(payload.get('arena_sha256'))[:12]}, this arena is {self.arena_sha256[:12]}")
+        drive = payload.get("drive", "policy")
+        if drive != self.cfg.env.fighter_drive:
+            raise ValueError(f"its actors drove {drive!r}, this config's env.fighter_drive is {self.cfg.env.fighter_drive!r}")
+        load_parts([("actor " + n, m, s) for n, m, s in zip(self.fighters, self.actors, payload["actors"])])
+        return f"{payload.get('run_id')} iteration {payload.get('iteration')}"
+
     def policy_payload(self) -> dict:
         """Everything the exporter needs, and nothing to train with (small)."""
         L = self.env.layout
