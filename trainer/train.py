@@ -402,11 +402,17 @@ def print_summary(agent, run_dir: Path, start_iter: int, start_steps: int, start
         print(f"resume for more: {command} --set run.iterations=N")
     else:
         print(f"resume for more: make train ARGS=\"--resume {run_dir} --set run.iterations=N\"")
-    print(f"export next:  make export CHECKPOINT={run_dir / 'checkpoint.pt'}   (ONNX into {run_dir / 'export'})")
+    proposed = agent.cfg.run.kind == "aip" and agent.cfg.env.fighter_drive == "proposed"
+    if proposed:
+        print("export, ship: not yet (the runtime has no drive for proposed fighters)")
+    else:
+        print(f"export next:  make export CHECKPOINT={run_dir / 'checkpoint.pt'}   (ONNX into {run_dir / 'export'})")
     if agent.cfg.run.kind == "aip":
         print(f"evaluate:     .venv/bin/python trainer/evaluate.py {run_dir}")
-        target = "ship-commanded" if agent.cfg.env.fighter_drive == "commanded" else "ship"
-        print(f"ship to the demo: make {target} CHECKPOINT={run_dir / 'checkpoint.pt'}")
+        drive = agent.cfg.env.fighter_drive
+        if not proposed:
+            target = "ship-commanded" if drive == "commanded" else "ship"
+            print(f"ship to the demo: make {target} CHECKPOINT={run_dir / 'checkpoint.pt'}")
 
 
 def main(argv=None) -> int:
