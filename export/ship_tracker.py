@@ -52,9 +52,10 @@ def training_time(run_dir: Path, iteration: int) -> dict:
         rows = [r for r in read_metrics(run_dir) if r.get("iter", 0) <= iteration]
         hours += sum(float(r.get("perf/iteration_s", 0.0)) for r in rows) / 3600.0
         steps += int(rows[-1]["env_steps"]) if rows else 0
-        runs.append(f"{run_dir.name} to iteration {iteration}")
         info = run_dir / "run.json"
         parent = json.loads(info.read_text()).get("init_from") if info.is_file() else None
+        actors = f" (started with the actors of {parent['actors_from']})" if parent and parent.get("actors_from") else ""
+        runs.append(f"{run_dir.name} to iteration {iteration}{actors}")
         if not parent:
             break
         run_dir, iteration = Path(parent["checkpoint"]).parent, int(parent["iteration"])

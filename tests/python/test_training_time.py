@@ -41,3 +41,14 @@ def test_lineage_through_shipped_weights_and_a_second_ship(tmp_path):
     # a run that kept the record it started from (run.json, from train.py) needs no file
     run2 = run_folder(tmp_path, "new2", 10, 360.0, {**parent, "shipped_training": old})
     assert training_time(run2, 10)["train_hours"] == pytest.approx(3.0)
+
+
+def test_the_lineage_names_actors_taken_from_a_snapshot(tmp_path):
+    first = run_folder(tmp_path, "first", 20, 36.0)
+    parent = {"checkpoint": str(first / "checkpoint.pt"), "iteration": 20, "run_id": "first",
+              "actors_from": str(first / "policy_000010.pt")}  # fmt: skip
+    run = run_folder(tmp_path, "tuned", 5, 36.0, parent)
+    info = training_time(run, 5)
+    assert info["lineage"] == [f"tuned to iteration 5 (started with the actors of {first / 'policy_000010.pt'})",
+                               "first to iteration 20"]  # fmt: skip
+    assert info["train_hours"] == pytest.approx(0.25) and info["env_steps"] == 25000
