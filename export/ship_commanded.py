@@ -17,8 +17,9 @@ as the demo's commanded watch pair, and commit-sized weights to continue it.
    in WEIGHTS: checkpoint.pt (the actors with their normalisers, critic, value normaliser,
    discriminators and the policy payload; no optimiser, replay buffer or simulator state: a new
    machine continues with `train.py --config WEIGHTS/config.toml --init-from
-   WEIGHTS/checkpoint.pt`), config.toml, training.json and README.md. Every replaced
-   file is printed; nothing changes unless every step succeeds.
+   WEIGHTS/checkpoint.pt`), with --policy of an earlier iteration also policy.pt (the shipped
+   actors, for `--init-actors WEIGHTS/policy.pt`), config.toml, training.json and README.md.
+   Every replaced file is printed; nothing changes unless every step succeeds.
 
 The demo watches DEST with `-- --watch-pair=res://policies/commanded` (docs/demo.md).
 """
@@ -74,6 +75,12 @@ def watch_figures(pair_dir: Path, bouts: int, seconds: float, seed: int = 0) -> 
 def readme(info: dict, policy_payload: dict, figures: dict, weights: Path) -> str:
     lines = "\n".join(f"    {line}" for line in figures["lines"])
     spar = "\n".join(f"    {line}" for line in figures["spar_lines"])
+    from_shipped = "" if policy_payload.get("iteration") == info["iteration"] else f"""
+or from the shipped actors (iteration {policy_payload.get('iteration')}, `policy.pt` beside the checkpoint) with that
+checkpoint's critic and discriminators:
+
+    .venv/bin/python trainer/train.py --config {shown(weights / 'config.toml')} --init-from {shown(weights / 'checkpoint.pt')} --init-actors {shown(weights / 'policy.pt')} --set run.runs_dir=runs
+"""
     committed = " while its clip player plays the guard, so that a move it chose plays to its end" if (
         policy_payload["action_mapping"].get("commit_moves")) else ""
     return f"""# The commanded watch pair (the AI through the motor layer)
@@ -90,7 +97,7 @@ Watch it: `godot --path demo_project -- --watch-pair=res://policies/commanded`; 
 (docs/demo.md). Continue it with the run's own config (its tracker and clip library included):
 
     .venv/bin/python trainer/train.py --config {shown(weights / 'config.toml')} --init-from {shown(weights / 'checkpoint.pt')} --set run.runs_dir=runs
-
+{from_shipped}
 Watch figures from the demo's start ({figures['bouts']} bouts of {figures['seconds']:g} s, `trainer/bout_bench.py
 --commanders demo_project/policies/commanded`; `make bench` prints the shipped pair's as `watch_*`):
 
@@ -145,6 +152,13 @@ def ship(checkpoint: Path, policy: Path | None, dest: Path, weights: Path, bouts
     (dest / "README.md").write_text(readme(info, snap, figures, weights))
     shutil.copyfile(run_dir / "config.toml", weights / "config.toml")
     atomic_save({k: state[k] for k in KEEP}, weights / "checkpoint.pt")
+    # the shipped actors beside a later checkpoint (--init-actors); none when they are its own
+    if int(snap.get("iteration", -1)) != int(state["iteration"]):
+        atomic_save(snap, weights / "policy.pt")
+        replaced.append(str(weights / "policy.pt"))
+    elif (weights / "policy.pt").exists():
+        (weights / "policy.pt").unlink()
+        replaced.append(str(weights / "policy.pt") + " (removed)")
     (weights / "training.json").write_text(json.dumps(info, indent=2) + "\n")
     (weights / "README.md").write_text(readme(info, snap, figures, weights))
     replaced += [str(dest / "README.md")] + [str(weights / n) for n in ("config.toml", "checkpoint.pt", "training.json", "README.md")]

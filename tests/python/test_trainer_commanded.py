@@ -242,7 +242,8 @@ def test_ship_commanded_replaces_the_pair_and_its_weights_continue(tmp_path):
     state) that --init-from accepts; nothing replaced for a checkpoint of the wrong drive."""
     import subprocess
 
-    assert train.main(["--config", str(SMOKE), *sum((["--set", o] for o in overrides(tmp_path, 2)), [])]) == 0
+    over = overrides(tmp_path, 2) + ["run.snapshot_every_iters=1"]
+    assert train.main(["--config", str(SMOKE), *sum((["--set", o] for o in over), [])]) == 0
     (run_dir,) = tmp_path.glob("smoke_commanded-*")
     dest, weights = tmp_path / "pair", tmp_path / "weights"
     ship = [sys.executable, str(ROOT / "export" / "ship_commanded.py")]
@@ -261,6 +262,14 @@ def test_ship_commanded_replaces_the_pair_and_its_weights_continue(tmp_path):
 
     agent = AIPAgent(load_config(weights / "config.toml", ["env.num_envs=2", "env.data_source=synthetic"]))
     assert agent.load_weights(state)["iteration"] == 2
+    assert not (weights / "policy.pt").exists(), "the shipped actors are the checkpoint's own"
+    # a snapshot shipped: its actors beside the later checkpoint, for --init-actors
+    proc = subprocess.run([*ship, str(run_dir / "checkpoint.pt"), "--policy", str(run_dir / "policy_000001.pt"),
+                           "--dest", str(dest), "--weights", str(weights), "--bouts", "2", "--seconds", "2"],
+                          capture_output=True, text=True, timeout=600)  # fmt: skip
+    assert proc.returncode == 0 and f"replaced: {weights / 'policy.pt'}" in proc.stdout, proc.stdout + proc.stderr
+    assert agent.load_actors(torch.load(weights / "policy.pt", weights_only=False)).endswith("iteration 1")
+    assert "--init-actors" in (weights / "README.md").read_text()
     bad = subprocess.run([*ship, str(ROOT / "trainer" / "weights" / "tracker" / "checkpoint.pt"), "--dest", str(dest),
                           "--weights", str(weights)], capture_output=True, text=True, timeout=300)  # fmt: skip
     assert bad.returncode == 2 and "not a commanded run" in bad.stderr, bad.stdout + bad.stderr
