@@ -59,14 +59,12 @@ def test_a_zero_proposal_is_the_guard_and_the_velocity_moves_the_clips():
     slots = np.arange(2)
     refs = peeked(env, slots)
     pose = p.drive.batch.pose[slots].copy()
-    p._actions = np.zeros((1, 2, p.act_size))
-    assert np.array_equal(p.propose(slots, refs), refs), "a zero proposal changes nothing"
+    assert np.array_equal(p.propose(slots, refs, np.zeros((2, p.act_size))), refs), "a zero proposal changes nothing"
     assert np.array_equal(p.drive.batch.pose[slots], pose)
     # red forward at half speed, blue to its left at full speed
-    a = np.zeros((1, 2, p.act_size))
-    a[0, 0, H], a[0, 1, H + 1] = 0.5, 1.0
-    p._actions = a
-    out = p.propose(slots, refs)
+    a = np.zeros((2, p.act_size))
+    a[0, H], a[1, H + 1] = 0.5, 1.0
+    out = p.propose(slots, refs, a)
     step = env.substeps * p.drive.dt
     yaw = p.drive.batch.facings(slots)
     want = np.stack([0.5 * p.root_mps * np.array([np.cos(yaw[0]), np.sin(yaw[0])]),
@@ -85,11 +83,10 @@ def test_the_hinge_residual_is_scaled_and_clipped_to_the_joint_ranges():
     p = env.proposed
     slots = np.arange(2)
     refs = peeked(env, slots)
-    a = np.zeros((1, 2, p.act_size))
-    a[0, 0, 0] = 0.2
-    a[0, 1, : p.num_hinges] = 5.0  # beyond the action bound: taken as 1
-    p._actions = a
-    out = p.propose(slots, refs)
+    a = np.zeros((2, p.act_size))
+    a[0, 0] = 0.2
+    a[1, : p.num_hinges] = 5.0  # beyond the action bound: taken as 1
+    out = p.propose(slots, refs, a)
     assert np.allclose(out[0, :, 7] - refs[0, :, 7], 0.2 * p.hinge_rad, atol=1e-12) or out[0, 0, 7] == p.hinge_high[0]
     assert np.array_equal(out[0, :, 8:], refs[0, :, 8:])
     want = np.clip(refs[1, :, 7:] + p.hinge_rad, p.hinge_low, p.hinge_high)

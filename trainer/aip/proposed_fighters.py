@@ -44,7 +44,6 @@ class ProposedFighters:
         self.offsets = np.asarray(self.drive.offsets, dtype=np.float64)  # policy steps ahead of each peeked frame
         self.tracker_sha256 = sha256_of(self.drive.tracker_path)
         self.clips_sha256 = sha256_of(self.drive.clips_path)
-        self._actions: np.ndarray | None = None  # (n, F, A) of the step being written
 
     def describe(self) -> dict:
         """What a policy of these fighters was trained with (for its payload)."""
@@ -72,10 +71,11 @@ class ProposedFighters:
     def _tick(self, c: int, f: int, player: SlotPlayer) -> None:
         self.drive.face(c, f, player)
 
-    def propose(self, slots: np.ndarray, refs: np.ndarray) -> np.ndarray:
-        """The references of slots (len, offsets, nq) with this step's proposals: the clips of
-        the slots moved by the velocity, the peeked frames moved with them and the hinges added."""
-        a = np.clip(self._actions.reshape(len(slots), self.act_size), -1.0, 1.0)
+    def propose(self, slots: np.ndarray, refs: np.ndarray, actions: np.ndarray) -> np.ndarray:
+        """The references of slots (len, offsets, nq) with their proposals actions (len, A):
+        the clips of the slots moved by the velocity, the peeked frames moved with them and the
+        hinges added."""
+        a = np.clip(actions, -1.0, 1.0)
         yaw = self.drive.batch.facings(slots)
         fwd, left = a[:, self.num_hinges] * self.root_mps, a[:, self.num_hinges + 1] * self.root_mps
         cy, sy = np.cos(yaw), np.sin(yaw)
@@ -90,11 +90,8 @@ class ProposedFighters:
     def write_ctrl(self, ids: np.ndarray, actions: np.ndarray) -> None:
         """The first tick, the proposals of actions (n, F, A) and the tracker's ctrl of both
         fighters of copies ids."""
-        self._actions = np.asarray(actions, dtype=np.float64)
-        try:
-            self.drive.write_ctrl(*self._slots(ids), self._tick, self.propose)
-        finally:
-            self._actions = None
+        a = np.asarray(actions, dtype=np.float64).reshape(-1, self.act_size)  # slot by slot, as _slots
+        self.drive.write_ctrl(*self._slots(ids), self._tick, lambda slots, refs: self.propose(slots, refs, a))
 
     def physics(self, ids: np.ndarray, stage) -> None:
         self.drive.physics(ids, *self._slots(ids), self._tick, stage)
