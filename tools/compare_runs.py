@@ -6,7 +6,7 @@ continued from another with --init-from may follow it: give them in order, joine
                                  [--metrics reward/style/red,episode/length_s,...]
 
 One panel per metric against env steps (a joined lineage counts on from its first run's last
-step), each run a line, smoothed over a fiftieth of its rows.
+step), each run a line, smoothed over a fiftieth of its rows, one legend below.
 """
 
 from __future__ import annotations
@@ -64,8 +64,9 @@ def main(argv=None) -> int:
             ax.plot(x[w - 1 :] / 1e6, np.convolve(y, np.ones(w) / w, mode="valid"), label=label)
         ax.set_title(key, fontsize=10)
         ax.set_xlabel("M env steps")
-        ax.legend(fontsize=7)
-    fig.tight_layout()
+    handles, labels = axes[0][0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="lower center", ncol=min(len(labels), 3), fontsize=8, frameon=False)
+    fig.tight_layout(rect=(0, 0.1, 1, 1))
     args.out.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(args.out, dpi=100)
     print(f"written {args.out}")
