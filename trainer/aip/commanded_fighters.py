@@ -47,7 +47,7 @@ class CommandedFighters:
         self.players = list(e.partner_players)
         self.command_player: list = [None] * N  # the partner's command player of each copy (None: none)
         self.time = np.zeros(N)  # seconds since the partner's command player started
-        self.tracker_sha256 = sha256_of(self.drive.tracker_path)
+        self.tracker_sha256 = self.drive.tracker_sha256
         self.clips_sha256 = sha256_of(self.drive.clips_path)
 
     def describe(self) -> dict:
@@ -139,20 +139,11 @@ class CommandedFighters:
 
     def state_dict(self) -> dict:
         """Per fighter its clip player's state (ClipPlayer.state_dict's layout)."""
-        N, F = self.env.num_envs, self.env.num_fighters
-        players = [[self.drive.player_state(c, f) for f in range(F)] for c in range(N)]
-        return {"players": players, "tracker_sha256": self.tracker_sha256,
-                "command_players": copy.deepcopy(self.command_player), "time": self.time.copy()}
+        return {**self.drive.players_state(), "command_players": copy.deepcopy(self.command_player),
+                "time": self.time.copy()}  # fmt: skip
 
     def load_state_dict(self, state: dict) -> None:
-        if state["tracker_sha256"] != self.tracker_sha256:
-            raise ValueError(
-                f"the checkpoint's commanded fighters followed tracker {state['tracker_sha256'][:12]}, "
-                f"env.fighter_tracker {self.drive.tracker_path} is {self.tracker_sha256[:12]}"
-            )
-        for c, row in enumerate(state["players"]):
-            for f, saved in enumerate(row):
-                self.clip_player[c][f] = self.drive.restore_player(c, f, saved)
+        self.clip_player = self.drive.restore_players(state, "commanded fighters")
         # checkpoints of runs without partners before these keys: no partner command players
         self.command_player = copy.deepcopy(state.get("command_players", [None] * self.env.num_envs))
         self.time[:] = state.get("time", 0.0)

@@ -487,9 +487,11 @@ def validate(cfg: TrainConfig) -> None:
     if (cfg.env.partner_drive == "tracked" and cfg.env.partner_frac > 0 and not cfg.env.partner_tracker
             and cfg.env.fighter_drive != "commanded"):
         raise _fail("env.partner_tracker", "", "a tracker run's policy.pt when env.partner_drive = 'tracked'")
-    if cfg.env.fighter_drive == "commanded":
-        # both fighters act through their own clip players: no partner, no cloning of PD targets
-        why = "when env.fighter_drive = 'commanded'"
+    if cfg.env.fighter_drive in ("commanded", "proposed"):
+        # both fighters act through their own clip players: no cloning of PD targets
+        why = f"when env.fighter_drive = '{cfg.env.fighter_drive}'"
+        if cfg.env.fighter_drive == "proposed" and cfg.env.partner_frac > 0:
+            raise _fail("env.partner_frac", cfg.env.partner_frac, f"0 {why} (aip.proposed_fighters: no partners yet)")
         if cfg.env.partner_frac > 0:
             # the partner is the player's boxer on the commanded fighters' own drive
             if cfg.env.partner_drive != "tracked":
@@ -500,14 +502,6 @@ def validate(cfg: TrainConfig) -> None:
                                 "env.fighter_tracker on env.fighter_clips, as the commanded fighters")
             if cfg.env.partner_assist > 0:
                 raise _fail("env.partner_assist", cfg.env.partner_assist, f"0 {why} (the tracked drive applies no help)")
-        if cfg.ppo.bc_pretrain_iters > 0:
-            raise _fail("ppo.bc_pretrain_iters", cfg.ppo.bc_pretrain_iters, f"0 {why} (it clones PD targets)")
-        if cfg.run.kind != "aip":
-            raise _fail("run.kind", cfg.run.kind, f"'aip' {why}")
-    if cfg.env.fighter_drive == "proposed":
-        why = "when env.fighter_drive = 'proposed' (aip.proposed_fighters: no partners yet)"
-        if cfg.env.partner_frac > 0:
-            raise _fail("env.partner_frac", cfg.env.partner_frac, f"0 {why}")
         if cfg.ppo.bc_pretrain_iters > 0:
             raise _fail("ppo.bc_pretrain_iters", cfg.ppo.bc_pretrain_iters, f"0 {why} (it clones PD targets)")
         if cfg.run.kind != "aip":

@@ -42,7 +42,7 @@ class ProposedFighters:
         self.hinge_low, self.hinge_high = ranges[:, 0], ranges[:, 1]
         self.step_s = env.substeps * self.drive.dt  # one policy step
         self.offsets = np.asarray(self.drive.offsets, dtype=np.float64)  # policy steps ahead of each peeked frame
-        self.tracker_sha256 = sha256_of(self.drive.tracker_path)
+        self.tracker_sha256 = self.drive.tracker_sha256
         self.clips_sha256 = sha256_of(self.drive.clips_path)
 
     def describe(self) -> dict:
@@ -99,16 +99,7 @@ class ProposedFighters:
     # --- resume ----------------------------------------------------------------------------
 
     def state_dict(self) -> dict:
-        N, F = self.env.num_envs, self.env.num_fighters
-        players = [[self.drive.player_state(c, f) for f in range(F)] for c in range(N)]
-        return {"players": players, "tracker_sha256": self.tracker_sha256}
+        return self.drive.players_state()
 
     def load_state_dict(self, state: dict) -> None:
-        if state["tracker_sha256"] != self.tracker_sha256:
-            raise ValueError(
-                f"the checkpoint's proposed fighters followed tracker {state['tracker_sha256'][:12]}, "
-                f"env.fighter_tracker {self.drive.tracker_path} is {self.tracker_sha256[:12]}"
-            )
-        for c, row in enumerate(state["players"]):
-            for f, saved in enumerate(row):
-                self.drive.restore_player(c, f, saved)
+        self.drive.restore_players(state, "proposed fighters")

@@ -57,6 +57,7 @@ class TrackedDrive:
         self.env = env
         self.tracker_path = Path(tracker_path) if tracker_path else DEFAULT_TRACKER
         self.tracker, payload = load_tracker(self.tracker_path)
+        self.tracker_sha256 = sha256_of(self.tracker_path)
         self.offsets = list(payload["tracker_spec"]["ref_offsets"])
         self.clips_path = Path(clips_path) if clips_path else DEFAULT_CLIPS
         if not self.clips_path.is_file():
@@ -151,3 +152,18 @@ class TrackedDrive:
     def restore_player(self, c: int, f: int, state: dict) -> SlotPlayer:
         self.batch.load_slot_state(c * self.num_fighters + f, state)
         return self.player(c, f)
+
+    def players_state(self) -> dict:
+        """Every boxer's clip player, [copy][fighter], and the tracker they followed."""
+        N, F = self.env.num_envs, self.num_fighters
+        return {"players": [[self.player_state(c, f) for f in range(F)] for c in range(N)],
+                "tracker_sha256": self.tracker_sha256}  # fmt: skip
+
+    def restore_players(self, state: dict, who: str) -> list[list[SlotPlayer]]:
+        """players_state's clip players back, refused if they followed another tracker."""
+        if state["tracker_sha256"] != self.tracker_sha256:
+            raise ValueError(
+                f"the checkpoint's {who} followed tracker {state['tracker_sha256'][:12]}, "
+                f"env.fighter_tracker {self.tracker_path} is {self.tracker_sha256[:12]}"
+            )
+        return [[self.restore_player(c, f, saved) for f, saved in enumerate(row)] for c, row in enumerate(state["players"])]
