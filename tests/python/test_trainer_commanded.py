@@ -13,6 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import torch
+from resume_check import assert_resume_is_exact
 
 from aip import command_player as cp
 from aip import names
@@ -188,27 +189,7 @@ def test_smoke_training_writes_a_self_describing_policy(tmp_path):
 
 def test_resume_continues_exactly(tmp_path):
     """4 iterations straight == 2 iterations, resume, 2 more (clip players and all, bit for bit)."""
-    over = overrides(tmp_path, 4) + ["run.checkpoint_every_iters=2", "sim.pipeline_groups=2"]
-    straight_dir = tmp_path / "straight"
-    straight_dir.mkdir()
-    straight = train.train(load_config(SMOKE, over), straight_dir, resume=False)
-    split_dir = tmp_path / "split"
-    split_dir.mkdir()
-    train.train(load_config(SMOKE, over + ["run.iterations=2"]), split_dir, resume=False)
-    train.main(["--resume", str(split_dir), "--set", "run.iterations=4"])
-    resumed = torch.load(split_dir / "checkpoint.pt", weights_only=False)
-    assert resumed["iteration"] == 4
-    expect = straight.state_dict()
-    for key in ("actors", "disc_int"):
-        for a, b in zip(expect[key], resumed[key]):
-            for name in a:
-                assert torch.equal(a[name], b[name]), f"{key}.{name} differs after resume"
-    for key in ("critic", "disc_common", "value_norm"):
-        for name in expect[key]:
-            assert torch.equal(expect[key][name], resumed[key][name]), f"{key}.{name} differs after resume"
-    assert np.array_equal(expect["env"]["sim_state"], resumed["env"]["sim_state"])
-    rows_a, rows_b = read_metrics(straight_dir), read_metrics(split_dir)
-    assert [r["reward/total/red"] for r in rows_a] == [r["reward/total/red"] for r in rows_b]
+    assert_resume_is_exact(SMOKE, overrides(tmp_path, 4) + ["run.checkpoint_every_iters=2", "sim.pipeline_groups=2"], tmp_path)
 
 
 def test_config_errors_name_key_value_and_what_is_allowed(tmp_path):

@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import torch
+from resume_check import assert_resume_is_exact
 
 from aip import names
 from aip.config import ConfigError, load_config
@@ -114,20 +115,8 @@ def test_the_tracker_follows_the_proposal():
 
 def test_smoke_training_resumes_exactly_and_says_what_it_proposes(tmp_path):
     over = overrides(tmp_path, 4) + ["run.checkpoint_every_iters=2", "sim.pipeline_groups=2"]
-    straight_dir = tmp_path / "straight"
-    straight_dir.mkdir()
-    straight = train.train(load_config(SMOKE, over), straight_dir, resume=False)
-    split_dir = tmp_path / "split"
-    split_dir.mkdir()
-    train.train(load_config(SMOKE, over + ["run.iterations=2"]), split_dir, resume=False)
-    train.main(["--resume", str(split_dir), "--set", "run.iterations=4"])
+    split_dir = assert_resume_is_exact(SMOKE, over, tmp_path)
     resumed = torch.load(split_dir / "checkpoint.pt", weights_only=False)
-    expect = straight.state_dict()
-    for key in ("actors", "disc_int"):
-        for a, b in zip(expect[key], resumed[key]):
-            for name in a:
-                assert torch.equal(a[name], b[name]), f"{key}.{name} differs after resume"
-    assert np.array_equal(expect["env"]["sim_state"], resumed["env"]["sim_state"])
     rows = read_metrics(split_dir)
     assert len(rows) == 4 and all(math.isfinite(r["reward/style/red"]) for r in rows)
     policy = torch.load(split_dir / "policy.pt", weights_only=False)

@@ -1,0 +1,42 @@
+"""The exact-resume check of a smoke config, shared by the drives' tests: N iterations straight
+equal N/2, a resume through train.py's CLI, and N/2 more, networks and simulator bit for bit."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from aip.config import load_config
+from aip.runlog import read_metrics
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "trainer"))
+import train  # noqa: E402  (trainer/train.py)
+
+
+def assert_resume_is_exact(config: Path, over: list[str], root: Path, iterations: int = 4) -> Path:
+    """Train `iterations` straight and in two halves with a resume between (over must set
+    run.checkpoint_every_iters to a divisor of the half); the split run's folder."""
+    half = iterations // 2
+    straight_dir, split_dir = root / "straight", root / "split"
+    straight_dir.mkdir()
+    split_dir.mkdir()
+    straight = train.train(load_config(config, [*over, f"run.iterations={iterations}"]), straight_dir, resume=False)
+    train.train(load_config(config, [*over, f"run.iterations={half}"]), split_dir, resume=False)
+    train.main(["--resume", str(split_dir), "--set", f"run.iterations={iterations}"])
+    resumed = torch.load(split_dir / "checkpoint.pt", weights_only=False)
+    assert resumed["iteration"] == iterations
+    expect = straight.state_dict()
+    for key in ("actors", "disc_int"):
+        for a, b in zip(expect[key], resumed[key]):
+            for name in a:
+                assert torch.equal(a[name], b[name]), f"{key}.{name} differs after resume"
+    for key in ("critic", "disc_common", "value_norm"):
+        for name in expect[key]:
+            assert torch.equal(expect[key][name], resumed[key][name]), f"{key}.{name} differs after resume"
+    assert np.array_equal(expect["env"]["sim_state"], resumed["env"]["sim_state"])
+    rows_a, rows_b = read_metrics(straight_dir), read_metrics(split_dir)
+    assert [r["reward/total/red"] for r in rows_a] == [r["reward/total/red"] for r in rows_b]
+    return split_dir
