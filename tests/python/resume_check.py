@@ -16,9 +16,10 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "trainer"))
 import train  # noqa: E402  (trainer/train.py)
 
 
-def assert_resume_is_exact(config: Path, over: list[str], root: Path, iterations: int = 4) -> Path:
+def assert_resume_is_exact(config: Path, over: list[str], root: Path, iterations: int = 4) -> tuple[Path, dict, dict]:
     """Train `iterations` straight and in two halves with a resume between (over must set
-    run.checkpoint_every_iters to a divisor of the half); the split run's folder."""
+    run.checkpoint_every_iters to a divisor of the half); the split run's folder, the straight
+    run's state and the resumed checkpoint, for more checks."""
     half = iterations // 2
     straight_dir, split_dir = root / "straight", root / "split"
     straight_dir.mkdir()
@@ -37,6 +38,7 @@ def assert_resume_is_exact(config: Path, over: list[str], root: Path, iterations
         for name in expect[key]:
             assert torch.equal(expect[key][name], resumed[key][name]), f"{key}.{name} differs after resume"
     assert np.array_equal(expect["env"]["sim_state"], resumed["env"]["sim_state"])
+    assert torch.equal(expect["replay_common"]["data"], resumed["replay_common"]["data"])
     rows_a, rows_b = read_metrics(straight_dir), read_metrics(split_dir)
     assert [r["reward/total/red"] for r in rows_a] == [r["reward/total/red"] for r in rows_b]
-    return split_dir
+    return split_dir, expect, resumed

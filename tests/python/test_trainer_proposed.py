@@ -115,8 +115,7 @@ def test_the_tracker_follows_the_proposal():
 
 def test_smoke_training_resumes_exactly_and_says_what_it_proposes(tmp_path):
     over = overrides(tmp_path, 4) + ["run.checkpoint_every_iters=2", "sim.pipeline_groups=2"]
-    split_dir = assert_resume_is_exact(SMOKE, over, tmp_path)
-    resumed = torch.load(split_dir / "checkpoint.pt", weights_only=False)
+    split_dir, _, resumed = assert_resume_is_exact(SMOKE, over, tmp_path)
     rows = read_metrics(split_dir)
     assert len(rows) == 4 and all(math.isfinite(r["reward/style/red"]) for r in rows)
     policy = torch.load(split_dir / "policy.pt", weights_only=False)

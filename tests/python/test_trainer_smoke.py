@@ -14,6 +14,7 @@ from pathlib import Path
 
 import pytest
 import torch
+from resume_check import assert_resume_is_exact
 
 from aip import features as feat
 from aip.cli import UserError
@@ -137,30 +138,7 @@ def test_resume_continues_exactly(tmp_path):
         "sim.pipeline_groups=2",
         "env.partner_frac=0.3",  # partners' poses and draws resume too
     ]
-    straight_dir = tmp_path / "straight"
-    straight_dir.mkdir()
-    straight = train.train(load_config(SMOKE, over), straight_dir, resume=False)
-
-    split_dir = tmp_path / "split"
-    split_dir.mkdir()
-    train.train(load_config(SMOKE, over + ["run.iterations=3"]), split_dir, resume=False)
-    train.main(["--resume", str(split_dir), "--set", "run.iterations=6"])
-    resumed = torch.load(split_dir / "checkpoint.pt", weights_only=False)
-    assert resumed["iteration"] == 6
-
-    expect = straight.state_dict()
-    for key in ("actors", "disc_int"):
-        for a, b in zip(expect[key], resumed[key]):
-            for name in a:
-                assert torch.equal(a[name], b[name]), f"{key}.{name} differs after resume"
-    for key in ("critic", "disc_common", "value_norm"):
-        for name in expect[key]:
-            assert torch.equal(expect[key][name], resumed[key][name]), (
-                f"{key}.{name} differs after resume"
-            )
-    assert torch.equal(expect["replay_common"]["data"], resumed["replay_common"]["data"])
-    rows_a, rows_b = read_metrics(straight_dir), read_metrics(split_dir)
-    assert [r["reward/total/red"] for r in rows_a] == [r["reward/total/red"] for r in rows_b]
+    assert_resume_is_exact(SMOKE, over, tmp_path, iterations=6)
 
 
 def test_resume_refuses_changed_method(tmp_path):
