@@ -3,12 +3,17 @@ alike under the pelvis; lunges faster than a boxer's step are left out."""
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import mujoco
 import numpy as np
+import pytest
 
 from aip import names
 from aip.env import ArenaLayout
 from aip.motion import puppet as pp
+
+REPO = Path(__file__).resolve().parents[2]
 
 FPS = 30.0
 
@@ -88,3 +93,21 @@ def test_punch_segments_start_with_the_throw_before_their_label():
     clip.labels[:18] = "step_forward"
     thrown = pp.with_throw(pp.segments(clip)[2], clip)
     assert (thrown.command, thrown.start, thrown.stop) == ("jab", 18, 30)
+
+
+def test_check_clip_says_when_a_clip_is_not_what_its_command_says_by_the_labels():
+    """A thrown punch is one under a punch command and a note under another; a guard under a
+    punch command is a note; the guard under the guard is none (the library's own clips)."""
+    from aip.clip_player import load_library
+
+    clips = REPO / "demo_project" / "puppet" / "clips.txt"
+    if not clips.exists():
+        pytest.fail(f"{clips} missing: run `make puppet` first")
+    by_command = {c.command: c for c in load_library(clips)}
+    cross, guard = by_command["cross"], by_command["guard"]
+    assert pp.check_clip("cross", cross.name, cross.frames, cross.fps) is None
+    note = pp.check_clip("step_left", cross.name, cross.frames, cross.fps)
+    assert note.startswith(f"step_left: clip {cross.name}: the right glove goes out at ") and "a punch by the labels' rule" in note
+    assert pp.check_clip("guard", guard.name, guard.frames, guard.fps) is None
+    note = pp.check_clip("jab", guard.name, guard.frames, guard.fps)
+    assert note.startswith(f"jab: clip {guard.name}: the left glove's fastest outward speed is ") and "it is no attack" in note

@@ -167,6 +167,37 @@ def root_speed(s: Segment) -> float:
     return float(np.max(np.linalg.norm(np.diff(s.qpos[:, 0:2], axis=0), axis=1)) * s.fps)
 
 
+# the glove each punch command throws (labels.arms: 0 right, 1 left)
+PUNCH_GLOVE = {"jab": 1, "cross": 0, "hook": 0}
+
+
+def check_clip(command: str, name: str, qpos: np.ndarray, fps: float) -> str | None:
+    """A line when a clip does not do what its command says by the labels' punch rule
+    (aip.motion.labels): a punch whose glove never goes out fast enough to count as thrown, or
+    another move with a glove that does (played into the guard, the arm returns and the rule sees a
+    punch). None when it agrees."""
+    from aip.motion import labels as lb
+
+    reach = np.linalg.norm(lb.arms(np.asarray(qpos, dtype=np.float64)), axis=-1)  # (T, 2)
+    extension = reach / lb.ARM_REACH_M
+    speed = np.gradient(reach, 1.0 / fps, axis=0) if len(reach) > 1 else np.zeros_like(reach)
+    out = np.where(extension > lb.PUNCH_EXTENSION, speed, 0.0).max(0)  # fastest outward at reach
+    side = ("right", "left")
+    if command in PUNCH_GLOVE:
+        k = PUNCH_GLOVE[command]
+        if out[k] <= lb.PUNCH_SPEED_M_S:
+            fastest = speed[:, k].max()
+            how = " (it only comes back: the clip starts at the punch's reach)" if fastest <= 0 else ""
+            return (f"{command}: clip {name}: the {side[k]} glove's fastest outward speed is {fastest:.1f} m/s{how}, "
+                    f"under the labels' {lb.PUNCH_SPEED_M_S:g} m/s for a thrown punch: played, it is no attack")
+        return None
+    k = int(np.argmax(out))
+    if out[k] > lb.PUNCH_SPEED_M_S:
+        return (f"{command}: clip {name}: the {side[k]} glove goes out at {out[k]:.1f} m/s to {extension[:, k].max():.2f} "
+                "of its reach: played into the guard, it is a punch by the labels' rule")
+    return None
+
+
 def write_library(chosen: list[Segment], path: Path) -> str:
     path.parent.mkdir(parents=True, exist_ok=True)
     lines = ["aip-puppet-clips 1"]
@@ -190,4 +221,7 @@ def build(path: Path, cache_dir: Path | None = None) -> str:
     chosen = pick(all_segments)
     if not chosen:
         raise ValueError("no labelled segments in the single-actor set (run `make data` first)")
-    return write_library([with_throw(s, clips[s.source]) for s in chosen], path)
+    final = [with_throw(s, clips[s.source]) for s in chosen]
+    summary = write_library(final, path)
+    notes = [n for s in final if (n := check_clip(s.command, s.name, s.qpos, s.fps))]
+    return summary + "".join(f"\n[puppet] note: {n}" for n in notes)
