@@ -16,7 +16,8 @@ keeps one guard and one segment per command, those whose feet stand most alike u
 at their ends (`stance`): the clip player places a new clip by the pelvis, so a segment whose
 feet stand elsewhere (the other foot forward, a wider stance) makes the blend slide the feet tens
 of centimetres in 0.2 s, which a body on its own feet cannot follow (docs/decisions.md). The chosen
-punch segments then start up to PUNCH_LEAD_S before their label, with the throw.
+punch segments then start up to PUNCH_LEAD_S before their label, with the throw. `build` notes
+every chosen clip that is not what its command says by the labels' punch rule (`check_clip`).
 """
 
 from __future__ import annotations
