@@ -13,15 +13,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 import torch
-from resume_check import assert_resume_is_exact
+from drive_checks import assert_resume_is_exact, overrides, smoke_env
 
 from aip import command_player as cp
-from aip import names
 from aip.config import ConfigError, load_config
-from aip.demo_data import build_demo_data, synthetic_sets
-from aip.env import ArenaEnv, ArenaLayout, load_arena
 from aip.runlog import read_metrics
-from aip.tracked_drive import DEFAULT_CLIPS, DEFAULT_TRACKER
+from aip.tracked_drive import DEFAULT_TRACKER
 from aip.tracker.policy import load_tracker
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -31,19 +28,8 @@ import train  # noqa: E402  (trainer/train.py, the CLI, after its folder is on s
 SMOKE = ROOT / "trainer" / "configs" / "smoke_commanded.toml"
 
 
-def overrides(tmp_path: Path, iterations: int) -> list[str]:
-    return ["env.data_source=synthetic", f"run.runs_dir={json.dumps(str(tmp_path))}",
-            f"run.iterations={iterations}", "run.progress_bar=false"]  # fmt: skip
-
-
 def make_env(*more, n=2):
-    if not DEFAULT_CLIPS.exists():
-        pytest.fail(f"{DEFAULT_CLIPS} missing: run `make puppet` first")
-    cfg = load_config(SMOKE, [f"env.num_envs={n}", "env.data_source=synthetic", *more])
-    model, _ = load_arena(cfg)
-    layout = ArenaLayout.from_model(model, names)
-    single, pairs = synthetic_sets(0)
-    return ArenaEnv(cfg, model, build_demo_data(model, layout, single, pairs, cfg.sim.policy_hz).pool, names)
+    return smoke_env(SMOKE, *more, n=n)
 
 
 def test_action_indices_issue_commands_at_decisions():

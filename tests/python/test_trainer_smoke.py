@@ -14,7 +14,7 @@ from pathlib import Path
 
 import pytest
 import torch
-from resume_check import assert_resume_is_exact
+from drive_checks import assert_resume_is_exact
 
 from aip import features as feat
 from aip.cli import UserError

@@ -1,19 +1,43 @@
-"""The exact-resume check of a smoke config, shared by the drives' tests: N iterations straight
-equal N/2, a resume through train.py's CLI, and N/2 more, networks and simulator bit for bit."""
+"""What the drives' tests share: the overrides of a smoke run in a test folder, an env of a smoke
+config on synthetic data, and the exact-resume check (N iterations straight equal N/2, a resume
+through train.py's CLI, and N/2 more, networks and simulator bit for bit)."""
 
 from __future__ import annotations
 
+import json
 import sys
 from pathlib import Path
 
 import numpy as np
+import pytest
 import torch
 
+from aip import names
 from aip.config import load_config
+from aip.demo_data import build_demo_data, synthetic_sets
+from aip.env import ArenaEnv, ArenaLayout, load_arena
 from aip.runlog import read_metrics
+from aip.tracked_drive import DEFAULT_CLIPS
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "trainer"))
 import train  # noqa: E402  (trainer/train.py)
+
+
+def overrides(tmp_path: Path, iterations: int) -> list[str]:
+    """A smoke run on synthetic data in tmp_path, `iterations` long, no progress bar."""
+    return ["env.data_source=synthetic", f"run.runs_dir={json.dumps(str(tmp_path))}",
+            f"run.iterations={iterations}", "run.progress_bar=false"]  # fmt: skip
+
+
+def smoke_env(config: Path, *more, n: int = 2) -> ArenaEnv:
+    """An env of n copies of a clip-player drive's smoke config on synthetic data."""
+    if not DEFAULT_CLIPS.exists():
+        pytest.fail(f"{DEFAULT_CLIPS} missing: run `make puppet` first")
+    cfg = load_config(config, [f"env.num_envs={n}", "env.data_source=synthetic", *more])
+    model, _ = load_arena(cfg)
+    layout = ArenaLayout.from_model(model, names)
+    single, pairs = synthetic_sets(0)
+    return ArenaEnv(cfg, model, build_demo_data(model, layout, single, pairs, cfg.sim.policy_hz).pool, names)
 
 
 def assert_resume_is_exact(config: Path, over: list[str], root: Path, iterations: int = 4) -> tuple[Path, dict, dict]:
