@@ -92,7 +92,7 @@ class CommandedFighters:
         F = self.env.num_fighters
         out = np.repeat(d[:, None], F, 1) & (self.env.partner[ids][:, None] != np.arange(F)[None])
         if self.commit_moves:
-            copies, fighters = self._slots(ids)
+            copies, fighters = self.drive.every_slot(ids)
             out &= ~self.drive.batch.moving(copies * F + fighters).reshape(len(ids), F)
         return out
 
@@ -100,12 +100,6 @@ class CommandedFighters:
         """Action index -> the clip player's command (0: nothing)."""
         if action != KEEP:
             player.command(self.commands[action - 1])
-
-    def _slots(self, ids: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(copies, fighters) of every fighter of copies ids, copy by copy."""
-        F = self.env.num_fighters
-        ids = np.asarray(ids, dtype=np.int64)
-        return np.repeat(ids, F), np.tile(np.arange(F), len(ids))
 
     def _partner_tick(self, c: int, f: int, player: SlotPlayer) -> None:
         """One game tick of copy c's partner f (aip.tracked_drive.play_partner)."""
@@ -130,10 +124,10 @@ class CommandedFighters:
         """Issue the decisions (actions (n, F) ints where decided (n, F)) at the first tick, then
         the tracker's ctrl of both fighters of copies ids."""
         self.pending[ids] = np.where(decided, actions, KEEP)
-        self.drive.write_ctrl(*self._slots(ids), self._first_tick)
+        self.drive.write_ctrl(*self.drive.every_slot(ids), self._first_tick)
 
     def physics(self, ids: np.ndarray, stage) -> None:
-        self.drive.physics(ids, *self._slots(ids), self._tick, stage, self.time)
+        self.drive.physics(ids, *self.drive.every_slot(ids), self._tick, stage, self.time)
 
     # --- resume ----------------------------------------------------------------------------
 

@@ -63,11 +63,6 @@ class ProposedFighters:
             for f in range(self.env.num_fighters):
                 self.drive.start(c, f)
 
-    def _slots(self, ids: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        F = self.env.num_fighters
-        ids = np.asarray(ids, dtype=np.int64)
-        return np.repeat(ids, F), np.tile(np.arange(F), len(ids))
-
     def _tick(self, c: int, f: int, player: SlotPlayer) -> None:
         self.drive.face(c, f, player)
 
@@ -90,11 +85,11 @@ class ProposedFighters:
     def write_ctrl(self, ids: np.ndarray, actions: np.ndarray) -> None:
         """The first tick, the proposals of actions (n, F, A) and the tracker's ctrl of both
         fighters of copies ids."""
-        a = np.asarray(actions, dtype=np.float64).reshape(-1, self.act_size)  # slot by slot, as _slots
-        self.drive.write_ctrl(*self._slots(ids), self._tick, lambda slots, refs: self.propose(slots, refs, a))
+        a = np.asarray(actions, dtype=np.float64).reshape(-1, self.act_size)  # slot by slot, as every_slot
+        self.drive.write_ctrl(*self.drive.every_slot(ids), self._tick, lambda slots, refs: self.propose(slots, refs, a))
 
     def physics(self, ids: np.ndarray, stage) -> None:
-        self.drive.physics(ids, *self._slots(ids), self._tick, stage)
+        self.drive.physics(ids, *self.drive.every_slot(ids), self._tick, stage)
 
     # --- resume ----------------------------------------------------------------------------
 

@@ -69,6 +69,11 @@ class TrackedDrive:
         self.num_fighters = env.num_fighters
         self.batch = BatchClipPlayer(self.clips, self.nq, env.num_envs * env.num_fighters)
 
+    def every_slot(self, ids) -> tuple[np.ndarray, np.ndarray]:
+        """(copies, fighters) of every boxer of copies ids, copy by copy."""
+        ids = np.asarray(ids, dtype=np.int64)
+        return np.repeat(ids, self.num_fighters), np.tile(np.arange(self.num_fighters), len(ids))
+
     def player(self, c: int, f: int) -> SlotPlayer:
         """The clip player of fighter f in copy c (a view of its slot)."""
         return self.batch.slot(c * self.num_fighters + f)
