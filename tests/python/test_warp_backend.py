@@ -80,8 +80,12 @@ def test_state_layout_capacity_error_and_refusals(pair):
     small.reset(seed=1)
     with pytest.raises(ConfigError, match=r"^sim.warp_njmax = 16: .* raise sim.warp_njmax above 16$"):
         small.step(torch.zeros(N, 2, small.act_size))
-    with pytest.raises(ConfigError, match="env.partner_frac = 0.3: must be 0 when sim.backend = 'warp'"):
-        load_config(None, ["sim.backend=warp", "env.partner_frac=0.3"])
+    # partners on the physical drive run on warp (test_warp_partners.py), tracked ones do not
+    with pytest.raises(ConfigError, match="env.partner_drive = \"tracked\": must be 'physical' when sim.backend = 'warp'"):
+        load_config(None, ["sim.backend=warp", "env.partner_frac=0.3", "env.partner_drive=tracked",
+                           "env.partner_tracker=tracker.pt"])  # fmt: skip
+    with pytest.raises(ConfigError, match="env.fighter_drive = \"commanded\": must be 'policy' when sim.backend = 'warp'"):
+        load_config(None, ["sim.backend=warp", "env.fighter_drive=commanded"])
 
 
 def test_smoke_training_on_warp_and_resume(tmp_path):

@@ -567,31 +567,39 @@ class ArenaEnv:
         if self.tracked is not None:
             self.tracked.write_ctrl(ids)
             return
-        dt = self.cfg.derived.policy_dt_s
         for f in range(self.num_fighters):
             c = ids[who == f]
             if not len(c):
                 continue
             q = self.qpos[c]
             me, opp = q[:, self._qpos_idx[f]], q[:, self._qpos_idx[1 - f]]
-            self._advance_partner_clips(c)
-            pose = self.partner_pose[c]
-            held = partner.hold_within(pose[:, 0:2], me[:, 0:2])
-            turned = partner.face(pose[:, 3:7], me[:, 0:3], opp[:, 0:3], dt)
-            # the clip's placement follows: shifted with the target, turned about it
-            turn = heading_np(turned) - heading_np(pose[:, 3:7])
-            at = self.partner_place[c]
-            at[:, 1:3] += held - pose[:, 0:2]
-            offset = np.concatenate([at[:, 1:3] - held, np.zeros((len(c), 1))], -1)
-            at[:, 1:3] = held + rotate_z(offset, turn)[:, 0:2]
-            at[:, 0] += turn
-            self.partner_place[c] = at
-            pose[:, 0:2], pose[:, 3:7] = held, turned
-            self.partner_pose[c] = pose
+            pose = self._move_partner_targets(c, me[:, 0:3], opp[:, 0:3])
             lo, hi = self.layout.fighters[f].ctrl_low, self.layout.fighters[f].ctrl_high
             rows = self.ctrl[c]
             rows[:, self._act_idx[f]] = np.clip(pose[:, feat.QPOS_JOINTS_START :], lo, hi)
             self.ctrl[c] = rows
+
+    def _move_partner_targets(self, c: np.ndarray, me: np.ndarray, opp: np.ndarray) -> np.ndarray:
+        """One policy step of the targets of the partners of copies c, on the host (both backends):
+        their clips move on, the target is held within reach of the body and turned toward the
+        opponent; me, opp (k, 3) the partner's and its opponent's root positions now. Returns the
+        new targets (k, 35), also in partner_pose."""
+        dt = self.cfg.derived.policy_dt_s
+        self._advance_partner_clips(c)
+        pose = self.partner_pose[c]
+        held = partner.hold_within(pose[:, 0:2], me[:, 0:2])
+        turned = partner.face(pose[:, 3:7], me, opp, dt)
+        # the clip's placement follows: shifted with the target, turned about it
+        turn = heading_np(turned) - heading_np(pose[:, 3:7])
+        at = self.partner_place[c]
+        at[:, 1:3] += held - pose[:, 0:2]
+        offset = np.concatenate([at[:, 1:3] - held, np.zeros((len(c), 1))], -1)
+        at[:, 1:3] = held + rotate_z(offset, turn)[:, 0:2]
+        at[:, 0] += turn
+        self.partner_place[c] = at
+        pose[:, 0:2], pose[:, 3:7] = held, turned
+        self.partner_pose[c] = pose
+        return pose
 
     def partner_wrench(self, c: np.ndarray, f: int, target_qpos: np.ndarray,
                        target_qvel: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:

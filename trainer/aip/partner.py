@@ -20,13 +20,16 @@ single-actor clips (`ResetPool.single_next` None) a partner holds its starting p
 A partner's steps are not data for its own policy or discriminators: `EnvState.acting` says
 which fighters acted, and the agent leaves the others out of its PPO batch, its replay buffers and
 its observation normalisers.
+
+`root_wrench` takes numpy arrays (the CPU backend) or torch tensors (the warp backend, on its
+device) through aip.xp; `face` and `hold_within` move the partners' targets on the host, numpy only.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from aip import rules
+from aip import rules, xp
 from aip.motion import rotations as rot
 
 # The drive's constants (aip.rules, the runtime's PuppetDriveGains defaults).
@@ -40,23 +43,24 @@ TURN_GAIN = rules.FACE_GAIN
 MAX_TURN_RAD_S = rules.FACE_MAX_RAD_S
 
 
-def _cap(v: np.ndarray, most: float) -> np.ndarray:
-    n = np.linalg.norm(v, axis=-1, keepdims=True)
-    return v * np.minimum(1.0, most / np.maximum(n, 1e-12))
+def _cap(v, most: float):
+    """v scaled down to a norm of at most `most` (numpy or torch)."""
+    n = xp.norm(v)[..., None]
+    return v * xp.minimum(most / xp.maximum(n, 1e-12), 1.0)
 
 
 def root_wrench(
-    pos: np.ndarray,
-    quat: np.ndarray,
-    lin_vel: np.ndarray,
-    ang_vel_local: np.ndarray,
-    target_pos: np.ndarray,
-    target_quat: np.ndarray,
+    pos,
+    quat,
+    lin_vel,
+    ang_vel_local,
+    target_pos,
+    target_quat,
     mass: float,
     gravity: float,
-    target_lin_vel: np.ndarray | None = None,
-    target_ang_vel_local: np.ndarray | None = None,
-) -> tuple[np.ndarray, np.ndarray]:
+    target_lin_vel=None,
+    target_ang_vel_local=None,
+):
     """(k, 3) world force and (k, 3) world torque pulling root bodies toward targets
     (docs/rules.md; the runtime's puppet_root_wrench):
 
@@ -65,17 +69,19 @@ def root_wrench(
 
     pos, target_pos (k, 3); quat, target_quat (k, 4) wxyz; lin_vel, target_lin_vel world (k, 3);
     ang_vel_local, target_ang_vel_local (k, 3) in their own body frames (MuJoCo's free joint);
-    target velocities None: at rest; mass of the whole fighter; gravity > 0."""
+    target velocities None: at rest; mass of the whole fighter; gravity > 0. numpy arrays or torch
+    tensors (one device and dtype), answered in their kind."""
+    X = xp.ns(pos)
     omega = 2 * np.pi * ROOT_HZ
     kp, kd = mass * omega**2, 2 * DAMPING_RATIO * mass * omega
     r2 = TURN_RADIUS_M**2
     most = MAX_FORCE_G * mass * gravity
-    v_target = np.zeros_like(lin_vel) if target_lin_vel is None else target_lin_vel
+    v_target = X.zeros_like(lin_vel) if target_lin_vel is None else target_lin_vel
     force = kp * (target_pos - pos) + kd * (v_target - lin_vel)
-    turn = rot.quat_rotate(quat, rot.quat_diff_local(quat, target_quat))  # body to target, world
-    w = rot.quat_rotate(quat, ang_vel_local)
+    turn = xp.quat_rotate(quat, xp.quat_diff_local(quat, target_quat))  # body to target, world
+    w = xp.quat_rotate(quat, ang_vel_local)
     w_target = (
-        np.zeros_like(w) if target_ang_vel_local is None else rot.quat_rotate(target_quat, target_ang_vel_local)
+        X.zeros_like(w) if target_ang_vel_local is None else xp.quat_rotate(target_quat, target_ang_vel_local)
     )
     torque = r2 * (kp * turn + kd * (w_target - w))
     return _cap(force, most), _cap(torque, most * TURN_RADIUS_M)

@@ -15,8 +15,17 @@ state_dict); `WarpArenaEnv` is an ArenaEnv whose arrays are torch views of MuJoC
   `sim.warp_nconmax` / `sim.warp_njmax`; an overflow ends the run with the key to raise.
 - a copy whose state is not finite (or beyond MuJoCo's 1e10) is a failed simulation, as on the
   CPU backend: counted, terminated and reset.
+- partners on the physical drive (`env.partner_frac`, aip.partner) and the acting fighter's
+  balance assist (`env.partner_assist`, aip.assist): the partners' clip bookkeeping (which frame
+  each plays, placement, hold-within and auto-face) stays on the host with numpy (aip.env,
+  `_move_partner_targets`), from the roots read back with the step's flags; their targets go to
+  the device in one copy per policy step. The help (gravity cancelled on the partner's bodies, the
+  root spring, the assist) is computed by `partner.root_wrench` and `assist.balance_torque` on
+  the device's tensors, written into xfrc_applied and recomputed before every physics step, as
+  the CPU backend does for copies with a partner; copies without one get zero help.
 
-Not yet: partners, commanded fighters and tracker runs (refused by aip.config.validate).
+Not yet: tracked partners (`env.partner_drive = "tracked"`), commanded fighters and tracker runs
+(refused by aip.config.validate).
 Warp's kernels are compiled once into `~/.cache/aip/warp` (`$AIP_CACHE/warp`).
 """
 
@@ -29,8 +38,8 @@ import mujoco
 import numpy as np
 import torch
 
+from aip import assist, partner, strikes
 from aip import features as feat
-from aip import strikes
 from aip.config import ConfigError
 from aip.env import ArenaEnv, EnvState, StrikeStep, _StepHandle, lowest_point
 from aip.features import RawState
@@ -99,8 +108,21 @@ class WarpArenaEnv(ArenaEnv):
         idx = {k: torch.as_tensor(v, device=dev) for k, v in dict(
             qpos=self._qpos_idx, qvel=self._qvel_idx, body=self._body_idx, act=self._act_idx,
             glove=self._glove_geoms, target=self._target_geoms, root=self._root_rows,
+            root_pos=self._qpos_idx[:, 0:3], foot=self._foot_idx,
         ).items()}  # fmt: skip
         self._idx = idx
+        # the partners' drive: each fighter's bodies and their weights (gravity cancelled on them)
+        self._subtree_dev = [torch.as_tensor(b, device=dev) for b in self._subtree]
+        self._weight_dev = [
+            torch.as_tensor(self._gravity * model.body_mass[b], device=dev, dtype=self.xfrc.dtype) for b in self._subtree
+        ]
+        # set by each step_async with a partner in some copy (None: none): every copy's partner
+        # (-1: none) and its target pose, on the device
+        self._who_dev: torch.Tensor | None = None
+        self._target_dev: torch.Tensor | None = None
+        # (N, F, 3) root positions read back with the last step's flags (fresh resets written in),
+        # for the partners' targets of the next step; None: read them from the device
+        self._roots_host: np.ndarray | None = None
         self._poses_before = self.geom_poses() if self.strikes_known else None
         self._reset_warp_state(torch.ones(self.num_envs, dtype=torch.bool, device=dev))
 
@@ -128,7 +150,7 @@ class WarpArenaEnv(ArenaEnv):
         self._capacity_mask = int(sum(int(getattr(bits, b)) for b in CAPACITY_BITS))
         self._overflow = torch.zeros(N, dtype=torch.int32, device=self.device)
         self._failures = torch.zeros((), dtype=torch.long, device=self.device)
-        self._graph = None
+        self._graphs: dict[str, object] = {}  # CUDA graphs by name, captured at first use
 
     @property
     def sim_failures(self) -> int:
@@ -162,17 +184,33 @@ class WarpArenaEnv(ArenaEnv):
             self._mjw.step(self.wmodel, self.wdata)
         self._poses_now()
 
-    def _physics_all(self) -> None:
-        """One policy step of every copy: a captured CUDA graph on a GPU, plain launches on CPU."""
+    def _helped_substep(self) -> None:
+        """One physics step, then the poses and centres of mass the next step's help reads."""
+        self._mjw.step(self.wmodel, self.wdata)
+        self._poses_now()
+
+    def _launch(self, name: str, fn) -> None:
+        """fn's Warp launches (inside _on_warp): a CUDA graph captured at the first call on a GPU,
+        plain launches on Warp's CPU device."""
         wp = self._wp
         if not self._wp_device.is_cuda:
-            self._substeps()
+            fn()
             return
-        if self._graph is None:
+        if name not in self._graphs:
             with wp.ScopedCapture(device=self._wp_device) as capture:
-                self._substeps()
-            self._graph = capture.graph
-        wp.capture_launch(self._graph)
+                fn()
+            self._graphs[name] = capture.graph
+        wp.capture_launch(self._graphs[name])
+
+    def _physics_all(self) -> None:
+        """One policy step of every copy. With a partner in some copy: one physics step at a time,
+        the help recomputed on the device (torch) before each, as the CPU backend steps them."""
+        if self._who_dev is None:
+            self._on_warp(lambda: self._launch("policy_step", self._substeps))
+            return
+        for _ in range(self.substeps):
+            self._apply_help()
+            self._on_warp(lambda: self._launch("helped_substep", self._helped_substep))
 
     # --- raw state, falls, strikes (the CPU backend's rules on torch tensors) -----------------
 
@@ -225,6 +263,87 @@ class WarpArenaEnv(ArenaEnv):
             strike, landed.any(-1).any(-1), strikes.pressing(touching, closing, e.hit_speed_m_s), touching, landed
         )
 
+    # --- partners (aip.partner): targets on the host, the help on the device -------------------
+
+    def _to_device(self, a: np.ndarray) -> torch.Tensor:
+        """Host array a as a float tensor on the device, without the host waiting for it on a GPU."""
+        t = torch.from_numpy(np.ascontiguousarray(a, dtype=np.float32))
+        return t.pin_memory().to(self.device, non_blocking=True) if self.device.type == "cuda" else t.to(self.device)
+
+    def _read_roots(self) -> np.ndarray:
+        """(N, F, 3) every fighter's root position now, read from the device."""
+        return self.qpos[:, self._idx["root_pos"]].detach().cpu().numpy().astype(np.float64)
+
+    def _drive_partners(self, ids=None) -> None:
+        """Move the partners' targets on by a policy step on the host (the CPU backend's
+        bookkeeping) and send them to the device (the drive's forces follow every physics step)."""
+        who = self.partner
+        if (who < 0).all():
+            self._who_dev = self._target_dev = None
+            return
+        roots = self._roots_host if self._roots_host is not None else self._read_roots()
+        self._roots_host = None  # good for this step only: the physics moves them
+        for f in range(self.num_fighters):
+            c = np.flatnonzero(who == f)
+            if len(c):
+                self._move_partner_targets(c, roots[c, f], roots[c, 1 - f])
+        self._send_partners()
+
+    def _send_partners(self) -> None:
+        """Every copy's partner (-1: none) and target pose to the device (the step's one copy), and
+        the partners' actuator targets there: the clip's hinge angles within ctrlrange."""
+        who = self.partner
+        sent = self._to_device(np.concatenate([self.partner_pose, who[:, None]], 1))
+        self._target_dev, self._who_dev = sent[:, :-1], sent[:, -1].long()
+        hinges = self._target_dev[:, feat.QPOS_JOINTS_START :]
+        for f in range(self.num_fighters):
+            cols, mine = self._idx["act"][f], (self._who_dev == f)[:, None]
+            pd = torch.clamp(hinges, self.ctrl_low[f], self.ctrl_high[f])
+            self.ctrl[:, cols] = torch.where(mine, pd, self.ctrl[:, cols])
+
+    def _apply_help(self, ids=None, partners: bool = True) -> None:
+        """The applied forces of the coming physics step of every copy, from its state now (the CPU
+        backend's _apply_help, on the device): on a partner its physical drive (gravity cancelled
+        on its bodies, the root spring toward its held target), on the fighter acting against it
+        the balance assist (env.partner_assist); zero in copies without a partner."""
+        if (ids is not None and len(ids) != self.num_envs) or not partners:
+            raise ValueError("sim.backend = 'warp' applies the physical drive's help to every copy at once")
+        who, target, i = self._who_dev, self._target_dev, self._idx
+        x = self.xfrc
+        x.zero_()
+        if who is None:
+            return
+        strength = self.cfg.env.partner_assist
+        for f in range(self.num_fighters):
+            q, v = self.qpos[:, i["qpos"][f]], self.qvel[:, i["qvel"][f]]
+            root, mass = int(self._body_idx[f, 0]), self._fighter_mass[f]
+            mine = (who == f)[:, None]
+            still = torch.zeros_like(v[:, 0:3])  # the held targets are at rest
+            force, torque = partner.root_wrench(
+                q[:, 0:3], q[:, 3:7], v[:, 0:3], v[:, 3:6], target[:, 0:3], target[:, 3:7],
+                mass, self._gravity, still, still,
+            )  # fmt: skip
+            x[:, self._subtree_dev[f], 2] = torch.where(mine, self._weight_dev[f], 0.0)
+            x[:, root, 0:3] += torch.where(mine, force, 0.0)
+            x[:, root, 3:6] += torch.where(mine, torque, 0.0)
+        if strength <= 0:
+            return
+        for f in range(self.num_fighters):
+            q, v = self.qpos[:, i["qpos"][f]], self.qvel[:, i["qvel"][f]]
+            root, mass = int(self._body_idx[f, 0]), self._fighter_mass[f]
+            feet = self.xpos[:, i["foot"][f]].mean(1)
+            torque = assist.balance_torque(self.subtree_com[:, root], feet, q[:, 3:7], v[:, 3:6], mass, self._gravity, strength)
+            against = ((who >= 0) & (who != f))[:, None]
+            x[:, root] = torch.where(against, torch.cat([torch.zeros_like(torque), torque], -1), x[:, root])
+
+    def hold_as_partner(self, fighter: int) -> None:
+        """ArenaEnv.hold_as_partner, its pose read from the device."""
+        self.partner[:] = fighter
+        self.partner_pose[:] = self.qpos[:, self._idx["qpos"][fighter]].detach().cpu().numpy()
+        self.partner_frame[:] = -1
+        if self._partners_play_clips:
+            self._start_partner_clips(np.arange(self.num_envs))
+
     # --- step -------------------------------------------------------------------------------
 
     def step_async(self, actions, ids=None, inline: bool = False, ctrl=None) -> _StepHandle:
@@ -233,8 +352,9 @@ class WarpArenaEnv(ArenaEnv):
         if ctrl is None:
             ctrl = feat.action_to_ctrl(actions.detach().to(self.device).float(), self.ctrl_low, self.ctrl_high)
         self.ctrl[:, self._idx["act"]] = torch.as_tensor(ctrl, device=self.device, dtype=torch.float32)
+        self._drive_partners()
         self._remember_poses()
-        self._on_warp(self._physics_all)
+        self._physics_all()
         return _StepHandle(np.arange(self.num_envs), None, None)
 
     def step_wait(self, handle: _StepHandle, then=None) -> EnvState:
@@ -255,19 +375,40 @@ class WarpArenaEnv(ArenaEnv):
         truncated = (steps >= self.episode_steps_max) & ~fell.any(-1)
         done = fell.any(-1) | truncated
         terms = self._strike_terms()
+        strike = terms.strike
         landed = terms.landed & ~failed[:, None]
         paid_landed = landed if self.cfg.env.task_hit_onset_only else terms.pressing & ~failed[:, None]
         paid_taken = strikes.opponent(paid_landed)
         self.touching = terms.touching & ~done[:, None, None, None]
-        acting = torch.ones(self.num_envs, F, dtype=torch.bool, device=dev)  # no partners on warp
-        task = self.task_reward(next_raw, terms.strike, paid_landed, paid_taken)
+        who = self._who_dev  # the partners of this step (None: none)
+        if who is None:
+            acting = torch.ones(self.num_envs, F, dtype=torch.bool, device=dev)
+        else:
+            acting = who[:, None] != torch.arange(F, device=dev)
+            scale = self.cfg.env.partner_task_scale
+            if scale != 1.0:
+                # punching a partner pays more (as on the CPU backend)
+                facing_partner = acting & (who >= 0)[:, None]
+                strike = torch.where(facing_partner, scale * strike, strike)
+                paid = paid_landed.to(strike.dtype)
+                paid_landed = torch.where(facing_partner, scale * paid, paid)
+        task = self.task_reward(next_raw, strike, paid_landed, paid_taken)
         episode_steps = torch.where(done, steps, 0)
 
-        # the one read-back of the step: which copies reset (drawn on the host) and overflows
-        flags = torch.cat([done, (self._overflow & self._capacity_mask).any()[None]]).cpu().numpy()
-        if flags[-1]:
+        # the one read-back of the step: which copies reset (drawn on the host), overflows and,
+        # with partners, the roots their next targets are moved from
+        N = self.num_envs
+        overflow = (self._overflow & self._capacity_mask).any()[None]
+        with_roots = self.cfg.env.partner_frac > 0 or bool((self.partner >= 0).any())
+        if with_roots:
+            back = torch.cat([done.float(), overflow.float(), self.qpos[:, self._idx["root_pos"]].reshape(-1)])
+        else:
+            back = torch.cat([done, overflow])
+        flags = back.cpu().numpy()
+        if flags[N]:
             raise ConfigError(self._overflow_message())
-        ended = np.flatnonzero(flags[:-1])
+        ended = np.flatnonzero(flags[:N])
+        self._roots_host = flags[N + 1 :].reshape(N, F, 3).astype(np.float64) if with_roots else None
         self._reset_ids(ended)
         raw = self.gather() if len(ended) else next_raw
         rows = failed[:, None, None]
@@ -338,6 +479,8 @@ class WarpArenaEnv(ArenaEnv):
         self._on_warp(self._poses_now)
         self.steps[rows] = 0
         self.touching[rows] = False
+        if self._roots_host is not None:  # the fresh roots, as the device holds them (float32)
+            self._roots_host[ids] = qpos[:, :, 0:3].astype(np.float32)
 
     def reset_to_keyframe(self, key: str, qvel_noise: float = 0.0, seed: int | None = None) -> RawState:
         model, n, dev = self.model, self.num_envs, self.device
@@ -351,6 +494,7 @@ class WarpArenaEnv(ArenaEnv):
         self.ctrl[:] = torch.as_tensor(model.key_ctrl[k], device=dev, dtype=torch.float32)
         self.partner[:] = -1
         self.partner_frame[:] = -1
+        self._roots_host = None
         self._on_warp(self._poses_now)
         self.steps.zero_()
         self.touching.zero_()
@@ -394,6 +538,7 @@ class WarpArenaEnv(ArenaEnv):
                 rows[k].append(np.array(getattr(data, k)))
         for k, dst in self._host_rows().items():
             dst[...] = torch.as_tensor(np.stack(rows[k]).reshape(dst.shape), device=self.device, dtype=dst.dtype)
+        self._roots_host = None
         self._on_warp(self._poses_now)
 
     def state_dict(self) -> dict:
@@ -416,7 +561,9 @@ class WarpArenaEnv(ArenaEnv):
         self.steps[:] = torch.as_tensor(state["steps"], device=self.device)
         self.touching[:] = torch.as_tensor(np.asarray(state.get("touching", False)), device=self.device)
         self.partner[:] = state.get("partner", -1)
+        self.partner_pose[:] = state.get("partner_pose", 0.0)
         self.partner_frame[:] = state.get("partner_frame", -1)
+        self.partner_place[:] = state.get("partner_place", 0.0)
         self.rng.bit_generator.state = state["rng"]
         self.sim_failures = state["sim_failures"]
         if self.strikes_known:
@@ -437,31 +584,49 @@ def toppling_actions(n: int, fighters: int, act: int, steps: int, seed: int = 0)
     return (wave + 0.05 * torch.randn(steps, n, fighters, act, generator=g)).float()
 
 
-KEYS = ("terminated", "done", "truncated", "sim_failed", "hits")
+KEYS = ("terminated", "done", "truncated", "sim_failed", "hits", "acting")
+# the partners' host bookkeeping (aip.env)
+PARTNER_KEYS = ("partner", "partner_pose", "partner_frame", "partner_place")
 
 
 def compare(cpu: ArenaEnv, warp: WarpArenaEnv, actions: torch.Tensor, resync: bool) -> dict:
     """Step both backends on the same actions (T, N, F, A) from their current states: the largest
     qpos and task-term differences over the steps, the first step where done, terminated,
-    truncated, failed or hits differ (-1: none), the resets and hits counted. resync: each step starts the warp copies from the CPU copies'
-    state (one policy step's error, not the divergence of a chaotic trajectory)."""
-    worst, at_resets, first_diff, resets, dtask, hits = 0.0, 0.0, -1, 0, 0.0, 0
+    truncated, failed, hits or acting differ (-1: none), the resets, falls and hits counted; with
+    partners, the first step where who is a partner or the frame it plays differ (-1: none), the
+    largest difference of their targets and the copy-steps with one. resync: each step starts the
+    warp copies from the CPU copies' state and partners' bookkeeping (one policy step's error, not
+    the divergence of a chaotic trajectory)."""
+    worst, at_resets, first_diff, resets, dtask, hits, falls = 0.0, 0.0, -1, 0, 0.0, 0, 0
+    first_partner_diff, dtarget, partnered = -1, 0.0, 0
     for t, a in enumerate(actions):
         if resync:
             warp.set_sim_state(cpu.batch.state.copy())
             warp.steps[:] = torch.as_tensor(cpu.steps, device=warp.device)
+            for k in PARTNER_KEYS:
+                getattr(warp, k)[:] = getattr(cpu, k)
         sc, sw = cpu.step(a), warp.step(a)
         dq = np.abs(warp.qpos.detach().cpu().numpy().astype(np.float64) - cpu.qpos).max(-1)
         worst = max(worst, float(dq.max()))
         ended = sc.done.numpy()
         resets += int(ended.sum())
+        falls += int(sc.terminated.any(-1).sum())
         hits += int(sc.hits.sum())
         dtask = max(dtask, float((sw.task.cpu() - sc.task).abs().max()))
         if ended.any():  # the fresh episodes' states, drawn by both from the same generator
             at_resets = max(at_resets, float((sw.raw.qpos.cpu() - sc.raw.qpos)[ended].abs().max()))
         if first_diff < 0 and any(not torch.equal(getattr(sc, k), getattr(sw, k).cpu()) for k in KEYS):
             first_diff = t
+        # the partners: who, which frame they play (drawn by both), and their targets
+        partnered += int((cpu.partner >= 0).sum())
+        same = np.array_equal(cpu.partner, warp.partner) and np.array_equal(cpu.partner_frame, warp.partner_frame)
+        if first_partner_diff < 0 and not same:
+            first_partner_diff = t
+        held = cpu.partner >= 0
+        if held.any():
+            dtarget = max(dtarget, float(np.abs(cpu.partner_pose[held] - warp.partner_pose[held]).max()))
     return {
         "max_dqpos": worst, "first_flag_diff": first_diff, "resets": resets, "reset_max_dqpos": at_resets,
-        "max_dtask": dtask, "hits": hits,
+        "max_dtask": dtask, "hits": hits, "falls": falls, "first_partner_diff": first_partner_diff, "max_dtarget": dtarget,
+        "partnered_copy_steps": partnered,
     }  # fmt: skip
