@@ -1,5 +1,6 @@
 """The puppet library's pick: one guard and one segment per command, the segments standing most
-alike under the pelvis; lunges faster than a boxer's step are left out."""
+alike under the pelvis and played by the clip player as their command; lunges faster than a
+boxer's step are left out."""
 
 from __future__ import annotations
 
@@ -95,19 +96,52 @@ def test_punch_segments_start_with_the_throw_before_their_label():
     assert (thrown.command, thrown.start, thrown.stop) == ("jab", 18, 30)
 
 
-def test_check_clip_says_when_a_clip_is_not_what_its_command_says_by_the_labels():
-    """A thrown punch is one under a punch command and a note under another; a guard under a
-    punch command is a note; the guard under the guard is none (the library's own clips)."""
+def test_pick_passes_over_a_segment_the_clip_player_does_not_play_as_its_command(monkeypatch):
+    """The closest jab is skipped when its rendition from the guard is no jab; a command none of
+    whose segments plays as it keeps its closest; the guard is still chosen by the stance alone."""
+    pose = stand_pose()
+    library = [
+        segment("guard", pose, frames=40),
+        segment("jab", wide(pose, 0.05), tag="_retracts"),
+        segment("jab", wide(pose, 0.2), tag="_thrown"),
+        segment("hook", wide(pose, 0.05), tag="_only"),
+    ]
+    wrong = {"jab_retracts", "hook_only"}
+    seen = []
+
+    def played_note(guard, s):
+        seen.append((guard.source, s.source))
+        return "no attack" if s.source in wrong else None
+
+    monkeypatch.setattr(pp, "played_note", played_note)
+    chosen = pp.pick(library, lambda s: s)
+    assert [s.source for s in chosen] == ["guard", "hook_only", "jab_thrown"]
+    assert ("guard", "jab_retracts") in seen and all(g == "guard" for g, _ in seen)
+    seen.clear()
+    assert [s.source for s in pp.pick(library)] == ["guard", "hook_only", "jab_retracts"] and not seen
+
+
+def test_played_note_says_when_the_clip_player_does_not_play_a_clip_as_its_command():
+    """The library's cross played from its guard starts a right punch at every phase, its guard
+    under the jab command none, the cross under a step command a right punch; notes name the clip
+    and what was seen."""
     from aip.clip_player import load_library
 
     clips = REPO / "demo_project" / "puppet" / "clips.txt"
     if not clips.exists():
         pytest.fail(f"{clips} missing: run `make puppet` first")
     by_command = {c.command: c for c in load_library(clips)}
-    cross, guard = by_command["cross"], by_command["guard"]
-    assert pp.check_clip("cross", cross.name, cross.frames, cross.fps) is None
-    note = pp.check_clip("step_left", cross.name, cross.frames, cross.fps)
-    assert note.startswith(f"step_left: clip {cross.name}: the right glove goes out at ") and "a punch by the labels' rule" in note
-    assert pp.check_clip("guard", guard.name, guard.frames, guard.fps) is None
-    note = pp.check_clip("jab", guard.name, guard.frames, guard.fps)
-    assert note.startswith(f"jab: clip {guard.name}: the left glove's fastest outward speed is ") and "it is no attack" in note
+
+    def seg(command, c, frames=None):
+        q = c.frames if frames is None else frames
+        return pp.Segment(command, c.name, 0, len(q), q, c.fps)
+
+    guard, cross = (seg(c, by_command[c]) for c in ("guard", "cross"))
+    assert pp.played_note(guard, cross) is None
+    note = pp.played_note(guard, seg("jab", by_command["guard"]))
+    assert note.startswith(f"jab: clip {guard.name}: played from guard {guard.name}, no punch_left starts")
+    note = pp.played_note(guard, seg("step_left", by_command["cross"]))
+    assert note.startswith(f"step_left: clip {cross.name}: played from guard {guard.name}, a punch_right starts")
+    assert pp.played_note(guard, guard) is None
+    phases, at = pp.rendition(guard, cross)
+    assert len(phases) == round(pp.PLAY_HZ / pp.LABEL_HZ) and at == round(pp.GUARD_LEAD_S * pp.LABEL_HZ)

@@ -34,13 +34,15 @@ def main(argv: list[str] | None = None) -> int:
     p = sub.add_parser("puppet", help="write the puppet clip library for the Godot runtime")
     p.add_argument("-o", "--out", type=Path, required=True)
     p.add_argument("--cache-dir", type=Path, default=None)
+    p.add_argument("--played", action="store_true",
+                   help="pick per command the closest segment the clip player plays as that command (docs/decisions.md)")
     args = parser.parse_args(argv)
 
     if args.command == "puppet":
         from aip.motion import puppet
 
         try:
-            summary = puppet.build(args.out, args.cache_dir)
+            summary = puppet.build(args.out, args.cache_dir, args.played)
         except (ValueError, FileNotFoundError) as e:
             print(f"error: {e}", file=sys.stderr)
             return 1

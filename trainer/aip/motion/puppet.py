@@ -16,8 +16,11 @@ keeps one guard and one segment per command, those whose feet stand most alike u
 at their ends (`stance`): the clip player places a new clip by the pelvis, so a segment whose
 feet stand elsewhere (the other foot forward, a wider stance) makes the blend slide the feet tens
 of centimetres in 0.2 s, which a body on its own feet cannot follow (docs/decisions.md). The chosen
-punch segments then start up to PUNCH_LEAD_S before their label, with the throw. `build` notes
-every chosen clip that is not what its command says by the labels' punch rule (`check_clip`).
+punch segments start up to PUNCH_LEAD_S before their label, with the throw. Of a command's
+segments the closest is kept that the clip player's rendition from the guard (`played_note`: the
+runtime's blend, at every phase of its physics steps) makes what the command says by the labels'
+rule, the rule the bout figures count attacks by: a punch an attack of its glove, a step or dodge
+none; where no segment of a command is, the closest is kept and `build` notes it.
 """
 
 from __future__ import annotations
@@ -135,9 +138,12 @@ def stance_gap(a: np.ndarray, b: np.ndarray) -> float:
     return float(np.max(np.linalg.norm(a - b, axis=-1)))
 
 
-def pick(all_segments: list[Segment]) -> list[Segment]:
-    """One guard and, per command, the one segment whose ends stand closest to the guard's stance;
-    the guard is the one whose commands stand closest to it in all (the sum of their gaps)."""
+def pick(all_segments: list[Segment], thrown=None) -> list[Segment]:
+    """One guard and, per command, the segment whose ends stand closest to the guard's stance;
+    with thrown (segment -> the segment as the library writes it), the closest of those the clip
+    player plays as their command from that guard (`played_note`; none does: the closest). The
+    guard is the one whose commands' closest segments stand closest to it in all (the sum of their
+    gaps)."""
     ok = [s for s in all_segments
           if (s.stop - s.start) / s.fps >= MIN_SEGMENT_S.get(s.command, DEFAULT_MIN_S)
           and root_speed(s) <= MAX_ROOT_SPEED_M_S]
@@ -147,18 +153,19 @@ def pick(all_segments: list[Segment]) -> list[Segment]:
     ends = {id(s): stance(s.qpos[[0, -1]]) for s in ok}
     commands = sorted({s.command for s in ok} - {"guard"})
 
-    def closest(command: str, ref: np.ndarray) -> tuple[float, Segment]:
+    def by_gap(command: str, guard: Segment) -> list[tuple[float, Segment]]:
+        ref = ends[id(guard)].mean(axis=0)
         gaps = [(max(stance_gap(ends[id(s)][0], ref), stance_gap(ends[id(s)][1], ref)), -(s.stop - s.start), i, s)
                 for i, s in enumerate(ok) if s.command == command]
-        best = min(gaps)
-        return best[0], best[3]
+        return [(g[0], g[3]) for g in sorted(gaps)]
 
-    def library(guard: Segment) -> tuple[float, list[Segment]]:
-        ref = ends[id(guard)].mean(axis=0)
-        picks = [closest(c, ref) for c in commands]
-        return sum(g for g, _ in picks), [guard] + [s for _, s in picks]
-
-    return min((library(g) for g in guards), key=lambda x: x[0])[1]
+    guard = min(guards, key=lambda g: sum(by_gap(c, g)[0][0] for c in commands))
+    chosen = [guard]
+    for c in commands:
+        candidates = [s for _, s in by_gap(c, guard)]
+        plays = (s for s in candidates if thrown is None or played_note(thrown(guard), thrown(s)) is None)
+        chosen.append(next(plays, candidates[0]))
+    return chosen
 
 
 def root_speed(s: Segment) -> float:
@@ -172,30 +179,55 @@ def root_speed(s: Segment) -> float:
 PUNCH_GLOVE = {"jab": 1, "cross": 0, "hook": 0}
 
 
-def check_clip(command: str, name: str, qpos: np.ndarray, fps: float) -> str | None:
-    """A line when a clip does not do what its command says by the labels' punch rule
-    (aip.motion.labels): a punch whose glove never goes out fast enough to count as thrown, or
-    another move with a glove that does (played into the guard, the arm returns and the rule sees a
-    punch). None when it agrees."""
-    from aip.motion import labels as lb
+# The runtime's clip player steps at the physics rate; the bout figures label poses at the
+# policy rate, at whichever phase of those steps a policy step falls.
+PLAY_HZ = 120.0
+LABEL_HZ = 30.0
+GUARD_LEAD_S = 1.0  # guard played before the command
 
-    reach = np.linalg.norm(lb.arms(np.asarray(qpos, dtype=np.float64)), axis=-1)  # (T, 2)
-    extension = reach / lb.ARM_REACH_M
-    speed = np.gradient(reach, 1.0 / fps, axis=0) if len(reach) > 1 else np.zeros_like(reach)
-    out = np.where(extension > lb.PUNCH_EXTENSION, speed, 0.0).max(0)  # fastest outward at reach
-    side = ("right", "left")
-    if command in PUNCH_GLOVE:
-        k = PUNCH_GLOVE[command]
-        if out[k] <= lb.PUNCH_SPEED_M_S:
-            fastest = speed[:, k].max()
-            how = " (it only comes back: the clip starts at the punch's reach)" if fastest <= 0 else ""
-            return (f"{command}: clip {name}: the {side[k]} glove's fastest outward speed is {fastest:.1f} m/s{how}, "
-                    f"under the labels' {lb.PUNCH_SPEED_M_S:g} m/s for a thrown punch: played, it is no attack")
+
+def rendition(guard: Segment, s: Segment) -> tuple[list[np.ndarray], int]:
+    """The clip player's poses (aip.clip_player, the runtime's rules) playing `guard`, then s's
+    command at GUARD_LEAD_S to its end and on into the guard: one (T, nq) array at LABEL_HZ per
+    phase of the PLAY_HZ steps, and the frame of the command in them."""
+    from aip.clip_player import Clip, ClipPlayer
+
+    player = ClipPlayer([Clip(guard.name, "guard", guard.fps, True, guard.qpos),
+                         Clip(s.name, s.command, s.fps, False, s.qpos)], guard.qpos.shape[1])
+    player.reset(guard.qpos[0])
+    lead = round(GUARD_LEAD_S * PLAY_HZ)
+    after = round((len(s.qpos) / s.fps + 2 * BLEND_BACK_S) * PLAY_HZ)
+    poses = []
+    for t in range(lead + after):
+        if t == lead:
+            player.command(s.command)
+        player.step(1.0 / PLAY_HZ)
+        poses.append(player.pose.copy())
+    every = round(PLAY_HZ / LABEL_HZ)
+    return [np.array(poses[p::every]) for p in range(every)], lead // every
+
+
+BLEND_BACK_S = 0.6  # time after the segment for the glove to return (the labels' PUNCH_RETURN_S)
+
+
+def played_note(guard: Segment, s: Segment) -> str | None:
+    """A line when the clip player's rendition of s from guard (`rendition`) is not s's command
+    at some phase by the labels' rule: a punch must start an attack of its glove after the
+    command, any other move none; None when it is at every phase."""
+    if s.command == "guard":
         return None
-    k = int(np.argmax(out))
-    if out[k] > lb.PUNCH_SPEED_M_S:
-        return (f"{command}: clip {name}: the {side[k]} glove goes out at {out[k]:.1f} m/s to {extension[:, k].max():.2f} "
-                "of its reach: played into the guard, it is a punch by the labels' rule")
+    from aip.motion import exchange
+    from aip.motion.labels import label_clip
+
+    want = ("punch_right", "punch_left")[PUNCH_GLOVE[s.command]] if s.command in PUNCH_GLOVE else None
+    phases, at = rendition(guard, s)
+    for p, poses in enumerate(phases):
+        labels = label_clip(MotionClip(s.name, LABEL_HZ, poses))
+        onsets = [str(labels[o]) for o in exchange.attack_onsets(labels) if o >= at - 1]
+        if want is not None and want not in onsets:
+            return f"{s.command}: clip {s.name}: played from guard {guard.name}, no {want} starts (phase {p} of {len(phases)})"
+        if want is None and onsets:
+            return f"{s.command}: clip {s.name}: played from guard {guard.name}, a {onsets[0]} starts (phase {p} of {len(phases)})"
     return None
 
 
@@ -212,17 +244,20 @@ def write_library(chosen: list[Segment], path: Path) -> str:
     return ", ".join(f"{c}: {n}" for c, n in sorted(counts.items()))
 
 
-def build(path: Path, cache_dir: Path | None = None) -> str:
+def build(path: Path, cache_dir: Path | None = None, played: bool = False) -> str:
+    """Write the library to path; played: pick among the segments the clip player plays as their
+    command (`pick` with thrown). Returns the summary and a note per clip that does not play so."""
     from aip.motion.dataset import load_single_set
 
     all_segments, clips = [], {}
     for clip, _weight in load_single_set(cache_dir):
         all_segments += segments(clip)
         clips[clip.name] = clip
-    chosen = pick(all_segments)
+    thrown = {id(s): with_throw(s, clips[s.source]) for s in all_segments}
+    chosen = pick(all_segments, (lambda s: thrown[id(s)]) if played else None)
     if not chosen:
         raise ValueError("no labelled segments in the single-actor set (run `make data` first)")
-    final = [with_throw(s, clips[s.source]) for s in chosen]
+    final = [thrown[id(s)] for s in chosen]
     summary = write_library(final, path)
-    notes = [n for s in final if (n := check_clip(s.command, s.name, s.qpos, s.fps))]
+    notes = [n for s in final if (n := played_note(final[0], s))]
     return summary + "".join(f"\n[puppet] note: {n}" for n in notes)
