@@ -270,6 +270,28 @@ class WarpArenaEnv(ArenaEnv):
         t = torch.from_numpy(np.ascontiguousarray(a, dtype=np.float32))
         return t.pin_memory().to(self.device, non_blocking=True) if self.device.type == "cuda" else t.to(self.device)
 
+    def send(self, *arrays) -> list[torch.Tensor]:
+        """Host arrays as float32 tensors on the device, shapes kept, in one copy (integer
+        indices and flags below 2**24 come through exactly)."""
+        shapes = [np.shape(a) for a in arrays]
+        flat = np.concatenate([np.asarray(a, dtype=np.float32).reshape(-1) for a in arrays])
+        sent = self._to_device(flat)
+        out, at = [], 0
+        for shape in shapes:
+            size = int(np.prod(shape))
+            out.append(sent[at : at + size].view(shape))
+            at += size
+        return out
+
+    def read_back(self, *tensors: torch.Tensor) -> list[np.ndarray]:
+        """Device tensors on the host as float64 arrays, shapes kept, in one copy (the host waits)."""
+        flat = torch.cat([t.reshape(-1).float() for t in tensors]).cpu().numpy().astype(np.float64)
+        out, at = [], 0
+        for t in tensors:
+            out.append(flat[at : at + t.numel()].reshape(tuple(t.shape)))
+            at += t.numel()
+        return out
+
     def _read_roots(self) -> np.ndarray:
         """(N, F, 3) every fighter's root position now, read from the device."""
         return self.qpos[:, self._idx["root_pos"]].detach().cpu().numpy().astype(np.float64)

@@ -1,6 +1,6 @@
 """numpy or torch, one rule definition for both: the CPU backend runs the rules (falls, hits,
-strikes, the partners' drive and the balance assist) on numpy arrays, the warp backend on torch
-tensors on its device (aip.warp_env).
+strikes, the partners' drive, the balance assist and the tracker's reward and terminations) on
+numpy arrays, the warp backend on torch tensors on its device (aip.warp_env, aip.tracker.warp).
 
 Only what the rules need, each helper taking the array it works on and answering in its kind;
 host constants (model sizes, masks) are moved next to a tensor with `like`. The quaternion
@@ -44,8 +44,15 @@ def flip1(x):
 def clip(x, lo, hi):
     """x clipped to [lo, hi] (scalars or arrays broadcasting with x)."""
     if isinstance(x, torch.Tensor):
+        if isinstance(lo, (int, float)) and isinstance(hi, (int, float)):
+            return torch.clamp(x, lo, hi)  # scalar bounds: no constant to copy to the device
         return torch.clamp(x, like(lo, x), like(hi, x))
     return np.clip(x, lo, hi)
+
+
+def amax(x, axis: int = -1):
+    """Largest value along axis."""
+    return x.amax(axis) if isinstance(x, torch.Tensor) else x.max(axis)
 
 
 def maximum(x, c):

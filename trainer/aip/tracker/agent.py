@@ -35,7 +35,7 @@ from aip.features import RawState
 from aip.networks import Actor, CentralCritic, ValueNorm
 from aip.ppo import PPOHyper, gae, ppo_update
 from aip.tracker import reward as rw
-from aip.tracker.env import TrackerEnv
+from aip.tracker.env import make_tracker_env
 from aip.tracker.features import tracker_observation
 from aip.tracker.reference import ReferenceLibrary
 
@@ -55,7 +55,8 @@ class TrackerAgent:
         start_agent(self, cfg, ranks)
         layout = ArenaLayout.from_model(self.model, names)
         self.library = library if library is not None else build_library(cfg, self.model, layout)
-        self.env = TrackerEnv(cfg, self.model, self.library)
+        # classic MuJoCo, or MuJoCo Warp on the run's device (sim.backend)
+        self.env = make_tracker_env(cfg, self.model, self.library, self.device)
         self.spec, self.tspec = self.env.spec, self.env.tspec
         self.obs_size = self.tspec.obs_size(self.spec)
         self.summary = {
@@ -126,7 +127,7 @@ class TrackerAgent:
         obs = self.observe(self.raw, self.ref)
         for t in range(T):
             act, logp = self.act(obs)
-            state = env.step(act.cpu(), self.ref)
+            state = env.step(act, self.ref)  # on the run's device (the CPU backend takes it to the host)
             valid = ~state.sim_failed
             buf["obs"].append(obs)
             buf["act"].append(act)

@@ -24,6 +24,10 @@ direction, delivered over one policy step.
 With `command_frac`, that share of the episodes follows the runtime's clip player driven by a
 command player instead of a data clip (aip.tracker.commanded): the fighter starts at the stand
 keyframe, as the player's boxer does, and the episode ends only by the clock or a lost track.
+
+`make_tracker_env` picks the backend of `sim.backend`: this class (classic MuJoCo on the CPU) or
+aip.tracker.warp.WarpTrackerEnv (MuJoCo Warp: the physics and the rules on the device, the
+reference bookkeeping here, shared through the methods below).
 """
 
 from __future__ import annotations
@@ -35,7 +39,7 @@ import numpy as np
 import torch
 
 from aip import features as feat
-from aip import names
+from aip import names, xp
 from aip.config import TrainConfig
 from aip.env import BAD_STATE_WARNINGS, ArenaEnv, ResetPool, heading_np, place
 from aip.features import RawState
@@ -73,12 +77,22 @@ def pool_of(lib: ReferenceLibrary) -> ResetPool:
     )  # fmt: skip
 
 
+def make_tracker_env(cfg: TrainConfig, model: mujoco.MjModel, lib: ReferenceLibrary, device="cpu") -> TrackerEnv:
+    """The tracker env of cfg.sim.backend: TrackerEnv (classic MuJoCo) or, for 'warp',
+    aip.tracker.warp.WarpTrackerEnv on `device` (the run's torch device)."""
+    if cfg.sim.backend == "warp":
+        from aip.tracker.warp import WarpTrackerEnv
+
+        return WarpTrackerEnv(cfg, model, lib, device)
+    return TrackerEnv(cfg, model, lib)
+
+
 class TrackerEnv:
     def __init__(self, cfg: TrainConfig, model: mujoco.MjModel, lib: ReferenceLibrary):
         self.cfg, self.model, self.lib = cfg, model, lib
         t = cfg.tracker
         self.tspec = TrackerSpec(tuple(t.ref_offsets_steps), t.residual_scale_rad)
-        self.arena = ArenaEnv(cfg, model, pool_of(lib), names)
+        self.arena = self._make_arena(cfg, model, pool_of(lib))
         a = self.arena
         self.spec = a.spec
         self.num_envs, self.num_fighters, self.act_size = a.num_envs, a.num_fighters, a.act_size
@@ -111,10 +125,18 @@ class TrackerEnv:
         self.pushes = 0
         self.holds = 0  # fighter-steps in which hold_within moved a reference
 
+    def _make_arena(self, cfg: TrainConfig, model: mujoco.MjModel, pool: ResetPool) -> ArenaEnv:
+        """The arena the episodes' physics runs in: classic MuJoCo (the warp env overrides it)."""
+        return ArenaEnv(cfg, model, pool, names)
+
     # --- the reference ---------------------------------------------------------------------
 
     def reference(self, ids: np.ndarray | None = None) -> torch.Tensor:
         """(n, F, R, 35) world reference frames at the offsets, for copies ids (default all)."""
+        return torch.from_numpy(self._reference_np(ids)).float()
+
+    def _reference_np(self, ids: np.ndarray | None = None) -> np.ndarray:
+        """reference() on the host, float64 (the reference library's bookkeeping)."""
         rows = slice(None) if ids is None else ids
         fr, at = self.frame[rows], self.place[rows]
         idx = self.lib.ahead(fr.reshape(-1), self.tspec.ref_offsets).reshape(fr.shape + (-1,))
@@ -123,7 +145,7 @@ class TrackerEnv:
         if self.cmd is not None:
             on = self.cmd.active[rows]
             out[on] = self.cmd.frames[rows][on]
-        return torch.from_numpy(out).float()
+        return out
 
     def reference_now(self, ids: np.ndarray) -> rw.Sample:
         """The reference at the current frame of every fighter of copies ids, flattened (n*F)."""
@@ -164,18 +186,32 @@ class TrackerEnv:
         Other fighters are untouched."""
         if not len(envs):
             return
+        qpos, qvel, commanded = self._draw_starts(envs, fighters, frames)
+        self._write_fighters(envs, fighters, qpos, qvel)
+        self._start_commanded(envs, fighters, qpos, commanded)
+
+    def _other_xy(self, envs: np.ndarray, other: np.ndarray) -> np.ndarray:
+        """(n, 2) root xy of fighter other[i] of copy envs[i] now."""
+        a = self.arena
+        q_all = a.qpos[envs]
+        other_q = q_all[np.arange(len(envs))[:, None], a._qpos_idx[other]]  # (n, 35)
+        return other_q[:, 0:2]
+
+    def _draw_starts(
+        self, envs: np.ndarray, fighters: np.ndarray, frames: np.ndarray | None = None
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The fresh episodes' draws (host, both backends): their states (n, 35), (n, 34) and
+        which are commanded (n,); the episodes' frames, placements and clocks are set."""
         a, t, rng, lib = self.arena, self.cfg.tracker, self.rng, self.lib
         n = len(envs)
         commanded = np.zeros(n, dtype=bool)
         if self.cmd is not None and frames is None:
             commanded = rng.random(n) < t.command_frac
         frames = self.starts.draw(self.rng, n) if frames is None else np.asarray(frames)
-        other = 1 - fighters
-        q_all = a.qpos[envs]
-        other_q = q_all[np.arange(n)[:, None], a._qpos_idx[other]]  # (n, 35)
+        other_xy = self._other_xy(envs, 1 - fighters)
         dist = rng.uniform(*t.opponent_distance_m, n)
         bearing = rng.uniform(-np.pi, np.pi, n)
-        xy = other_q[:, 0:2] + dist[:, None] * np.stack([np.cos(bearing), np.sin(bearing)], -1)
+        xy = other_xy + dist[:, None] * np.stack([np.cos(bearing), np.sin(bearing)], -1)
         facing = bearing + np.pi  # toward the other boxer
         yaw = facing - heading_np(lib.qpos[frames, 3:7])
         at = np.concatenate([yaw[:, None], xy, lib.qpos[frames, 0:2]], -1)
@@ -192,7 +228,12 @@ class TrackerEnv:
         self.frame[envs, fighters] = frames
         self.place[envs, fighters] = at
         self.steps[envs, fighters] = 0
-        # write the fighters' states (row by row: a copy may reset both of its fighters)
+        return qpos, qvel, commanded
+
+    def _write_fighters(self, envs: np.ndarray, fighters: np.ndarray, qpos: np.ndarray, qvel: np.ndarray) -> None:
+        """Fighter fighters[i] of copy envs[i] to state qpos[i], qvel[i], its PD targets on its pose."""
+        a = self.arena
+        # row by row: a copy may reset both of its fighters
         for f in range(self.num_fighters):
             sel = fighters == f
             if not sel.any():
@@ -206,21 +247,27 @@ class TrackerEnv:
             a.qpos[c], a.qvel[c], a.ctrl[c] = rq, rv, rc
         touched = np.unique(envs)
         a.batch.forward(touched, stage=mujoco.mjtStage.mjSTAGE_VEL)
-        if self.cmd is not None:
-            started = []
-            for i in range(n):
-                e, f = int(envs[i]), int(fighters[i])
-                if not commanded[i]:
-                    self.cmd.stop(e, f)
-                    continue
-                self.cmd.start(e, f, qpos[i], int(rng.integers(1 << 30)))
-                started.append((e, f))
-            if started:  # the first tick of each, then one peek for all
-                rows = np.array(started)
-                me, opp = self._root_pairs(rows)
-                for i, (e, f) in enumerate(started):
-                    self.cmd.tick(e, f, me[i], opp[i])
-                self.cmd.peek(rows)
+
+    def _start_commanded(self, envs: np.ndarray, fighters: np.ndarray, qpos: np.ndarray, commanded: np.ndarray) -> None:
+        """The clip players of the fresh episodes drawn commanded start where their bodies stand
+        (their first tick and peek); the others stop (host, both backends)."""
+        if self.cmd is None:
+            return
+        rng = self.rng
+        started = []
+        for i in range(len(envs)):
+            e, f = int(envs[i]), int(fighters[i])
+            if not commanded[i]:
+                self.cmd.stop(e, f)
+                continue
+            self.cmd.start(e, f, qpos[i], int(rng.integers(1 << 30)))
+            started.append((e, f))
+        if started:  # the first tick of each, then one peek for all
+            rows = np.array(started)
+            me, opp = self._root_pairs(rows)
+            for i, (e, f) in enumerate(started):
+                self.cmd.tick(e, f, me[i], opp[i])
+            self.cmd.peek(rows)
 
     def _root_pairs(self, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The root qpos (k, 7) of fighter f of copy e of (e, f) rows (k, 2) and of the other boxer."""
@@ -229,6 +276,11 @@ class TrackerEnv:
         q, at = a.qpos[e], np.arange(len(rows))[:, None]
         return q[at, a._qpos_idx[f][:, 0:7]], q[at, a._qpos_idx[1 - f][:, 0:7]]
 
+    def _body_xy(self, ids: np.ndarray) -> np.ndarray:
+        """(n, F, 2) every fighter's root xy of copies ids now."""
+        a = self.arena
+        return a.qpos[ids][:, a._qpos_idx[:, 0:2]]
+
     def hold_within(self, ids: np.ndarray) -> None:
         """Move the references along the floor so that each root stands at most
         tracker.hold_within_m from its body's (the runtime's clip player does the same for a
@@ -236,8 +288,7 @@ class TrackerEnv:
         most = self.cfg.tracker.hold_within_m
         if most <= 0:
             return
-        a = self.arena
-        body = a.qpos[ids][:, a._qpos_idx[:, 0:2]]  # (n, F, 2)
+        body = self._body_xy(ids)  # (n, F, 2)
         fr, at = self.frame[ids], self.place[ids]
         ref = self.lib.placed_xy(fr, at)
         gap = ref - body
@@ -273,30 +324,40 @@ class TrackerEnv:
 
     # --- step ------------------------------------------------------------------------------
 
-    def _push(self) -> None:
-        """Zero the applied forces, then push the fighters drawn for this step."""
-        a, t = self.arena, self.cfg.tracker
-        a.xfrc[:] = 0.0
+    def _draw_pushes(self) -> tuple[np.ndarray, ...] | None:
+        """The pushes of this step, drawn (host, both backends): copy, fighter, body and the
+        horizontal force's x and y, (k,) each; None: no push."""
+        t = self.cfg.tracker
         if t.push_prob <= 0:
-            return
+            return None
         hit = self.rng.random((self.num_envs, self.num_fighters)) < t.push_prob
         if not hit.any():
-            return
+            return None
         e, f = np.nonzero(hit)
         k = len(e)
         body = self._push_bodies[f, self.rng.integers(0, self._push_bodies.shape[1], k)]
         angle = self.rng.uniform(-np.pi, np.pi, k)
         impulse = self.rng.uniform(*t.push_impulse_ns, k)
+        self.pushes += k
+        return e, f, body, impulse / self.dt * np.cos(angle), impulse / self.dt * np.sin(angle)
+
+    def _push(self) -> None:
+        """Zero the applied forces, then push the fighters drawn for this step."""
+        a = self.arena
+        a.xfrc[:] = 0.0
+        drawn = self._draw_pushes()
+        if drawn is None:
+            return
+        e, f, body, fx, fy = drawn
         for fighter in range(self.num_fighters):  # a copy appears once per fighter
             sel = f == fighter
             if not sel.any():
                 continue
             x = a.xfrc[e[sel]]
             rows = np.arange(int(sel.sum()))
-            x[rows, body[sel], 0] = impulse[sel] / self.dt * np.cos(angle[sel])
-            x[rows, body[sel], 1] = impulse[sel] / self.dt * np.sin(angle[sel])
+            x[rows, body[sel], 0] = fx[sel]
+            x[rows, body[sel], 1] = fy[sel]
             a.xfrc[e[sel]] = x
-        self.pushes += k
 
     def step(
         self, actions: torch.Tensor, ref: torch.Tensor | None = None, torso_force: np.ndarray | None = None
@@ -330,38 +391,15 @@ class TrackerEnv:
         failed |= ~np.isfinite(a.qpos).all(-1)
         self.sim_failures += int(failed.sum())
 
-        # the reference moves on one frame; clips that ended hold their last frame
-        left = self.lib.remaining(self.frame.reshape(-1)).reshape(N, F)
-        self.frame += (left > 0).astype(np.int64)
-        self.steps += 1
-        self.hold_within(ids)
-        if self.cmd is not None and self.cmd.active.any():
-            rows = np.stack(np.nonzero(self.cmd.active), -1)
-            me, opp = self._root_pairs(rows)
-            self.holds += int(self.cmd.advance(rows, me, opp, self.cfg.tracker.hold_within_m).sum())
+        self._advance_references(ids)
         next_raw = a.gather()
         sim, refs = self.simulated(ids), self.reference_now(ids)
-        terms = rw.reward_terms(sim, refs, self._key_rows, self.cfg.tracker)
-        reward = rw.total_reward(terms, self.cfg.tracker).reshape(N, F)
-        drift = rw.body_drift(sim.xpos, refs.xpos).max(-1).reshape(N, F)
-        body_err = rw.body_pose_error(sim.xpos, refs.xpos).reshape(N, F, -1)
-        root_drift = np.linalg.norm(sim.qpos[:, 0:2] - refs.qpos[:, 0:2], axis=-1).reshape(N, F)
         fell = a.fallen(ids)
-        lost = drift > self.cfg.tracker.max_body_error_m
-        if self.cmd is not None and self.cfg.tracker.command_loss == "pose":
-            # commanded: the pose relative to the root (a lag behind the clip's heading and the
-            # held root is the runtime's, to recover from, not an end)
-            pose_lost = body_err.max(-1) > self.cfg.tracker.max_body_error_m
-            lost = np.where(self.cmd.active, pose_lost, lost)
-        terminated = fell | lost | failed[:, None]
-        on_clip = np.broadcast_to(~failed[:, None], (N, F))
-        if self.cmd is not None:
-            on_clip = on_clip & ~self.cmd.active
-        self.starts.record(self.frame[on_clip], terminated[on_clip])
-        clip_over = self.lib.remaining(self.frame.reshape(-1)).reshape(N, F) == 0
-        if self.cmd is not None:
-            clip_over &= ~self.cmd.active  # a command player plays on until the clock ends it
-        truncated = ~terminated & (clip_over | (self.steps >= self.cfg.derived.episode_steps))
+        terms, reward, body_err, root_drift, terminated = self._judge(
+            sim, refs, fell, failed, None if self.cmd is None else self.cmd.active
+        )
+        self._record_starts(failed, terminated)
+        truncated = ~terminated & self._over()
         done = terminated | truncated
         next_ref = self.reference()
         episode_steps = np.where(done, self.steps, 0)
@@ -389,6 +427,57 @@ class TrackerEnv:
             episode_steps=t(episode_steps), body_error_m=t(body_err).float(),
             root_drift_m=t(root_drift).float(), fell=t(fell & ~failed[:, None]), sim_failed=t(failed),
         )  # fmt: skip
+
+    # --- the parts of a step both backends share ----------------------------------------------
+
+    def _advance_references(self, ids: np.ndarray) -> None:
+        """After the physics (host): the references move on one frame (clips that ended hold
+        their last frame), the episodes' clocks tick, the hold, the commanded clip players' step."""
+        N, F = self.num_envs, self.num_fighters
+        left = self.lib.remaining(self.frame.reshape(-1)).reshape(N, F)
+        self.frame += (left > 0).astype(np.int64)
+        self.steps += 1
+        self.hold_within(ids)
+        if self.cmd is not None and self.cmd.active.any():
+            rows = np.stack(np.nonzero(self.cmd.active), -1)
+            me, opp = self._root_pairs(rows)
+            self.holds += int(self.cmd.advance(rows, me, opp, self.cfg.tracker.hold_within_m).sum())
+
+    def _judge(self, sim: rw.Sample, refs: rw.Sample, fell, failed, commanded):
+        """The tracker's rules on a step's samples (numpy, or tensors on the warp backend's
+        device: the same code through aip.xp): the reward and its terms, the body errors (N, F, B),
+        root drifts (N, F) and terminations (N, F: a fall, a lost track or a failed copy).
+        commanded (N, F): the fighters on commanded episodes (None: no command players)."""
+        t, N, F = self.cfg.tracker, self.num_envs, self.num_fighters
+        terms = rw.reward_terms(sim, refs, self._key_rows, t)
+        reward = rw.total_reward(terms, t).reshape(N, F)
+        drift = xp.amax(rw.body_drift(sim.xpos, refs.xpos), -1).reshape(N, F)
+        body_err = rw.body_pose_error(sim.xpos, refs.xpos).reshape(N, F, -1)
+        root_drift = xp.norm(sim.qpos[:, 0:2] - refs.qpos[:, 0:2]).reshape(N, F)
+        lost = drift > t.max_body_error_m
+        if commanded is not None and t.command_loss == "pose":
+            # commanded: the pose relative to the root (a lag behind the clip's heading and the
+            # held root is the runtime's, to recover from, not an end)
+            pose_lost = xp.amax(body_err, -1) > t.max_body_error_m
+            lost = xp.ns(lost).where(commanded, pose_lost, lost)
+        terminated = fell | lost | failed[:, None]
+        return terms, reward, body_err, root_drift, terminated
+
+    def _record_starts(self, failed: np.ndarray, terminated: np.ndarray) -> None:
+        """The start sampler's visits and losses of the fighters on data clips (host)."""
+        N, F = self.num_envs, self.num_fighters
+        on_clip = np.broadcast_to(~failed[:, None], (N, F))
+        if self.cmd is not None:
+            on_clip = on_clip & ~self.cmd.active
+        self.starts.record(self.frame[on_clip], terminated[on_clip])
+
+    def _over(self) -> np.ndarray:
+        """(N, F) episodes whose clip or clock has run out (truncated unless terminated; host)."""
+        N, F = self.num_envs, self.num_fighters
+        clip_over = self.lib.remaining(self.frame.reshape(-1)).reshape(N, F) == 0
+        if self.cmd is not None:
+            clip_over &= ~self.cmd.active  # a command player plays on until the clock ends it
+        return clip_over | (self.steps >= self.cfg.derived.episode_steps)
 
     # --- resume ----------------------------------------------------------------------------
 

@@ -430,7 +430,8 @@ def evaluate_run(run_dir: Path, out: Path, policy: Path | None = None, clip: Pat
     from aip.tracker.agent import TrackerAgent
     from aip.tracker.reference import ReferenceLibrary
 
-    cfg = load_config(run_dir / "config.toml", ["env.num_envs=2"])
+    # classic MuJoCo (the runtime's physics), whichever backend trained the run
+    cfg = load_config(run_dir / "config.toml", ["env.num_envs=2", "sim.backend=cpu"])
     policy = policy or run_dir / "policy.pt"
     payload = torch.load(policy, map_location="cpu", weights_only=False)
     if payload.get("format") != "aip.tracker/1":
