@@ -236,6 +236,14 @@ class TrackerConfig:
     """what ends a commanded episode besides a fall: 'world' (a body farther than max_body_error_m from the reference's, the data clips' rule) or 'pose' (a body farther than that from the reference's relative to their roots: the runtime has no drift rule, and the clip's hold bounds the root)"""
     command_clips: str = ""
     """clip library of the command players (the runtime's format); empty: demo_project/puppet/clips.txt (`make puppet`)"""
+    teacher_data: str = ""
+    """tracker file (policy.pt or checkpoint.pt of a tracker run) whose actions the actor learns on the data clips' episodes instead of PPO's (distillation: aip.tracker.distill); empty: PPO"""
+    teacher_commanded: str = ""
+    """the same for the commanded episodes (the clip player's references); empty: teacher_data's there too"""
+    distill_epochs: int = 4
+    """passes over each rollout of the distillation's regression (its minibatches: ppo.minibatches)"""
+    distill_lr: float = 1e-4
+    """step size of the actor's distillation updates"""
     w_pose: float = 0.5
     """weight of the hinge-angle term"""
     w_vel: float = 0.05
@@ -422,6 +430,8 @@ RANGES: dict[str, tuple[str, Any]] = {
     "tracker.command_frac": _FRACTION,
     "tracker.hard_start_frac": _FRACTION,
     "tracker.hard_start_lead_s": _POSITIVE,
+    "tracker.distill_epochs": _COUNT,
+    "tracker.distill_lr": _POSITIVE,
     **{f"tracker.{w}": _NON_NEGATIVE for w in ("w_pose", "w_vel", "w_end", "w_root", "w_com")},
     **{f"tracker.{k}": _POSITIVE for k in ("k_pose", "k_vel", "k_end", "k_root_pos", "k_root_rot", "k_com")},
     "run.seed": _COUNT_OR_ZERO,
@@ -468,6 +478,10 @@ def validate(cfg: TrainConfig) -> None:
             f"1 / (sim.sim_dt_s * sim.policy_hz) must be a whole number of substeps, got {ratio:.4f}"
         )
     t = cfg.tracker
+    if t.teacher_commanded and not t.teacher_data:
+        raise _fail("tracker.teacher_data", "", "a tracker file when tracker.teacher_commanded is set (the data clips' teacher)")
+    if t.teacher_data and cfg.run.kind != "tracker":
+        raise _fail("tracker.teacher_data", t.teacher_data, "empty unless run.kind = 'tracker' (a tracker learns from teachers)")
     for key in ("opponent_distance_m", "push_impulse_ns"):
         pair = getattr(t, key)
         if len(pair) != 2 or not 0 <= pair[0] <= pair[1]:

@@ -7,6 +7,9 @@ One iteration is three named steps, each returning metrics with stable keys:
                      the batch)
     update_normalizers  the observation normalisers of actor and critic
 
+With teachers (`tracker.teacher_data`, aip.tracker.distill), update_policy trains the critic as
+PPO does and the actor by regression on the teachers' actions instead (distillation).
+
 The agent has the interface `trainer/train.py` drives (train_iteration, state_dict,
 load_state_dict, load_weights, policy_payload, iteration, env_steps).
 """
@@ -35,6 +38,7 @@ from aip.features import RawState
 from aip.networks import Actor, CentralCritic, ValueNorm
 from aip.ppo import PPOHyper, gae, ppo_update
 from aip.tracker import reward as rw
+from aip.tracker.distill import Teachers, distill_update
 from aip.tracker.env import make_tracker_env
 from aip.tracker.features import tracker_observation
 from aip.tracker.reference import ReferenceLibrary
@@ -73,6 +77,14 @@ class TrackerAgent:
         self.actor_opt = torch.optim.Adam(self.actor.parameters(), lr=p.actor_lr)
         self.critic_opt = torch.optim.Adam(self.critic.parameters(), lr=p.critic_lr)
         self.hp = PPOHyper(p.clip, p.epochs, p.minibatches, p.bound_coef, p.value_coef, p.max_grad_norm)
+        # distillation (tracker.teacher_*): the actor learns the teachers' actions, not PPO's
+        self.teachers, self.distill_opt = None, None
+        t = cfg.tracker
+        if t.teacher_data:
+            sees = {"obs_size": self.obs_size, "act_size": A, "feature_spec": self.spec.to_dict(),
+                    "tracker_spec": self.tspec.to_dict()}  # fmt: skip
+            self.teachers = Teachers(t.teacher_data, t.teacher_commanded, sees, dev)
+            self.distill_opt = torch.optim.Adam(self.actor.parameters(), lr=t.distill_lr)
 
         self.iteration = 0
         self.env_steps = 0
@@ -118,7 +130,7 @@ class TrackerAgent:
     def rollout(self) -> tuple[dict, dict[str, float]]:
         T, env = self.cfg.ppo.horizon_steps, self.env
         keys = ("obs", "act", "logp", "reward", "term", "done", "valid")
-        buf = {k: [] for k in keys}
+        buf = {k: [] for k in keys + (("commanded",) if self.teachers else ())}
         final = []  # (t, done mask (N, F), observations of the pre-reset states of those rows)
         sums = {k: 0.0 for k in rw.TERMS}
         err_sum, drift_sum, n_rows = 0.0, 0.0, 0
@@ -127,6 +139,9 @@ class TrackerAgent:
         obs = self.observe(self.raw, self.ref)
         for t in range(T):
             act, logp = self.act(obs)
+            if self.teachers:  # which teacher labels these rows: the episodes' kind now
+                on = env.cmd.active if env.cmd is not None else np.zeros((env.num_envs, env.num_fighters), dtype=bool)
+                buf["commanded"].append(torch.from_numpy(on.copy()).to(self.device))
             state = env.step(act, self.ref)  # on the run's device (the CPU backend takes it to the host)
             valid = ~state.sim_failed
             buf["obs"].append(obs)
@@ -215,10 +230,22 @@ class TrackerAgent:
         }
         if self.ranks.min_int(batch["obs"].shape[0]) < p.minibatches:
             return {}
+        if self.teachers:
+            return self._distill(batch, flat(roll["commanded"])[:, 0])
         m = ppo_update(
             [self.actor], self.critic, [self.actor_opt], self.critic_opt, self.value_norm,
             batch, self.hp, ("tracker",), self.gen, self.ranks,
         )  # fmt: skip
+        return m
+
+    def _distill(self, batch: dict, commanded: torch.Tensor) -> dict[str, float]:
+        """The critic's PPO value update, then the actor's regression on the teachers' actions."""
+        m = ppo_update([], self.critic, [], self.critic_opt, self.value_norm, batch, self.hp, (), self.gen, self.ranks)
+        obs = batch["obs"][:, 0]
+        target = self.teachers.labels(obs, commanded)
+        t = self.cfg.tracker
+        m.update(distill_update(self.actor, self.distill_opt, obs, target, commanded, t.distill_epochs,
+                                self.hp.minibatches, self.hp.max_grad_norm, self.gen, self.ranks))  # fmt: skip
         return m
 
     def update_normalizers(self, roll: dict) -> None:
@@ -253,6 +280,7 @@ class TrackerAgent:
             "value_norm": self.value_norm.state_dict(),
             "actor_opt": self.actor_opt.state_dict(),
             "critic_opt": self.critic_opt.state_dict(),
+            **({"distill_opt": self.distill_opt.state_dict()} if self.distill_opt else {}),
             **self.local_state(),
             "policy": self.policy_payload(),
         }
@@ -276,6 +304,8 @@ class TrackerAgent:
         self.value_norm.load_state_dict(state["value_norm"])
         self.actor_opt.load_state_dict(state["actor_opt"])
         self.critic_opt.load_state_dict(state["critic_opt"])
+        if self.distill_opt is not None and "distill_opt" in state:
+            self.distill_opt.load_state_dict(state["distill_opt"])
         self.env.load_state_dict(state["env"])
         self.raw, self.ref = self.env.arena.gather(), self.env.reference()
         self.gen.set_state(state["rng"]["gen"])
