@@ -80,12 +80,10 @@ def test_state_layout_capacity_error_and_refusals(pair):
     small.reset(seed=1)
     with pytest.raises(ConfigError, match=r"^sim.warp_njmax = 16: .* raise sim.warp_njmax above 16$"):
         small.step(torch.zeros(N, 2, small.act_size))
-    # partners on the physical drive run on warp (test_warp_partners.py), tracked ones do not
-    with pytest.raises(ConfigError, match="env.partner_drive = \"tracked\": must be 'physical' when sim.backend = 'warp'"):
-        load_config(None, ["sim.backend=warp", "env.partner_frac=0.3", "env.partner_drive=tracked",
-                           "env.partner_tracker=tracker.pt"])  # fmt: skip
-    with pytest.raises(ConfigError, match="env.fighter_drive = \"commanded\": must be 'policy' when sim.backend = 'warp'"):
-        load_config(None, ["sim.backend=warp", "env.fighter_drive=commanded"])
+    # every fighter and partner drive runs on warp (test_warp_partners.py, test_warp_commanded.py),
+    # one step of every copy at a time
+    with pytest.raises(ConfigError, match=r"^sim.pipeline_groups = 2: must be 1 when sim.backend = 'warp'"):
+        load_config(None, ["sim.backend=warp", "sim.pipeline_groups=2"])
 
 
 def test_smoke_training_on_warp_and_resume(tmp_path):

@@ -131,8 +131,8 @@ def test_rule_functions_agree_on_numpy_and_torch_in_float64():
 
 
 def test_partner_training_runs_on_warp(tmp_path):
-    """The spar_partner configs load on warp (tracked partners are refused there:
-    test_warp_backend.py), and two iterations of smoke_warp.toml with partners and the assist train."""
+    """The spar_partner configs load on warp (tracked partners: test_warp_commanded.py), and two
+    iterations of smoke_warp.toml with partners and the assist train."""
     for name in ("spar_partner.toml", "spar_partner_assist.toml"):
         load_config(ROOT / "trainer" / "configs" / name, ["sim.backend=warp"])
     smoke = ROOT / "trainer" / "configs" / "smoke_warp.toml"

@@ -36,7 +36,7 @@ class CommandedFighters:
     def __init__(self, env):
         e = env.cfg.env
         self.env = env
-        self.drive = TrackedDrive(env, e.fighter_tracker, e.fighter_clips, "the commanded fighters")
+        self.drive: TrackedDrive = env.tracked_drive(e.fighter_tracker, e.fighter_clips, "the commanded fighters")
         self.commands = self.drive.batch.commands()
         self.num_actions = 1 + len(self.commands)
         self.decision_steps = e.decision_steps
@@ -88,7 +88,7 @@ class CommandedFighters:
     def decides(self, ids: np.ndarray) -> np.ndarray:
         """(n, F) bool: whether the fighters of copies ids decide at their coming step (a partner
         never does: its command player chooses)."""
-        d = (self.env.steps[ids] % self.decision_steps) == 0
+        d = (self.env.host_steps()[ids] % self.decision_steps) == 0
         F = self.env.num_fighters
         out = np.repeat(d[:, None], F, 1) & (self.env.partner[ids][:, None] != np.arange(F)[None])
         if self.commit_moves:

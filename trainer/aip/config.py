@@ -521,13 +521,9 @@ def validate(cfg: TrainConfig) -> None:
         if cfg.run.kind != "aip":
             raise _fail("run.kind", cfg.run.kind, f"'aip' {why}")
     if cfg.sim.backend == "warp":
-        # the warp backend steps every copy at once: the AIP fighters on their policies, partners
-        # on the physical drive only (aip.warp_env), and tracker runs (aip.tracker.warp)
-        why = "when sim.backend = 'warp' (aip.warp_env: no tracked partners or commanded fighters yet)"
-        if cfg.env.fighter_drive != "policy":
-            raise _fail("env.fighter_drive", cfg.env.fighter_drive, f"'policy' {why}")
-        if cfg.env.partner_frac > 0 and cfg.env.partner_drive != "physical":
-            raise _fail("env.partner_drive", cfg.env.partner_drive, f"'physical' {why}")
+        # the warp backend steps every copy at once: every fighter drive and partner drive
+        # (aip.warp_env, the tracked drive's clip players on the host: aip.warp_drive) and
+        # tracker runs (aip.tracker.warp)
         if cfg.sim.pipeline_groups != 1:
             raise _fail("sim.pipeline_groups", cfg.sim.pipeline_groups, "1 when sim.backend = 'warp' (one step of every copy)")
     if cfg.sim.pipeline_groups > cfg.env.num_envs:

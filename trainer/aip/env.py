@@ -351,6 +351,18 @@ class ArenaEnv:
         G, Tb = self._glove_geoms.shape[1], len(np.unique(L[0].target_body_ids))
         self.touching = np.zeros((self.num_envs, self.num_fighters, G, Tb), dtype=bool)
 
+    def tracked_drive(self, tracker_path: str, clips_path: str, who: str):
+        """The tracked drive (aip.tracked_drive) of this env's clip-player boxers; the warp
+        backend's keeps their roots on the host and runs the tracker on its device."""
+        from aip.tracked_drive import TrackedDrive
+
+        return TrackedDrive(self, tracker_path, clips_path, who)
+
+    def host_steps(self) -> np.ndarray:
+        """(N,) policy steps of each copy's episode so far, on the host (the commanded fighters'
+        decisions count them)."""
+        return self.steps
+
     def _init_sim(self, model: mujoco.MjModel) -> None:
         """The batch of arena copies and the arrays bound to it (the warp backend's override puts
         them on its device)."""

@@ -33,7 +33,7 @@ class ProposedFighters:
     def __init__(self, env):
         e = env.cfg.env
         self.env = env
-        self.drive = TrackedDrive(env, e.fighter_tracker, e.fighter_clips, "the proposed fighters")
+        self.drive: TrackedDrive = env.tracked_drive(e.fighter_tracker, e.fighter_clips, "the proposed fighters")
         self.num_hinges = self.drive.nq - HINGES
         self.act_size = self.num_hinges + 2
         self.hinge_rad = e.proposal_hinge_rad

@@ -18,6 +18,10 @@ The clip players of all N x F boxers are one `aip.clip_batch.BatchClipPlayer` (s
 stepped, held and peeked for all slots at once; the ticks (commands, auto-face) run per slot on
 its view. The slots are independent (a tick reads its own clip player and the bodies), so this
 gives the numbers of one ClipPlayer per boxer played slot by slot.
+
+The drive reads the bodies through root_xy and body_qpos and writes the tracker's ctrl in
+_write_tracker_ctrl; the warp backend's drive (aip.warp_drive) overrides those with the roots
+the host holds and the tracker on the device. An env builds its drive with env.tracked_drive.
 """
 
 from __future__ import annotations
@@ -78,23 +82,30 @@ class TrackedDrive:
         """The clip player of fighter f in copy c (a view of its slot)."""
         return self.batch.slot(c * self.num_fighters + f)
 
+    def root_xy(self, c: int, f: int) -> np.ndarray:
+        """(2,) fighter f's root xy in copy c now."""
+        env = self.env
+        return env.qpos[c, env._qpos_idx[f][0:2]]
+
+    def body_qpos(self, c: int, f: int) -> np.ndarray:
+        """(nq,) fighter f's qpos in copy c now (where a fresh clip player starts)."""
+        return self.env.qpos[c, self.env._qpos_idx[f]]
+
     def start(self, c: int, f: int) -> SlotPlayer:
         """Fighter f of copy c's clip player afresh, where its body stands (blending into the guard)."""
         k = c * self.num_fighters + f
         self.batch.clear(k)  # as a new ClipPlayer
-        self.batch.reset(k, self.env.qpos[c, self.env._qpos_idx[f]])
+        self.batch.reset(k, self.body_qpos(c, f))
         return self.batch.slot(k)
 
     def face(self, c: int, f: int, player: SlotPlayer) -> None:
         """Auto-face: the clip player of fighter f in copy c turns toward the other's root."""
-        env = self.env
-        cp.face(player, env.qpos[c, env._qpos_idx[1 - f][0:2]])
+        cp.face(player, self.root_xy(c, 1 - f))
 
     def play_partner(self, c: int, f: int, player: SlotPlayer, command_player, t: float) -> None:
         """A game tick of the player's boxer f in copy c: its command player plays (given the
         boxers' root distance), then auto-face; the runtime's tracked puppet's order."""
-        env = self.env
-        me, opp = env.qpos[c, env._qpos_idx[f][0:2]], env.qpos[c, env._qpos_idx[1 - f][0:2]]
+        me, opp = self.root_xy(c, f), self.root_xy(c, 1 - f)
         command_player.play(player, t, TICK_SUBSTEPS * self.dt, float(np.hypot(*(opp - me))))
         self.face(c, f, player)
 
@@ -114,6 +125,11 @@ class TrackedDrive:
         refs = self.batch.peek(ahead, self.dt, slots)
         if propose is not None:
             refs = propose(slots, refs)
+        self._write_tracker_ctrl(rows, fighters, refs)
+
+    def _write_tracker_ctrl(self, rows: np.ndarray, fighters: np.ndarray, refs: np.ndarray) -> None:
+        """The tracker's ctrl of the slots' boxers toward refs (n, R, nq), their copies unhelped."""
+        env = self.env
         q = env.qpos[rows[:, None], env._qpos_idx[fighters]]
         v = env.qvel[rows[:, None], env._qvel_idx[fighters]]
         x = env.xpos[rows[:, None], env._body_idx[fighters]]

@@ -33,7 +33,7 @@ __all__ = ["DEFAULT_CLIPS", "TICK_SUBSTEPS", "TrackedPartners"]
 class TrackedPartners:
     def __init__(self, env, tracker_path: str, clips_path: str, players: list[str]):
         self.env = env
-        self.drive = TrackedDrive(env, tracker_path, clips_path, "the tracked partners")
+        self.drive: TrackedDrive = env.tracked_drive(tracker_path, clips_path, "the tracked partners")
         self.tracker, self.offsets, self.clips, self.dt = (
             self.drive.tracker, self.drive.offsets, self.drive.clips, self.drive.dt
         )

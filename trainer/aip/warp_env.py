@@ -23,9 +23,12 @@ state_dict); `WarpArenaEnv` is an ArenaEnv whose arrays are torch views of MuJoC
   root spring, the assist) is computed by `partner.root_wrench` and `assist.balance_torque` on
   the device's tensors, written into xfrc_applied and recomputed before every physics step, as
   the CPU backend does for copies with a partner; copies without one get zero help.
+- the tracked drive (aip.warp_drive): commanded and proposed fighters and tracked partners, their
+  clip and command players on the host with the CPU backend's code, the tracker on the device;
+  each physics step of theirs is its own launch, every root kept after it for the host's replay of
+  the clip players' holds and ticks (read back with the step's flags).
 
-Not yet: tracked partners (`env.partner_drive = "tracked"`), commanded fighters and tracker runs
-(refused by aip.config.validate).
+Tracker runs are aip.tracker.warp's; `sim.pipeline_groups` above 1 is refused (aip.config.validate).
 Warp's kernels are compiled once into `~/.cache/aip/warp` (`$AIP_CACHE/warp`).
 """
 
@@ -123,8 +126,22 @@ class WarpArenaEnv(ArenaEnv):
         # (N, F, 3) root positions read back with the last step's flags (fresh resets written in),
         # for the partners' targets of the next step; None: read them from the device
         self._roots_host: np.ndarray | None = None
+        # the tracked drive of commanded or proposed fighters or tracked partners (aip.warp_drive)
+        drivers = [d for d in (self.clip_fighters, self.tracked) if d is not None]
+        self._drive = drivers[0].drive if drivers else None
+        self._trail: torch.Tensor | None = None  # (substeps, N, F, 2) its roots after each physics step
+        # the episodes' step counts on the host as well (the commanded fighters' decisions read them)
+        self._steps_host = np.zeros(self.num_envs, dtype=np.int64)
         self._poses_before = self.geom_poses() if self.strikes_known else None
         self._reset_warp_state(torch.ones(self.num_envs, dtype=torch.bool, device=dev))
+
+    def tracked_drive(self, tracker_path: str, clips_path: str, who: str):
+        from aip.warp_drive import WarpTrackedDrive
+
+        return WarpTrackedDrive(self, tracker_path, clips_path, who)
+
+    def host_steps(self) -> np.ndarray:
+        return self._steps_host
 
     # --- the simulator on the device --------------------------------------------------------
 
@@ -189,6 +206,9 @@ class WarpArenaEnv(ArenaEnv):
         self._mjw.step(self.wmodel, self.wdata)
         self._poses_now()
 
+    def _one_substep(self) -> None:
+        self._mjw.step(self.wmodel, self.wdata)
+
     def _launch(self, name: str, fn) -> None:
         """fn's Warp launches (inside _on_warp): a CUDA graph captured at the first call on a GPU,
         plain launches on Warp's CPU device."""
@@ -205,12 +225,28 @@ class WarpArenaEnv(ArenaEnv):
     def _physics_all(self) -> None:
         """One policy step of every copy. With a partner in some copy: one physics step at a time,
         the help recomputed on the device (torch) before each, as the CPU backend steps them."""
+        if self._drive is not None:
+            self._drive_physics()
+            return
         if self._who_dev is None:
             self._on_warp(lambda: self._launch("policy_step", self._substeps))
             return
         for _ in range(self.substeps):
             self._apply_help()
             self._on_warp(lambda: self._launch("helped_substep", self._helped_substep))
+
+    def _drive_physics(self) -> None:
+        """One policy step of every copy on the tracked drive: one physics step at a time, every
+        root's xy kept after each (the host replays the clip players' holds and ticks from them,
+        aip.warp_drive); the poses and centres of mass at the end."""
+        cols, trail = self._idx["root_pos"][:, 0:2], []
+        for k in range(self.substeps):
+            if k < self.substeps - 1:
+                self._on_warp(lambda: self._launch("drive_substep", self._one_substep))
+            else:
+                self._on_warp(lambda: self._launch("helped_substep", self._helped_substep))
+            trail.append(self.qpos[:, cols])
+        self._trail = torch.stack(trail)
 
     # --- raw state, falls, strikes (the CPU backend's rules on torch tensors) -----------------
 
@@ -298,7 +334,11 @@ class WarpArenaEnv(ArenaEnv):
 
     def _drive_partners(self, ids=None) -> None:
         """Move the partners' targets on by a policy step on the host (the CPU backend's
-        bookkeeping) and send them to the device (the drive's forces follow every physics step)."""
+        bookkeeping) and send them to the device (the drive's forces follow every physics step);
+        tracked partners: their ticks and the tracker's ctrl (aip.warp_drive)."""
+        if self.tracked is not None:
+            self.tracked.write_ctrl(np.arange(self.num_envs))
+            return
         who = self.partner
         if (who < 0).all():
             self._who_dev = self._target_dev = None
@@ -327,8 +367,9 @@ class WarpArenaEnv(ArenaEnv):
         """The applied forces of the coming physics step of every copy, from its state now (the CPU
         backend's _apply_help, on the device): on a partner its physical drive (gravity cancelled
         on its bodies, the root spring toward its held target), on the fighter acting against it
-        the balance assist (env.partner_assist); zero in copies without a partner."""
-        if (ids is not None and len(ids) != self.num_envs) or not partners:
+        the balance assist (env.partner_assist); zero in copies without a partner. partners=False:
+        the assist alone (tracked partners get no help)."""
+        if ids is not None and len(ids) != self.num_envs:
             raise ValueError("sim.backend = 'warp' applies the physical drive's help to every copy at once")
         who, target, i = self._who_dev, self._target_dev, self._idx
         x = self.xfrc
@@ -336,7 +377,7 @@ class WarpArenaEnv(ArenaEnv):
         if who is None:
             return
         strength = self.cfg.env.partner_assist
-        for f in range(self.num_fighters):
+        for f in range(self.num_fighters if partners else 0):
             q, v = self.qpos[:, i["qpos"][f]], self.qvel[:, i["qvel"][f]]
             root, mass = int(self._body_idx[f, 0]), self._fighter_mass[f]
             mine = (who == f)[:, None]
@@ -363,7 +404,12 @@ class WarpArenaEnv(ArenaEnv):
         self.partner[:] = fighter
         self.partner_pose[:] = self.qpos[:, self._idx["qpos"][fighter]].detach().cpu().numpy()
         self.partner_frame[:] = -1
-        if self._partners_play_clips:
+        if self.tracked is not None:
+            self._drive.refresh()
+            self.tracked.start(np.arange(self.num_envs), self.rng)
+        elif self.commanded is not None:
+            self.commanded.start_partners(np.arange(self.num_envs))
+        elif self._partners_play_clips:
             self._start_partner_clips(np.arange(self.num_envs))
 
     # --- step -------------------------------------------------------------------------------
@@ -371,13 +417,32 @@ class WarpArenaEnv(ArenaEnv):
     def step_async(self, actions, ids=None, inline: bool = False, ctrl=None) -> _StepHandle:
         if ids is not None and len(ids) != self.num_envs:
             raise ValueError("sim.backend = 'warp' steps every copy at once: sim.pipeline_groups must be 1")
+        ids = np.arange(self.num_envs)
+        if self._drive is not None:
+            self._who_dev = None  # the drive's ctrl sends the partners of this step, if any
+        # the clip-player fighters: the CPU backend's checks and decisions, the drive's ctrl
+        if self.commanded is not None:
+            return self._step_commanded_async(actions, ids, inline, ctrl)
+        if self.proposed is not None:
+            return self._step_proposed_async(actions, ids, inline, ctrl)
         if ctrl is None:
             ctrl = feat.action_to_ctrl(actions.detach().to(self.device).float(), self.ctrl_low, self.ctrl_high)
         self.ctrl[:, self._idx["act"]] = torch.as_tensor(ctrl, device=self.device, dtype=torch.float32)
         self._drive_partners()
+        return self._launch_physics(ids, inline)
+
+    def _launch_physics(self, ids: np.ndarray, inline: bool, decided=None) -> _StepHandle:
+        """The policy step's physics of every copy, queued on the device."""
+        if self._drive is not None:
+            # no help on the tracked drive; an acting fighter's assist against a tracked partner
+            # is held over the step, as on the CPU backend
+            if self.tracked is not None and self.cfg.env.partner_assist > 0:
+                self._apply_help(partners=False)
+            else:
+                self.xfrc.zero_()
         self._remember_poses()
         self._physics_all()
-        return _StepHandle(np.arange(self.num_envs), None, None)
+        return _StepHandle(ids, None, None, decided)
 
     def step_wait(self, handle: _StepHandle, then=None) -> EnvState:
         if then is not None:
@@ -418,12 +483,15 @@ class WarpArenaEnv(ArenaEnv):
         episode_steps = torch.where(done, steps, 0)
 
         # the one read-back of the step: which copies reset (drawn on the host), overflows and,
-        # with partners, the roots their next targets are moved from
+        # with physical partners, the roots their next targets are moved from; on the tracked
+        # drive, every root after each physics step (the clip players' side of the physics)
         N = self.num_envs
         overflow = (self._overflow & self._capacity_mask).any()[None]
-        with_roots = self.cfg.env.partner_frac > 0 or bool((self.partner >= 0).any())
+        with_roots = self._drive is None and (self.cfg.env.partner_frac > 0 or bool((self.partner >= 0).any()))
         if with_roots:
             back = torch.cat([done.float(), overflow.float(), self.qpos[:, self._idx["root_pos"]].reshape(-1)])
+        elif self._drive is not None:
+            back = torch.cat([done.float(), overflow.float(), self._trail.reshape(-1)])
         else:
             back = torch.cat([done, overflow])
         flags = back.cpu().numpy()
@@ -431,6 +499,9 @@ class WarpArenaEnv(ArenaEnv):
             raise ConfigError(self._overflow_message())
         ended = np.flatnonzero(flags[:N])
         self._roots_host = flags[N + 1 :].reshape(N, F, 3).astype(np.float64) if with_roots else None
+        if self._drive is not None:
+            self._replay_clips(flags[N + 1 :].reshape(self.substeps, N, F, 2).astype(np.float64))
+        self._steps_host += 1
         self._reset_ids(ended)
         raw = self.gather() if len(ended) else next_raw
         rows = failed[:, None, None]
@@ -451,7 +522,20 @@ class WarpArenaEnv(ArenaEnv):
             hits=landed,
             acting=acting,
             hits_by_body=None if terms.hits is None else terms.hits & ~failed[:, None, None, None],
+            decided=None if handle.decided is None else torch.from_numpy(handle.decided),
         )
+
+    def _replay_clips(self, trail: np.ndarray) -> None:
+        """The clip players' side of the policy step's physics on the host (aip.warp_drive), from
+        the roots after each physics step, before the resets (the CPU backend's order)."""
+        drive, ids = self._drive, np.arange(self.num_envs)
+        drive.trail = trail
+        if self.clip_fighters is not None:
+            self.clip_fighters.physics(ids, None)
+        elif (self.partner >= 0).any():
+            self.tracked.physics(ids, None)
+        else:
+            drive.roots[:] = trail[-1]
 
     def wdata_overflow(self) -> torch.Tensor:
         return self._wp.to_torch(self.wdata.overflow)
@@ -500,9 +584,16 @@ class WarpArenaEnv(ArenaEnv):
             self.ctrl[rows[:, None], self._idx["act"][f]] = torch.clamp(hinge, self.ctrl_low[f], self.ctrl_high[f])
         self._on_warp(self._poses_now)
         self.steps[rows] = 0
+        self._steps_host[ids] = 0
         self.touching[rows] = False
         if self._roots_host is not None:  # the fresh roots, as the device holds them (float32)
             self._roots_host[ids] = qpos[:, :, 0:3].astype(np.float32)
+        if self._drive is not None:  # the clip players start from the poses drawn, as on the CPU
+            self._drive.place(ids, qpos)
+        if self.tracked is not None:
+            self.tracked.start(ids, self.rng)
+        if self.clip_fighters is not None:
+            self.clip_fighters.start(ids)
 
     def reset_to_keyframe(self, key: str, qvel_noise: float = 0.0, seed: int | None = None) -> RawState:
         model, n, dev = self.model, self.num_envs, self.device
@@ -519,7 +610,12 @@ class WarpArenaEnv(ArenaEnv):
         self._roots_host = None
         self._on_warp(self._poses_now)
         self.steps.zero_()
+        self._steps_host[:] = 0
         self.touching.zero_()
+        if self._drive is not None:
+            self._drive.place(np.arange(n), np.tile(model.key_qpos[k][self._qpos_idx], (n, 1, 1)))
+        if self.clip_fighters is not None:
+            self.clip_fighters.start(np.arange(n))
         return self.gather()
 
     # --- resume: the CPU backend's layout (mjSTATE_INTEGRATION rows), so either resumes the other
@@ -574,8 +670,9 @@ class WarpArenaEnv(ArenaEnv):
             "partner_place": self.partner_place.copy(),
             "rng": self.rng.bit_generator.state,
             "sim_failures": self.sim_failures,
-            "tracked": None,
-            "commanded": None,
+            "tracked": self.tracked.state_dict() if self.tracked is not None else None,
+            "commanded": self.commanded.state_dict() if self.commanded is not None else None,
+            "proposed": self.proposed.state_dict() if self.proposed is not None else None,
         }
 
     def load_state_dict(self, state: dict) -> None:
@@ -588,8 +685,25 @@ class WarpArenaEnv(ArenaEnv):
         self.partner_place[:] = state.get("partner_place", 0.0)
         self.rng.bit_generator.state = state["rng"]
         self.sim_failures = state["sim_failures"]
+        self._steps_host[:] = state["steps"]
         if self.strikes_known:
             self._poses_before = self.geom_poses()
+        if self._drive is not None:
+            self._load_drive_state(state)
+
+    def _load_drive_state(self, state: dict) -> None:
+        """The clip players of the tracked drive as ArenaEnv.load_state_dict restores them, the
+        roots the host ticks from read from the device."""
+        self._drive.refresh()
+        if self.tracked is not None and state.get("tracked") is not None:
+            self.tracked.load_state_dict(state["tracked"])
+        for kind in ("commanded", "proposed"):
+            fighters = getattr(self, kind)
+            if fighters is None:
+                continue
+            if state.get(kind) is None:
+                raise ValueError(f"the checkpoint has no {kind} fighters' state: it was not a run of env.fighter_drive = '{kind}'")
+            fighters.load_state_dict(state[kind])
 
 
 # ---------------------------------------------------------------------------------------------
