@@ -26,6 +26,13 @@ measures the MuJoCo Warp backend (aip.warp_env) instead, on synthetic reset clip
     warp_env_steps_per_s       WarpArenaEnv.step of --warp-envs copies on --device (physics,
                                falls, hits, resets; no policy)
     classic_env_steps_per_s    ArenaEnv.step of as many copies, sim.num_threads threads
+
+    python trainer/bench.py --backend warp --warp-train [--config C] [--warp-envs 4096] [--iters 3]
+
+times whole training iterations of the config on the warp backend instead (the GPU figures of
+docs/trainer.md "Training on GPUs"; tools/gpu_figures.sh runs the set):
+    warp_rollout_env_steps_per_s   the collection phase, every copy on --device
+    warp_train_env_steps_per_s     whole iterations (collection and updates)
 """
 
 from __future__ import annotations
@@ -141,6 +148,28 @@ def warp_main(args) -> dict[str, float]:
     return figures
 
 
+def warp_train_main(args) -> dict[str, float]:
+    """Whole training iterations of args.config on the warp backend (module doc)."""
+    over = ["sim.backend=warp", f"run.device={args.device}", f"env.num_envs={args.warp_envs}", *args.set]
+    cfg = load_config(args.config, over)
+    torch.set_num_threads(cfg.run.torch_threads)
+    agent = TrackerAgent(cfg) if cfg.run.kind == "tracker" else AIPAgent(cfg)
+    agent.train_iteration()  # warm-up: kernels, graph capture, allocations, replay fill
+    roll, train = [], []
+    for _ in range(args.iters):
+        m = agent.train_iteration()
+        roll.append(m["perf/rollout_env_steps_per_s"])
+        train.append(m["perf/env_steps_per_s"])
+    name = torch.cuda.get_device_name(args.device) if torch.device(args.device).type == "cuda" else "Warp's CPU device"
+    figures = {"warp_rollout_env_steps_per_s": float(np.median(roll)), "warp_train_env_steps_per_s": float(np.median(train))}
+    print(f"config: {args.config}")
+    print(f"warp_device: {args.device} ({name})")
+    print(f"warp_envs: {args.warp_envs} x {cfg.ppo.horizon_steps} steps an iteration, {args.iters} timed")
+    for key, value in figures.items():
+        print(f"{key}: {value:.0f}")
+    return figures
+
+
 def main(argv=None) -> dict[str, float]:
     ap = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
@@ -158,7 +187,12 @@ def main(argv=None) -> dict[str, float]:
     ap.add_argument("--warp-steps", type=int, default=20, help="timed policy steps of the warp throughput figure")
     ap.add_argument("--device", default="cuda" if torch.cuda.is_available() else "cpu", help="device of the warp backend")
     ap.add_argument("--threads", type=int, default=1, help="threads of classic MuJoCo beside the warp figure")
+    ap.add_argument("--warp-train", action="store_true", help="with --backend warp: time whole iterations of --config")
     args = ap.parse_args(argv)
+    if args.warp_train and args.backend != "warp":
+        ap.error("--warp-train needs --backend warp")
+    if args.warp_train:
+        return warp_train_main(args)
     if args.backend == "warp":
         return warp_main(args)
 

@@ -1,7 +1,7 @@
 """Tracker runs on the MuJoCo Warp backend (aip.tracker.warp, Warp's CPU device) against the CPU
 backend's tracker env (aip.tracker.env) on the same actions from the same seed: qpos, rewards,
 terminations (lost tracks and falls), truncations, resets, pushes, reference frames and
-commanded episodes; the tracker's rule functions on numpy and torch; a short training run.
+commanded episodes; the tracker's rule functions on numpy and torch; a short training run; the GPU figures' bench.
 About 45 s with a warm kernel cache."""
 
 from __future__ import annotations
@@ -191,3 +191,19 @@ def test_tracker_training_runs_on_warp_and_resumes(tmp_path):
     for part in ("actor", "critic"):
         for name, w in expect[part].items():
             assert torch.isfinite(w).all() and torch.equal(w, resumed[part][name]), (part, name)
+
+
+def test_bench_times_whole_warp_iterations(capsys):
+    """trainer/bench.py --backend warp --warp-train (the GPU figures' script, tools/gpu_figures.sh)
+    on Warp's CPU device: both figures printed, from iterations that ran."""
+    import bench
+
+    config = ROOT / "trainer" / "configs" / "smoke_tracker.toml"
+    figures = bench.main(["--backend", "warp", "--warp-train", "--device", "cpu", "--config", str(config),
+                          "--warp-envs", "4", "--iters", "1", "--set", "env.data_source=synthetic",
+                          "--set", "sim.num_threads=1"])  # fmt: skip
+    out = capsys.readouterr().out
+    assert "warp_device: cpu (Warp's CPU device)" in out and "warp_envs: 4 x 16 steps" in out
+    assert 0 < figures["warp_train_env_steps_per_s"] <= figures["warp_rollout_env_steps_per_s"], figures
+    with pytest.raises(SystemExit):
+        bench.main(["--warp-train"])  # needs --backend warp
