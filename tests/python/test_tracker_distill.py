@@ -125,3 +125,17 @@ def test_refusals(library, teachers, tmp_path):
     # a teacher that sees other reference frames than the student
     with pytest.raises(ValueError, match=r"tracker.teacher_data = .*data.pt: its obs_size"):
         TrackerAgent(config(f"tracker.teacher_data={teachers['data']}", "tracker.ref_offsets_steps=[1, 4]"), lib)
+
+
+def test_init_from_carries_the_distillation_optimisers_moments(library, teachers):
+    """--init-from a distillation run: the regression's Adam moments come along (a fresh Adam's
+    first steps are full-size in every direction), its step size is this config's."""
+    _, lib = library
+    a = TrackerAgent(config(*with_teachers(teachers, "tracker.command_frac=0.5")), lib)
+    a.train_iteration()
+    b = TrackerAgent(config(*with_teachers(teachers, "tracker.distill_lr=5e-5")), lib)
+    b.load_weights(a.state_dict())
+    sa, sb = a.distill_opt.state_dict(), b.distill_opt.state_dict()
+    assert sb["param_groups"][0]["lr"] == 5e-5
+    for k, v in sa["state"].items():
+        assert torch.equal(v["exp_avg"], sb["state"][k]["exp_avg"]), k

@@ -319,7 +319,10 @@ class TrackerAgent:
                     ("value normaliser", self.value_norm, state["value_norm"])])
         # the optimisers' moments too (their step sizes stay this config's): a fresh Adam's first
         # updates are full-size in every direction and undo part of what the weights had learned
-        for what, opt in (("actor_opt", self.actor_opt), ("critic_opt", self.critic_opt)):
+        opts = [("actor_opt", self.actor_opt), ("critic_opt", self.critic_opt)]
+        if self.distill_opt is not None:
+            opts.append(("distill_opt", self.distill_opt))
+        for what, opt in opts:
             if what in state:
                 lrs = [g["lr"] for g in opt.param_groups]
                 opt.load_state_dict(state[what])
