@@ -7,34 +7,21 @@ from __future__ import annotations
 import io
 
 import pytest
+import test_tracker
 import torch
 
-from aip import names
 from aip.config import ConfigError, load_config
-from aip.demo_data import synthetic_sets
-from aip.env import ArenaLayout, load_arena
 from aip.tracker.agent import TrackerAgent
 from aip.tracker.distill import Teachers, distill_update
-from aip.tracker.reference import ReferenceLibrary
 
 DATA_BIAS, COMMANDED_BIAS = 0.3, -0.2  # the teachers' constant actions: told apart in every row
 
 
-def config(*overrides, n=4):
-    return load_config(
-        None,
-        ["run.kind=tracker", f"env.num_envs={n}", "env.data_source=synthetic", "ppo.actor_hidden=[32]",
-         "ppo.critic_hidden=[32]", "ppo.horizon_steps=8", "ppo.minibatches=2", "ppo.epochs=1",
-         "sim.num_threads=1", *overrides],
-    )  # fmt: skip
+library = test_tracker.library  # its reference library fixture
 
 
-@pytest.fixture(scope="module")
-def library():
-    cfg = config()
-    model, _ = load_arena(cfg)
-    single, _ = synthetic_sets(0)
-    return model, ReferenceLibrary.build(model, ArenaLayout.from_model(model, names), single, cfg.sim.policy_hz)
+def config(*overrides):
+    return test_tracker.config("sim.num_threads=1", *overrides)
 
 
 @pytest.fixture(scope="module")
