@@ -430,8 +430,10 @@ def evaluate_run(run_dir: Path, out: Path, policy: Path | None = None, clip: Pat
     from aip.tracker.agent import TrackerAgent
     from aip.tracker.reference import ReferenceLibrary
 
-    # classic MuJoCo (the runtime's physics), whichever backend trained the run
-    cfg = load_config(run_dir / "config.toml", ["env.num_envs=2", "sim.backend=cpu"])
+    # classic MuJoCo (the runtime's physics), whichever backend trained the run; a distillation
+    # run's teachers are not needed to judge its policy
+    cfg = load_config(run_dir / "config.toml", ["env.num_envs=2", "sim.backend=cpu", 'tracker.teacher_data=""',
+                                                'tracker.teacher_commanded=""'])  # fmt: skip
     policy = policy or run_dir / "policy.pt"
     payload = torch.load(policy, map_location="cpu", weights_only=False)
     if payload.get("format") != "aip.tracker/1":
