@@ -75,7 +75,7 @@ def test_bout_bench_measures_the_commanded_pair(exported):
     # what the commanders played: every fighter-step in one of the library's moves
     share = {m: float(v) for m, v in (item.split() for item in lines["watch_move_share"].split(", "))}
     assert set(share) == set(w["move_share"]) and "guard" in share
-    assert abs(sum(share.values()) - 1.0) <= 0.01
+    assert abs(sum(share.values()) - 1.0) <= 0.005 * len(share) + 1e-9  # each printed to 2 decimals
     assert all(abs(share[m] - w["move_share"][m]) <= 0.005 for m in share)
 
 

@@ -17,23 +17,26 @@ from aip import names
 from aip.config import load_config
 from aip.demo_data import build_demo_data, synthetic_sets
 from aip.env import ArenaEnv, ArenaLayout, load_arena, make_env
-from aip.tracked_drive import DEFAULT_CLIPS, DEFAULT_TRACKER
+from aip.tracked_drive import DEFAULT_CLIPS
 from aip.warp_drive import WarpTrackedDrive
 from aip.warp_env import WarpArenaEnv, toppling_actions
 
 N = 4
 CONFIGS = ROOT / "trainer" / "configs"
+# the tracker the cases' seeds were chosen with (clear of the contacts the engines resolve
+# differently, docs/trainer.md): another tracker walks the boxers into other contacts
+TRACKER = ROOT / "trainer" / "weights" / "tracker_dur" / "policy.pt"
 SMOKE = CONFIGS / "smoke_commanded.toml"
 # (config, overrides, seed, steps): short episodes (truncations) and joint-velocity noise at the
 # starts strong enough to topple some boxers (falls); commanded fighters decide every other step
 # with partners in half the episodes (their command players choose), proposed fighters compose
 # their references, policy fighters topple against tracked partners with the assist.
 CASES = {
-    "commanded": (SMOKE, ["env.episode_s=1.0", "env.rsi_keyframe_qvel_noise=3.0", "env.partner_frac=0.5",
+    "commanded": (SMOKE, [f"env.fighter_tracker={TRACKER}", "env.episode_s=1.0", "env.rsi_keyframe_qvel_noise=3.0", "env.partner_frac=0.5",
                           "env.partner_drive=tracked", "env.commit_moves=true"], 3, 60),
-    "proposed": (CONFIGS / "smoke_proposed.toml", ["env.episode_s=1.0", "env.rsi_keyframe_qvel_noise=2.0"], 3, 40),
+    "proposed": (CONFIGS / "smoke_proposed.toml", [f"env.fighter_tracker={TRACKER}", "env.episode_s=1.0", "env.rsi_keyframe_qvel_noise=2.0"], 3, 40),
     "tracked_partners": (None, ["env.episode_s=1.0", "env.partner_frac=0.7", "env.partner_drive=tracked",
-                                f"env.partner_tracker={DEFAULT_TRACKER}", "env.partner_assist=0.3",
+                                f"env.partner_tracker={TRACKER}", "env.partner_assist=0.3",
                                 "env.task_w_strike=0.5", "env.task_w_hit=1.0"], 1, 40),
 }  # fmt: skip
 PROPOSAL_SCALE = 0.3
