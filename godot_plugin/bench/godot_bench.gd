@@ -1,6 +1,7 @@
 # The runtime's cost where it is paid: the demo's scene (scenes/main.tscn, watch mode) in headless
-# Godot, TICKS physics ticks with both boxers passive (MuJoCo alone), then TICKS with both on their
-# policies, as runtime_bench measures the core alone. Run by tools/godot_bench.py (make bench) in a
+# Godot, TICKS physics ticks with both boxers passive (MuJoCo alone), then TICKS with both on the
+# controllers the scene gave them (the watch pair's commanders and tracker; a bare arena's
+# fighters their policies), as runtime_bench measures the core alone. Run by tools/godot_bench.py (make bench) in a
 # copy of the demo project, with --fixed-fps 60 (one physics tick per frame, no waiting):
 #   godot --headless --fixed-fps 60 --script res://godot_bench.gd -- TICKS [bare]
 # `bare`: an AIPArena with two AIPFighter and nothing else (the addon's minimal scene) instead of
@@ -19,6 +20,7 @@ var count := 0
 var sums := {}
 var last_usec := 0
 var prefix := "godot_"
+var modes := []  # each fighter's controller as the scene set it up (the demo's watch pair: commanded)
 
 
 func _initialize() -> void:
@@ -57,6 +59,9 @@ func _physics_process(_delta: float) -> bool:
 	count += 1
 	if phase == "warm":
 		if count == 1:
+			# a fighter the scene left passive (the bare arena's) runs its policy in the full phase
+			modes = fighters().map(func(f: AIPFighter) -> int:
+				return AIPFighter.CONTROL_POLICY if f.get_active_mode() == AIPFighter.CONTROL_PASSIVE else f.get_active_mode())
 			set_mode(AIPFighter.CONTROL_PASSIVE)
 		if count > 60:
 			next("physics")
@@ -70,7 +75,10 @@ func _physics_process(_delta: float) -> bool:
 	if count < ticks:
 		return false
 	if phase == "physics":
-		set_mode(AIPFighter.CONTROL_POLICY)
+		var all := fighters()
+		for i in all.size():  # back to the scene's own controllers
+			all[i].control_mode = modes[i]
+		arena.reset()
 		next("full_warm")
 		return false
 	if phase == "full_warm":
@@ -91,6 +99,11 @@ func add(key: String, value: float) -> void:
 
 
 func report() -> void:
+	if sums.get("full_policy", 0.0) <= 0.0:  # a figure of nothing: the controllers never ran
+		for f: AIPFighter in fighters():
+			printerr("godot_bench: %s ran no controller (mode %d): %s" % [f.fighter, f.get_active_mode(), f.get_last_error()])
+		quit(1)
+		return
 	var fighter: AIPFighter = fighters()[0]
 	var hz := float(fighter.get_policy_metadata().get("aip/policy_hz", "30"))
 	var calls_per_tick := arena.substeps * arena.get_timestep() * hz * fighters().size()
