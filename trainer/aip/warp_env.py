@@ -330,7 +330,8 @@ class WarpArenaEnv(ArenaEnv):
 
     def _read_roots(self) -> np.ndarray:
         """(N, F, 3) every fighter's root position now, read from the device."""
-        return self.qpos[:, self._idx["root_pos"]].detach().cpu().numpy().astype(np.float64)
+        (roots,) = self.read_back(self.qpos[:, self._idx["root_pos"]])
+        return roots
 
     def _drive_partners(self, ids=None) -> None:
         """Move the partners' targets on by a policy step on the host (the CPU backend's
@@ -354,9 +355,8 @@ class WarpArenaEnv(ArenaEnv):
     def _send_partners(self) -> None:
         """Every copy's partner (-1: none) and target pose to the device (the step's one copy), and
         the partners' actuator targets there: the clip's hinge angles within ctrlrange."""
-        who = self.partner
-        sent = self._to_device(np.concatenate([self.partner_pose, who[:, None]], 1))
-        self._target_dev, self._who_dev = sent[:, :-1], sent[:, -1].long()
+        self._target_dev, who = self.send(self.partner_pose, self.partner)
+        self._who_dev = who.long()
         hinges = self._target_dev[:, feat.QPOS_JOINTS_START :]
         for f in range(self.num_fighters):
             cols, mine = self._idx["act"][f], (self._who_dev == f)[:, None]

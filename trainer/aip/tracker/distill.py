@@ -38,15 +38,19 @@ class Teachers:
                         f"{payload_of_student[key]} (a teacher sees what the student sees)"
                     )
             self.actors[which] = tracker.actor.to(device).eval()
+        self.act_size = payload_of_student["act_size"]
 
     @torch.no_grad()
     def labels(self, obs: torch.Tensor, commanded: torch.Tensor) -> torch.Tensor:
         """(..., A) the teachers' mean actions for observations (..., O); commanded (...) bool
         picks the commanded teacher's."""
-        data = self.actors["data"](obs)
         if self.paths["commanded"] == self.paths["data"]:
-            return data
-        return torch.where(commanded[..., None], self.actors["commanded"](obs), data)
+            return self.actors["data"](obs)
+        out = torch.empty(obs.shape[:-1] + (self.act_size,), device=obs.device)
+        for which, rows in (("data", ~commanded), ("commanded", commanded)):
+            if rows.any():  # each teacher on its own rows only
+                out[rows] = self.actors[which](obs[rows])
+        return out
 
 
 def distill_update(
