@@ -34,9 +34,9 @@ build: setup
 addon: build
 	@$(PY) tools/package_addon.py -o dist
 
-# The player's puppet clips come from the motion datasets (built once into ~/.cache/aip/data).
+# The player's puppet clips come from the motion datasets (~/.cache/aip/data, rebuilt when its inputs change).
 puppet: setup
-	@if [ ! -f "$${AIP_DATA_DIR:-$$HOME/.cache/aip/data}/index.json" ]; then $(PY) -m aip.motion build --no-sheets; fi
+	@$(PY) -m aip.motion build --no-sheets --if-stale
 	@$(PY) -m aip.motion puppet -o demo_project/puppet/clips.txt
 
 demo: setup-pictures build puppet

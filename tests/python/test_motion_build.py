@@ -152,3 +152,36 @@ def test_build_prints_the_warnings_and_keeps_them_in_the_report(tmp_path, mocap)
     assert f"  {expected}" in (tmp_path / "cache" / "report.txt").read_text().splitlines()
     report = json.loads((tmp_path / "cache" / "report.json").read_text())
     assert report["single"][0]["warnings"] == [expected.removeprefix("a: ")]
+
+
+def test_if_stale_rebuilds_only_when_an_input_changed(tmp_path, mocap):
+    cache = tmp_path / "cache"
+    path = manifest(tmp_path, ("a", "a.bvh"))
+
+    def build_if_stale():
+        proc = subprocess.run([sys.executable, "-m", "aip.motion", "build", "--manifest", str(path), "--mocap-dir",
+                               str(mocap), "--cache-dir", str(cache), "--no-sheets", "--if-stale"],
+                              capture_output=True, text=True, timeout=300)  # fmt: skip
+        assert proc.returncode == 0, proc.stdout + proc.stderr
+        return proc.stdout
+
+    assert "[data] wrote" in build_if_stale()  # no cache yet
+    assert dataset.is_current(path, mocap, cache)
+    assert build_if_stale().strip() == f"[data] {cache} is up to date"
+    frames = MotionClip.load(cache / "single" / "a.npz").num_frames
+
+    # a changed clip file makes the cache stale: rebuilt, with the new clip's frames
+    (mocap / "a.bvh").write_text(bvh_text(guard_frames(90)))
+    assert not dataset.is_current(path, mocap, cache)
+    assert "[data] wrote" in build_if_stale()
+    assert MotionClip.load(cache / "single" / "a.npz").num_frames > frames
+    assert dataset.is_current(path, mocap, cache)
+
+    # so does a changed manifest, and an index written before inputs were hashed
+    path.write_text(path.read_text().replace('licence = "test"', 'licence = "test"\nweight = 2.0'))
+    assert not dataset.is_current(path, mocap, cache)
+    build_if_stale()
+    index = json.loads((cache / "index.json").read_text())
+    del index["inputs_sha256_16"]
+    (cache / "index.json").write_text(json.dumps(index))
+    assert not dataset.is_current(path, mocap, cache)

@@ -33,6 +33,20 @@ def test_euler_round_trip(order):
     np.testing.assert_allclose(rot.euler_to_mat(order, rot.mat_to_euler(order, m)), m, atol=1e-6)
 
 
+def test_continuous_euler_keeps_no_whole_turn():
+    # a twist that winds a full turn (0 -> 370 degrees about the last axis) must come back to
+    # 10 degrees inside a +-35 degree range, not stay a turn off to be clamped at 35
+    twist = np.deg2rad(np.arange(0.0, 371.0, 10.0))
+    angles = np.stack([np.zeros_like(twist), np.zeros_like(twist), twist], -1)
+    m = rot.euler_to_mat("xyz", angles)
+    lo, hi = np.deg2rad([-35.0, -35.0, -35.0]), np.deg2rad([35.0, 35.0, 35.0])
+    out = rot.mat_to_euler_continuous("xyz", m, lo, hi)
+    np.testing.assert_allclose(rot.euler_to_mat("xyz", out), m, atol=1e-9)  # same rotations
+    assert np.rad2deg(out[-1, 2]) == pytest.approx(10.0, abs=1e-6)
+    # frame to frame it moves by the twist's 10 degrees, but for whole turns where it leaves the range
+    assert np.abs(rot.wrap_angle(np.diff(out[:, 2]))).max() < np.deg2rad(10.0 + 1e-6)
+
+
 def test_quaternion_helpers_agree_with_mujoco():
     rng = np.random.default_rng(1)
     q = rot.normalize(rng.normal(size=(50, 4)))

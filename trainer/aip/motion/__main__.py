@@ -1,8 +1,9 @@
 """`python -m aip.motion build [--manifest M] [--mocap-dir D] [--cache-dir C] [--no-sheets]
-[--keep-going]`: build the single-actor and interaction sets into the cache and print the
-quality report. The cache is replaced only when the build succeeds; with --keep-going an entry
-that cannot be imported is left out, the rest is built, and the skipped entries are listed (exit
-status 1 then, as `make -k`).
+[--if-stale] [--keep-going]`: build the single-actor and interaction sets into the cache and print
+the quality report; with --if-stale only when the cache was built from other inputs (the
+manifest, the clip files, the importer's code). The cache is replaced only when the build
+succeeds; with --keep-going an entry that cannot be imported is left out, the rest is built, and
+the skipped entries are listed (exit status 1 then, as `make -k`).
 
 `python -m aip.motion sheet CLIP.npz... --out sheet.png`: a contact sheet of clip files.
 
@@ -26,6 +27,8 @@ def main(argv: list[str] | None = None) -> int:
     b.add_argument("--mocap-dir", type=Path, default=dataset.DEFAULT_MOCAP_DIR)
     b.add_argument("--cache-dir", type=Path, default=None, help="default $AIP_DATA_DIR or ~/.cache/aip/data")
     b.add_argument("--no-sheets", action="store_true", help="skip the contact sheet PNGs")
+    b.add_argument("--if-stale", action="store_true",
+                   help="build only when the cache is missing or was built from other inputs (manifest, clips, importer)")
     b.add_argument("--keep-going", action="store_true",
                    help="leave out entries that cannot be imported, build the rest, list what was skipped")
     s = sub.add_parser("sheet", help="contact sheet of clip files")
@@ -51,6 +54,14 @@ def main(argv: list[str] | None = None) -> int:
 
     if args.command == "build":
         start = time.time()
+        cache = args.cache_dir or dataset.default_cache_dir()
+        try:
+            if args.if_stale and dataset.is_current(args.manifest, args.mocap_dir, args.cache_dir):
+                print(f"[data] {cache} is up to date")
+                return 0
+        except (ValueError, OSError) as e:
+            print(f"error: {e}", file=sys.stderr)
+            return 1
         try:
             result = dataset.build(args.manifest, args.mocap_dir, args.cache_dir, sheets=not args.no_sheets,
                                    keep_going=args.keep_going)
@@ -58,7 +69,6 @@ def main(argv: list[str] | None = None) -> int:
             print(f"error: {e}", file=sys.stderr)
             print("[data] nothing written: the cache is as it was", file=sys.stderr)
             return 1
-        cache = args.cache_dir or dataset.default_cache_dir()
         print(result.report)
         print(f"[data] wrote {cache} in {time.time() - start:.1f} s")
         if result.skipped:

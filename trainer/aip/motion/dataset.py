@@ -5,7 +5,7 @@ A build is atomic: written to a temporary folder beside the cache, then swapped 
 failing build leaves the previous cache whole.
 
 Cache layout (default ~/.cache/aip/data, or $AIP_DATA_DIR):
-    index.json              sets, clip files and weights, manifest hash
+    index.json              sets, clip files and weights, manifest hash, inputs hash
     single/<name>.npz       MotionClip files
     pair/<name>.npz         PairClip files
     report.txt, report.json the quality report
@@ -35,6 +35,7 @@ REPO_ROOT = Path(__file__).resolve().parents[3]
 DEFAULT_MANIFEST = REPO_ROOT / "trainer" / "configs" / "data" / "manifest.toml"
 DEFAULT_MOCAP_DIR = REPO_ROOT.parent / "shared" / "mocap"
 INDEX_FORMAT = "aip.dataset_index/1"
+MOTION_CODE = Path(__file__).resolve().parent
 
 SINGLE_KEYS = {"name", "file", "format", "skeleton", "character", "start_s", "end_s", "weight",
                "licence", "attribution", "enabled", "compose", "mirror", "units", "up"}  # fmt: skip
@@ -65,6 +66,38 @@ class Manifest:
     compose_weight: float
     compose_sources: list[str] | None
     digest: str = ""
+
+
+def inputs_digest(manifest: Manifest, mocap_dir: str | Path) -> str:
+    """Hash of everything a build reads: the manifest, each source file it names, the importer's
+    code and the boxer model. A cache whose index holds another hash is stale."""
+    h = hashlib.sha256(manifest.path.read_bytes())
+    sources = [e for e in manifest.single] + [e[r] for e in manifest.pairs for r in ("red", "blue")]
+    for entry in sources:
+        for key in ("file", "character"):
+            path = Path(mocap_dir) / entry[key] if key in entry else None
+            if path is not None and path.is_file():
+                h.update(entry[key].encode() + b"\0" + path.read_bytes())
+    code = sorted(MOTION_CODE.glob("*.py")) + [MOTION_CODE.parent / "character.py", MOTION_CODE.parent / "names.py"]
+    for path in code:
+        h.update(path.name.encode() + b"\0" + path.read_bytes())
+    from aip import character
+
+    h.update(character.boxer_xml().encode())
+    return h.hexdigest()[:16]
+
+
+def is_current(manifest_path: str | Path = DEFAULT_MANIFEST, mocap_dir: str | Path = DEFAULT_MOCAP_DIR,
+               cache_dir: str | Path | None = None) -> bool:
+    """Whether the cache was built from these inputs (`build --if-stale` skips the build then)."""
+    cache = Path(cache_dir) if cache_dir is not None else default_cache_dir()
+    try:
+        index = json.loads((cache / "index.json").read_text())
+    except (OSError, ValueError):
+        return False
+    if index.get("format") != INDEX_FORMAT or index.get("skipped"):
+        return False
+    return index.get("inputs_sha256_16") == inputs_digest(load_manifest(manifest_path), mocap_dir)
 
 
 def _check_keys(where: str, entry: dict, valid: set[str], required: tuple[str, ...]) -> None:
@@ -197,6 +230,7 @@ def build(
         raise FileNotFoundError(f"motion capture folder {mocap_dir} does not exist (pass --mocap-dir)")
     cache = Path(cache_dir) if cache_dir is not None else default_cache_dir()
     result = BuildResult()
+    digest = inputs_digest(manifest, mocap_dir)  # of what this build reads, taken before it reads
 
     def attempt(kind: str, entry: dict, load):
         try:
@@ -264,7 +298,7 @@ def build(
     cache.parent.mkdir(parents=True, exist_ok=True)
     staging = Path(tempfile.mkdtemp(prefix=f".{cache.name}.building-", dir=cache.parent))
     try:
-        _write_cache(staging, manifest, result, sheets)
+        _write_cache(staging, manifest, result, sheets, digest)
         _swap_in(staging, cache)
     finally:
         shutil.rmtree(staging, ignore_errors=True)
@@ -296,12 +330,12 @@ def exchange_report(pairs: list[PairClip]) -> list[str]:
     ]
 
 
-def _write_cache(cache: Path, manifest: Manifest, result: BuildResult, sheets: bool) -> None:
+def _write_cache(cache: Path, manifest: Manifest, result: BuildResult, sheets: bool, digest: str) -> None:
     """Clip files, index.json, the report and the contact sheets, into `cache`."""
     for sub in ("single", "pair"):
         (cache / sub).mkdir(parents=True, exist_ok=True)
     index = {"format": INDEX_FORMAT, "manifest": str(manifest.path), "manifest_sha256_16": manifest.digest,
-             "fps": manifest.fps, "single": [], "pair": []}  # fmt: skip
+             "inputs_sha256_16": digest, "fps": manifest.fps, "single": [], "pair": []}  # fmt: skip
     for clip, weight in result.single:
         clip.save(cache / "single" / f"{clip.name}.npz")
         index["single"].append({"file": f"single/{clip.name}.npz", "weight": weight, "seconds": clip.duration_s})

@@ -169,27 +169,34 @@ def mat_to_euler_continuous(
     order: str, m: np.ndarray, lo: np.ndarray, hi: np.ndarray, range_weight: float = 4.0
 ) -> np.ndarray:
     """Euler angles over time (T, 3), choosing per frame between the two solutions
-    (a, b, c) and (a + pi, pi - b, c + pi), each shifted by whole turns toward the previous
-    frame, the one that is least outside [lo, hi] (weighted) and then closest to the previous
-    frame. Avoids the jumps a plain decomposition makes near its singularity.
+    (a, b, c) and (a + pi, pi - b, c + pi), and per angle between whole-turn shifts of it, the
+    one that is least outside [lo, hi] (weighted) and then closest to the previous frame.
+    Avoids the jumps a plain decomposition makes near its singularity, and the whole turns a
+    pure unwrap keeps after passing through it (an ankle 360 degrees off, then clamped).
     """
     prim = mat_to_euler(order, m)
     alt = wrap_angle(prim + np.array([np.pi, 0.0, np.pi]))
     alt[:, 1] = wrap_angle(np.pi - prim[:, 1])
     out = np.empty_like(prim)
+    turns = 2 * np.pi * np.array([-1.0, 0.0, 1.0])[:, None]
 
     def outside(c):
-        return np.sum(np.maximum(c - hi, 0.0) + np.maximum(lo - c, 0.0))
+        return np.maximum(c - hi, 0.0) + np.maximum(lo - c, 0.0)
 
     prev = None
     for t in range(len(prim)):
         best, best_cost = None, np.inf
         for cand in (prim[t], alt[t]):
-            if prev is not None:
-                cand = cand - 2 * np.pi * np.round((cand - prev) / (2 * np.pi))
-                cost = range_weight * outside(cand) + np.sum(np.abs(cand - prev))
+            if prev is None:
+                cost = range_weight * outside(cand).sum() + 1e-3 * np.sum(np.abs(cand))
             else:
-                cost = range_weight * outside(cand) + 1e-3 * np.sum(np.abs(cand))
+                # each angle: the shift nearest the previous frame, or a turn either side of it
+                near = cand - 2 * np.pi * np.round((cand - prev) / (2 * np.pi))
+                shifts = near[None] + turns  # (3 shifts, 3 angles)
+                per = range_weight * outside(shifts) + np.abs(shifts - prev)
+                pick = per.argmin(axis=0)
+                cand = shifts[pick, np.arange(3)]
+                cost = per[pick, np.arange(3)].sum()
             if cost < best_cost:
                 best, best_cost = cand, cost
         out[t] = prev = best
