@@ -2,7 +2,7 @@
 """Ship a tracker run (the motor layer) to the demo and commit-sized weights to continue it.
 
     python export/ship_tracker.py runs/<tracker run>/checkpoint.pt [--dest demo_project/policies]
-                                  [--weights trainer/weights/tracker] [--trials 10]
+                                  [--weights trainer/weights/tracker] [--trials 40]
 
 1. exports the checkpoint with export/export_onnx.py into the run's folder
    (runs/<run>/export/tracker/), parity checked;
@@ -120,7 +120,7 @@ def exported(dest: Path) -> str:
 
 
 def readme(info: dict, report: dict, meta: dict, dest: Path, weights: Path) -> str:
-    t, p = report["tracking"], report["pushes"]
+    t, p, fa = report["tracking"], report["pushes"], report["falls"]
     return f"""# The tracker (motor layer): weights to continue its training
 
 Run `{info['run_id']}`, iteration {info['iteration']}; with the runs it started from
@@ -139,8 +139,9 @@ Figures of this snapshot (`trainer/evaluate.py {shown(weights)}`, docs/trainer.m
 | body-position error, mean | {t['body_error_cm_mean']:.2f} cm | <= 5 |
 | body-position error, p95 | {t['body_error_cm_p95']:.2f} cm | <= 12 |
 | root drift, mean | {t['root_drift_cm_mean']:.2f} cm | |
-| lost tracks per minute (falls {t['falls']}, drifts {t['drifts']} in {t['tracked_minutes']:.2f} min) | {t['lost_per_min']:.2f} | <= 0.5 |
-| torso push survived by every direction in 90% of trials | {p['survived_ns']:g} N s | >= 25 |
+| falls per minute, the set looped with the drift rule off ({fa['falls']} in {fa['tracked_minutes']:.2f} min) | {fa['falls_per_min']:.2f} | <= 0.5 |
+| lost tracks per minute, the drift rule on (falls {t['falls']}, drifts {t['drifts']} in {t['tracked_minutes']:.2f} min) | {t['lost_per_min']:.2f} | |
+| torso push survived by every direction in 90% of {p['trials_per_direction']} trials | {p['survived_ns']:g} N s | >= 25 |
 {commanded_row(report)}
 `tracking_sheet.png`: tracked (red) beside the reference played kinematically (blue);
 `curves.png`: the run's learning curves to this snapshot.
@@ -197,11 +198,13 @@ def ex_meta(path: Path) -> dict[str, str]:
 
 
 def main(argv: list[str] | None = None) -> int:
+    from aip.tracker.evaluation import PUSH_TRIALS_PER_DIRECTION
+
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("checkpoint", type=Path)
     ap.add_argument("--dest", type=Path, default=DEFAULT_DEST)
     ap.add_argument("--weights", type=Path, default=DEFAULT_WEIGHTS)
-    ap.add_argument("--trials", type=int, default=10, help="push trials per direction")
+    ap.add_argument("--trials", type=int, default=PUSH_TRIALS_PER_DIRECTION, help="push trials per direction")
     ap.add_argument("--loops", type=int, default=3, help="times the clip set is tracked")
     ap.add_argument("--commanded-s", type=float, default=60.0, help="seconds of commanded tracking")
     args = ap.parse_args(argv)

@@ -672,11 +672,17 @@ def main_tracker(args) -> None:
     print(f"tracker_body_error_cm_mean: {t['body_error_cm_mean']:.2f}")
     print(f"tracker_body_error_cm_p95: {t['body_error_cm_p95']:.2f}")
     print(f"tracker_root_drift_cm_mean: {t['root_drift_cm_mean']:.2f}")
-    print(f"tracker_falls_per_min: {t['lost_per_min']:.2f}  (falls {t['falls']}, drifts {t['drifts']} in {t['tracked_minutes']:.2f} min)")
+    fa = r["falls"]
+    print(f"tracker_falls_per_min: {fa['falls_per_min']:.2f}  (falls {fa['falls']} in {fa['tracked_minutes']:.2f} min, "
+          "the set looped with the drift rule off)")
+    if fa.get("lost_by_clip"):
+        print("  fell most on: " + ", ".join(f"{k} {v}" for k, v in list(fa["lost_by_clip"].items())[:5]))
+    print(f"tracker_lost_per_min: {t['lost_per_min']:.2f}  (falls {t['falls']}, drifts {t['drifts']} in "
+          f"{t['tracked_minutes']:.2f} min, the drift rule on: a body past {r['max_body_error_m']:g} m restarts the clip)")
     if t.get("lost_by_clip"):
         worst = ", ".join(f"{k} {v}" for k, v in list(t["lost_by_clip"].items())[:5])
         print(f"  lost most on: {worst}")
-    print(f"tracker_push_survived_ns: {p['survived_ns']:g}")
+    print(f"tracker_push_survived_ns: {p['survived_ns']:g}  ({p['trials_per_direction']} trials a direction)")
     rt = r.get("runtime", {})
     if "skipped" in rt:
         print(f"tracked_player_falls_per_min: skipped ({rt['skipped']})")

@@ -226,6 +226,23 @@ def test_hard_starts_learn_where_the_env_loses_tracks(library):
     np.testing.assert_array_equal(again.starts.loss_rate(), rate)
 
 
+def test_falls_are_counted_with_the_drift_rule_off(library):
+    """The evaluation's falls figure tracks the set with the drift rule off (nothing restarts a
+    boxer that strays); lost tracks keep it on. An untrained tracker under a 5 cm drift rule
+    loses every clip to drifts, and without the rule is only ever ended by a fall."""
+    from aip.tracker import evaluation as ev
+
+    model, lib = library
+    agent = TrackerAgent(config("tracker.max_body_error_m=0.05"), lib)
+    strict = ev.track_set(agent, lib, loops=1)
+    free = ev.track_set(agent, lib, loops=1, drift_rule=False)
+    assert strict["drifts"] > 0 and free["drifts"] == 0
+    assert free["lost_per_min"] == free["falls_per_min"] == free["falls"] / free["tracked_minutes"]
+    # both cover the whole set, each clip played to its end: a step for each frame but the last
+    whole = np.sum(lib.clip_len - 1) / agent.cfg.sim.policy_hz / 60.0
+    assert free["tracked_minutes"] == pytest.approx(whole) and strict["tracked_minutes"] >= whole
+
+
 def smoke_checkpoint(tmp_path: Path) -> Path:
     """checkpoint.pt of train.py on the smoke tracker config (2 iterations, synthetic clips)."""
     runs = tmp_path / "runs"

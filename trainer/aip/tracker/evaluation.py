@@ -8,10 +8,15 @@ push it takes. `trainer/evaluate.py RUN_DIR` calls this for runs of `run.kind = 
                 (cm), and lost tracks per minute: falls (a non-foot body on the floor) and drifts
                 (a body farther than max_body_error_m from the reference); after either, the
                 fighter restarts at the frame where it was lost, so the whole set is covered
+    falls       the same tracking with the drift rule off, as the runtime plays a clip (nothing
+                restarts a boxer that strays): falls per minute, a fallen fighter restarting at
+                the frame where it fell. A drift restart would put a boxer back on its feet before
+                it fell, so falls are not counted under the drift rule
     pushes      trials tracking drawn clip frames: 1 s in, one horizontal impulse on the torso
                 over one policy step, from 8 directions, then 2 s more; survived = no fall (the
                 drift rule is off here). The figure is the largest impulse of the ladder that every
-                direction survives in at least 90% of its trials (and every smaller one too)
+                direction survives in at least 90% of its trials (and every smaller one too); 40
+                trials a direction, so that no single trial decides it
     commanded   both boxers on the demo's script through the runtime's clip player (stand-keyframe
                 start, blends, auto-face), 4 arenas x 60 s: lost tracks per minute (the trainer's
                 counterpart of spar_bench's tracked_player_falls_per_min)
@@ -40,6 +45,9 @@ RUNTIME_PLAYERS = {"script": [], "random": ["--player", "random:1"], "pressing":
 PUSH_LADDER_NS = (0.0, 5.0, 10.0, 15.0, 20.0, 25.0, 30.0, 35.0, 40.0, 50.0, 60.0)
 PUSH_DIRECTIONS = 8
 PUSH_SURVIVE_FRAC = 0.9
+PUSH_TRIALS_PER_DIRECTION = 40
+NO_DRIFT_RULE_M = 1e3
+"""max_body_error_m where only falls end a track"""
 
 
 def eval_env(agent, lib, num_envs: int, distance_m: float, max_body_error_m: float | None = None) -> TrackerEnv:
@@ -60,10 +68,11 @@ def act(agent, state) -> torch.Tensor:
     return agent.act(obs, deterministic=True)[0].cpu()
 
 
-def track_set(agent, lib=None, loops: int = 3) -> dict:
-    """Every clip `loops` times, start to end, each loop beside other clips (see the module doc)."""
+def track_set(agent, lib=None, loops: int = 3, drift_rule: bool = True) -> dict:
+    """Every clip `loops` times, start to end, each loop beside other clips (see the module doc);
+    without `drift_rule` only falls end a track."""
     lib = lib or agent.library
-    parts = [_track_set_once(agent, lib, k) for k in range(loops)]
+    parts = [_track_set_once(agent, lib, k, drift_rule) for k in range(loops)]
     steps = sum(p["steps"] for p in parts)
     err = np.concatenate([p["errors"] for p in parts]) * 100.0
     drift = np.concatenate([p["drifts"] for p in parts]) * 100.0
@@ -88,10 +97,10 @@ def track_set(agent, lib=None, loops: int = 3) -> dict:
     }
 
 
-def _track_set_once(agent, lib, loop: int) -> dict:
+def _track_set_once(agent, lib, loop: int, drift_rule: bool = True) -> dict:
     C = len(lib.names)
     N = math.ceil(C / 2)
-    env = eval_env(agent, lib, N, 4.0)
+    env = eval_env(agent, lib, N, 4.0, max_body_error_m=None if drift_rule else NO_DRIFT_RULE_M)
     state = env.reset(seed=loop)
     # fighter f of copy e plays clip 2e + f, turned by `loop` places (the last copy's blue
     # replays a clip if C is odd: not counted)
@@ -133,6 +142,11 @@ def _track_set_once(agent, lib, loop: int) -> dict:
             "falls": falls, "lost": lost, "lost_by_clip": by_clip}
 
 
+def _falls_only(r: dict) -> dict:
+    keys = ("clips", "loops", "tracked_minutes", "falls", "falls_per_min", "lost_by_clip")
+    return {k: r[k] for k in keys}
+
+
 def track_commanded(agent, players=("script",), copies: int = 4, seconds: float = 60.0, seed: int = 3) -> dict:
     """Both boxers of `copies` arenas on command players (the player's boxer of spar mode: the
     stand keyframe, the clip player's blends and turns, auto-face), 2 m apart, no pushes, for
@@ -170,7 +184,7 @@ def track_commanded(agent, players=("script",), copies: int = 4, seconds: float 
     }
 
 
-def push_trials(agent, lib=None, trials_per_direction: int = 10, seed: int = 7) -> dict:
+def push_trials(agent, lib=None, trials_per_direction: int = PUSH_TRIALS_PER_DIRECTION, seed: int = 7) -> dict:
     """Survival per impulse and direction (see the module doc)."""
     lib = lib or agent.library
     hz, dt = agent.cfg.sim.policy_hz, agent.cfg.derived.policy_dt_s
@@ -185,7 +199,7 @@ def push_trials(agent, lib=None, trials_per_direction: int = 10, seed: int = 7) 
     angle = 2 * np.pi * direction / PUSH_DIRECTIONS
     table = {}
     for impulse in PUSH_LADDER_NS:
-        env = eval_env(agent, lib, N, 4.0, max_body_error_m=1e3)
+        env = eval_env(agent, lib, N, 4.0, max_body_error_m=NO_DRIFT_RULE_M)
         state = env.reset(seed=seed)
         for f in (1, 0):
             env.reset_fighters(np.arange(N), np.full(N, f), frames[:, f])
@@ -419,7 +433,7 @@ def tracked_punches(policy: Path, copies: int = 4, seconds: float = 20.0, every_
 
 
 def evaluate_run(run_dir: Path, out: Path, policy: Path | None = None, clip: Path | None = None,
-                 trials_per_direction: int = 10, sheet: bool = True, loops: int = 3,
+                 trials_per_direction: int = PUSH_TRIALS_PER_DIRECTION, sheet: bool = True, loops: int = 3,
                  commanded_s: float = 60.0, runtime_s: float = 60.0) -> dict:
     """tracking, pushes and the contact sheet of a tracker run's policy -> out/eval.json (+ PNG)."""
     import json
@@ -454,8 +468,10 @@ def evaluate_run(run_dir: Path, out: Path, policy: Path | None = None, clip: Pat
         "iteration": payload.get("iteration"),
         "env_steps": payload.get("env_steps"),
         "policy": str(policy),
+        "max_body_error_m": cfg.tracker.max_body_error_m,
         "clips": str(clip) if clip else "the single-actor set and mirrors",
         "tracking": track_set(agent, loops=loops),
+        "falls": _falls_only(track_set(agent, loops=loops, drift_rule=False)),
         "pushes": push_trials(agent, trials_per_direction=trials_per_direction),
         "commanded": track_commanded(agent, seconds=commanded_s),
         "runtime": runtime_player_falls(policy, seconds=runtime_s),
