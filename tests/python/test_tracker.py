@@ -209,6 +209,22 @@ def test_init_from_keeps_the_optimisers_moments_with_this_configs_step_sizes(lib
     assert not c.actor_opt.state_dict()["state"]
 
 
+def test_init_actors_takes_a_snapshots_actor_and_refuses_another_action_mapping(library):
+    _, lib = library
+    a = TrackerAgent(config(), lib)
+    a.train_iteration()
+    snapshot = a.policy_payload()
+    b = TrackerAgent(config(), lib)
+    assert b.load_actors(snapshot) == f"{a.run_id} iteration 1"
+    for k, v in a.actor.state_dict().items():
+        assert torch.equal(b.actor.state_dict()[k], v), k
+    wider = TrackerAgent(config("tracker.residual_scale_rad=1.0"), lib)
+    with pytest.raises(ValueError, match="residual_scale_rad"):
+        wider.load_actors(snapshot)
+    with pytest.raises(ValueError, match="not a tracker policy"):
+        b.load_actors({**snapshot, "format": "aip.policy/1"})
+
+
 def test_hard_starts_learn_where_the_env_loses_tracks(library):
     model, lib = library
     env = TrackerEnv(config("tracker.hard_start_frac=1.0", "tracker.max_body_error_m=0.15", "tracker.push_prob=0"), model, lib)

@@ -330,6 +330,19 @@ class TrackerAgent:
                     g["lr"] = lr
         return weights_origin(state)
 
+    def load_actors(self, payload: dict) -> str:
+        """The actor (with its observation normaliser) of a tracker policy file (policy.pt or a
+        snapshot policy_<iter>.pt) of the same arena, sizes and action mapping; says which."""
+        if payload.get("format") != POLICY_FORMAT:
+            raise ValueError(f"not a tracker policy (format {payload.get('format')!r}, expected {POLICY_FORMAT!r})")
+        if payload.get("arena_sha256") != self.arena_sha256:
+            raise ValueError(f"trained on arena {str(payload.get('arena_sha256'))[:12]}, this arena is {self.arena_sha256[:12]}")
+        if payload.get("tracker_spec") != self.tspec.to_dict():
+            raise ValueError(f"its actor maps actions by tracker_spec {payload.get('tracker_spec')}, this config's is "
+                             f"{self.tspec.to_dict()} (tracker.ref_offsets_steps, tracker.residual_scale_rad)")
+        load_parts([("actor", self.actor, payload["actor"])])
+        return f"{payload.get('run_id')} iteration {payload.get('iteration')}"
+
     def policy_payload(self) -> dict:
         """What the exporter and the evaluation need (small)."""
         f0 = self.env.arena.layout.fighters[0]
