@@ -25,6 +25,8 @@
 //                                     glove has started once its speed relative to the pelvis differs
 //                                     between them by more than 0.5 m/s (..._ctrl_latency_ms: the
 //                                     first policy step whose ctrl differs)
+//   tracked_player_step_latency_ms    the same for command("step_forward") and a foot's speed in the
+//                                     world: from input to the body starting a step
 // --script FILE replaces the autoplay script: one entry a line, `<command> <hold_s> <next_s>`
 // (steps repeat while held; a punch is one tap), '#' starts a comment. --player random:SEED plays
 // entries drawn at random (seeded) from the clip library's commands instead, and --player pressing
@@ -265,15 +267,20 @@ void player_alone(aip::Arena& p_arena, const PlayerKind& p_player, double p_seco
 }
 
 struct Latency {
-  std::vector<double> glove_ms, ctrl_ms;
-  int no_start = 0;  // jabs whose glove did not start within the window
+  std::vector<double> moved_ms, ctrl_ms;
+  int no_start = 0;  // commands whose body part did not start within the window
 };
 
-// Blue alone on the tracked drive, in guard from the stand keyframe, told "jab" at p_at_s in one
-// of two lockstep copies of the same bout; how long until its ctrl and its glove part ways with
-// the copy that was not told (to the end of the physics step where it is first seen).
-void jab_latency(const std::string& p_arena_xml, const std::string& p_tracker, const std::vector<aip::PuppetClip>& p_clips,
-                 double p_at_s, int p_seed, Latency* r_out) {
+// What a command's latency watches: the gloves relative to the pelvis for a punch, the feet in
+// the world for a step.
+enum class Watch { kGloves, kFeet };
+
+// Blue alone on the tracked drive, in guard from the stand keyframe, told p_command at p_at_s in
+// one of two lockstep copies of the same bout; how long until its ctrl and the watched parts part
+// ways with the copy that was not told (to the end of the physics step where it is first seen):
+// a part has started once its speed differs between the copies by more than 0.5 m/s.
+void command_latency(const std::string& p_arena_xml, const std::string& p_tracker, const std::vector<aip::PuppetClip>& p_clips,
+                     const char* p_command, Watch p_watch, double p_at_s, int p_seed, Latency* r_out) {
   std::string error;
   std::unique_ptr<aip::Arena> copies[2];
   for (auto& arena : copies) {
@@ -287,14 +294,15 @@ void jab_latency(const std::string& p_arena_xml, const std::string& p_tracker, c
     take_out_ai(*arena);
   }
   const auto& L = copies[0]->layout(1);
+  const std::vector<int>& parts = p_watch == Watch::kGloves ? L.glove_geom_ids : L.foot_body_ids;
   const double tick_s = copies[0]->world().timestep();  // looked at after every physics step
   const double window_s = 0.5;
-  double t = 0, glove_s = -1, ctrl_s = -1;
-  double rel_before[2][6] = {};  // glove positions relative to the pelvis, last tick, per copy
+  double t = 0, moved_s = -1, ctrl_s = -1;
+  double before[2][6] = {};  // the parts' positions (gloves: relative to the pelvis), last tick, per copy
   bool told = false;
-  for (int tick = 0; t < p_at_s + window_s && (glove_s < 0 || ctrl_s < 0); ++tick) {
+  for (int tick = 0; t < p_at_s + window_s && (moved_s < 0 || ctrl_s < 0); ++tick) {
     if (!told && t >= p_at_s - 1e-9) {
-      copies[0]->puppet(1)->command("jab", &error);
+      copies[0]->puppet(1)->command(p_command, &error);
       told = true;
     }
     for (auto& arena : copies) arena->tick(1, &error);
@@ -304,22 +312,24 @@ void jab_latency(const std::string& p_arena_xml, const std::string& p_tracker, c
     for (int id : L.actuator_ids) ctrl_differs = ctrl_differs || std::fabs(d[0]->ctrl[id] - d[1]->ctrl[id]) > 1e-6;
     if (told && ctrl_differs && ctrl_s < 0) ctrl_s = t - p_at_s;
     double worst = 0;
-    for (size_t g = 0; g < L.glove_geom_ids.size() && g < 2; ++g) {
+    for (size_t g = 0; g < parts.size() && g < 2; ++g) {
       double vel[2][3];
       for (int c = 0; c < 2; ++c)
         for (int k = 0; k < 3; ++k) {
-          const double rel = d[c]->geom_xpos[3 * L.glove_geom_ids[g] + k] - d[c]->xpos[3 * L.body_ids[0] + k];
-          vel[c][k] = (rel - rel_before[c][3 * g + k]) / tick_s;
-          rel_before[c][3 * g + k] = rel;
+          const double pos = p_watch == Watch::kGloves
+                                 ? d[c]->geom_xpos[3 * parts[g] + k] - d[c]->xpos[3 * L.body_ids[0] + k]
+                                 : d[c]->xpos[3 * parts[g] + k];
+          vel[c][k] = (pos - before[c][3 * g + k]) / tick_s;
+          before[c][3 * g + k] = pos;
         }
       if (told && tick > 0) worst = std::max(worst, std::hypot(vel[0][0] - vel[1][0], vel[0][1] - vel[1][1], vel[0][2] - vel[1][2]));
     }
-    if (told && worst > 0.5 && glove_s < 0) glove_s = t - p_at_s;
+    if (told && worst > 0.5 && moved_s < 0) moved_s = t - p_at_s;
   }
-  if (glove_s < 0) {
+  if (moved_s < 0) {
     r_out->no_start += 1;
   } else {
-    r_out->glove_ms.push_back(1000 * glove_s);
+    r_out->moved_ms.push_back(1000 * moved_s);
   }
   if (ctrl_s >= 0) r_out->ctrl_ms.push_back(1000 * ctrl_s);
 }
@@ -334,7 +344,7 @@ void print_spread(const char* p_name, const std::vector<double>& p_ms, const cha
     sum += v;
     most = std::max(most, v);
   }
-  std::printf("%s: %.0f (mean of %zu jabs, max %.0f; %s)\n", p_name, sum / double(p_ms.size()), p_ms.size(), most, p_what);
+  std::printf("%s: %.0f (mean of %zu commands, max %.0f; %s)\n", p_name, sum / double(p_ms.size()), p_ms.size(), most, p_what);
 }
 
 // A commander for fighter p_f (loaded, checked against the arena and the fighter); null with the reason.
@@ -550,12 +560,18 @@ int main(int argc, char** argv) {
     PlayerFigures alone;
     for (int s = 0; s < seeds; ++s) player_alone(*arena, kind, seconds, s * 5, &alone);
     std::printf("tracked_player_falls_per_min: %.2f (alone, unhit, %.0f s)\n", alone.falls / (alone.seconds / 60.0), alone.seconds);
-    Latency latency;
+    Latency punch, step;
     for (int s = 0; s < seeds; ++s)
-      for (int phase = 0; phase < 4; ++phase) jab_latency(args[0], tracker_path, clip_library, 0.5 + phase / 120.0, s * 5, &latency);
-    print_spread("tracked_player_punch_latency_ms", latency.glove_ms, "glove 0.5 m/s off the copy not told to jab, relative to the pelvis");
-    if (latency.no_start > 0) std::printf("tracked_player_punch_no_start: %d jabs (glove not started within 0.5 s)\n", latency.no_start);
-    print_spread("tracked_player_punch_ctrl_latency_ms", latency.ctrl_ms, "first policy step whose ctrl differs");
+      for (int phase = 0; phase < 4; ++phase) {
+        command_latency(args[0], tracker_path, clip_library, "jab", Watch::kGloves, 0.5 + phase / 120.0, s * 5, &punch);
+        command_latency(args[0], tracker_path, clip_library, "step_forward", Watch::kFeet, 0.5 + phase / 120.0, s * 5, &step);
+      }
+    print_spread("tracked_player_punch_latency_ms", punch.moved_ms, "jab: glove 0.5 m/s off the copy not told, relative to the pelvis");
+    if (punch.no_start > 0) std::printf("tracked_player_punch_no_start: %d jabs (glove not started within 0.5 s)\n", punch.no_start);
+    print_spread("tracked_player_punch_ctrl_latency_ms", punch.ctrl_ms, "jab: first policy step whose ctrl differs");
+    print_spread("tracked_player_step_latency_ms", step.moved_ms, "step_forward: a foot 0.5 m/s off the copy not told");
+    if (step.no_start > 0) std::printf("tracked_player_step_no_start: %d steps (no foot started within 0.5 s)\n", step.no_start);
+    print_spread("tracked_player_step_ctrl_latency_ms", step.ctrl_ms, "step_forward: first policy step whose ctrl differs");
   }
   // Both boxers commanded, each with its own clips and a tracker: it changes both boxers' setup.
   if (watch_commanders[0]) {

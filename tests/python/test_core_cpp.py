@@ -98,5 +98,8 @@ def test_spar_bench_tracked_drive(tmp_path):
         assert key in figures, proc.stdout
     latency = float(figures["tracked_player_punch_latency_ms"].split()[0])
     assert 0 < latency <= 100, figures["tracked_player_punch_latency_ms"]
+    # a step's input to a foot moving: measured in the same lockstep copies, within its 0.5 s window
+    step = float(figures["tracked_player_step_latency_ms"].split()[0])
+    assert 0 < step <= 500 and "of 4 commands" in figures["tracked_player_step_latency_ms"], figures
     refused = subprocess.run([*args, "--tracker", str(policies / "red.onnx")], capture_output=True, text=True, timeout=60)
     assert refused.returncode == 1 and "is a fighter policy" in refused.stderr, refused.stderr
