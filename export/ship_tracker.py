@@ -130,7 +130,7 @@ track), {info['train_hours']:.2f} h of training on a 2-core machine. {exported(d
 
 Continue on any machine (fresh optimisers, same networks and normalisers):
 
-    .venv/bin/python trainer/train.py --config trainer/configs/tracker.toml --init-from {shown(weights / 'checkpoint.pt')}
+    .venv/bin/python trainer/train.py --config {shown(weights / 'config.toml')} --init-from {shown(weights / 'checkpoint.pt')}
 
 Figures of this snapshot (`trainer/evaluate.py {shown(weights)}`, docs/trainer.md "The tracker"):
 

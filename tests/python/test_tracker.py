@@ -221,6 +221,8 @@ def test_init_actors_takes_a_snapshots_actor_and_refuses_another_action_mapping(
     wider = TrackerAgent(config("tracker.residual_scale_rad=1.0"), lib)
     with pytest.raises(ValueError, match="residual_scale_rad"):
         wider.load_actors(snapshot)
+    with pytest.raises(ValueError, match="residual_scale_rad"):
+        wider.load_weights(a.state_dict())  # --init-from refuses it too
     with pytest.raises(ValueError, match="not a tracker policy"):
         b.load_actors({**snapshot, "format": "aip.policy/1"})
 

@@ -313,8 +313,14 @@ class TrackerAgent:
         np.random.set_state(state["rng"]["numpy"])
 
     def load_weights(self, state: dict) -> dict:
-        """Start from another tracker run's actor, critic and normalisers (same sizes)."""
+        """Start from another tracker run's actor, critic and normalisers (same sizes and action
+        mapping: an actor trained for another residual scale would drive other PD targets)."""
         self._check_checkpoint(state)
+        t = state.get("config", {}).get("tracker", {})
+        theirs = {"ref_offsets": list(t.get("ref_offsets_steps", [])), "residual_scale_rad": t.get("residual_scale_rad")}
+        if theirs != self.tspec.to_dict():
+            raise ValueError(f"its actor maps actions by tracker_spec {theirs}, this config's is {self.tspec.to_dict()} "
+                             "(tracker.ref_offsets_steps, tracker.residual_scale_rad: start from its config.toml)")
         load_parts([("actor", self.actor, state["actor"]), ("critic", self.critic, state["critic"]),
                     ("value normaliser", self.value_norm, state["value_norm"])])
         # the optimisers' moments too (their step sizes stay this config's): a fresh Adam's first
