@@ -72,7 +72,7 @@ def inputs_digest(manifest: Manifest, mocap_dir: str | Path) -> str:
     """Hash of everything a build reads: the manifest, each source file it names, the importer's
     code and the boxer model. A cache whose index holds another hash is stale."""
     h = hashlib.sha256(manifest.path.read_bytes())
-    sources = [e for e in manifest.single] + [e[r] for e in manifest.pairs for r in ("red", "blue")]
+    sources = list(manifest.single) + [e[r] for e in manifest.pairs for r in ("red", "blue")]
     for entry in sources:
         for key in ("file", "character"):
             path = Path(mocap_dir) / entry[key] if key in entry else None

@@ -312,15 +312,19 @@ class TrackerAgent:
         torch.set_rng_state(state["rng"]["torch"])
         np.random.set_state(state["rng"]["numpy"])
 
+    def _check_action_mapping(self, theirs) -> None:
+        """Weights trained for another residual scale or reference offsets drive other PD targets."""
+        if theirs != self.tspec.to_dict():
+            raise ValueError(f"its actor maps actions by tracker_spec {theirs}, this config's is {self.tspec.to_dict()} "
+                             "(tracker.ref_offsets_steps, tracker.residual_scale_rad: start from its config.toml)")
+
     def load_weights(self, state: dict) -> dict:
         """Start from another tracker run's actor, critic and normalisers (same sizes and action
         mapping: an actor trained for another residual scale would drive other PD targets)."""
         self._check_checkpoint(state)
         t = state.get("config", {}).get("tracker", {})
-        theirs = {"ref_offsets": list(t.get("ref_offsets_steps", [])), "residual_scale_rad": t.get("residual_scale_rad")}
-        if theirs != self.tspec.to_dict():
-            raise ValueError(f"its actor maps actions by tracker_spec {theirs}, this config's is {self.tspec.to_dict()} "
-                             "(tracker.ref_offsets_steps, tracker.residual_scale_rad: start from its config.toml)")
+        self._check_action_mapping({"ref_offsets": list(t.get("ref_offsets_steps", [])),
+                                    "residual_scale_rad": t.get("residual_scale_rad")})
         load_parts([("actor", self.actor, state["actor"]), ("critic", self.critic, state["critic"]),
                     ("value normaliser", self.value_norm, state["value_norm"])])
         # the optimisers' moments too (their step sizes stay this config's): a fresh Adam's first
@@ -343,9 +347,7 @@ class TrackerAgent:
             raise ValueError(f"not a tracker policy (format {payload.get('format')!r}, expected {POLICY_FORMAT!r})")
         if payload.get("arena_sha256") != self.arena_sha256:
             raise ValueError(f"trained on arena {str(payload.get('arena_sha256'))[:12]}, this arena is {self.arena_sha256[:12]}")
-        if payload.get("tracker_spec") != self.tspec.to_dict():
-            raise ValueError(f"its actor maps actions by tracker_spec {payload.get('tracker_spec')}, this config's is "
-                             f"{self.tspec.to_dict()} (tracker.ref_offsets_steps, tracker.residual_scale_rad)")
+        self._check_action_mapping(payload.get("tracker_spec"))
         load_parts([("actor", self.actor, payload["actor"])])
         return f"{payload.get('run_id')} iteration {payload.get('iteration')}"
 
