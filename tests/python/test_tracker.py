@@ -227,6 +227,19 @@ def test_init_actors_takes_a_snapshots_actor_and_refuses_another_action_mapping(
         b.load_actors({**snapshot, "format": "aip.policy/1"})
 
 
+def test_a_fresh_actors_first_residuals_are_as_small_in_radians_at_any_scale(library):
+    _, lib = library
+    obs = torch.randn(16, TrackerAgent(config(), lib).obs_size, generator=torch.Generator().manual_seed(3))
+    rad = {}
+    for scale in (0.5, 2.0):
+        torch.manual_seed(11)
+        agent = TrackerAgent(config(f"tracker.residual_scale_rad={scale}"), lib)
+        with torch.no_grad():
+            rad[scale] = agent.actor(obs) * scale
+    assert rad[0.5].abs().max() > 0
+    assert torch.allclose(rad[2.0], rad[0.5], atol=1e-6)
+
+
 def test_hard_starts_learn_where_the_env_loses_tracks(library):
     model, lib = library
     env = TrackerEnv(config("tracker.hard_start_frac=1.0", "tracker.max_body_error_m=0.15", "tracker.push_prob=0"), model, lib)

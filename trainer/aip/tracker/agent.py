@@ -45,6 +45,8 @@ from aip.tracker.reference import ReferenceLibrary
 
 CHECKPOINT_FORMAT = "aip.tracker_checkpoint/1"
 POLICY_FORMAT = "aip.tracker/1"
+# residual scale (rad) whose initial last layer the actor keeps; wider scales shrink it to match
+INIT_RESIDUAL_RAD = 0.5
 
 
 def build_library(cfg: TrainConfig, model, layout) -> ReferenceLibrary:
@@ -72,6 +74,9 @@ class TrackerAgent:
         p, dev = cfg.ppo, self.device
         A = self.env.act_size
         self.actor = Actor(self.obs_size, A, p.actor_hidden, p.action_std).to(dev)
+        # the first residuals as small in radians at any tracker.residual_scale_rad as at 0.5
+        with torch.no_grad():
+            self.actor.net[-1].weight.mul_(min(1.0, INIT_RESIDUAL_RAD / self.tspec.residual_scale_rad))
         self.critic = CentralCritic(self.obs_size, p.critic_hidden, 1).to(dev)
         self.value_norm = ValueNorm(1, p.value_norm_beta).to(dev)
         self.actor_opt = torch.optim.Adam(self.actor.parameters(), lr=p.actor_lr)
