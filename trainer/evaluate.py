@@ -4,6 +4,7 @@
                                [--video SECONDS] [--policy RUN_DIR/policy_<iter>.pt]
                                [--bouts 8] [--bout-seconds 30]
     python trainer/evaluate.py TRACKER_RUN_DIR [--clip FILE.npz|FILE.bvh]   (aip.tracker.evaluation)
+    python trainer/evaluate.py TRACKER_RUN_DIR --snapshots FROM_ITER        (its snapshots ranked)
 
 Rolls out the run's latest policy.pt (deterministic: the action means) from reference-state
 resets drawn with seeds the training never used, one arena copy per episode, for one episode
@@ -603,9 +604,17 @@ def main() -> None:
         default=None,
         help="tracker runs: evaluate on this clip (.npz of aip.motion, or a BVH) instead of the set",
     )
+    ap.add_argument(
+        "--snapshots",
+        type=int,
+        default=None,
+        metavar="FROM_ITER",
+        help="tracker runs: rank the run's policy snapshots from this iteration on loops of the set "
+        "the evaluation does not use (falls, body error, hours), to pick one to evaluate",
+    )
     args = ap.parse_args()
     if load_config(args.run_dir / "config.toml").run.kind == "tracker":
-        main_tracker(args)
+        main_snapshots(args) if args.snapshots is not None else main_tracker(args)
         return
     report = evaluate(
         args.run_dir,
@@ -659,6 +668,20 @@ def main() -> None:
         for line in bf.watch_lines(w["pair"], w["standing"], w["data"]):
             print(line)
     print(f"written to {args.out or args.run_dir / 'eval'}")
+
+
+def main_snapshots(args) -> None:
+    """The snapshots of a tracker run side by side (aip.tracker.evaluation.rank_snapshots)."""
+    from aip.tracker import evaluation
+
+    out = args.out or args.run_dir / "eval"
+    r = evaluation.rank_snapshots(args.run_dir, out, first=args.snapshots)
+    print(f"snapshots of {args.run_dir.name} on loops {r['loops']} of the set, the drift rule off")
+    print(f"{'policy':>18} {'iteration':>9} {'hours':>6} {'falls/min':>9} {'error mean':>10} {'p95':>6}")
+    for s in r["snapshots"]:
+        print(f"{s['policy']:>18} {s['iteration']:>9} {s['train_hours']:>6.2f} {s['falls_per_min']:>9.2f} "
+              f"{s['body_error_cm_mean']:>10.2f} {s['body_error_cm_p95']:>6.2f}")
+    print(f"written to {out / 'snapshots.json'} and {r['plot']}")
 
 
 def main_tracker(args) -> None:

@@ -23,6 +23,7 @@ from aip.demo_data import synthetic_sets
 from aip.env import ArenaLayout, load_arena, place
 from aip.features import FeatureSpec, RawState
 from aip.motion import rotations as rot
+from aip.tracker import evaluation
 from aip.tracker import reward as rw
 from aip.tracker.agent import TrackerAgent
 from aip.tracker.env import TrackerEnv
@@ -274,14 +275,33 @@ def test_falls_are_counted_with_the_drift_rule_off(library):
     assert free["tracked_minutes"] == pytest.approx(whole) and strict["tracked_minutes"] >= whole
 
 
-def smoke_checkpoint(tmp_path: Path) -> Path:
+def smoke_checkpoint(tmp_path: Path, *more: str) -> Path:
     """checkpoint.pt of train.py on the smoke tracker config (2 iterations, synthetic clips)."""
     runs = tmp_path / "runs"
     subprocess.run([sys.executable, str(REPO / "trainer/train.py"), "--config", str(REPO / "trainer/configs/smoke_tracker.toml"),
                     "--set", "run.iterations=2", "--set", "run.checkpoint_every_iters=2", "--set", "env.data_source=synthetic",
-                    "--set", f"run.runs_dir={runs}", "--set", "run.progress_bar=false"],
+                    "--set", f"run.runs_dir={runs}", "--set", "run.progress_bar=false", *more],
                    check=True, capture_output=True, timeout=600)  # fmt: skip
     return next(runs.glob("*/checkpoint.pt"))
+
+
+def test_evaluate_ranks_a_runs_snapshots_on_loops_the_evaluation_does_not_use(tmp_path):
+    run = smoke_checkpoint(tmp_path, "--set", "run.snapshot_every_iters=1").parent
+    proc = subprocess.run([sys.executable, str(REPO / "trainer/evaluate.py"), str(run), "--snapshots", "2"],
+                          capture_output=True, text=True, timeout=600)  # fmt: skip
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    report = json.loads((run / "eval" / "snapshots.json").read_text())
+    assert report["loops"] == list(evaluation.HELD_OUT_LOOPS) and min(report["loops"]) >= 3  # track_set uses 0-2
+    (row,) = report["snapshots"]  # iteration 1 is before --snapshots 2
+    assert row["policy"] == "policy_000002.pt" and row["iteration"] == 2
+    metrics = [json.loads(line) for line in (run / "metrics.jsonl").read_text().splitlines()]
+    assert row["train_hours"] == pytest.approx(sum(m["perf/iteration_s"] for m in metrics) / 3600.0)
+    assert row["tracked_minutes"] > 0 and row["falls_per_min"] == row["falls"] / row["tracked_minutes"]
+    assert 0 < row["body_error_cm_mean"] <= row["body_error_cm_p95"]
+    assert "policy_000002.pt" in proc.stdout and (run / "eval" / "snapshots.png").stat().st_size > 0
+    proc = subprocess.run([sys.executable, str(REPO / "trainer/evaluate.py"), str(run), "--snapshots", "3"],
+                          capture_output=True, text=True, timeout=600)  # fmt: skip
+    assert proc.returncode == 2 and "no policy_<iteration>.pt snapshots from iteration 3" in proc.stderr
 
 
 def test_train_py_and_export(tmp_path):

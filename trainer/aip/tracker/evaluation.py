@@ -338,6 +338,74 @@ def plot_curves(run_dir: Path, path: Path, smooth: int = 25) -> Path:
     return path
 
 
+HELD_OUT_LOOPS = tuple(range(3, 9))
+"""loops of the set (starts and seeds) that track_set's 3 loops never use: 10 min of tracking"""
+
+
+def rank_snapshots(run_dir: Path, out: Path, loops=HELD_OUT_LOOPS, first: int = 0) -> dict:
+    """Every policy snapshot of a tracker run (policy_<iteration>.pt from iteration `first`)
+    tracking the set on `loops`, the drift rule off: falls per minute and body error (drift rule
+    off, so errors run until a fall), and the measured training hours to each. Picking a snapshot
+    here and judging it by evaluate_run keeps the pick off the data it is judged on."""
+    import json
+
+    from aip.cli import UserError
+    from aip.config import load_config
+    from aip.runlog import read_metrics
+    from aip.tracker.agent import TrackerAgent
+
+    snapshots = sorted(p for p in run_dir.glob("policy_*.pt") if int(p.stem.split("_")[1]) >= first)
+    if not snapshots:
+        raise UserError(f"{run_dir}: no policy_<iteration>.pt snapshots from iteration {first} "
+                        "(run.snapshot_every_iters writes them)")
+    cfg = load_config(run_dir / "config.toml", ["env.num_envs=2", "sim.backend=cpu", 'tracker.teacher_data=""',
+                                                'tracker.teacher_commanded=""'])  # fmt: skip
+    agent = TrackerAgent(cfg)
+    iteration_s = {int(r["iter"]): float(r.get("perf/iteration_s", 0.0)) for r in read_metrics(run_dir)}
+    rows = []
+    for path in snapshots:
+        payload = torch.load(path, map_location="cpu", weights_only=False)
+        agent.actor.load_state_dict(payload["actor"])
+        parts = [_track_set_once(agent, agent.library, k, drift_rule=False) for k in loops]
+        err = np.concatenate([p["errors"] for p in parts]) * 100.0
+        minutes = sum(p["steps"] for p in parts) / cfg.sim.policy_hz / 60.0
+        falls = sum(p["falls"] for p in parts)
+        it = int(payload["iteration"])
+        rows.append({"policy": path.name, "iteration": it, "env_steps": int(payload["env_steps"]),
+                     "train_hours": sum(v for k, v in iteration_s.items() if k <= it) / 3600.0,
+                     "falls": falls, "tracked_minutes": minutes, "falls_per_min": falls / minutes,
+                     "body_error_cm_mean": float(err.mean()), "body_error_cm_p95": float(np.percentile(err, 95))})
+    report = {"run_dir": str(run_dir), "loops": list(loops), "drift_rule": False, "snapshots": rows}
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "snapshots.json").write_text(json.dumps(report, indent=2) + "\n")
+    report["plot"] = str(_plot_snapshots(rows, run_dir.name, out / "snapshots.png"))
+    return report
+
+
+def _plot_snapshots(rows: list[dict], title: str, path: Path) -> Path:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    it = [r["iteration"] for r in rows]
+    fig, (a, b) = plt.subplots(1, 2, figsize=(11, 4))
+    a.plot(it, [r["falls_per_min"] for r in rows], "o-")
+    a.set_title("falls per minute (held-out loops, drift rule off)", fontsize=10)
+    b.plot(it, [r["body_error_cm_mean"] for r in rows], "o-", label="mean")
+    b.plot(it, [r["body_error_cm_p95"] for r in rows], "s-", label="p95")
+    b.set_title("body-position error (cm)", fontsize=10)
+    b.legend()
+    for ax in (a, b):
+        ax.set_xlabel("iteration")
+        ax.grid(alpha=0.3)
+    fig.suptitle(title)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
 def train_hours(run_dir: Path) -> float | None:
     """Measured training hours of a run folder (metrics.jsonl) or a shipped one (training.json)."""
     import json
