@@ -613,7 +613,10 @@ def main() -> None:
         "the evaluation does not use (falls, body error, hours), to pick one to evaluate",
     )
     args = ap.parse_args()
-    if load_config(args.run_dir / "config.toml").run.kind == "tracker":
+    kind = load_config(args.run_dir / "config.toml").run.kind
+    if args.snapshots is not None and kind != "tracker":
+        ap.error(f"--snapshots ranks the snapshots of tracker runs; {args.run_dir} is a run of run.kind {kind!r}")
+    if kind == "tracker":
         main_snapshots(args) if args.snapshots is not None else main_tracker(args)
         return
     report = evaluate(
@@ -676,8 +679,9 @@ def main_snapshots(args) -> None:
 
     out = args.out or args.run_dir / "eval"
     r = evaluation.rank_snapshots(args.run_dir, out, first=args.snapshots)
-    print(f"snapshots of {args.run_dir.name} on loops {r['loops']} of the set, the drift rule off")
-    print(f"{'policy':>18} {'iteration':>9} {'hours':>6} {'falls/min':>9} {'error mean':>10} {'p95':>6}")
+    print(f"snapshots of {args.run_dir.name} on loops {r['loops']} of the set, the drift rule off "
+          "(run h: this run's measured training hours to each)")
+    print(f"{'policy':>18} {'iteration':>9} {'run h':>6} {'falls/min':>9} {'error mean':>10} {'p95':>6}")
     for s in r["snapshots"]:
         print(f"{s['policy']:>18} {s['iteration']:>9} {s['train_hours']:>6.2f} {s['falls_per_min']:>9.2f} "
               f"{s['body_error_cm_mean']:>10.2f} {s['body_error_cm_p95']:>6.2f}")

@@ -68,11 +68,12 @@ def act(agent, state) -> torch.Tensor:
     return agent.act(obs, deterministic=True)[0].cpu()
 
 
-def track_set(agent, lib=None, loops: int = 3, drift_rule: bool = True) -> dict:
-    """Every clip `loops` times, start to end, each loop beside other clips (see the module doc);
-    without `drift_rule` only falls end a track."""
+def track_set(agent, lib=None, loops: int | tuple[int, ...] = 3, drift_rule: bool = True) -> dict:
+    """Every clip `loops` times (or on the loops numbered in a tuple), start to end, each loop
+    beside other clips and from its own start (see the module doc); without `drift_rule` only
+    falls end a track."""
     lib = lib or agent.library
-    parts = [_track_set_once(agent, lib, k, drift_rule) for k in range(loops)]
+    parts = [_track_set_once(agent, lib, k, drift_rule) for k in (range(loops) if isinstance(loops, int) else loops)]
     steps = sum(p["steps"] for p in parts)
     err = np.concatenate([p["errors"] for p in parts]) * 100.0
     drift = np.concatenate([p["drifts"] for p in parts]) * 100.0
@@ -345,7 +346,7 @@ HELD_OUT_LOOPS = tuple(range(3, 9))
 def rank_snapshots(run_dir: Path, out: Path, loops=HELD_OUT_LOOPS, first: int = 0) -> dict:
     """Every policy snapshot of a tracker run (policy_<iteration>.pt from iteration `first`)
     tracking the set on `loops`, the drift rule off: falls per minute and body error (drift rule
-    off, so errors run until a fall), and the measured training hours to each. Picking a snapshot
+    off, so errors run until a fall), and the run's own measured training hours to each. Picking a snapshot
     here and judging it by evaluate_run keeps the pick off the data it is judged on."""
     import json
 
@@ -366,15 +367,12 @@ def rank_snapshots(run_dir: Path, out: Path, loops=HELD_OUT_LOOPS, first: int = 
     for path in snapshots:
         payload = torch.load(path, map_location="cpu", weights_only=False)
         agent.actor.load_state_dict(payload["actor"])
-        parts = [_track_set_once(agent, agent.library, k, drift_rule=False) for k in loops]
-        err = np.concatenate([p["errors"] for p in parts]) * 100.0
-        minutes = sum(p["steps"] for p in parts) / cfg.sim.policy_hz / 60.0
-        falls = sum(p["falls"] for p in parts)
+        t = track_set(agent, loops=tuple(loops), drift_rule=False)
         it = int(payload["iteration"])
         rows.append({"policy": path.name, "iteration": it, "env_steps": int(payload["env_steps"]),
                      "train_hours": sum(v for k, v in iteration_s.items() if k <= it) / 3600.0,
-                     "falls": falls, "tracked_minutes": minutes, "falls_per_min": falls / minutes,
-                     "body_error_cm_mean": float(err.mean()), "body_error_cm_p95": float(np.percentile(err, 95))})
+                     **{k: t[k] for k in ("falls", "tracked_minutes", "falls_per_min", "body_error_cm_mean",
+                                          "body_error_cm_p95")}})  # fmt: skip
     report = {"run_dir": str(run_dir), "loops": list(loops), "drift_rule": False, "snapshots": rows}
     out.mkdir(parents=True, exist_ok=True)
     (out / "snapshots.json").write_text(json.dumps(report, indent=2) + "\n")
