@@ -70,13 +70,13 @@ def test_bout_bench_measures_the_commanded_pair(exported):
     # the bench's figures are this pair's (seed 0, the bench's default)
     pair = commanders(exported)
     w = bf.figures(bf.run_bouts(bf.commanded_env(pair, 2, BOUT_S), dict(enumerate(pair)), seed=0))
-    assert abs(value["watch_distance_median_m"] - w["distance_median_m"]) <= 0.005
-    assert abs(value["watch_both_standing_frac"] - w["both_standing_frac"]) <= 0.005
+    assert abs(value["watch_distance_median_m"] - w["distance_median_m"]) <= 0.005 + 1e-9
+    assert abs(value["watch_both_standing_frac"] - w["both_standing_frac"]) <= 0.005 + 1e-9
     # what the commanders played: every fighter-step in one of the library's moves
     share = {m: float(v) for m, v in (item.split() for item in lines["watch_move_share"].split(", "))}
     assert set(share) == set(w["move_share"]) and "guard" in share
     assert abs(sum(share.values()) - 1.0) <= 0.005 * len(share) + 1e-9  # each printed to 2 decimals
-    assert all(abs(share[m] - w["move_share"][m]) <= 0.005 for m in share)
+    assert all(abs(share[m] - w["move_share"][m]) <= 0.005 + 1e-9 for m in share)  # 0.125 prints as 0.12
 
 
 def test_commander_choices_are_the_torch_policys_greedy_choices(exported):
@@ -182,5 +182,5 @@ def test_bout_bench_measures_a_commanded_spar_ai(exported):
         env = bf.commanded_env([ai], 2, BOUT_S, player)
         assert env.commanded is not None and env.cfg.env.partner_players == [player]
         per.append(bf.figures(bf.run_bouts(env, {0: ai}, seed=0), None, fighters=(0,))["knockdowns_unhit_per_min"])
-    assert abs(worst - max(per)) <= 0.005
+    assert abs(worst - max(per)) <= 0.005 + 1e-9
     assert float(lines["spar_ai_attack_rate_over_data"].split()[0]) >= 0
