@@ -396,6 +396,7 @@ def _plot_snapshots(rows: list[dict], title: str, path: Path) -> Path:
     b.legend()
     for ax in (a, b):
         ax.set_xlabel("iteration")
+        ax.set_ylim(bottom=0)
         ax.grid(alpha=0.3)
     fig.suptitle(title)
     fig.tight_layout()
