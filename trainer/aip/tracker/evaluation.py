@@ -345,9 +345,9 @@ HELD_OUT_LOOPS = tuple(range(3, 9))
 
 def rank_snapshots(run_dir: Path, out: Path, loops=HELD_OUT_LOOPS, first: int = 0) -> dict:
     """Every policy snapshot of a tracker run (policy_<iteration>.pt from iteration `first`)
-    tracking the set on `loops`, the drift rule off: falls per minute and body error (drift rule
-    off, so errors run until a fall), and the run's own measured training hours to each. Picking a snapshot
-    here and judging it by evaluate_run keeps the pick off the data it is judged on."""
+    tracking the set on `loops` with the drift rule off (a track runs until a fall): falls per
+    minute, body error, and the run's own measured training hours to each. Picking a snapshot here
+    and judging it by evaluate_run keeps the pick off the data it is judged on."""
     import json
 
     from aip.cli import UserError
