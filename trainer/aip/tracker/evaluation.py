@@ -68,6 +68,11 @@ def act(agent, state) -> torch.Tensor:
     return agent.act(obs, deterministic=True)[0].cpu()
 
 
+# how a run's policy is judged: classic MuJoCo (the runtime's physics) whichever backend trained
+# it, two copies, no distillation teachers
+JUDGING_OVERRIDES = ["env.num_envs=2", "sim.backend=cpu", 'tracker.teacher_data=""', 'tracker.teacher_commanded=""']
+
+
 def track_set(agent, lib=None, loops: int | tuple[int, ...] = 3, drift_rule: bool = True) -> dict:
     """Every clip `loops` times (or on the loops numbered in a tuple), start to end, each loop
     beside other clips and from its own start (see the module doc); without `drift_rule` only
@@ -359,14 +364,16 @@ def rank_snapshots(run_dir: Path, out: Path, loops=HELD_OUT_LOOPS, first: int = 
     if not snapshots:
         raise UserError(f"{run_dir}: no policy_<iteration>.pt snapshots from iteration {first} "
                         "(run.snapshot_every_iters writes them)")
-    cfg = load_config(run_dir / "config.toml", ["env.num_envs=2", "sim.backend=cpu", 'tracker.teacher_data=""',
-                                                'tracker.teacher_commanded=""'])  # fmt: skip
+    cfg = load_config(run_dir / "config.toml", JUDGING_OVERRIDES)
     agent = TrackerAgent(cfg)
     iteration_s = {int(r["iter"]): float(r.get("perf/iteration_s", 0.0)) for r in read_metrics(run_dir)}
     rows = []
     for path in snapshots:
         payload = torch.load(path, map_location="cpu", weights_only=False)
-        agent.actor.load_state_dict(payload["actor"])
+        try:  # another arena or action mapping is refused with the reason
+            agent.load_actors(payload)
+        except ValueError as e:
+            raise UserError(f"{path}: {e}") from None
         t = track_set(agent, loops=tuple(loops), drift_rule=False)
         it = int(payload["iteration"])
         rows.append({"policy": path.name, "iteration": it, "env_steps": int(payload["env_steps"]),
@@ -511,10 +518,7 @@ def evaluate_run(run_dir: Path, out: Path, policy: Path | None = None, clip: Pat
     from aip.tracker.agent import TrackerAgent
     from aip.tracker.reference import ReferenceLibrary
 
-    # classic MuJoCo (the runtime's physics), whichever backend trained the run; a distillation
-    # run's teachers are not needed to judge its policy
-    cfg = load_config(run_dir / "config.toml", ["env.num_envs=2", "sim.backend=cpu", 'tracker.teacher_data=""',
-                                                'tracker.teacher_commanded=""'])  # fmt: skip
+    cfg = load_config(run_dir / "config.toml", JUDGING_OVERRIDES)
     policy = policy or run_dir / "policy.pt"
     payload = torch.load(policy, map_location="cpu", weights_only=False)
     if payload.get("format") != "aip.tracker/1":
